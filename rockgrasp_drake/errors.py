@@ -1,0 +1,15 @@
+"""Typed errors for bad user input.
+
+Every check of something a user hands us (a CLI argument, a scenario file, a mesh, a depth image)
+raises :class:`InputError` with a message that names the input and says what was expected. The CLI
+turns it into one line on stderr and exit code 2; Python callers can catch it.
+"""
+
+
+class InputError(ValueError):
+    """Bad user input. ``str(err)`` is one line: "<input>: <what was expected>"."""
+
+    def __init__(self, what: str, expected: str) -> None:
+        self.what = what
+        self.expected = expected
+        super().__init__(f"{what}: {expected}")
