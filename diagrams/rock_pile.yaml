@@ -1,0 +1,45 @@
+# A pile of 11 procedurally generated rocks (seed Figure 6: piles of 11-12 rocks), dropped into
+# the tray and settled by the physics. Load with `rockgrasp scene --scenario diagrams/rock_pile.yaml`.
+name: rock_pile
+seed: 0
+plant_config:
+  time_step: 0.002
+  discrete_contact_approximation: sap
+  contact_model: hydroelastic_with_fallback
+pile:
+  kind: rocks
+  count: 11
+# The world and the robot (ARM-S layout): see the file for the numbers and their sources.
+directives:
+- add_directives:
+    file: package://rockgrasp_models/station/arm_s.dmd.yaml
+
+arms:
+- wam: right_wam
+  hand: right_hand
+  home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+- wam: left_wam
+  hand: left_hand
+  home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+# The SR4000 on the sensor head (robot_facts.md sections 3.1 and 5.3): 176 x 144 pixels,
+# 43.6 x 34.6 deg, depth only, 30 MHz (0.1-5.0 m), about 1.78 m above the floor, looking down
+# at the pile centre 1.13 m away. Drake's camera frame: +z forward, +x right, +y down.
+camera:
+  name: tof
+  width: 176
+  height: 144
+  focal: !FovDegrees {x: 43.6, y: 34.6}
+  z_near: 0.1
+  z_far: 5.0
+  clipping_near: 0.05
+  clipping_far: 10.0
+  fps: 10.0
+  rgb: false
+  depth: true
+  renderer_name: vtk
+  renderer_class: !RenderEngineVtkParams {}
+  X_PB:
+    base_frame: world
+    translation: [0.18, 0.0, 1.78]
+    rotation: !Rpy {deg: [-149.816, 0.0, -90.0]}

@@ -1,0 +1,170 @@
+"""The scenario schema: everything that describes one station, loaded from `diagrams/*.yaml`.
+
+In the spirit of Drake's HardwareStation scenarios, a scenario is a dataclass whose fields are
+Drake's own config structs (:class:`MultibodyPlantConfig`, :class:`SimulatorConfig`,
+:class:`CameraConfig`, a list of :class:`ModelDirective`) plus a few of ours (the pile, the ToF
+noise, the arms). It is loaded with Drake's ``yaml_load_typed``, which refuses unknown keys and
+mistyped values by itself; :func:`load_scenario` turns those refusals into one-line
+:class:`~rockgrasp_drake.errors.InputError` messages that name the file and the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.parsing import ModelDirective
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.sensors import CameraConfig
+
+from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.station.camera import ToFNoiseConfig
+
+#: The object kinds a pile can be made of.
+OBJECT_KINDS = ("rocks", "regular", "meshes")
+
+
+@dataclass
+class PileConfig:
+    """The objects of the pile and how they are dropped and settled (DESIGN.md, "Scene").
+
+    Objects are generated from the scenario's seed (``kind: rocks`` or ``regular``) or read from a
+    folder of the user's meshes in metres (``kind: meshes``, ``mesh_dir``). They are dropped from
+    above the pile area in a seeded random order and pose, and simulated until every object's speed
+    is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
+    """
+
+    kind: str = "rocks"
+    count: int = 11
+    mesh_dir: str = ""
+    #: Density used for the user's meshes (granite, robot_facts.md section 4).
+    mesh_density: float = 2650.0
+    #: Centre of the pile area on the table, world frame [m].
+    center: list[float] = field(default_factory=lambda: [0.75, 0.0, 0.78])
+    #: Half extents of the area objects are dropped over [m] (inside the tray's 15 cm).
+    drop_half_extent: float = 0.09
+    #: Height of the lowest object's centre above the pile centre when dropped [m].
+    drop_height: float = 0.10
+    #: Vertical gap between dropped layers [m].
+    drop_spacing: float = 0.02
+    settle_speed_mps: float = 0.005
+    settle_timeout_s: float = 8.0
+    #: Settling never stops before this much simulated time [m/s is checked after it].
+    settle_min_s: float = 0.5
+    #: Compliant hydroelastic modulus of the objects [Pa] (drake_notes.md: 1e7 comes to rest).
+    hydroelastic_modulus: float = 1.0e7
+
+
+@dataclass
+class ArmConfig:
+    """One WAM arm with its BarrettHand, as named in the scenario's directives."""
+
+    #: Model-instance names of the arm and of its hand (from the directives).
+    wam: str = "right_wam"
+    hand: str = "right_hand"
+    #: Joint positions the arm holds while it waits [rad].
+    home: list[float] = field(default_factory=lambda: [0.0] * 7)
+    #: Inverse-dynamics tracking gains (per joint, or one value for all).
+    kp: list[float] = field(default_factory=lambda: [400.0])
+    kd: list[float] = field(default_factory=lambda: [40.0])
+    ki: list[float] = field(default_factory=lambda: [0.0])
+
+
+@dataclass
+class Scenario:
+    """A station: models, poses, camera, objects, contact model, time step and seed."""
+
+    name: str = "rock_pile"
+    seed: int = 0
+    plant_config: MultibodyPlantConfig = field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=0.002,
+            discrete_contact_approximation="sap",
+            contact_model="hydroelastic_with_fallback",
+        )
+    )
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
+    directives: list[ModelDirective] = field(default_factory=list)
+    arms: list[ArmConfig] = field(default_factory=list)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    tof_noise: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
+    pile: PileConfig = field(default_factory=PileConfig)
+    #: How often the recording logs body poses [s of simulated time].
+    record_period: float = 0.05
+
+
+def default_scenario_path() -> Path:
+    """The scenario the commands use when none is given."""
+    return DIAGRAMS_DIR / "rock_pile.yaml"
+
+
+_UNKNOWN = re.compile(r"The fields \[(.*)\] were unknown to the schema")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and check a scenario file; bad files raise :class:`InputError` naming the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"scenario {path}", "an existing YAML file (e.g. diagrams/rock_pile.yaml)")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
+    except (RuntimeError, ValueError, TypeError, KeyError) as err:
+        message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        match = _UNKNOWN.search(message)
+        if match:
+            raise InputError(
+                f"scenario {path}", f"only known keys; unknown key(s) {match.group(1)}"
+            ) from None
+        raise InputError(f"scenario {path}", f"a valid scenario ({message})") from None
+    check_scenario(scenario, str(path))
+    return scenario
+
+
+def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
+    """Refuse values that load but make no sense, naming the key."""
+    pile = scenario.pile
+    if pile.kind not in OBJECT_KINDS:
+        raise InputError(f"{where}: pile.kind {pile.kind!r}", f"one of {', '.join(OBJECT_KINDS)}")
+    if pile.kind != "meshes" and pile.count <= 0:
+        raise InputError(f"{where}: pile.count {pile.count}", "a positive number of objects")
+    if pile.kind == "meshes" and not pile.mesh_dir:
+        raise InputError(f"{where}: pile.mesh_dir", "a folder of .obj/.stl meshes for kind meshes")
+    if len(pile.center) != 3:
+        raise InputError(f"{where}: pile.center {pile.center}", "three numbers [x, y, z] in metres")
+    positive = {
+        "pile.mesh_density": pile.mesh_density,
+        "pile.drop_half_extent": pile.drop_half_extent,
+        "pile.settle_speed_mps": pile.settle_speed_mps,
+        "pile.settle_timeout_s": pile.settle_timeout_s,
+        "pile.hydroelastic_modulus": pile.hydroelastic_modulus,
+        "plant_config.time_step": scenario.plant_config.time_step,
+        "record_period": scenario.record_period,
+    }
+    for key, value in positive.items():
+        if not value > 0:
+            raise InputError(f"{where}: {key} {value}", "a positive number")
+    if scenario.plant_config.discrete_contact_approximation not in ("sap", "similar", "lagged"):
+        raise InputError(
+            f"{where}: plant_config.discrete_contact_approximation",
+            "sap, similar or lagged (the hand's coupler constraints need a SAP-family solver)",
+        )
+    for arm in scenario.arms:
+        if len(arm.home) != 7:
+            raise InputError(f"{where}: arms[{arm.wam}].home", "seven joint angles in radians")
+        for gains_name in ("kp", "kd", "ki"):
+            gains = getattr(arm, gains_name)
+            if len(gains) not in (1, 7) or any(g < 0 for g in gains):
+                raise InputError(
+                    f"{where}: arms[{arm.wam}].{gains_name}",
+                    "one or seven non-negative gains",
+                )
+
+
+def with_overrides(scenario: Scenario, **changes: object) -> Scenario:
+    """A copy of ``scenario`` with top-level fields replaced (``seed=3``, ``pile=...``)."""
+    return dataclasses.replace(scenario, **changes)

@@ -1,0 +1,242 @@
+"""Build the station diagram from a scenario: plant, arms and their drivers, the pile, the camera.
+
+The station is a Drake ``Diagram`` with named ports (DESIGN.md, "The diagram"):
+
+inputs
+  ``<wam>.desired_state``   14-vector (q, v) the arm's inverse-dynamics driver tracks
+  ``<hand>.desired_state``  the hand's PD-actuated joints' desired (q, v) (SAP implicit PD)
+outputs
+  ``<wam>.state``, ``<hand>.state``   joint states
+  ``tof.depth_image``       the noisy SR4000 depth image (``ImageDepth32F``)
+  ``tof.depth_image_ideal`` the rendered depth before the ToF noise
+  ``tof.X_WC``              the camera pose in world
+  ``tof.point_cloud``       the noisy depth as a world-frame ``PointCloud`` (invalid pixels NaN/inf)
+  ``body_poses``, ``query_object``, ``contact_results``   the plant's and scene graph's
+
+Only ``tof.*`` (and the robot's own state) are meant for the grasp selector; the object poses are
+ground truth for the physics, the recording and the episode's success check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    MakeRenderEngineVtk,
+    RenderEngineVtkParams,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex, RigidBody, SpatialInertia
+from pydrake.perception import BaseField, DepthImageToPointCloud
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.sensors import CameraInfo, PixelType, RgbdSensor
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.scenario import ArmConfig, Scenario
+from rockgrasp_drake.station.camera import ToFNoise
+from rockgrasp_drake.station.models import WAM_URL, make_parser
+from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
+
+
+@dataclass
+class Station:
+    """The built station diagram and handles into it."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    objects: list[ObjectSpec]
+    object_bodies: list[RigidBody]
+    camera_info: CameraInfo
+    arms: list[ArmConfig] = field(default_factory=list)
+
+    def object_radii(self) -> list[float]:
+        return [obj.bounding_radius() for obj in self.objects]
+
+
+def _gains(values: list[float]) -> np.ndarray:
+    return np.full(7, values[0]) if len(values) == 1 else np.asarray(values, dtype=float)
+
+
+def _make_arm_control_plant(hand_mass: float, hand_com_z: float) -> MultibodyPlant:
+    """The model the arm's inverse-dynamics driver uses: the WAM with its hand as one lump.
+
+    The fingers' few hundred grams move little relative to the wrist, so a rigid lump at the hand's
+    centre of mass is a good model for gravity compensation and tracking.
+    """
+    control = MultibodyPlant(time_step=0.0)
+    parser = make_parser(control)
+    (wam,) = parser.AddModels(url=WAM_URL)
+    control.WeldFrames(control.world_frame(), control.GetFrameByName("wam_base", wam))
+    lump = control.AddRigidBody(
+        "hand_lump",
+        wam,
+        SpatialInertia.SolidSphereWithMass(hand_mass, 0.05).Shift(
+            np.array([0.0, 0.0, -hand_com_z])
+        ),
+    )
+    control.WeldFrames(control.GetFrameByName("wam_tool", wam), lump.body_frame())
+    control.Finalize()
+    return control
+
+
+def _hand_mass_and_com(plant: MultibodyPlant, hand: ModelInstanceIndex) -> tuple[float, float]:
+    """Total mass of the hand model and the height of its centre of mass above the hand base."""
+    context = plant.CreateDefaultContext()
+    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(hand)]
+    mass = sum(b.default_mass() for b in bodies)
+    base = plant.GetBodyByName("bh_base", hand)
+    X_WBase = base.EvalPoseInWorld(context)
+    p = sum(
+        b.default_mass() * (X_WBase.inverse() @ b.EvalPoseInWorld(context)).translation()
+        for b in bodies
+    )
+    return mass, float(np.asarray(p)[2] / mass)
+
+
+def _exclude_robot_self_collisions(
+    plant: MultibodyPlant, scene_graph: SceneGraph, instances: list[ModelInstanceIndex]
+) -> None:
+    """An arm and its hand never collide with themselves in this model (drake_notes.md)."""
+    geometries = []
+    for instance in instances:
+        for index in plant.GetBodyIndices(instance):
+            geometries += plant.GetCollisionGeometriesForBody(plant.get_body(index))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(geometries))
+    )
+
+
+def _add_camera(
+    builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph, scenario: Scenario
+) -> tuple[RgbdSensor, CameraInfo]:
+    """The SR4000 as an ``RgbdSensor`` built from the scenario's ``CameraConfig`` (no LCM)."""
+    config = scenario.camera
+    if not config.depth:
+        raise InputError(f"scenario {scenario.name}: camera.depth", "true (a ToF camera is depth)")
+    if not scene_graph.HasRenderer(config.renderer_name):
+        params = config.renderer_class
+        if not isinstance(params, RenderEngineVtkParams):
+            params = RenderEngineVtkParams()
+        scene_graph.AddRenderer(config.renderer_name, MakeRenderEngineVtk(params))
+    _, depth_camera = config.MakeCameras()
+    base_frame = config.X_PB.base_frame or "world"
+    if base_frame == "world":
+        frame = plant.world_frame()
+    elif plant.HasFrameNamed(base_frame):
+        frame = plant.GetFrameByName(base_frame)
+    else:
+        raise InputError(
+            f"scenario {scenario.name}: camera.X_PB.base_frame {base_frame!r}",
+            "a frame of the plant (e.g. world)",
+        )
+    parent = plant.GetBodyFrameIdOrThrow(frame.body().index())
+    X_PB = frame.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
+    sensor = builder.AddNamedSystem(
+        f"rgbd_sensor_{config.name}",
+        RgbdSensor(parent_id=parent, X_PB=X_PB, depth_camera=depth_camera, show_window=False),
+    )
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor, depth_camera.core().intrinsics()
+
+
+def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[ObjectSpec]) -> Station:
+    """Add the station's systems to ``builder`` (for an enclosing diagram) and export its ports.
+
+    The returned :class:`Station` has ``diagram=None`` until the caller builds; use
+    :func:`build_station` for a stand-alone station diagram.
+    """
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    parser = make_parser(plant)
+    try:
+        ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant, parser)
+    except RuntimeError as err:
+        raise InputError(
+            f"scenario {scenario.name}: directives", f"loadable models ({str(err).splitlines()[0]})"
+        ) from None
+    object_bodies = [
+        add_object_to_plant(plant, obj, hydroelastic_modulus=scenario.pile.hydroelastic_modulus)
+        for obj in objects
+    ]
+    arm_instances = []
+    for arm in scenario.arms:
+        for name in (arm.wam, arm.hand):
+            if not plant.HasModelInstanceNamed(name):
+                raise InputError(
+                    f"scenario {scenario.name}: arms {name!r}", "a model instance of the directives"
+                )
+        arm_instances.append(
+            (plant.GetModelInstanceByName(arm.wam), plant.GetModelInstanceByName(arm.hand))
+        )
+    plant.Finalize()
+    for wam, hand in arm_instances:
+        _exclude_robot_self_collisions(plant, scene_graph, [wam, hand])
+
+    for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
+        hand_mass, hand_com_z = _hand_mass_and_com(plant, hand)
+        control_plant = _make_arm_control_plant(hand_mass, hand_com_z)
+        driver = builder.AddNamedSystem(
+            f"{arm.wam}.driver",
+            InverseDynamicsController(
+                control_plant, _gains(arm.kp), _gains(arm.ki), _gains(arm.kd), False
+            ),
+        )
+        builder.Connect(plant.get_state_output_port(wam), driver.get_input_port_estimated_state())
+        builder.Connect(driver.get_output_port_control(), plant.get_actuation_input_port(wam))
+        builder.ExportInput(driver.get_input_port_desired_state(), f"{arm.wam}.desired_state")
+        builder.ExportInput(plant.get_desired_state_input_port(hand), f"{arm.hand}.desired_state")
+        builder.ExportOutput(plant.get_state_output_port(wam), f"{arm.wam}.state")
+        builder.ExportOutput(plant.get_state_output_port(hand), f"{arm.hand}.state")
+
+    sensor, camera_info = _add_camera(builder, plant, scene_graph, scenario)
+    noise = builder.AddNamedSystem(
+        f"{scenario.camera.name}.tof_noise", ToFNoise(scenario.tof_noise, camera_info)
+    )
+    builder.Connect(sensor.depth_image_32F_output_port(), noise.get_input_port())
+    to_cloud = builder.AddNamedSystem(
+        f"{scenario.camera.name}.to_point_cloud",
+        DepthImageToPointCloud(camera_info, PixelType.kDepth32F, 1.0, BaseField.kXYZs),
+    )
+    builder.Connect(noise.get_output_port(), to_cloud.depth_image_input_port())
+    builder.Connect(sensor.body_pose_in_world_output_port(), to_cloud.camera_pose_input_port())
+    name = scenario.camera.name
+    builder.ExportOutput(noise.get_output_port(), f"{name}.depth_image")
+    builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{name}.depth_image_ideal")
+    builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{name}.X_WC")
+    builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{name}.point_cloud")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    return Station(
+        diagram=None,
+        plant=plant,
+        scene_graph=scene_graph,
+        objects=objects,
+        object_bodies=object_bodies,
+        camera_info=camera_info,
+        arms=list(scenario.arms),
+    )
+
+
+def build_station(scenario: Scenario, objects: list[ObjectSpec]) -> Station:
+    """A stand-alone station diagram named ``station`` with the ports listed above."""
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario, objects)
+    station.diagram = builder.Build()
+    station.diagram.set_name("station")
+    return station
+
+
+def set_object_poses(station: Station, plant_context, poses: list[RigidTransform]) -> None:
+    """Put each object at its pose ``X_WB`` (e.g. the drop poses) with zero velocity."""
+    for body, X_WB in zip(station.object_bodies, poses, strict=True):
+        station.plant.SetFreeBodyPose(plant_context, body, X_WB)
+        station.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)

@@ -1,0 +1,132 @@
+"""Piles: which objects, where they are dropped, and settling them until they are at rest.
+
+A pile is made the way a real one is: the objects are dropped over the pile area and the physics
+lets them fall and come to rest (DESIGN.md, "Scene"). Contact is compliant hydroelastic on the
+objects, which, unlike point contact, actually comes to rest (drake_notes.md, "Physics").
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RigidBody
+from pydrake.systems.analysis import Simulator
+
+from rockgrasp_drake.scenario import PileConfig
+from rockgrasp_drake.seeding import rng_for
+from rockgrasp_drake.station.objects import (
+    ObjectSpec,
+    load_mesh_objects,
+    make_regular_objects,
+    make_rocks,
+)
+
+
+def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
+    """The objects of a pile: generated from the seed, or the user's meshes (``kind: meshes``)."""
+    rng = rng_for(seed, "pile", "objects")
+    if pile.kind == "rocks":
+        return make_rocks(pile.count, rng)
+    if pile.kind == "regular":
+        return make_regular_objects(pile.count, rng)
+    return load_mesh_objects(Path(pile.mesh_dir), density=pile.mesh_density)
+
+
+def drop_poses(objects: list[ObjectSpec], pile: PileConfig, seed: int) -> list[RigidTransform]:
+    """Seeded, non-overlapping drop poses ``X_WB`` above the pile area.
+
+    Each object gets a uniformly random orientation and a random (x, y) in the drop area; its
+    bounding sphere is then stacked on the spheres already placed (the lowest height at which it
+    overlaps none of them), so the objects start close together and fall a short way.
+    """
+    rng = rng_for(seed, "pile", "drop")
+    center = np.asarray(pile.center, dtype=float)
+    placed: list[tuple[np.ndarray, float]] = []
+    poses = []
+    for obj in objects:
+        r = obj.bounding_radius()
+        xy = center[:2] + rng.uniform(-pile.drop_half_extent, pile.drop_half_extent, size=2)
+        z = center[2] + pile.drop_height + r
+        for p_other, r_other in placed:
+            d_xy = float(np.linalg.norm(xy - p_other[:2]))
+            reach = r + r_other + pile.drop_spacing
+            if d_xy < reach:
+                z = max(z, p_other[2] + np.sqrt(reach**2 - d_xy**2))
+        p_WB = np.array([xy[0], xy[1], z])
+        placed.append((p_WB, r))
+        q = rng.normal(size=4)
+        R_WB = RotationMatrix(Quaternion(q / np.linalg.norm(q)))
+        poses.append(RigidTransform(R_WB, p_WB))
+    return poses
+
+
+@dataclass(frozen=True)
+class SettleResult:
+    """How settling went: simulated and wall time, and the fastest object at the end."""
+
+    sim_s: float
+    wall_s: float
+    max_speed_mps: float
+    settled: bool
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def max_object_speed(
+    plant: MultibodyPlant, plant_context, bodies: list[RigidBody], radii: list[float]
+) -> float:
+    """The largest speed of any point of any object: ``|v_WBo| + |w_WB| r`` per body [m/s]."""
+    speed = 0.0
+    for body, r in zip(bodies, radii, strict=True):
+        V_WB = body.EvalSpatialVelocityInWorld(plant_context)
+        v = np.linalg.norm(V_WB.translational()) + np.linalg.norm(V_WB.rotational()) * r
+        speed = max(speed, float(v))
+    return speed
+
+
+def settle(
+    simulator: Simulator,
+    plant: MultibodyPlant,
+    bodies: list[RigidBody],
+    radii: list[float],
+    pile: PileConfig,
+    check_period: float = 0.05,
+    progress=None,
+) -> SettleResult:
+    """Advance ``simulator`` until every body is slower than ``pile.settle_speed_mps``.
+
+    The speed is checked every ``check_period`` of simulated time after ``pile.settle_min_s``;
+    settling must hold at two checks in a row. Stops at ``pile.settle_timeout_s`` in any case.
+    ``progress(t, speed)`` is called at each check when given.
+    """
+    context = simulator.get_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    t0 = context.get_time()
+    wall0 = time.perf_counter()
+    calm_checks = 0
+    speed = float("inf")
+    while context.get_time() - t0 < pile.settle_timeout_s - 1e-9:
+        simulator.AdvanceTo(context.get_time() + check_period)
+        speed = max_object_speed(plant, plant_context, bodies, radii)
+        if progress is not None:
+            progress(context.get_time() - t0, speed)
+        if context.get_time() - t0 >= pile.settle_min_s and speed < pile.settle_speed_mps:
+            calm_checks += 1
+            if calm_checks >= 2:
+                break
+        else:
+            calm_checks = 0
+    return SettleResult(
+        sim_s=context.get_time() - t0,
+        wall_s=time.perf_counter() - wall0,
+        max_speed_mps=speed,
+        settled=calm_checks >= 2,
+    )

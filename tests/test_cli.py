@@ -1,0 +1,112 @@
+"""The command line, run as a user runs it: real subprocesses, real files."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+import pytest
+
+from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.recording import entity_paths, verify_recording
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    return subprocess.run(
+        [sys.executable, "-m", "rockgrasp_drake.cli", *args],
+        capture_output=True, text=True, env=env, cwd=cwd, timeout=600,
+    )
+
+
+def _write_meshes(folder: Path) -> None:
+    folder.mkdir()
+    sphere = o3d.geometry.TriangleMesh.create_sphere(radius=0.035, resolution=12)
+    box = o3d.geometry.TriangleMesh.create_box(0.07, 0.05, 0.04)
+    cylinder = o3d.geometry.TriangleMesh.create_cylinder(radius=0.03, height=0.08, resolution=16)
+    for name, mesh in [("ball.obj", sphere), ("brick.stl", box), ("can.obj", cylinder)]:
+        mesh.compute_vertex_normals()
+        assert o3d.io.write_triangle_mesh(str(folder / name), mesh)
+
+
+def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "rock.obj").write_text("this is not an obj file\n")
+    unknown_key = tmp_path / "unknown.yaml"
+    unknown_key.write_text((DIAGRAMS_DIR / "rock_pile.yaml").read_text() + "\nbogus_key: 1\n")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    return [
+        (["scene", "--seed", "-1"], "--seed"),
+        (["scene", "--count", "0"], "--count"),
+        (["scene", "--count", "-3"], "--count"),
+        (["scene", "--scenario", str(tmp_path / "missing.yaml")], "missing.yaml"),
+        (["scene", "--scenario", str(unknown_key)], "bogus_key"),
+        (["scene", "--objects", str(tmp_path / "nowhere")], "nowhere"),
+        (["scene", "--objects", str(empty)], "empty"),
+        (["scene", "--objects", str(broken)], "rock.obj"),
+        (["scene", "--rrd", str(a_file / "out.rrd")], "out.rrd"),
+        (["view", str(tmp_path / "missing.rrd")], "missing.rrd"),
+        (["scene", "--selector", "ges"], "--selector"),
+    ]
+
+
+def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
+    for args, needle in _bad_cases(tmp_path):
+        done = run_cli(*args)
+        lines = [line for line in done.stderr.splitlines() if line.strip()]
+        assert done.returncode == 2, (args, done.stderr)
+        assert len(lines) == 1, (args, done.stderr)
+        assert needle in lines[0], (args, lines[0])
+        assert "Traceback" not in done.stderr
+    leftovers = [p for p in tmp_path.rglob("*.rrd*")]
+    assert leftovers == []
+
+
+def test_every_command_has_help() -> None:
+    for args in (["--help"], ["scene", "--help"], ["view", "--help"]):
+        done = run_cli(*args)
+        assert done.returncode == 0, done.stderr
+        assert "usage" in done.stdout
+
+
+@pytest.mark.slow
+def test_scene_json_and_recording(tmp_path: Path) -> None:
+    rrd = tmp_path / "scene.rrd"
+    done = run_cli("scene", "--seed", "0", "--json", "--rrd", str(rrd))
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["n_objects"] >= 11
+    assert result["settled"] is True
+    assert result["max_speed_end_mps"] < 0.005
+    assert result["depth_shape"] == [144, 176]
+    assert result["n_cloud_points"] > 0.5 * 144 * 176
+    assert result["settle_wall_s"] > 0 and result["real_time_factor"] > 0
+    assert Path(result["rrd"]) == rrd and rrd.is_file()
+    assert not rrd.with_suffix(".rrd.partial").exists()
+    verify_recording(rrd)
+    paths = entity_paths(rrd)
+    for expected in ("world/camera/tof", "world/camera/tof/depth", "world/cloud"):
+        assert expected in paths, sorted(paths)
+    rocks = {p for p in paths if "rock_" in p}
+    assert len({p.split("rock_")[1][:2] for p in rocks}) == result["n_objects"]
+
+
+@pytest.mark.slow
+def test_scene_with_user_meshes(tmp_path: Path) -> None:
+    folder = tmp_path / "meshes"
+    _write_meshes(folder)
+    rrd = tmp_path / "meshes.rrd"
+    done = run_cli("scene", "--objects", str(folder), "--json", "--rrd", str(rrd))
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["n_objects"] == 3
+    assert result["settled"] is True
+    assert np.isfinite(result["max_speed_end_mps"])
+    verify_recording(rrd)
