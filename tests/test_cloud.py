@@ -1,0 +1,113 @@
+"""Point-cloud helpers (Open3D inside) on synthetic clouds with known answers."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.perception.cloud import (
+    crop,
+    estimate_normals,
+    remove_outliers,
+    voxel_downsample,
+)
+
+
+def plane_points(n_W, centre, half=0.2, step=0.01, noise=0.0, seed=0) -> np.ndarray:
+    """A square grid on the plane through ``centre`` with unit normal ``n_W``."""
+    n = np.asarray(n_W, float) / np.linalg.norm(n_W)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    s = np.arange(-half, half + 1e-9, step)
+    uu, vv = np.meshgrid(s, s)
+    pts = np.asarray(centre) + uu.reshape(-1, 1) * a + vv.reshape(-1, 1) * b
+    if noise:
+        pts += np.random.default_rng(seed).normal(0.0, noise, size=pts.shape) * n
+    return pts
+
+
+@pytest.mark.parametrize("camera_side", [1.0, -1.0])
+def test_plane_normals_point_to_camera(camera_side):
+    n = np.array([0.3, -0.2, 0.93])
+    n /= np.linalg.norm(n)
+    centre = np.array([0.1, 0.2, 0.8])
+    pts = plane_points(n, centre, noise=0.0005)
+    camera = centre + camera_side * 1.2 * n + [0.2, 0.1, 0.0]
+    normals = estimate_normals(pts, radius_m=0.03, max_nn=30, p_W_camera=camera)
+    assert normals.shape == pts.shape
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    expected = camera_side * n
+    assert np.min(normals @ expected) > 0.99
+    assert np.all(np.einsum("ij,ij->i", camera - pts, normals) > 0)
+
+
+def test_voxel_downsample_bounds_the_count():
+    rng = np.random.default_rng(1)
+    pts = rng.uniform([0, 0, 0], [0.5, 0.4, 0.3], size=(20000, 3))
+    voxel = 0.05
+    down = voxel_downsample(pts, voxel)
+    n_cells = int(np.ceil(0.5 / voxel) * np.ceil(0.4 / voxel) * np.ceil(0.3 / voxel))
+    # Voxel grids need not align with the box corner: at most one extra cell per axis.
+    bound = int(np.ceil(0.5 / voxel + 1) * np.ceil(0.4 / voxel + 1) * np.ceil(0.3 / voxel + 1))
+    assert 0.9 * n_cells <= len(down) <= bound
+    # Every input point has an output point within one voxel diagonal (centroid of its cell),
+    # and the centroids stay inside the input's bounding box.
+    dist, _ = cKDTree(down).query(pts)
+    assert dist.max() <= np.sqrt(3) * voxel
+    assert np.all(down.min(axis=0) >= pts.min(axis=0) - 1e-12)
+    assert np.all(down.max(axis=0) <= pts.max(axis=0) + 1e-12)
+    # A cloud already sparser than the voxel size is unchanged in count.
+    sparse = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    assert len(voxel_downsample(sparse, 0.01)) == 3
+    assert voxel_downsample(np.zeros((0, 3)), 0.01).shape == (0, 3)
+
+
+def test_crop_keeps_exactly_the_points_in_the_box():
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(-1, 1, size=(5000, 3))
+    lower, upper = np.array([-0.2, -0.5, 0.0]), np.array([0.3, 0.1, 0.7])
+    kept = crop(pts, lower, upper)
+    inside = np.all((pts >= lower) & (pts <= upper), axis=1)
+    assert np.array_equal(kept, pts[inside])
+    assert 0 < len(kept) < len(pts)
+    on_faces = np.array([lower, upper, [0.0, 0.0, 0.7 + 1e-9]])
+    assert len(crop(on_faces, lower, upper)) == 2  # bounds are inclusive
+
+
+def test_remove_outliers_drops_far_points_only():
+    pts = plane_points([0, 0, 1], [0, 0, 0], noise=0.001)
+    far = np.array([[0.0, 0.0, 0.5], [0.1, -0.1, -0.6], [1.0, 1.0, 1.0]])
+    cloud = np.vstack([pts, far])
+    kept = remove_outliers(cloud, nb_neighbors=20, std_ratio=2.0)
+    for p in far:
+        assert not np.any(np.all(kept == p, axis=1))
+    assert len(kept) > 0.95 * len(pts)
+    # Kept points are input points, in input order.
+    idx = [int(np.flatnonzero(np.all(cloud == p, axis=1))[0]) for p in kept[:50]]
+    assert idx == sorted(idx)
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: crop(np.zeros((4, 2)), [0, 0, 0], [1, 1, 1]), "points_W"),
+        (lambda: crop(np.array([[0, 0, np.nan]]), [0, 0, 0], [1, 1, 1]), "points_W"),
+        (lambda: crop(np.zeros((4, 3)), [0, 0], [1, 1, 1]), "lower"),
+        (lambda: crop(np.zeros((4, 3)), [0, 0, 0], [1, -1, 1]), "upper"),
+        (lambda: voxel_downsample(np.zeros((4, 3)), 0.0), "voxel_size_m"),
+        (lambda: voxel_downsample(np.full((4, 3), np.inf), 0.01), "points"),
+        (lambda: voxel_downsample("abc", 0.01), "points"),
+        (lambda: estimate_normals(np.zeros((4, 3)), -1.0, 10, [0, 0, 1]), "radius_m"),
+        (lambda: estimate_normals(np.zeros((4, 3)), 0.1, 0, [0, 0, 1]), "max_nn"),
+        (lambda: estimate_normals(np.zeros((4, 3)), 0.1, 10, [0, np.nan, 1]), "p_W_camera"),
+        (lambda: estimate_normals(np.zeros((0, 3)), 0.1, 10, [0, 0, 1]), "points"),
+        (lambda: remove_outliers(np.zeros((4, 3)), 2.5, 2.0), "nb_neighbors"),
+        (lambda: remove_outliers(np.zeros((4, 3)), 5, 0.0), "std_ratio"),
+        (lambda: remove_outliers(np.zeros((3,)), 5, 1.0), "points"),
+    ],
+)
+def test_bad_inputs_raise_input_error(call, name):
+    with pytest.raises(InputError) as err:
+        call()
+    assert err.value.what == name
