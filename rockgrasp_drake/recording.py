@@ -1,0 +1,279 @@
+"""Rerun recording-stream helpers: open, close atomically, verify and read back ``.rrd`` files.
+
+Every recording in this project is a *non-global* :class:`rerun.RecordingStream` that streams to a
+temporary sibling file ``<path>.rrd.partial`` (``path.with_suffix(".rrd.partial")``) and is renamed
+onto ``path`` only by :func:`close_recording`. A crash therefore never leaves a half-written
+``path`` behind: either the old file (or nothing) is there, or the complete new one.
+
+Typical use::
+
+    with recording(Path("logs/run.rrd"), recording_id=recording_id_for_seed(7)) as rec:
+        rec.set_time("sim_time", duration=0.0)
+        rec.log("world/points", rr.Points3D(points))
+    verify_recording(Path("logs/run.rrd"))
+
+Reading back (Rerun 0.41 has no ``rerun.dataframe``): :func:`entity_paths` lists the entities of a
+file and :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
+timeline, both built on ``rr.chunk.RrdReader(path).stream().to_chunks()``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from rockgrasp_drake.errors import InputError
+
+__all__ = [
+    "RecordingVerifyError",
+    "abandon_recording",
+    "close_recording",
+    "entity_paths",
+    "open_recording",
+    "partial_path",
+    "read_transform_track",
+    "recording",
+    "recording_id_for_seed",
+    "verify_recording",
+]
+
+#: Namespace for :func:`recording_id_for_seed` (a fixed random UUID: do not change, or every
+#: seeded recording id changes with it).
+_RECORDING_NAMESPACE = uuid.UUID("6f1c2a1e-4d8b-4c5e-9a31-3b7f0d2e8c44")
+
+#: Where :func:`close_recording` remembers each open stream's partial file.
+_PARTIAL_ATTR = "_rockgrasp_partial_path"
+
+
+class RecordingVerifyError(RuntimeError):
+    """``rerun rrd verify`` rejected a file (or could not be run). ``output`` holds its text."""
+
+    def __init__(self, path: Path, output: str) -> None:
+        self.path = path
+        self.output = output
+        super().__init__(f"{path}: rerun rrd verify failed: {output.strip()[-2000:]}")
+
+
+def partial_path(path: Path) -> Path:
+    """The temporary file a recording for ``path`` is written to until it is closed."""
+    return Path(path).with_suffix(".rrd.partial")
+
+
+def recording_id_for_seed(seed: int | str, application_id: str = "rockgrasp") -> str:
+    """A recording id that is a pure function of ``(application_id, seed)`` (a UUIDv5 string).
+
+    Pass it as ``recording_id=`` so that runs with the same seed land in the same Rerun recording
+    id (the viewer then treats them as one recording; Rerun's row and chunk ids stay time-based,
+    so files are never byte-identical).
+    """
+    return str(uuid.uuid5(_RECORDING_NAMESPACE, f"{application_id}:{seed}"))
+
+
+def open_recording(
+    path: Path,
+    application_id: str = "rockgrasp",
+    recording_id: str | None = None,
+    *,
+    wall_clock: bool = True,
+) -> rr.RecordingStream:
+    """Open a non-global recording stream that saves to ``partial_path(path)``.
+
+    Args:
+        path: final ``.rrd`` file; written only by :func:`close_recording`. Parent directories
+            are created.
+        application_id: Rerun application id.
+        recording_id: Rerun recording id; ``None`` draws a fresh random UUIDv4 (Rerun's own
+            default would reuse one id for the whole process). Use :func:`recording_id_for_seed`
+            for a deterministic id.
+        wall_clock: when ``False``, no ``log_time`` (wall-clock) timeline is injected and no
+            start-time property is sent, so the logged *values* depend only on what is logged
+            (the deterministic option; row/chunk ids remain time-based).
+
+    Raises:
+        InputError: ``path`` is not writable (a parent is a file, the directory is read-only,
+            ``path`` is a directory, ...).
+    """
+    path = Path(path)
+    partial = partial_path(path)
+    if path.is_dir():
+        raise InputError(str(path), "a writable .rrd file path, not a directory")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # Probe writability ourselves: Rerun's file sink reports errors only in its log.
+        with open(partial, "wb"):
+            pass
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            partial.unlink()
+        raise InputError(str(path), f"a writable .rrd file path ({err.strerror or err})") from err
+
+    rec = rr.RecordingStream(
+        application_id,
+        recording_id=recording_id if recording_id is not None else str(uuid.uuid4()),
+        make_default=False,
+        make_thread_default=False,
+        send_properties=wall_clock,
+    )
+    if not wall_clock:
+        rec.set_log_time_enabled(False)
+    rec.save(partial)
+    setattr(rec, _PARTIAL_ATTR, partial)
+    return rec
+
+
+def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30.0) -> None:
+    """Flush and close ``rec`` and atomically move its partial file onto ``path``.
+
+    Nothing logged to ``rec`` after this reaches any file.
+    """
+    path = Path(path)
+    partial = getattr(rec, _PARTIAL_ATTR, None) or partial_path(path)
+    rec.flush(timeout_sec=timeout_sec)
+    rec.disconnect()
+    if not Path(partial).exists():
+        raise InputError(str(partial), "the partial recording file opened by open_recording()")
+    os.replace(partial, path)
+
+
+def abandon_recording(rec: rr.RecordingStream, timeout_sec: float = 5.0) -> Path | None:
+    """Close ``rec`` after a failure *without* publishing it; returns the kept partial file."""
+    with contextlib.suppress(Exception):
+        rec.flush(timeout_sec=timeout_sec)
+    with contextlib.suppress(Exception):
+        rec.disconnect()
+    partial = getattr(rec, _PARTIAL_ATTR, None)
+    return Path(partial) if partial is not None else None
+
+
+@contextlib.contextmanager
+def recording(
+    path: Path,
+    application_id: str = "rockgrasp",
+    recording_id: str | None = None,
+    *,
+    wall_clock: bool = True,
+) -> Iterator[rr.RecordingStream]:
+    """Context manager: :func:`open_recording` on entry, :func:`close_recording` on success.
+
+    If the body raises, the stream is closed but not renamed: ``path`` is untouched and the
+    ``.rrd.partial`` file stays for post-mortem inspection.
+    """
+    rec = open_recording(path, application_id, recording_id, wall_clock=wall_clock)
+    try:
+        yield rec
+    except BaseException:
+        abandon_recording(rec)
+        raise
+    close_recording(rec, path)
+
+
+def _rerun_cli() -> list[str]:
+    exe = Path(sys.executable).parent / "rerun"
+    if exe.exists():
+        return [str(exe)]
+    found = shutil.which("rerun")
+    if found:
+        return [found]
+    return [sys.executable, "-m", "rerun"]
+
+
+def verify_recording(path: Path, timeout_sec: float = 120.0) -> None:
+    """Run ``rerun rrd verify path``; raise :class:`RecordingVerifyError` if it fails.
+
+    The CLI writes an analytics config file even with ``RERUN_ANALYTICS=0``, so it runs with
+    ``XDG_CONFIG_HOME``/``XDG_DATA_HOME``/``XDG_CACHE_HOME`` pointing at a throw-away directory.
+
+    Raises:
+        InputError: ``path`` does not exist.
+        RecordingVerifyError: the file does not verify.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(str(path), "an existing .rrd file")
+    with tempfile.TemporaryDirectory(prefix="rerun-cli-") as home:
+        env = dict(os.environ)
+        env.update(
+            RERUN_ANALYTICS="0",
+            XDG_CONFIG_HOME=home,
+            XDG_DATA_HOME=home,
+            XDG_CACHE_HOME=home,
+        )
+        try:
+            proc = subprocess.run(
+                [*_rerun_cli(), "rrd", "verify", str(path)],
+                capture_output=True,
+                text=True,
+                env=env,
+                timeout=timeout_sec,
+                check=False,
+            )
+        except (OSError, subprocess.TimeoutExpired) as err:
+            raise RecordingVerifyError(path, str(err)) from err
+    if proc.returncode != 0:
+        raise RecordingVerifyError(path, proc.stdout + proc.stderr)
+
+
+def _chunks(path: Path) -> list:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(str(path), "an existing .rrd file")
+    return rr.chunk.RrdReader(path).stream().to_chunks()
+
+
+def entity_paths(path: Path, *, include_internal: bool = False) -> set[str]:
+    """The entity paths in the first recording of ``path``, without the leading ``/``.
+
+    Rerun-internal entities (``__properties`` ...) are left out unless ``include_internal``.
+    """
+    out: set[str] = set()
+    for chunk in _chunks(path):
+        entity = str(chunk.entity_path).lstrip("/")
+        if include_internal or not entity.startswith("__"):
+            out.add(entity)
+    return out
+
+
+def read_transform_track(
+    path: Path,
+    entity_path: str,
+    timeline: str = "sim_time",
+    component: str = "Transform3D:translation",
+) -> tuple[np.ndarray, np.ndarray]:
+    """One entity's logged ``Transform3D`` component on ``timeline``, sorted by time.
+
+    Returns ``(times, values)``: ``times`` in seconds (``duration`` timelines) or raw integers
+    (``sequence``), shape ``(n,)``; ``values`` shape ``(n, k)`` (k = 3 for translations, 4 for
+    ``Transform3D:quaternion`` in xyzw, 9 for ``Transform3D:mat3x3`` column-major). Static rows
+    and rows that did not set the component are skipped. Rerun stores these as float32.
+    """
+    want = "/" + entity_path.strip("/")
+    times: list[float] = []
+    values: list[np.ndarray] = []
+    for chunk in _chunks(path):
+        if str(chunk.entity_path) != want or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if timeline not in names or component not in names:
+            continue
+        time_col = batch.column(timeline)
+        raw = time_col.cast("int64").to_numpy(zero_copy_only=False)
+        scale = 1e-9 if str(time_col.type).startswith(("duration", "timestamp")) else 1.0
+        for t, cell in zip(raw, batch.column(component).to_pylist(), strict=True):
+            if cell:  # None or [] when the row did not log this component
+                times.append(float(t) * scale)
+                values.append(np.asarray(cell[0], dtype=float).ravel())
+    if not times:
+        return np.zeros(0), np.zeros((0, 0))
+    order = np.argsort(np.asarray(times), kind="stable")
+    return np.asarray(times)[order], np.stack(values)[order]
