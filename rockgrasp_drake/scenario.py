@@ -4,17 +4,17 @@ In the spirit of Drake's HardwareStation scenarios, a scenario is a dataclass wh
 Drake's own config structs (:class:`MultibodyPlantConfig`, :class:`SimulatorConfig`,
 :class:`CameraConfig`, a list of :class:`ModelDirective`) plus a few of ours (the pile, the ToF
 noise, the arms). It is loaded with Drake's ``yaml_load_typed``, which refuses unknown keys and
-mistyped values by itself; :func:`load_scenario` turns those refusals into one-line
+mistyped values by itself (it needs real type objects, so this module must not use
+``from __future__ import annotations``); :func:`load_scenario` turns those refusals into one-line
 :class:`~rockgrasp_drake.errors.InputError` messages that name the file and the key.
 """
-
-from __future__ import annotations
 
 import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -120,9 +120,29 @@ def load_scenario(path: str | Path) -> Scenario:
             raise InputError(
                 f"scenario {path}", f"only known keys; unknown key(s) {match.group(1)}"
             ) from None
-        raise InputError(f"scenario {path}", f"a valid scenario ({message})") from None
+        key = _first_bad_key(Scenario, yaml.safe_load(path.read_text()))
+        where = f"scenario {path}: {key}" if key else f"scenario {path}"
+        raise InputError(where, f"a value of the right type ({message})") from None
     check_scenario(scenario, str(path))
     return scenario
+
+
+def _first_bad_key(schema: type, raw: object, prefix: str = "") -> str:
+    """The dotted key of the first value ``schema`` refuses (Drake's message may not name it)."""
+    if not isinstance(raw, dict):
+        return prefix
+    fields = {f.name: f.type for f in dataclasses.fields(schema)} if dataclasses.is_dataclass(
+        schema
+    ) else {}
+    for key, value in raw.items():
+        try:
+            yaml_load_typed(schema=schema, data=yaml.safe_dump({key: value}))
+        except Exception:
+            field_type = fields.get(key)
+            if dataclasses.is_dataclass(field_type) and isinstance(value, dict):
+                return _first_bad_key(field_type, value, f"{prefix}{key}.")
+            return f"{prefix}{key}"
+    return prefix.rstrip(".")
 
 
 def check_scenario(scenario: Scenario, where: str = "scenario") -> None:

@@ -41,7 +41,7 @@ from pydrake.systems.sensors import CameraInfo, PixelType, RgbdSensor
 
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.scenario import ArmConfig, Scenario
-from rockgrasp_drake.station.camera import ToFNoise
+from rockgrasp_drake.station.camera import ToFNoise, backprojection_camera_info
 from rockgrasp_drake.station.models import WAM_URL, make_parser
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
 
@@ -203,7 +203,11 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
     builder.Connect(sensor.depth_image_32F_output_port(), noise.get_input_port())
     to_cloud = builder.AddNamedSystem(
         f"{scenario.camera.name}.to_point_cloud",
-        DepthImageToPointCloud(camera_info, PixelType.kDepth32F, 1.0, BaseField.kXYZs),
+        # Drake's VTK renderer shoots pixel rays through pixel centres (u + 1/2); the converter
+        # assumes u: the corrected intrinsics put the points on the rendered surfaces.
+        DepthImageToPointCloud(
+            backprojection_camera_info(camera_info), PixelType.kDepth32F, 1.0, BaseField.kXYZs
+        ),
     )
     builder.Connect(noise.get_output_port(), to_cloud.depth_image_input_port())
     builder.Connect(sensor.body_pose_in_world_output_port(), to_cloud.camera_pose_input_port())
