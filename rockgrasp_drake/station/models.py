@@ -1,0 +1,196 @@
+"""Model files, names and small helpers for the Barrett WAM and BarrettHand models.
+
+The SDFormat files live in ``models/`` (package ``rockgrasp_models``):
+
+- ``models/wam/wam7.sdf``: model ``wam7``, the 7-DOF Barrett WAM. Link frames ``wam_link{i}``
+  are exactly the standard DH frames of robot_facts §1.1 (with d7 = 0.0609 m), the base frame
+  ``wam_base`` is the mounting face (+z along joint 1, shoulder 0.346 m up, §1.2), and the frame
+  ``wam_tool`` on ``wam_link7`` is the hand mounting face, 0.0719 m from the wrist centre along
+  the flange axis (ARM-S F/T stack, §1.2).
+- ``models/bh8/bh8.sdf``: model ``bh8``, the BarrettHand (BH8-280 geometry, §2). Frame
+  ``bh_base`` is the mounting face (weld it to ``wam_tool`` with the identity), +z out of the
+  palm, +x toward the thumb F3; ``bh_palm_surface`` is the palm-surface centre 0.08 m up.
+
+Every joint with a non-zero effort limit gets an actuator named like the joint; the WAM has one
+per joint, the hand four (``HAND_ACTUATORS``). The hand's distal joints follow their proximal
+joints (ratio 1/3, §2.3) and F2's spread mirrors F1's through ``drake:mimic`` coupler
+constraints, which need a discrete plant with ``discrete_contact_approximation="sap"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, SceneGraph
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+from rockgrasp_drake import MODELS_DIR
+
+#: The package manifest that maps ``package://rockgrasp_models/`` onto ``models/``.
+MODELS_PACKAGE_XML = MODELS_DIR / "package.xml"
+#: Package name declared in ``MODELS_PACKAGE_XML``.
+MODELS_PACKAGE_NAME = "rockgrasp_models"
+WAM_URL = "package://rockgrasp_models/wam/wam7.sdf"
+BH8_URL = "package://rockgrasp_models/bh8/bh8.sdf"
+
+#: Model names inside the SDF files (a parser prefix scopes them, e.g. ``left::wam7``).
+WAM_MODEL_NAME = "wam7"
+BH8_MODEL_NAME = "bh8"
+
+# ----------------------------------------------------------------------------------- WAM --
+
+#: The arm's base body, and the frame on ``wam_link7`` where the hand base is welded.
+WAM_BASE_BODY = "wam_base"
+WAM_TOOL_FRAME = "wam_tool"
+#: WAM joints in kinematic order; the actuators carry the same names, in the same order.
+WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint{i}" for i in range(1, 8))
+WAM_ACTUATORS: tuple[str, ...] = WAM_JOINTS
+WAM_LINKS: tuple[str, ...] = tuple(f"wam_link{i}" for i in range(1, 8))
+
+#: Base mounting face → shoulder centre along joint 1 [m] (robot_facts §1.2).
+WAM_BASE_TO_SHOULDER = 0.346
+#: Standard DH table (a [m], alpha [rad], d [m]) per joint, theta = q (robot_facts §1.1;
+#: d7 = 0.0609 m is libbarrett's flange, §6 item 1).
+WAM_DH: tuple[tuple[float, float, float], ...] = (
+    (0.0, -np.pi / 2, 0.0),
+    (0.0, np.pi / 2, 0.0),
+    (0.045, -np.pi / 2, 0.55),
+    (-0.045, np.pi / 2, 0.0),
+    (0.0, -np.pi / 2, 0.30),
+    (0.0, np.pi / 2, 0.0),
+    (0.0, 0.0, 0.0609),
+)
+#: Wrist centre → hand mounting face along the flange axis [m] (ATI F/T stack, §1.2).
+WAM_WRIST_TO_TOOL = 0.0719
+
+#: Joint limits [rad]: the manual's mechanical stops inset by 0.05 rad (§1.3, §6 item 2).
+WAM_LOWER_LIMITS = np.array([-2.55, -1.95, -2.75, -0.85, -4.71, -1.55, -2.95])
+WAM_UPPER_LIMITS = np.array([2.55, 1.95, 2.75, 3.05, 1.19, 1.55, 2.95])
+#: Effort limits [N·m]: the implied continuous joint torques (§1.4). libbarrett's
+#: 25/20/15/15/5/5/5 N·m are software saturations that cannot hold the arm against gravity.
+WAM_EFFORT_LIMITS = np.array([62.6, 84.0, 50.0, 26.8, 6.9, 6.9, 1.36])
+#: Velocity limits [rad/s] (a model choice, §1.4; Drake does not enforce them in simulation).
+WAM_VELOCITY_LIMITS = np.full(7, 2.0)
+#: libbarrett's folded "home" pose (0, -1.9, 0, 3.14, 0, 0, 0) (§1.1) with J4 clipped to the
+#: inset upper limit 3.05 rad.
+WAM_HOME_Q = np.array([0.0, -1.9, 0.0, 3.05, 0.0, 0.0, 0.0])
+
+# ---------------------------------------------------------------------------------- hand --
+
+HAND_BASE_BODY = "bh_base"
+#: Palm-surface centre frame: z = approach direction, x toward the thumb F3 (§2.2).
+HAND_PALM_FRAME = "bh_palm_surface"
+#: Fingertip frames (50 mm along the distal link, +z = pad normal), F1, F2, F3.
+HAND_TIP_FRAMES: tuple[str, ...] = ("bh_f1_tip", "bh_f2_tip", "bh_f3_tip")
+
+HAND_SPREAD_JOINTS: tuple[str, ...] = ("bh_f1_spread", "bh_f2_spread")
+HAND_PROXIMAL_JOINTS: tuple[str, ...] = (
+    "bh_f1_proximal_joint",
+    "bh_f2_proximal_joint",
+    "bh_f3_proximal_joint",
+)
+HAND_DISTAL_JOINTS: tuple[str, ...] = (
+    "bh_f1_distal_joint",
+    "bh_f2_distal_joint",
+    "bh_f3_distal_joint",
+)
+#: All movable hand joints (F3's knuckle is welded to the palm).
+HAND_FINGER_JOINTS: tuple[str, ...] = HAND_SPREAD_JOINTS + HAND_PROXIMAL_JOINTS + HAND_DISTAL_JOINTS
+#: The hand's actuators, in plant order (they are named like their joints). The F2 spread and
+#: the distal joints are driven through coupler constraints.
+HAND_ACTUATORS: tuple[str, ...] = ("bh_f1_spread", *HAND_PROXIMAL_JOINTS)
+
+#: Distal / proximal angle ratio with the TorqueSwitch clutch engaged (§2.3: 125/93.75 - 1).
+HAND_COUPLER_RATIO = 1.0 / 3.0
+#: Fixed bend of the distal link at zero (Barrett's Φ3 = 42°, §2.1) [rad].
+HAND_DISTAL_BEND = np.deg2rad(42.0)
+#: Flexion-axis height above the hand base (BH8-280, §2.2) [m].
+HAND_FLEXION_AXIS_HEIGHT = 0.0754
+#: Hand base → palm surface [m] (§2.2).
+HAND_PALM_HEIGHT = 0.08
+HAND_SPREAD_LIMITS = (0.0, np.pi)
+HAND_PROXIMAL_LIMITS = (0.0, 2.44)
+HAND_DISTAL_LIMITS = (0.0, 0.84)
+#: Proximal-joint effort limits [N·m] for F1, F2, F3: F3 (thumb) gets twice the torque of each
+#: of F1/F2 (drake_notes, "Torque-limited closing"; §2.3 breakaway 0.5–1.5 N·m).
+HAND_PROXIMAL_EFFORT_LIMITS = np.array([1.0, 1.0, 2.0])
+
+#: Desired actuator positions (order ``HAND_ACTUATORS``): spread 0, fingers open flat.
+HAND_OPEN_Q = np.array([0.0, 0.0, 0.0, 0.0])
+#: Closing target: the proximal upper limit. Aimed past contact, the SAP PD actuators saturate
+#: and each finger presses with its effort limit.
+HAND_CLOSED_Q = np.array([0.0, 2.44, 2.44, 2.44])
+
+
+def make_parser(plant: MultibodyPlant, model_name_prefix: str | None = None) -> Parser:
+    """Return a Parser for ``plant`` that resolves ``package://rockgrasp_models/...``.
+
+    Args:
+        plant: An unfinalized plant (registered with a SceneGraph if geometry is wanted).
+        model_name_prefix: If given, models are scoped under it, e.g. ``"left"`` gives the
+            instance ``left::wam7`` so that two arms can be loaded into one plant.
+    """
+    parser = Parser(plant, model_name_prefix) if model_name_prefix else Parser(plant)
+    package_map = parser.package_map()
+    if not package_map.Contains(MODELS_PACKAGE_NAME):
+        package_map.AddPackageXml(str(MODELS_PACKAGE_XML))
+    return parser
+
+
+def add_wam(plant: MultibodyPlant, model_name_prefix: str | None = None) -> ModelInstanceIndex:
+    """Parse the WAM into ``plant`` and return its model instance (its base is not welded)."""
+    (instance,) = make_parser(plant, model_name_prefix).AddModels(url=WAM_URL)
+    return instance
+
+
+def add_bh8(plant: MultibodyPlant, model_name_prefix: str | None = None) -> ModelInstanceIndex:
+    """Parse the BarrettHand into ``plant`` and return its model instance (base not welded)."""
+    (instance,) = make_parser(plant, model_name_prefix).AddModels(url=BH8_URL)
+    return instance
+
+
+def _instance_geometries(
+    plant: MultibodyPlant, model_instances: Iterable[ModelInstanceIndex]
+) -> GeometrySet:
+    bodies = [
+        plant.get_body(index)
+        for instance in model_instances
+        for index in plant.GetBodyIndices(instance)
+    ]
+    return plant.CollectRegisteredGeometries(bodies)
+
+
+def exclude_arm_self_collisions(
+    plant: MultibodyPlant, scene_graph: SceneGraph, model_instance: ModelInstanceIndex
+) -> None:
+    """Filter all collisions among the bodies of one model instance (arm or hand).
+
+    The plant itself filters only parent/child pairs (drake_notes); the primitive shapes of
+    non-adjacent WAM links and of the hand's palm and fingers overlap or touch in ordinary
+    configurations, so the whole instance is excluded from self-contact. Contacts with other
+    instances (rocks, table, the other arm) are unaffected.
+
+    Call after the geometry is registered (after parsing) and before any context is created.
+    """
+    geometries = _instance_geometries(plant, [model_instance])
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def exclude_collisions_between(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    model_instances: Iterable[ModelInstanceIndex],
+) -> None:
+    """Filter all collisions among the bodies of several instances, e.g. an arm and its hand.
+
+    Same ordering rules as :func:`exclude_arm_self_collisions`.
+    """
+    geometries = _instance_geometries(plant, list(model_instances))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
