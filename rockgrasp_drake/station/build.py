@@ -66,40 +66,40 @@ def _gains(values: list[float]) -> np.ndarray:
     return np.full(7, values[0]) if len(values) == 1 else np.asarray(values, dtype=float)
 
 
-def _make_arm_control_plant(hand_mass: float, hand_com_z: float) -> MultibodyPlant:
+def _make_arm_control_plant(
+    X_WBase: RigidTransform, hand_mass: float, p_ToolHcm: np.ndarray
+) -> MultibodyPlant:
     """The model the arm's inverse-dynamics driver uses: the WAM with its hand as one lump.
 
-    The fingers' few hundred grams move little relative to the wrist, so a rigid lump at the hand's
-    centre of mass is a good model for gravity compensation and tracking.
+    The base is welded with the arm's real mounting pose ``X_WBase`` (gravity depends on it: the
+    ARM-S arms are mounted with joint 1 horizontal). The fingers' few hundred grams move little
+    relative to the wrist, so a rigid lump with the hand's mass at its centre of mass is a good
+    model for gravity compensation and tracking.
     """
     control = MultibodyPlant(time_step=0.0)
     parser = make_parser(control)
     (wam,) = parser.AddModels(url=WAM_URL)
-    control.WeldFrames(control.world_frame(), control.GetFrameByName("wam_base", wam))
+    control.WeldFrames(control.world_frame(), control.GetFrameByName("wam_base", wam), X_WBase)
     lump = control.AddRigidBody(
         "hand_lump",
         wam,
-        SpatialInertia.SolidSphereWithMass(hand_mass, 0.05).Shift(
-            np.array([0.0, 0.0, -hand_com_z])
-        ),
+        SpatialInertia.SolidSphereWithMass(hand_mass, 0.05).Shift(-np.asarray(p_ToolHcm)),
     )
     control.WeldFrames(control.GetFrameByName("wam_tool", wam), lump.body_frame())
     control.Finalize()
     return control
 
 
-def _hand_mass_and_com(plant: MultibodyPlant, hand: ModelInstanceIndex) -> tuple[float, float]:
-    """Total mass of the hand model and the height of its centre of mass above the hand base."""
+def _arm_mount_and_hand(
+    plant: MultibodyPlant, wam: ModelInstanceIndex, hand: ModelInstanceIndex
+) -> tuple[RigidTransform, float, np.ndarray]:
+    """The arm base's pose in world, the hand's mass and its centre of mass in the tool frame."""
     context = plant.CreateDefaultContext()
-    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(hand)]
-    mass = sum(b.default_mass() for b in bodies)
-    base = plant.GetBodyByName("bh_base", hand)
-    X_WBase = base.EvalPoseInWorld(context)
-    p = sum(
-        b.default_mass() * (X_WBase.inverse() @ b.EvalPoseInWorld(context)).translation()
-        for b in bodies
-    )
-    return mass, float(np.asarray(p)[2] / mass)
+    X_WBase = plant.GetFrameByName("wam_base", wam).CalcPoseInWorld(context)
+    mass = plant.CalcTotalMass(context, [hand])
+    p_WHcm = plant.CalcCenterOfMassPositionInWorld(context, [hand])
+    X_WTool = plant.GetFrameByName("wam_tool", wam).CalcPoseInWorld(context)
+    return X_WBase, mass, X_WTool.inverse() @ p_WHcm
 
 
 def _exclude_robot_self_collisions(
@@ -181,8 +181,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         _exclude_robot_self_collisions(plant, scene_graph, [wam, hand])
 
     for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
-        hand_mass, hand_com_z = _hand_mass_and_com(plant, hand)
-        control_plant = _make_arm_control_plant(hand_mass, hand_com_z)
+        control_plant = _make_arm_control_plant(*_arm_mount_and_hand(plant, wam, hand))
         driver = builder.AddNamedSystem(
             f"{arm.wam}.driver",
             InverseDynamicsController(
@@ -243,4 +242,4 @@ def set_object_poses(station: Station, plant_context, poses: list[RigidTransform
     """Put each object at its pose ``X_WB`` (e.g. the drop poses) with zero velocity."""
     for body, X_WB in zip(station.object_bodies, poses, strict=True):
         station.plant.SetFreeBodyPose(plant_context, body, X_WB)
-        station.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)
+        station.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
