@@ -13,13 +13,16 @@ directives:
 - add_directives:
     file: package://rockgrasp_models/station/arm_s.dmd.yaml
 
+# Home: each palm 55 cm ahead, 70 cm to its side and 1.05 m up, facing down, outside the
+# camera's view of the pile (solved by IK once for each arm, collision-free; joint 5's range is
+# not symmetric, so the left arm's solution is not the mirror image of the right's).
 arms:
 - wam: right_wam
   hand: right_hand
-  home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  home: [-1.599, -0.889, 0.069, 2.553, -1.458, 1.55, -2.187]
 - wam: left_wam
   hand: left_hand
-  home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  home: [-1.49, -0.422, -0.033, 2.487, -1.489, 1.55, -0.281]
 
 # The SR4000 on the sensor head (robot_facts.md sections 3.1 and 5.3): 176 x 144 pixels,
 # 43.6 x 34.6 deg, depth only, 30 MHz (0.1-5.0 m), about 1.78 m above the floor, looking down

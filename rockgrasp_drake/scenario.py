@@ -41,15 +41,16 @@ class PileConfig:
 
     kind: str = "rocks"
     count: int = 11
+    #: For ``kind: meshes``: the folder, absolute or relative to the scenario file.
     mesh_dir: str = ""
     #: Density used for the user's meshes (granite, robot_facts.md section 4).
     mesh_density: float = 2650.0
     #: Centre of the pile area on the table, world frame [m].
     center: list[float] = field(default_factory=lambda: [0.75, 0.0, 0.78])
     #: Half extents of the area objects are dropped over [m] (inside the tray's 15 cm).
-    drop_half_extent: float = 0.09
+    drop_half_extent: float = 0.07
     #: Height of the lowest object's centre above the pile centre when dropped [m].
-    drop_height: float = 0.10
+    drop_height: float = 0.05
     #: Vertical gap between dropped layers [m].
     drop_spacing: float = 0.02
     settle_speed_mps: float = 0.005
@@ -123,6 +124,9 @@ def load_scenario(path: str | Path) -> Scenario:
         key = _first_bad_key(Scenario, yaml.safe_load(path.read_text()))
         where = f"scenario {path}: {key}" if key else f"scenario {path}"
         raise InputError(where, f"a value of the right type ({message})") from None
+    if scenario.pile.mesh_dir and not Path(scenario.pile.mesh_dir).is_absolute():
+        # Like a model file's relative URI: relative to the scenario file, not the shell.
+        scenario.pile.mesh_dir = str((path.parent / scenario.pile.mesh_dir).resolve())
     check_scenario(scenario, str(path))
     return scenario
 

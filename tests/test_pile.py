@@ -29,7 +29,9 @@ def test_drop_poses_do_not_overlap() -> None:
         for j in range(i):
             gap = np.linalg.norm(poses[i].translation() - poses[j].translation())
             assert gap >= objects[i].bounding_radius() + objects[j].bounding_radius()
-    lowest = min(p.translation()[2] - o.bounding_radius() for p, o in zip(poses, objects))
+    lowest = min(
+        p.translation()[2] - o.bounding_radius() for p, o in zip(poses, objects, strict=True)
+    )
     assert lowest > scenario.pile.center[2]
 
 

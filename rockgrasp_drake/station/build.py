@@ -181,6 +181,14 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         _exclude_robot_self_collisions(plant, scene_graph, [wam, hand])
 
     for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
+        lower = plant.GetPositionsFromArray(wam, plant.GetPositionLowerLimits())
+        upper = plant.GetPositionsFromArray(wam, plant.GetPositionUpperLimits())
+        for i, (q, lo, hi) in enumerate(zip(arm.home, lower, upper, strict=True)):
+            if not lo <= q <= hi:
+                raise InputError(
+                    f"scenario {scenario.name}: arms[{arm.wam}].home[{i}] {q}",
+                    f"an angle within joint {i + 1}'s limits [{lo:.3f}, {hi:.3f}] rad",
+                )
         control_plant = _make_arm_control_plant(*_arm_mount_and_hand(plant, wam, hand))
         driver = builder.AddNamedSystem(
             f"{arm.wam}.driver",

@@ -1,0 +1,61 @@
+"""The station diagram: its ports, its arms' drivers, and what its camera sees."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.station.build import build_station
+from rockgrasp_drake.station.camera import valid_depth_mask
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(default_scenario_path())
+
+
+def test_station_ports_and_joints(scenario) -> None:
+    station = build_station(scenario, [])
+    diagram = station.diagram
+    for arm in scenario.arms:
+        assert diagram.GetInputPort(f"{arm.wam}.desired_state").size() == 14
+        assert diagram.HasInputPort(f"{arm.hand}.desired_state")
+        assert diagram.GetOutputPort(f"{arm.wam}.state").size() == 14
+        wam = station.plant.GetModelInstanceByName(arm.wam)
+        joints = [station.plant.GetJointByName(f"wam_joint{i}", wam) for i in range(1, 8)]
+        assert all(np.isfinite(j.position_upper_limits()).all() for j in joints)
+    for name in ("tof.depth_image", "tof.depth_image_ideal", "tof.X_WC", "tof.point_cloud",
+                 "body_poses", "query_object", "contact_results"):
+        assert diagram.HasOutputPort(name), name
+
+
+def test_arms_hold_home(scenario) -> None:
+    diagram, station, _ = build_scene_diagram(scenario)
+    simulator = initialize_scene(diagram, station, scenario)
+    simulator.AdvanceTo(1.0)
+    plant_context = station.plant.GetMyContextFromRoot(simulator.get_context())
+    for arm in scenario.arms:
+        q = station.plant.GetPositions(plant_context, station.plant.GetModelInstanceByName(arm.wam))
+        np.testing.assert_allclose(q, arm.home, atol=1e-3)
+
+
+def test_noise_free_cloud_lies_on_the_scene(scenario) -> None:
+    scenario = load_scenario(default_scenario_path())
+    scenario.tof_noise.enabled = False
+    scenario.pile.count = 4
+    diagram, station, _ = build_scene_diagram(scenario)
+    simulator: Simulator = initialize_scene(diagram, station, scenario)
+    simulator.AdvanceTo(0.3)
+    context = station.diagram.GetMyContextFromRoot(simulator.get_context())
+    depth = station.diagram.GetOutputPort("tof.depth_image").Eval(context).data[:, :, 0]
+    assert depth.shape == (144, 176)
+    assert valid_depth_mask(depth).mean() > 0.9
+    xyz = station.diagram.GetOutputPort("tof.point_cloud").Eval(context).xyzs().T
+    xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
+    assert len(xyz) == int(valid_depth_mask(depth).sum())
+    query = station.diagram.GetOutputPort("query_object").Eval(context)
+    rng = np.random.default_rng(0)
+    for p in xyz[rng.choice(len(xyz), size=400, replace=False)]:
+        nearest = min(d.distance for d in query.ComputeSignedDistanceToPoint(p, threshold=0.05))
+        assert abs(nearest) < 2e-3, p
