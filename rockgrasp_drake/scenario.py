@@ -47,8 +47,11 @@ class PileConfig:
     mesh_density: float = 2650.0
     #: Centre of the pile area on the table, world frame [m].
     center: list[float] = field(default_factory=lambda: [0.75, 0.0, 0.78])
-    #: Half extents of the area objects are dropped over [m] (inside the tray's 15 cm).
-    drop_half_extent: float = 0.07
+    #: Half extent of the pile area (the tray's inside) [m]: an object is "in the pile" while
+    #: its centre is inside this square above the table.
+    area_half_extent: float = 0.20
+    #: Half extent of the square objects are dropped over [m].
+    drop_half_extent: float = 0.10
     #: Height of the lowest object's centre above the pile centre when dropped [m].
     drop_height: float = 0.05
     #: Vertical gap between dropped layers [m].
@@ -162,6 +165,7 @@ def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
         raise InputError(f"{where}: pile.center {pile.center}", "three numbers [x, y, z] in metres")
     positive = {
         "pile.mesh_density": pile.mesh_density,
+        "pile.area_half_extent": pile.area_half_extent,
         "pile.drop_half_extent": pile.drop_half_extent,
         "pile.settle_speed_mps": pile.settle_speed_mps,
         "pile.settle_timeout_s": pile.settle_timeout_s,

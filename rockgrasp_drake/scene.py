@@ -138,7 +138,8 @@ def run_scene(
         center = np.asarray(scenario.pile.center)
         in_area = sum(
             np.all(
-                np.abs(body.EvalPoseInWorld(plant_context).translation()[:2] - center[:2]) < 0.16
+                np.abs(body.EvalPoseInWorld(plant_context).translation()[:2] - center[:2])
+                < scenario.pile.area_half_extent
             )
             for body in station.object_bodies
         )

@@ -46,7 +46,7 @@ def test_pile_settles_in_the_tray(seed: int) -> None:
     for X in poses:
         p = X[:3, 3]
         assert p[2] > center[2], "an object fell below the table top"
-        assert np.all(np.abs(p[:2] - center[:2]) < 0.16), "an object left the tray"
+        assert np.all(np.abs(p[:2] - center[:2]) < scenario.pile.area_half_extent), "left the tray"
 
 
 @pytest.mark.slow
