@@ -172,6 +172,7 @@ def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
         "pile.hydroelastic_modulus": pile.hydroelastic_modulus,
         "plant_config.time_step": scenario.plant_config.time_step,
         "record_period": scenario.record_period,
+        "camera.fps": scenario.camera.fps,
     }
     for key, value in positive.items():
         if not value > 0:

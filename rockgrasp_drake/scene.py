@@ -57,6 +57,7 @@ def build_scene_diagram(scenario: Scenario, rec=None) -> tuple:
                 station.scene_graph,
                 rec,
                 publish_period=scenario.record_period,
+                camera_period=1.0 / scenario.camera.fps,
                 camera_info=station.camera_info,
                 camera_name=scenario.camera.name,
             ),
