@@ -27,6 +27,9 @@ from rockgrasp_drake.station.objects import (
     make_rocks,
 )
 
+#: How many random spots each object's drop position is chosen from.
+_DROP_CANDIDATES = 16
+
 
 def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
     """The objects of a pile: generated from the seed, or the user's meshes (``kind: meshes``)."""
@@ -41,9 +44,10 @@ def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
 def drop_poses(objects: list[ObjectSpec], pile: PileConfig, seed: int) -> list[RigidTransform]:
     """Seeded, non-overlapping drop poses ``X_WB`` above the pile area.
 
-    Each object gets a uniformly random orientation and a random (x, y) in the drop area; its
-    bounding sphere is then stacked on the spheres already placed (the lowest height at which it
-    overlaps none of them), so the objects start close together and fall a short way.
+    Each object gets a uniformly random orientation and, of a few random (x, y) over the drop area
+    (kept inside the pile area by its bounding radius), the one where its bounding sphere stacks
+    lowest on the spheres already placed. The objects start close together and low, fall a short
+    way and do not topple out of the tray from tall stacks.
     """
     rng = rng_for(seed, "pile", "drop")
     center = np.asarray(pile.center, dtype=float)
@@ -51,19 +55,34 @@ def drop_poses(objects: list[ObjectSpec], pile: PileConfig, seed: int) -> list[R
     poses = []
     for obj in objects:
         r = obj.bounding_radius()
-        xy = center[:2] + rng.uniform(-pile.drop_half_extent, pile.drop_half_extent, size=2)
-        z = center[2] + pile.drop_height + r
-        for p_other, r_other in placed:
-            d_xy = float(np.linalg.norm(xy - p_other[:2]))
-            reach = r + r_other + pile.drop_spacing
-            if d_xy < reach:
-                z = max(z, p_other[2] + np.sqrt(reach**2 - d_xy**2))
-        p_WB = np.array([xy[0], xy[1], z])
+        half = max(0.0, min(pile.drop_half_extent, pile.area_half_extent - r))
+        # Of a few random spots, take the lowest: the pile starts low and wide, not as a tower
+        # that topples objects out of the tray.
+        candidates = center[:2] + rng.uniform(-half, half, size=(_DROP_CANDIDATES, 2))
+        heights = [
+            _stacked_height(xy, r, placed, center[2] + pile.drop_height + r, pile)
+            for xy in candidates
+        ]
+        best = int(np.argmin(heights))
+        p_WB = np.array([*candidates[best], heights[best]])
         placed.append((p_WB, r))
         q = rng.normal(size=4)
         R_WB = RotationMatrix(Quaternion(q / np.linalg.norm(q)))
         poses.append(RigidTransform(R_WB, p_WB))
     return poses
+
+
+def _stacked_height(
+    xy: np.ndarray, r: float, placed: list[tuple[np.ndarray, float]], z_min: float, pile: PileConfig
+) -> float:
+    """The lowest centre height at ``xy`` at which a sphere of radius ``r`` clears ``placed``."""
+    z = z_min
+    for p_other, r_other in placed:
+        d_xy = float(np.linalg.norm(xy - p_other[:2]))
+        reach = r + r_other + pile.drop_spacing
+        if d_xy < reach:
+            z = max(z, p_other[2] + np.sqrt(reach**2 - d_xy**2))
+    return z
 
 
 @dataclass(frozen=True)
