@@ -1,0 +1,250 @@
+"""k-nearest-neighbour regression of grasp quality [paper, *Learning the grasp quality*].
+
+The paper predicts the quality of a random grasp as the mean quality of the ``k`` evaluated grasps
+whose collision surfaces are nearest under ``Σ_(x,y) (S_i(x, y) − S_j(x, y))²`` (a squared
+Euclidean distance on the feature vectors), answered in batches with a cover tree. Here:
+
+* **Exact brute force** (default): float32 BLAS, ``‖q − x‖² = ‖q‖² − 2 q·x + ‖x‖²`` on features
+  centred by the training mean (centring leaves distances unchanged and shrinks the norms, so the
+  float32 cancellation error is smaller). Queries go in chunks with one reused distance buffer.
+  The k smallest of each row are found exactly by a threshold taken from a strided subset of the
+  columns (its k-th smallest value bounds the row's k-th smallest from above), keeping every
+  column at or below it and sorting only those. Ties are resolved by the smaller training index.
+  The returned squared distances of the k neighbours are recomputed directly as ``Σ (q − x)²``.
+* **PCA + re-rank** (``reduce_dim=r``): features projected on the top ``r`` principal axes (the
+  SVD of a seeded sample of the training rows, via ``eigh`` of its Gram matrix). For each query,
+  ``k' = candidate_factor · k`` candidates are found exactly in the reduced space and re-ranked
+  by the full distance. An orthogonal projection never lengthens a vector, so if the k-th
+  re-ranked full distance is no larger than the (k'+1)-th reduced distance, no other training
+  point can be nearer: the answer is certified exact. With ``certify=True`` (default) the
+  uncertified queries are answered by the exact brute force, so answers **equal the exact
+  ones** (up to float32 rounding at near-ties); with ``certify=False`` the re-ranked candidates
+  are returned as they are (approximate). With ``r = F`` the projection is a rotation and the
+  answers equal the exact ones.
+
+``drake_notes.md`` (k-NN timings) motivates the reduction: exact brute force alone costs seconds at
+the paper's data sizes; ``benchmarks/knn_indexes.py`` measures the trade-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rockgrasp_drake.errors import InputError
+
+#: Bytes allowed for one chunk's query × training distance buffer.
+DEFAULT_MEMORY_BYTES = 64 * 2**20
+#: Training rows used for the PCA's SVD.
+DEFAULT_PCA_SAMPLE = 20_000
+_EPS32 = float(np.finfo(np.float32).eps)
+
+
+def _matrix(x, what: str, columns: int | None = None) -> np.ndarray:
+    try:
+        arr = np.asarray(x, dtype=np.float32)
+    except (TypeError, ValueError) as err:
+        raise InputError(what, "a 2-D array of floats") from err
+    if arr.ndim != 2:
+        raise InputError(what, f"a 2-D array (rows, features), got shape {arr.shape}")
+    if columns is not None and arr.shape[1] != columns:
+        raise InputError(what, f"{columns} features per row, got {arr.shape[1]}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(what, "finite values (no NaN/inf)")
+    return arr
+
+
+def _positive_int(x, what: str) -> int:
+    if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
+        raise InputError(what, f"a positive integer, got {x!r}")
+    return int(x)
+
+
+def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact k smallest values per row of ``d`` (q, n) and their columns, ascending; ties → lower
+    column first. Needs ``1 ≤ k ≤ n`` and finite values.
+
+    A strided subset of the columns gives each row a threshold ≥ its true k-th smallest value;
+    only the entries at or below it (≈ k · stride of them) are sorted, which is much cheaper than
+    a full ``argpartition`` of every row.
+    """
+    q, n = d.shape
+    stride = max(1, min(32, n // (8 * k)))
+    if stride > 1:
+        threshold = np.partition(d[:, ::stride], k - 1, axis=1)[:, k - 1]
+    else:
+        threshold = np.partition(d, k - 1, axis=1)[:, k - 1]
+    rows, cols = np.nonzero(d <= threshold[:, None])
+    vals = d[rows, cols]
+    order = np.lexsort((cols, vals, rows))
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    counts = np.bincount(rows, minlength=q)
+    starts = np.cumsum(counts) - counts
+    take = (starts[:, None] + np.arange(k)[None, :]).ravel()
+    return vals[take].reshape(q, k), cols[take].reshape(q, k)
+
+
+class KnnRegressor:
+    """k-NN regression on collision surfaces [paper, *Learning the grasp quality*].
+
+    ``fit(features, labels)`` then ``predict(queries, k)`` or ``kneighbors(queries, k)``.
+    ``reduce_dim`` switches on PCA + exact re-rank (see the module docstring).
+    """
+
+    def __init__(
+        self,
+        *,
+        reduce_dim: int | None = None,
+        candidate_factor: int = 4,
+        certify: bool = True,
+        pca_sample: int = DEFAULT_PCA_SAMPLE,
+        seed: int = 0,
+        memory_bytes: int = DEFAULT_MEMORY_BYTES,
+    ) -> None:
+        self.reduce_dim = None if reduce_dim is None else _positive_int(reduce_dim, "reduce_dim")
+        self.candidate_factor = _positive_int(candidate_factor, "candidate_factor")
+        self.certify = bool(certify)
+        self.pca_sample = _positive_int(pca_sample, "pca_sample")
+        self.seed = int(seed)
+        self.memory_bytes = _positive_int(memory_bytes, "memory_bytes")
+        self._x: np.ndarray | None = None
+        #: Fraction of the last ``kneighbors`` queries certified exact by PCA + re-rank.
+        self.last_certified_fraction: float = 1.0
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, features, labels) -> KnnRegressor:
+        """Store the training set (N, F) float32 and its labels (N,); build the PCA if asked."""
+        x = _matrix(features, "features")
+        try:
+            y = np.asarray(labels, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InputError("labels", "an (N,) array of floats") from err
+        if y.shape != (x.shape[0],):
+            raise InputError("labels", f"shape ({x.shape[0]},) to match features, got {y.shape}")
+        if x.shape[0] == 0:
+            raise InputError("features", "at least one training example")
+        if not np.all(np.isfinite(y)):
+            raise InputError("labels", "finite values (no NaN/inf)")
+        n, f = x.shape
+        self._mean = x.mean(axis=0, dtype=np.float64).astype(np.float32)
+        self._x = np.ascontiguousarray(x - self._mean)
+        self._x_norm2 = np.einsum("nf,nf->n", self._x, self._x, dtype=np.float64).astype(np.float32)
+        self._y = y.copy()
+        if self.reduce_dim is not None:
+            if self.reduce_dim > f:
+                raise InputError(
+                    "reduce_dim", f"at most the feature count {f}, got {self.reduce_dim}"
+                )
+            rng = np.random.default_rng(self.seed)
+            m = min(n, self.pca_sample)
+            rows = np.sort(rng.choice(n, size=m, replace=False)) if m < n else np.arange(n)
+            # Right singular vectors of the centred sample = eigenvectors of its F × F Gram
+            # matrix; eigh on that is ~10× faster here than numpy's SVD of the tall sample.
+            sample = self._x[rows].astype(np.float64)
+            _, evecs = np.linalg.eigh(sample.T @ sample)
+            vt = evecs[:, ::-1].T[: min(m, f)]  # descending variance
+            basis = np.zeros((f, self.reduce_dim))
+            r_avail = min(self.reduce_dim, vt.shape[0])
+            basis[:, :r_avail] = vt[:r_avail].T
+            if r_avail < self.reduce_dim:  # fewer sample rows than r: complete the basis
+                q, _ = np.linalg.qr(np.concatenate([basis[:, :r_avail], np.eye(f)], axis=1))
+                basis = q[:, : self.reduce_dim]
+            self._basis = basis.astype(np.float32)
+            self._z = np.ascontiguousarray(self._x @ self._basis)
+            self._z_norm2 = np.einsum("nf,nf->n", self._z, self._z, dtype=np.float64).astype(
+                np.float32
+            )
+        return self
+
+    @property
+    def n_examples(self) -> int:
+        return 0 if self._x is None else int(self._x.shape[0])
+
+    # ------------------------------------------------------------------ queries
+    def _check(self, queries, k) -> tuple[np.ndarray, int]:
+        if self._x is None:
+            raise InputError("KnnRegressor", "fit() before querying")
+        q = _matrix(queries, "queries", self._x.shape[1])
+        k = _positive_int(k, "k")
+        if k > self._x.shape[0]:
+            raise InputError("k", f"at most the {self._x.shape[0]} training examples, got {k}")
+        return np.ascontiguousarray(q - self._mean), k
+
+    def _rows_per_chunk(self, n: int) -> int:
+        return int(max(1, min(1024, self.memory_bytes // (4 * n))))
+
+    def _exact(self, qc: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Exact brute force on centred queries; (dist2, idx) ascending, ties → lower index."""
+        x, xn = self._x, self._x_norm2
+        n = x.shape[0]
+        rows = self._rows_per_chunk(n)
+        idx = np.empty((len(qc), k), dtype=np.int64)
+        buf = np.empty((min(rows, max(1, len(qc))), n), dtype=np.float32)
+        for q0 in range(0, len(qc), rows):
+            q = qc[q0 : q0 + rows]
+            d = buf[: len(q)]
+            # ‖q‖² is constant along a row, so ranking only needs −2 q·x + ‖x‖².
+            np.matmul(-2.0 * q, x.T, out=d)
+            d += xn
+            _, idx[q0 : q0 + len(q)] = k_smallest(d, k)
+        return self._rerank_direct(qc, idx)
+
+    def _rerank_direct(self, qc: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Direct Σ (q − x)² for the given neighbours, sorted by (distance, index)."""
+        dist = np.empty(idx.shape, dtype=np.float32)
+        step = max(1, self.memory_bytes // (4 * idx.shape[1] * self._x.shape[1]))
+        for q0 in range(0, len(qc), step):
+            diff = self._x[idx[q0 : q0 + step]] - qc[q0 : q0 + step, None, :]
+            dist[q0 : q0 + step] = np.einsum("qkf,qkf->qk", diff, diff)
+        order = np.lexsort((idx, dist), axis=1)
+        return np.take_along_axis(dist, order, 1), np.take_along_axis(idx, order, 1)
+
+    def _reduced(self, qc: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """PCA candidates re-ranked by the full distance, with the exactness certificate."""
+        z, zn = self._z, self._z_norm2
+        n = z.shape[0]
+        kc = min(n, max(k, self.candidate_factor * k))
+        qz = qc @ self._basis
+        qzn = np.einsum("qf,qf->q", qz, qz, dtype=np.float64)
+        rows = self._rows_per_chunk(n)
+        cand = np.empty((len(qc), kc), dtype=np.int64)
+        bound = np.full(len(qc), np.inf)
+        buf = np.empty((min(rows, max(1, len(qc))), n), dtype=np.float32)
+        for q0 in range(0, len(qc), rows):
+            q = qz[q0 : q0 + rows]
+            d = buf[: len(q)]
+            np.matmul(-2.0 * q, z.T, out=d)
+            d += zn
+            if kc < n:
+                vals, cols = k_smallest(d, kc + 1)
+                cand[q0 : q0 + len(q)] = cols[:, :kc]
+                # (kc+1)-th smallest reduced distance, minus a float32 rounding allowance.
+                slack = 8 * _EPS32 * (qzn[q0 : q0 + len(q)] + float(zn.max()))
+                bound[q0 : q0 + len(q)] = vals[:, kc] + qzn[q0 : q0 + len(q)] - slack
+            else:
+                _, cand[q0 : q0 + len(q)] = k_smallest(d, kc)
+        dist, idx = self._rerank_direct(qc, cand)
+        dist, idx = dist[:, :k], idx[:, :k]
+        certified = dist[:, -1] <= bound
+        self.last_certified_fraction = float(certified.mean()) if len(qc) else 1.0
+        if self.certify and not certified.all():
+            bad = np.flatnonzero(~certified)
+            dist[bad], idx[bad] = self._exact(qc[bad], k)
+        return dist, idx
+
+    def kneighbors(self, queries, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The k nearest training examples of each query: (dist2 (Q, k) float32, idx (Q, k))."""
+        qc, k = self._check(queries, k)
+        if len(qc) == 0:
+            return np.empty((0, k), np.float32), np.empty((0, k), np.int64)
+        if self.reduce_dim is None:
+            self.last_certified_fraction = 1.0
+            return self._exact(qc, k)
+        return self._reduced(qc, k)
+
+    def predict(self, queries, k: int) -> np.ndarray:
+        """Predicted qualities (Q,): the mean label of each query's k nearest examples."""
+        _, idx = self.kneighbors(queries, k)
+        return self._y[idx].mean(axis=1) if idx.size else np.empty(0)
+
+
+__all__ = ["KnnRegressor", "k_smallest"]

@@ -1,0 +1,94 @@
+"""k-NN regression against a brute-force numpy reference (learning.knn)."""
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.learning.knn import KnnRegressor, k_smallest
+
+
+def _data(seed: int, n: int = 1500, f: int = 48, q: int = 120):
+    rng = np.random.default_rng(seed)
+    # Correlated features (a smooth low-rank part plus noise), offset like heights above a table.
+    basis = rng.normal(size=(6, f))
+    x = (rng.normal(size=(n, 6)) @ basis + 0.3 * rng.normal(size=(n, f)) + 5.0).astype(np.float32)
+    y = np.tanh(x[:, :3].sum(axis=1) - 15.0) + 0.1 * rng.normal(size=n)
+    queries = (rng.normal(size=(q, 6)) @ basis + 0.3 * rng.normal(size=(q, f)) + 5.0).astype(
+        np.float32
+    )
+    return x, y, queries
+
+
+def _reference(x, y, queries, k):
+    d = ((queries[:, None, :].astype(np.float64) - x[None].astype(np.float64)) ** 2).sum(axis=2)
+    idx = np.argsort(d, axis=1, kind="stable")[:, :k]
+    return np.take_along_axis(d, idx, 1), idx, y[idx].mean(axis=1)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("k", [1, 5, 10])
+def test_equals_brute_force_reference(seed: int, k: int) -> None:
+    x, y, queries = _data(seed)
+    d_ref, idx_ref, pred_ref = _reference(x, y, queries, k)
+    model = KnnRegressor(memory_bytes=4 * 1500 * 16).fit(x, y)  # 16-row chunks
+    d, idx = model.kneighbors(queries, k)
+    np.testing.assert_array_equal(idx, idx_ref)
+    np.testing.assert_allclose(d, d_ref, rtol=1e-4)
+    np.testing.assert_allclose(model.predict(queries, k), pred_ref, rtol=1e-12)
+
+
+def test_k1_on_training_points_returns_own_label() -> None:
+    x, y, _ = _data(2)
+    pred = KnnRegressor().fit(x, y).predict(x[:200], 1)
+    np.testing.assert_array_equal(pred, y[:200])
+
+
+def test_pca_rerank() -> None:
+    x, y, queries = _data(3)
+    _, idx_ref, pred_ref = _reference(x, y, queries, 10)
+    full = KnnRegressor(reduce_dim=x.shape[1]).fit(x, y)
+    np.testing.assert_array_equal(full.kneighbors(queries, 10)[1], idx_ref)
+    assert full.last_certified_fraction == 1.0
+    # r < F with the certificate on: still exact, whatever fraction needed the fallback.
+    small = KnnRegressor(reduce_dim=8, candidate_factor=5).fit(x, y)
+    np.testing.assert_array_equal(small.kneighbors(queries, 10)[1], idx_ref)
+    np.testing.assert_allclose(small.predict(queries, 10), pred_ref, rtol=1e-12)
+    # Without it: approximate; the certificate must not claim more than is true.
+    approx = KnnRegressor(reduce_dim=8, candidate_factor=5, certify=False).fit(x, y)
+    _, idx = approx.kneighbors(queries, 10)
+    exact_rows = (np.sort(idx, 1) == np.sort(idx_ref, 1)).all(axis=1)
+    assert exact_rows.mean() >= approx.last_certified_fraction
+
+
+def test_ties_resolved_by_lower_index() -> None:
+    x = np.zeros((6, 2), np.float32)
+    x[[1, 3, 4]] = 1.0  # three training points at the same place
+    _, idx = KnnRegressor().fit(x, np.arange(6.0)).kneighbors(np.ones((1, 2)), 2)
+    np.testing.assert_array_equal(idx, [[1, 3]])
+    vals, cols = k_smallest(np.array([[3.0, 1.0, 1.0, 0.0, 1.0]] * 2), 3)
+    np.testing.assert_array_equal(cols, [[3, 1, 2]] * 2)
+    np.testing.assert_array_equal(vals, [[0.0, 1.0, 1.0]] * 2)
+
+
+def test_k_smallest_strided_path() -> None:
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(20, 5000)).astype(np.float32)
+    d[:, ::32] += (
+        3.0  # the strided sample (stride 32 here) is biased high: the threshold must still be safe
+    )
+    _, cols = k_smallest(d, 10)
+    ref = np.argsort(d, axis=1, kind="stable")[:, :10]
+    np.testing.assert_array_equal(cols, ref)
+
+
+def test_input_errors() -> None:
+    x, y, queries = _data(4, n=50, q=3)
+    model = KnnRegressor().fit(x, y)
+    with pytest.raises(InputError, match="k"):
+        model.predict(queries, 51)
+    with pytest.raises(InputError, match="queries"):
+        model.predict(queries[:, :5], 3)
+    with pytest.raises(InputError, match="labels"):
+        KnnRegressor().fit(x, np.full(50, np.nan))
+    with pytest.raises(InputError, match="fit"):
+        KnnRegressor().predict(queries, 1)
