@@ -1,0 +1,83 @@
+"""From one ToF depth frame to the cloud the grasp selector works on.
+
+This is the selector's only window on the world (DESIGN.md, "the wall"): the depth image, the
+camera's intrinsics and pose, and the workspace box the robot was told to clear. It never sees
+object poses or meshes.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.perception.cloud import crop, estimate_normals, voxel_downsample
+from rockgrasp_drake.station.camera import depth_to_points_W
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """The axis-aligned box (world frame) the robot perceives and clears [m]."""
+
+    lower: tuple[float, float, float]
+    upper: tuple[float, float, float]
+
+    @staticmethod
+    def around_pile(center, half_extent: float, margin: float = 0.03, height: float = 0.35):
+        """The pile area's square plus a margin, from just below the table to ``height`` above."""
+        c = np.asarray(center, dtype=float)
+        h = half_extent + margin
+        return Workspace(
+            lower=(c[0] - h, c[1] - h, c[2] - 0.02), upper=(c[0] + h, c[1] + h, c[2] + height)
+        )
+
+    def contains(self, points_W: np.ndarray) -> np.ndarray:
+        return np.all((points_W >= self.lower) & (points_W <= self.upper), axis=1)
+
+
+@dataclass(frozen=True)
+class Perception:
+    """One perceived frame: the cropped world-frame cloud, its normals and the camera."""
+
+    points_W: np.ndarray
+    normals_W: np.ndarray
+    X_WC: RigidTransform
+    depth: np.ndarray
+
+    @property
+    def p_W_camera(self) -> np.ndarray:
+        return self.X_WC.translation()
+
+
+def perceive(
+    depth: np.ndarray,
+    camera_info: CameraInfo,
+    X_WC: RigidTransform,
+    workspace: Workspace,
+    *,
+    voxel_size_m: float = 0.0,
+    normal_radius_m: float = 0.015,
+    normal_max_nn: int = 30,
+) -> Perception:
+    """Back-project ``depth`` (H, W), crop it to ``workspace``, optionally downsample, and
+    estimate normals oriented toward the camera.
+
+    Raises :class:`InputError` when the image holds no valid pixel inside the workspace (an all-NaN,
+    all-zero or all-inf frame, or a camera looking elsewhere).
+    """
+    depth = np.asarray(depth)
+    if depth.ndim == 3 and depth.shape[2] == 1:
+        depth = depth[:, :, 0]
+    points = depth_to_points_W(depth, camera_info, X_WC)
+    if len(points) == 0:
+        raise InputError("depth image", "at least one valid pixel (finite, > 0)")
+    points = crop(points, workspace.lower, workspace.upper)
+    if len(points) < 10:
+        raise InputError(
+            "depth image", f"at least 10 valid points inside the workspace, got {len(points)}"
+        )
+    if voxel_size_m > 0:
+        points = voxel_downsample(points, voxel_size_m)
+    normals = estimate_normals(points, normal_radius_m, normal_max_nn, X_WC.translation())
+    return Perception(points_W=points, normals_W=normals, X_WC=X_WC, depth=depth)
