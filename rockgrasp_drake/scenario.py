@@ -26,15 +26,17 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.station.camera import ToFNoiseConfig
 
 #: The object kinds a pile can be made of.
-OBJECT_KINDS = ("rocks", "regular", "meshes")
+OBJECT_KINDS = ("rocks", "regular", "mixed", "meshes")
 
 
 @dataclass
 class PileConfig:
     """The objects of the pile and how they are dropped and settled (DESIGN.md, "Scene").
 
-    Objects are generated from the scenario's seed (``kind: rocks`` or ``regular``) or read from a
-    folder of the user's meshes in metres (``kind: meshes``, ``mesh_dir``). They are dropped from
+    Objects are generated from the scenario's seed (``kind: rocks``, ``regular``, or ``mixed``: a
+    seeded share of up to half household objects, the rest rocks, as in the paper's training piles
+    of "man-made and natural objects") or read from a folder of the user's meshes in metres
+    (``kind: meshes``, ``mesh_dir``). They are dropped from
     above the pile area in a seeded random order and pose, and simulated until every object's speed
     is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
     """
@@ -50,8 +52,9 @@ class PileConfig:
     #: Half extent of the pile area (the tray's inside) [m]: an object is "in the pile" while
     #: its centre is inside this square above the table.
     area_half_extent: float = 0.20
-    #: Half extent of the square objects are dropped over [m].
-    drop_half_extent: float = 0.10
+    #: Half extent of the square objects are dropped over [m]; each object's centre also stays
+    #: its bounding radius inside the pile area.
+    drop_half_extent: float = 0.20
     #: Height of the lowest object's centre above the pile centre when dropped [m].
     drop_height: float = 0.05
     #: Vertical gap between dropped layers [m].
@@ -138,9 +141,11 @@ def _first_bad_key(schema: type, raw: object, prefix: str = "") -> str:
     """The dotted key of the first value ``schema`` refuses (Drake's message may not name it)."""
     if not isinstance(raw, dict):
         return prefix
-    fields = {f.name: f.type for f in dataclasses.fields(schema)} if dataclasses.is_dataclass(
-        schema
-    ) else {}
+    fields = (
+        {f.name: f.type for f in dataclasses.fields(schema)}
+        if dataclasses.is_dataclass(schema)
+        else {}
+    )
     for key, value in raw.items():
         try:
             yaml_load_typed(schema=schema, data=yaml.safe_dump({key: value}))

@@ -103,8 +103,11 @@ def run_scene(
 
     Returns the figures the CLI prints (see ``rockgrasp scene --help``).
     """
-    rec = open_recording(rrd_path, application_id="rockgrasp", recording_id=f"scene-{scenario.name}"
-                         f"-seed{scenario.seed}")
+    rec = open_recording(
+        rrd_path,
+        application_id="rockgrasp",
+        recording_id=f"scene-{scenario.name}-seed{scenario.seed}",
+    )
     try:
         diagram, station, _ = build_scene_diagram(scenario, rec)
         progress(

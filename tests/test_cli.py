@@ -18,7 +18,11 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ, RERUN_ANALYTICS="0")
     return subprocess.run(
         [sys.executable, "-m", "rockgrasp_drake.cli", *args],
-        capture_output=True, text=True, env=env, cwd=cwd, timeout=600,
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=600,
     )
 
 

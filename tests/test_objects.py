@@ -144,8 +144,7 @@ def test_rock_mass_volume_com_and_orientation() -> None:
         assert M.IsPhysicallyValid()
         assert M.get_mass() == pytest.approx(rock.mass, rel=1e-12)
         assert np.linalg.norm(M.get_com()) < 1e-9
-        assert rock.bounding_radius() == pytest.approx(
-            np.linalg.norm(rock.vertices, axis=1).max())
+        assert rock.bounding_radius() == pytest.approx(np.linalg.norm(rock.vertices, axis=1).max())
         assert rock.bounding_radius() <= 0.5 * np.linalg.norm(rock.dimensions) + 1e-12
 
 
@@ -155,8 +154,16 @@ def test_rocks_are_irregular() -> None:
     for rock in ROCKS[:10]:
         v = rock.vertices
         # Least-squares quadric through the vertices: x^T A x = 1.
-        q = np.column_stack([v[:, 0] ** 2, v[:, 1] ** 2, v[:, 2] ** 2, 2 * v[:, 0] * v[:, 1],
-                             2 * v[:, 0] * v[:, 2], 2 * v[:, 1] * v[:, 2]])
+        q = np.column_stack(
+            [
+                v[:, 0] ** 2,
+                v[:, 1] ** 2,
+                v[:, 2] ** 2,
+                2 * v[:, 0] * v[:, 1],
+                2 * v[:, 0] * v[:, 2],
+                2 * v[:, 1] * v[:, 2],
+            ]
+        )
         coef, *_ = np.linalg.lstsq(q, np.ones(len(v)), rcond=None)
         deviations.append(np.abs(q @ coef - 1.0).max())
     assert np.median(deviations) > 0.1
@@ -226,8 +233,9 @@ def test_cylinder_inertia_within_tessellation_error() -> None:
     # Its tessellated mesh (the renderer-independent one) agrees to tessellation error.
     from pydrake.geometry import SurfaceTriangle, TriangleSurfaceMesh
 
-    tri = TriangleSurfaceMesh([SurfaceTriangle(*map(int, f)) for f in cyl.faces],
-                              list(cyl.vertices))
+    tri = TriangleSurfaceMesh(
+        [SurfaceTriangle(*map(int, f)) for f in cyl.faces], list(cyl.vertices)
+    )
     mesh_M = CalcSpatialInertia(tri, cyl.density)
     assert mesh_M.get_mass() == pytest.approx(m, rel=0.01)
     assert mesh_M.get_mass() < m  # an inscribed polygon
@@ -248,8 +256,9 @@ def _write(mesh: object, path: Path) -> Path:
 
 def test_load_mesh_objects_matches_closed_forms(tmp_path: Path) -> None:
     radius, (a, b, c) = 0.04, (0.05, 0.03, 0.02)
-    _write(o3d.geometry.TriangleMesh.create_sphere(radius=radius, resolution=40),
-           tmp_path / "ball.obj")
+    _write(
+        o3d.geometry.TriangleMesh.create_sphere(radius=radius, resolution=40), tmp_path / "ball.obj"
+    )
     _write(o3d.geometry.TriangleMesh.create_box(a, b, c), tmp_path / "Brick 1.stl")
     (tmp_path / "notes.txt").write_text("not a mesh")
     objs = load_mesh_objects(tmp_path, density=2000.0)
@@ -272,8 +281,9 @@ def test_load_mesh_objects_matches_closed_forms(tmp_path: Path) -> None:
         assert obj.spatial_inertia().IsPhysicallyValid()
         assert_closed_and_consistent(obj.faces)
     i_sphere = 2.0 / 5.0 * ball.mass * radius**2
-    np.testing.assert_allclose(np.diag(rotational_inertia(ball.spatial_inertia())),
-                               [i_sphere] * 3, rtol=0.02)
+    np.testing.assert_allclose(
+        np.diag(rotational_inertia(ball.spatial_inertia())), [i_sphere] * 3, rtol=0.02
+    )
 
 
 def test_load_mesh_objects_makes_names_unique(tmp_path: Path) -> None:
@@ -287,9 +297,11 @@ def test_load_mesh_objects_makes_names_unique(tmp_path: Path) -> None:
 def _flat_tetrahedron() -> object:
     mesh = o3d.geometry.TriangleMesh()
     mesh.vertices = o3d.utility.Vector3dVector(
-        0.05 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.3, 0.3, 0]], dtype=float))
+        0.05 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.3, 0.3, 0]], dtype=float)
+    )
     mesh.triangles = o3d.utility.Vector3iVector(
-        np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]], dtype=np.int32))
+        np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]], dtype=np.int32)
+    )
     return mesh
 
 
@@ -310,10 +322,16 @@ def _inside_out_box() -> object:
     [
         ("empty.obj", None, "empty or unreadable"),
         ("holed.stl", _holed_box, "watertight"),
-        ("millimetres.obj",
-         lambda: o3d.geometry.TriangleMesh.create_box(40.0, 30.0, 20.0), "millimetres"),
-        ("tiny.obj", lambda: o3d.geometry.TriangleMesh.create_box(0.004, 0.003, 0.002),
-         "too small"),
+        (
+            "millimetres.obj",
+            lambda: o3d.geometry.TriangleMesh.create_box(40.0, 30.0, 20.0),
+            "millimetres",
+        ),
+        (
+            "tiny.obj",
+            lambda: o3d.geometry.TriangleMesh.create_box(0.004, 0.003, 0.002),
+            "too small",
+        ),
         ("flat.obj", _flat_tetrahedron, "volume"),
         ("inside_out.obj", _inside_out_box, "negative"),
     ],
@@ -396,11 +414,17 @@ def test_obj_text_has_outward_unit_normals(crease: float | None) -> None:
 
 
 def _plant_with_ground(builder: DiagramBuilder) -> tuple[MultibodyPlant, object]:
-    config = MultibodyPlantConfig(time_step=0.002, discrete_contact_approximation="sap",
-                                  contact_model="hydroelastic_with_fallback")
+    config = MultibodyPlantConfig(
+        time_step=0.002,
+        discrete_contact_approximation="sap",
+        contact_model="hydroelastic_with_fallback",
+    )
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    ground = plant.AddRigidBody("ground", plant.AddModelInstance("ground"),
-                                SpatialInertia.SolidBoxWithMass(10.0, 1.0, 1.0, 0.1))
+    ground = plant.AddRigidBody(
+        "ground",
+        plant.AddModelInstance("ground"),
+        SpatialInertia.SolidBoxWithMass(10.0, 1.0, 1.0, 0.1),
+    )
     plant.WeldFrames(plant.world_frame(), ground.body_frame(), RigidTransform([0, 0, -0.05]))
     props = ProximityProperties()
     AddRigidHydroelasticProperties(0.05, props)
@@ -439,14 +463,16 @@ def test_geometry_roles_and_shapes() -> None:
     rock = ROCKS[3]
     box = next(obj for obj in REGULAR if obj.kind == "box")
     cyl = next(obj for obj in REGULAR if obj.kind == "cylinder")
-    bodies = [add_object_to_plant(plant, spec, hydroelastic_modulus=2e7)
-              for spec in (rock, box, cyl)]
+    bodies = [
+        add_object_to_plant(plant, spec, hydroelastic_modulus=2e7) for spec in (rock, box, cyl)
+    ]
     with pytest.raises(InputError, match="unique"):
         add_object_to_plant(plant, rock)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     for spec, body, collision_type in zip(
-            (rock, box, cyl), bodies, (Convex, Box, Cylinder), strict=True):
+        (rock, box, cyl), bodies, (Convex, Box, Cylinder), strict=True
+    ):
         assert body.name() == spec.name
         assert plant.GetModelInstanceName(body.model_instance()) == spec.name
         assert body.is_floating_base_body()  # a free body
@@ -454,8 +480,9 @@ def test_geometry_roles_and_shapes() -> None:
         frame = plant.GetBodyFrameIdOrThrow(body.index())
         (visual,) = inspector.GetGeometries(frame, Role.kPerception)
         assert inspector.GetIllustrationProperties(visual) is not None
-        assert isinstance(inspector.GetShape(visual), Mesh if spec.kind == "rock" else
-                          collision_type)
+        assert isinstance(
+            inspector.GetShape(visual), Mesh if spec.kind == "rock" else collision_type
+        )
         (collision,) = inspector.GetGeometries(frame, Role.kProximity)
         assert isinstance(inspector.GetShape(collision), collision_type)
         props = inspector.GetProximityProperties(collision)
@@ -498,17 +525,22 @@ def test_depth_camera_sees_the_objects(tmp_path: Path, renderer_first: bool) -> 
         scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
     plant.Finalize()
     # Principal point on the centre pixel (odd sizes); a narrow view keeps pixels ~1 mm wide.
-    core = RenderCameraCore("vtk", CameraInfo(129, 97, math.pi / 18), ClippingRange(0.05, 2.0),
-                            RigidTransform())
+    core = RenderCameraCore(
+        "vtk", CameraInfo(129, 97, math.pi / 18), ClippingRange(0.05, 2.0), RigidTransform()
+    )
     height = 0.5
     xs = (-0.12, 0.0, 0.12)
     sensors = []
     for x in xs:
         X_WC = RigidTransform(RollPitchYaw(math.pi, 0.0, 0.0), [x, 0.0, height])  # looking down
-        sensor = builder.AddSystem(RgbdSensor(
-            parent_id=scene_graph.world_frame_id(), X_PB=X_WC,
-            color_camera=ColorRenderCamera(core, False),
-            depth_camera=DepthRenderCamera(core, DepthRange(0.05, 2.0))))
+        sensor = builder.AddSystem(
+            RgbdSensor(
+                parent_id=scene_graph.world_frame_id(),
+                X_PB=X_WC,
+                color_camera=ColorRenderCamera(core, False),
+                depth_camera=DepthRenderCamera(core, DepthRange(0.05, 2.0)),
+            )
+        )
         builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
         sensors.append(sensor)
     diagram = builder.Build()

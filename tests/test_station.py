@@ -25,8 +25,15 @@ def test_station_ports_and_joints(scenario) -> None:
         wam = station.plant.GetModelInstanceByName(arm.wam)
         joints = [station.plant.GetJointByName(f"wam_joint{i}", wam) for i in range(1, 8)]
         assert all(np.isfinite(j.position_upper_limits()).all() for j in joints)
-    for name in ("tof.depth_image", "tof.depth_image_ideal", "tof.X_WC", "tof.point_cloud",
-                 "body_poses", "query_object", "contact_results"):
+    for name in (
+        "tof.depth_image",
+        "tof.depth_image_ideal",
+        "tof.X_WC",
+        "tof.point_cloud",
+        "body_poses",
+        "query_object",
+        "contact_results",
+    ):
         assert diagram.HasOutputPort(name), name
 
 

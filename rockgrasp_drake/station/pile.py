@@ -38,6 +38,9 @@ def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
         return make_rocks(pile.count, rng)
     if pile.kind == "regular":
         return make_regular_objects(pile.count, rng)
+    if pile.kind == "mixed":
+        n_regular = int(rng.integers(0, pile.count // 2 + 1))
+        return make_rocks(pile.count - n_regular, rng) + make_regular_objects(n_regular, rng)
     return load_mesh_objects(Path(pile.mesh_dir), density=pile.mesh_density)
 
 

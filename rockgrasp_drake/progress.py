@@ -1,0 +1,50 @@
+"""A one-line progress bar on stderr for long jobs (collection, experiments, index builds)."""
+
+import sys
+import time
+
+
+class Progress:
+    """``with Progress(total, "collect") as bar: ... bar.update(1, "pile 3")``.
+
+    Redraws one line in place on a terminal; prints one line per update otherwise (logs, CI).
+    """
+
+    def __init__(self, total: int, label: str, stream=None, width: int = 28) -> None:
+        self.total = max(int(total), 1)
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.width = width
+        self.done = 0
+        self._start = time.perf_counter()
+        self._tty = getattr(self.stream, "isatty", lambda: False)()
+
+    def __enter__(self) -> "Progress":
+        self._draw("")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+    def update(self, n: int = 1, note: str = "") -> None:
+        self.done = min(self.total, self.done + n)
+        self._draw(note)
+
+    def _draw(self, note: str) -> None:
+        frac = self.done / self.total
+        elapsed = time.perf_counter() - self._start
+        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        filled = round(frac * self.width)
+        bar = "#" * filled + "-" * (self.width - filled)
+        line = (
+            f"{self.label} [{bar}] {self.done}/{self.total} {elapsed:6.1f} s"
+            + (f", ~{eta:.0f} s left" if frac > 0 and self.done < self.total else "")
+            + (f"  {note}" if note else "")
+        )
+        if self._tty:
+            self.stream.write("\r" + line[:160].ljust(160))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
