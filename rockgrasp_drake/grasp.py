@@ -24,7 +24,6 @@ packages that use these types (``learning/``) can run without it.
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -32,6 +31,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import (
+    as_finite_array,
+    as_points,
+    non_negative,
+    non_negative_int,
+    positive,
+    positive_int,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from pydrake.math import RigidTransform
@@ -79,16 +86,6 @@ def rotations_W(approach: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     return np.stack([x, y, a], axis=2)
 
 
-def _finite_array(value, what: str, shape_text: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, f"{shape_text} of floats") from err
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, f"{shape_text} of finite numbers")
-    return arr
-
-
 def _check_unit(a: np.ndarray, what: str) -> None:
     norm = np.linalg.norm(a, axis=-1)
     if np.any(np.abs(norm - 1.0) > UNIT_TOL):
@@ -109,15 +106,15 @@ class Grasp:
     contact: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        a = _finite_array(self.approach, "approach", "a 3-vector")
+        a = as_finite_array(self.approach, "approach", "a 3-vector", copy=True)
         if a.shape != (3,):
             raise InputError("approach", f"a 3-vector, got shape {a.shape}")
         _check_unit(a, "approach")
-        c = _finite_array(self.contact, "contact", "a 3-vector")
+        c = as_finite_array(self.contact, "contact", "a 3-vector", copy=True)
         if c.shape != (3,):
             raise InputError("contact", f"a 3-vector, got shape {c.shape}")
-        theta = _finite_array(self.rotation, "rotation", "a number (rad)")
-        d = _finite_array(self.opening, "opening", "a number (m)")
+        theta = as_finite_array(self.rotation, "rotation", "a number (rad)", copy=True)
+        d = as_finite_array(self.opening, "opening", "a number (m)", copy=True)
         if theta.shape != () or d.shape != ():
             raise InputError("rotation/opening", "scalars")
         if not d > 0:
@@ -157,10 +154,10 @@ class GraspBatch:
     contact: np.ndarray
 
     def __post_init__(self) -> None:
-        a = _finite_array(self.approach, "approach", "a (G, 3) array")
-        theta = _finite_array(self.rotation, "rotation", "a (G,) array")
-        d = _finite_array(self.opening, "opening", "a (G,) array")
-        c = _finite_array(self.contact, "contact", "a (G, 3) array")
+        a = as_finite_array(self.approach, "approach", "a (G, 3) array", copy=True)
+        theta = as_finite_array(self.rotation, "rotation", "a (G,) array", copy=True)
+        d = as_finite_array(self.opening, "opening", "a (G,) array", copy=True)
+        c = as_finite_array(self.contact, "contact", "a (G, 3) array", copy=True)
         if a.ndim != 2 or a.shape[1] != 3:
             raise InputError("approach", f"a (G, 3) array, got shape {a.shape}")
         g = a.shape[0]
@@ -249,13 +246,6 @@ class GraspBatch:
         )
 
 
-def _cloud(points, what: str) -> np.ndarray:
-    arr = _finite_array(points, what, "an (N, 3) array")
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError(what, f"an (N, 3) array, got shape {arr.shape}")
-    return arr
-
-
 def sample_grasps(
     points_W,
     normals_W,
@@ -280,32 +270,25 @@ def sample_grasps(
 
     Every draw comes from ``rng`` in a fixed order, so a seed gives the same grasps.
     """
-    pts = _cloud(points_W, "points_W")
-    nrm = _cloud(normals_W, "normals_W")
+    pts = as_points(points_W, "points_W")
+    nrm = as_points(normals_W, "normals_W")
     if nrm.shape != pts.shape:
         raise InputError("normals_W", f"one normal per point, shape {pts.shape}, got {nrm.shape}")
     if pts.shape[0] == 0:
         raise InputError("points_W", "at least one point to sample contacts from")
-    if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
-        raise InputError("count", f"a non-negative integer, got {count!r}")
+    count = non_negative_int(count, "count")
     if not isinstance(rng, np.random.Generator):
         raise InputError("rng", "a numpy.random.Generator (seed it from the run's seed)")
     if not (0.0 <= from_above_fraction <= 1.0):
         raise InputError("from_above_fraction", f"a number in [0, 1], got {from_above_fraction!r}")
-    if not (math.isfinite(tilt_std_rad) and tilt_std_rad >= 0.0):
-        raise InputError("tilt_std_rad", f"a non-negative angle in rad, got {tilt_std_rad!r}")
+    tilt_std_rad = non_negative(tilt_std_rad, "tilt_std_rad", " in rad")
     if isinstance(opening, tuple | list):
         if len(opening) != 2 or not (0.0 < opening[0] <= opening[1] < math.inf):
             raise InputError("opening", f"a pair 0 < lo ≤ hi in m, got {opening!r}")
         lo, hi = float(opening[0]), float(opening[1])
     else:
-        if isinstance(opening, bool) or not isinstance(opening, numbers.Real):
-            raise InputError("opening", f"a positive distance in m, got {opening!r}")
-        if not 0.0 < float(opening) < math.inf:
-            raise InputError("opening", f"a positive distance in m, got {opening!r}")
-        lo = hi = float(opening)
+        lo = hi = positive(opening, "opening", " in m")
     norms = np.linalg.norm(nrm, axis=1)
-    count = int(count)
 
     idx = rng.integers(0, pts.shape[0], size=count)
     above = rng.random(count) < from_above_fraction
@@ -329,9 +312,7 @@ def rotations_about(grasp: Grasp, m: int) -> GraspBatch:
     rotations over [0, 2π) around a k-NN starting point). Element 0 is the grasp itself; angles
     are not wrapped, so they run from θ to θ + 2π(m−1)/m in order (Grid Search's order).
     """
-    if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
-        raise InputError("m", f"a positive integer number of rotations, got {m!r}")
-    m = int(m)
+    m = positive_int(m, "m")
     theta = grasp.rotation + _TWO_PI * np.arange(m) / m
     return GraspBatch(
         np.tile(grasp.approach, (m, 1)),

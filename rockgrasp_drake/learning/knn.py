@@ -31,32 +31,13 @@ from __future__ import annotations
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import as_matrix, positive_int
 
 #: Bytes allowed for one chunk's query × training distance buffer.
 DEFAULT_MEMORY_BYTES = 64 * 2**20
 #: Training rows used for the PCA's SVD.
 DEFAULT_PCA_SAMPLE = 20_000
 _EPS32 = float(np.finfo(np.float32).eps)
-
-
-def _matrix(x, what: str, columns: int | None = None) -> np.ndarray:
-    try:
-        arr = np.asarray(x, dtype=np.float32)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "a 2-D array of floats") from err
-    if arr.ndim != 2:
-        raise InputError(what, f"a 2-D array (rows, features), got shape {arr.shape}")
-    if columns is not None and arr.shape[1] != columns:
-        raise InputError(what, f"{columns} features per row, got {arr.shape[1]}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, "finite values (no NaN/inf)")
-    return arr
-
-
-def _positive_int(x, what: str) -> int:
-    if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
-        raise InputError(what, f"a positive integer, got {x!r}")
-    return int(x)
 
 
 def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -100,12 +81,12 @@ class KnnRegressor:
         seed: int = 0,
         memory_bytes: int = DEFAULT_MEMORY_BYTES,
     ) -> None:
-        self.reduce_dim = None if reduce_dim is None else _positive_int(reduce_dim, "reduce_dim")
-        self.candidate_factor = _positive_int(candidate_factor, "candidate_factor")
+        self.reduce_dim = None if reduce_dim is None else positive_int(reduce_dim, "reduce_dim")
+        self.candidate_factor = positive_int(candidate_factor, "candidate_factor")
         self.certify = bool(certify)
-        self.pca_sample = _positive_int(pca_sample, "pca_sample")
+        self.pca_sample = positive_int(pca_sample, "pca_sample")
         self.seed = int(seed)
-        self.memory_bytes = _positive_int(memory_bytes, "memory_bytes")
+        self.memory_bytes = positive_int(memory_bytes, "memory_bytes")
         self._x: np.ndarray | None = None
         #: Fraction of the last ``kneighbors`` queries certified exact by PCA + re-rank.
         self.last_certified_fraction: float = 1.0
@@ -113,7 +94,7 @@ class KnnRegressor:
     # ------------------------------------------------------------------ fitting
     def fit(self, features, labels) -> KnnRegressor:
         """Store the training set (N, F) float32 and its labels (N,); build the PCA if asked."""
-        x = _matrix(features, "features")
+        x = as_matrix(features, "features", dtype=np.float32)
         try:
             y = np.asarray(labels, dtype=np.float64)
         except (TypeError, ValueError) as err:
@@ -163,8 +144,8 @@ class KnnRegressor:
     def _check(self, queries, k) -> tuple[np.ndarray, int]:
         if self._x is None:
             raise InputError("KnnRegressor", "fit() before querying")
-        q = _matrix(queries, "queries", self._x.shape[1])
-        k = _positive_int(k, "k")
+        q = as_matrix(queries, "queries", self._x.shape[1], dtype=np.float32)
+        k = positive_int(k, "k")
         if k > self._x.shape[0]:
             raise InputError("k", f"at most the {self._x.shape[0]} training examples, got {k}")
         return np.ascontiguousarray(q - self._mean), k

@@ -8,11 +8,10 @@ Clouds from a depth image contain non-finite points for invalid pixels; drop the
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import as_points, as_vec3, positive, positive_int
 
 try:  # Open3D needs libusb-1.0 on a bare Debian image (see drake_notes.md, Install).
     import open3d as o3d
@@ -22,52 +21,14 @@ except OSError as _err:  # pragma: no cover - depends on the machine
     ) from _err
 
 
-def _points(points, what: str = "points", allow_empty: bool = True) -> np.ndarray:
-    try:
-        arr = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "an (N, 3) array of floats") from err
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError(what, f"an (N, 3) array of points, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, "finite coordinates (drop NaN/inf points first)")
-    if not allow_empty and arr.shape[0] == 0:
-        raise InputError(what, "at least one point")
-    return arr
-
-
-def _vec3(x, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(x, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "a 3-vector of floats") from err
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise InputError(what, f"a finite 3-vector, got {x!r}")
-    return v
-
-
-def _positive(x, what: str, unit: str = "") -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float | np.floating | np.integer):
-        raise InputError(what, f"a positive number{unit}, got {x!r}")
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(what, f"a positive finite number{unit}, got {x!r}")
-    return float(x)
-
-
-def _positive_int(x, what: str) -> int:
-    if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
-        raise InputError(what, f"a positive integer, got {x!r}")
-    return int(x)
-
-
 def _cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
     return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
 
 
 def crop(points_W, lower, upper) -> np.ndarray:
     """The points with lower ≤ p ≤ upper (per axis, bounds included), in their original order."""
-    pts = _points(points_W, "points_W")
-    lo, hi = _vec3(lower, "lower"), _vec3(upper, "upper")
+    pts = as_points(points_W, "points_W")
+    lo, hi = as_vec3(lower, "lower"), as_vec3(upper, "upper")
     if np.any(lo > hi):
         raise InputError("upper", f"a corner ≥ lower on every axis, got lower={lo}, upper={hi}")
     keep = np.all((pts >= lo) & (pts <= hi), axis=1)
@@ -76,8 +37,8 @@ def crop(points_W, lower, upper) -> np.ndarray:
 
 def voxel_downsample(points, voxel_size_m: float) -> np.ndarray:
     """One point (the centroid) per occupied voxel of edge ``voxel_size_m``."""
-    pts = _points(points)
-    size = _positive(voxel_size_m, "voxel_size_m", " in m")
+    pts = as_points(points)
+    size = positive(voxel_size_m, "voxel_size_m", " in m")
     if pts.shape[0] == 0:
         return pts.copy()
     return np.asarray(_cloud(pts).voxel_down_sample(size).points)
@@ -89,10 +50,10 @@ def estimate_normals(points, radius_m: float, max_nn: int, p_W_camera) -> np.nda
     Each normal is oriented so that (p_W_camera − p) · n ≥ 0. A point with fewer than 3 neighbours
     inside ``radius_m`` gets Open3D's default normal (0, 0, 1) before orientation.
     """
-    pts = _points(points, allow_empty=False)
-    radius = _positive(radius_m, "radius_m", " in m")
-    nn = _positive_int(max_nn, "max_nn")
-    camera = _vec3(p_W_camera, "p_W_camera")
+    pts = as_points(points, allow_empty=False)
+    radius = positive(radius_m, "radius_m", " in m")
+    nn = positive_int(max_nn, "max_nn")
+    camera = as_vec3(p_W_camera, "p_W_camera")
     cloud = _cloud(pts)
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=nn))
     cloud.orient_normals_towards_camera_location(camera)
@@ -105,9 +66,9 @@ def remove_outliers(points, nb_neighbors: int, std_ratio: float) -> np.ndarray:
     """Statistical outlier removal: drops points whose mean distance to their ``nb_neighbors``
     nearest neighbours exceeds the cloud's mean by more than ``std_ratio`` standard deviations.
     Kept points stay in their original order."""
-    pts = _points(points)
-    k = _positive_int(nb_neighbors, "nb_neighbors")
-    ratio = _positive(std_ratio, "std_ratio")
+    pts = as_points(points)
+    k = positive_int(nb_neighbors, "nb_neighbors")
+    ratio = positive(std_ratio, "std_ratio")
     if pts.shape[0] == 0:
         return pts.copy()
     _, kept = _cloud(pts).remove_statistical_outlier(nb_neighbors=k, std_ratio=ratio)

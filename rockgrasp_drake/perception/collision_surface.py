@@ -44,6 +44,7 @@ import numpy as np
 
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch
+from rockgrasp_drake.validation import as_points, finite, positive, positive_int
 
 #: Voxel edge (m) of the cloud's candidate index; affects speed only, never the result.
 DEFAULT_VOXEL_M = 0.025
@@ -67,23 +68,14 @@ class GridSpec:
 
     def __post_init__(self) -> None:
         for name in ("x_half", "y_half", "cell"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise InputError(f"GridSpec.{name}", f"a positive number in m, got {value!r}")
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"GridSpec.{name}", f"a positive number in m, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            value = positive(getattr(self, name), f"GridSpec.{name}", " in m")
+            object.__setattr__(self, name, value)
         for name in ("h_below", "h_above"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise InputError(f"GridSpec.{name}", f"a finite number in m, got {value!r}")
-            if not math.isfinite(value):
-                raise InputError(f"GridSpec.{name}", f"a finite number in m, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            value = finite(getattr(self, name), f"GridSpec.{name}", " in m")
+            object.__setattr__(self, name, value)
         if self.h_above < -self.h_below:
             raise InputError("GridSpec.h_above", "≥ −h_below (the band must not be empty)")
-        if isinstance(self.subdiv, bool) or not isinstance(self.subdiv, int) or self.subdiv < 1:
-            raise InputError("GridSpec.subdiv", f"a positive integer, got {self.subdiv!r}")
+        object.__setattr__(self, "subdiv", positive_int(self.subdiv, "GridSpec.subdiv"))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -125,18 +117,6 @@ class GridSpec:
                 f"exactly the fields {sorted(known)}; unknown {unknown}, missing {missing}",
             )
         return cls(**data)
-
-
-def _cloud(points, what: str = "points_W") -> np.ndarray:
-    try:
-        arr = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "an (N, 3) array of floats") from err
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError(what, f"an (N, 3) array of points, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, "finite coordinates (drop NaN/inf points first)")
-    return arr
 
 
 def _voxel_blocks(points: np.ndarray, voxel: float, block: int) -> tuple[np.ndarray, np.ndarray]:
@@ -208,11 +188,9 @@ def collision_surfaces(
         raise InputError("spec", f"a GridSpec, got {type(spec).__name__}")
     if not isinstance(grasps, GraspBatch):
         raise InputError("grasps", f"a GraspBatch, got {type(grasps).__name__}")
-    if not (isinstance(voxel_m, int | float) and math.isfinite(voxel_m) and voxel_m > 0):
-        raise InputError("voxel_m", f"a positive voxel edge in m, got {voxel_m!r}")
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise InputError("chunk", f"a positive integer, got {chunk!r}")
-    pts = _cloud(points_W)
+    voxel_m = positive(voxel_m, "voxel_m", " in m")
+    chunk = positive_int(chunk, "chunk")
+    pts = as_points(points_W, "points_W")
     n_grasps = len(grasps)
     out = np.zeros((n_grasps, spec.n_features), dtype=np.float32)
     if n_grasps == 0 or pts.shape[0] == 0:
@@ -221,7 +199,7 @@ def collision_surfaces(
     nx, ny = spec.shape
     nxs, nys = nx * spec.subdiv, ny * spec.subdiv
     dxs, dys = spec.subcell_size
-    blocks, centre = _voxel_blocks(pts, float(voxel_m), BLOCK)
+    blocks, centre = _voxel_blocks(pts, voxel_m, BLOCK)
     margin = 0.5 * math.sqrt(3.0) * voxel_m  # voxel bounding-sphere radius
 
     R_all = grasps.R_WH()
@@ -266,7 +244,7 @@ def collision_surface_reference(points_W, grasp: Grasp, spec: GridSpec | None = 
     Slow and deliberately literal, to define :func:`collision_surfaces` in tests.
     """
     spec = GridSpec() if spec is None else spec
-    pts = _cloud(points_W)
+    pts = as_points(points_W, "points_W")
     nx, ny = spec.shape
     s = spec.subdiv
     dxs, dys = spec.subcell_size

@@ -55,12 +55,20 @@ Limits: the defaults suit range noise up to about 6 mm (tested at σ = 1.5 and 6
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import (
+    angle_deg,
+    as_points,
+    as_vec3,
+    non_negative,
+    non_negative_int,
+    positive,
+    positive_int,
+)
 
 try:  # Open3D needs libusb-1.0 on a bare Debian image (see drake_notes.md, Install).
     import open3d as o3d
@@ -123,58 +131,6 @@ class FacetGraspCandidate:
     contact: np.ndarray  #: (3,) contact point c = the facet centre.
     extent: float  #: the facet's extent along ``thumb_axis`` (m).
     openings: np.ndarray  #: (k,) initial fingertip openings d (m), ascending; may be empty.
-
-
-# --------------------------------------------------------------------------- input checks
-
-
-def _cloud_array(points, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "an (N, 3) array of floats") from err
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError(what, f"an (N, 3) array of points, got shape {arr.shape}")
-    if arr.shape[0] == 0:
-        raise InputError(what, "at least one point")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, "finite coordinates (drop NaN/inf points first)")
-    return arr
-
-
-def _vec3(x, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(x, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "a 3-vector of floats") from err
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise InputError(what, f"a finite 3-vector, got {x!r}")
-    return v
-
-
-def _positive(x, what: str, unit: str = "") -> float:
-    if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(x) or x <= 0:
-        raise InputError(what, f"a positive finite number{unit}, got {x!r}")
-    return float(x)
-
-
-def _nonnegative(x, what: str, unit: str = "") -> float:
-    if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(x) or x < 0:
-        raise InputError(what, f"a non-negative finite number{unit}, got {x!r}")
-    return float(x)
-
-
-def _positive_int(x, what: str) -> int:
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < 1:
-        raise InputError(what, f"a positive integer, got {x!r}")
-    return int(x)
-
-
-def _angle_deg(x, what: str) -> float:
-    value = _positive(x, what, " in degrees")
-    if value >= 90.0:
-        raise InputError(what, f"an angle in (0, 90) degrees, got {x!r}")
-    return value
 
 
 # --------------------------------------------------------------------------- geometry helpers
@@ -368,20 +324,19 @@ def segment_facets(
     Raises:
         InputError: for an empty or non-finite cloud, mismatched normals or bad parameters.
     """
-    pts = _cloud_array(points_W, "points_W")
+    pts = as_points(points_W, "points_W", allow_empty=False)
     n_pts = pts.shape[0]
-    thr = _positive(distance_threshold, "distance_threshold", " in m")
-    cos_normal = math.cos(math.radians(_angle_deg(normal_angle_deg, "normal_angle_deg")))
-    radius = _positive(normal_radius, "normal_radius", " in m")
-    min_pts = _positive_int(min_points, "min_points")
-    min_w = _nonnegative(min_width, "min_width", " in m")
-    max_f = _positive_int(max_facets, "max_facets")
-    eps = _positive(cluster_eps, "cluster_eps", " in m")
-    cos_tilt = math.cos(math.radians(_angle_deg(support_max_tilt_deg, "support_max_tilt_deg")))
-    n_hyp = _positive_int(n_hypotheses, "n_hypotheses")
-    n_score = _positive_int(n_score_points, "n_score_points")
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise InputError("seed", f"a non-negative integer, got {seed!r}")
+    thr = positive(distance_threshold, "distance_threshold", " in m")
+    cos_normal = math.cos(math.radians(angle_deg(normal_angle_deg, "normal_angle_deg")))
+    radius = positive(normal_radius, "normal_radius", " in m")
+    min_pts = positive_int(min_points, "min_points")
+    min_w = non_negative(min_width, "min_width", " in m")
+    max_f = positive_int(max_facets, "max_facets")
+    eps = positive(cluster_eps, "cluster_eps", " in m")
+    cos_tilt = math.cos(math.radians(angle_deg(support_max_tilt_deg, "support_max_tilt_deg")))
+    n_hyp = positive_int(n_hypotheses, "n_hypotheses")
+    n_score = positive_int(n_score_points, "n_score_points")
+    seed = non_negative_int(seed, "seed")
     if not isinstance(exclude_support, bool):
         raise InputError("exclude_support", f"True or False, got {exclude_support!r}")
     try:
@@ -392,13 +347,13 @@ def segment_facets(
         raise InputError(
             "extent_percentiles", f"0 <= low < high <= 100, got {extent_percentiles!r}"
         )
-    camera = None if p_W_camera is None else _vec3(p_W_camera, "p_W_camera")
+    camera = None if p_W_camera is None else as_vec3(p_W_camera, "p_W_camera")
 
     if normals_W is None:
         normals = _estimate_normals(pts, radius)
         given_normals = None
     else:
-        given_normals = _cloud_array(normals_W, "normals_W")
+        given_normals = as_points(normals_W, "normals_W", allow_empty=False)
         if given_normals.shape != pts.shape:
             raise InputError(
                 "normals_W", f"one normal per point, shape {pts.shape}, got {given_normals.shape}"
@@ -420,7 +375,7 @@ def segment_facets(
         return -n if n @ ref < 0 else n.copy()
 
     finder = _PlaneFinder(
-        pts, normals, thr, cos_normal, n_hyp, n_score, np.random.default_rng(int(seed))
+        pts, normals, thr, cos_normal, n_hyp, n_score, np.random.default_rng(seed)
     )
     pool = np.arange(n_pts, dtype=np.int64)
 
@@ -474,10 +429,10 @@ def opening_grid(
     Empty when ``extent + margin > max_opening``; ``max_opening`` itself is included when the
     grid hits it (within 1e-9 m).
     """
-    ext = _nonnegative(extent, "extent", " in m")
-    step = _positive(opening_step, "opening_step", " in m")
-    top = _positive(max_opening, "max_opening", " in m")
-    pad = _nonnegative(margin, "margin", " in m")
+    ext = non_negative(extent, "extent", " in m")
+    step = positive(opening_step, "opening_step", " in m")
+    top = positive(max_opening, "max_opening", " in m")
+    pad = non_negative(margin, "margin", " in m")
     start = ext + pad
     if start > top + _OPENING_TOL:
         return np.zeros(0)
@@ -508,9 +463,9 @@ def facet_grasp_candidates(
     ``d`` one of ``openings`` and θ the angle from the grasp module's reference axis r(a) to
     ``thumb_axis`` about ``a``.
     """
-    step = _positive(opening_step, "opening_step", " in m")
-    top = _positive(max_opening, "max_opening", " in m")
-    pad = _nonnegative(margin, "margin", " in m")
+    step = positive(opening_step, "opening_step", " in m")
+    top = positive(max_opening, "max_opening", " in m")
+    pad = non_negative(margin, "margin", " in m")
     try:
         facet_list = list(facets)
     except TypeError as err:

@@ -77,6 +77,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import as_vec3
 
 # --- SR4000 constants (robot_facts.md §3.1) -------------------------------------------------------
 SR4000_WIDTH = 176
@@ -185,9 +186,9 @@ def look_at(p_WC_eye, p_W_target, up=(0.0, 0.0, 1.0)) -> RigidTransform:
     C's +z points from the eye to the target, +x to the image right and +y to the image bottom; the
     ``up`` direction (world) appears upward in the image (toward −y_C).
     """
-    eye = _vec3(p_WC_eye, "p_WC_eye")
-    target = _vec3(p_W_target, "p_W_target")
-    up_W = _vec3(up, "up")
+    eye = as_vec3(p_WC_eye, "p_WC_eye")
+    target = as_vec3(p_W_target, "p_W_target")
+    up_W = as_vec3(up, "up")
     forward = target - eye
     dist = np.linalg.norm(forward)
     if dist < 1e-9:
@@ -582,13 +583,3 @@ def depth_to_points_W(
     p_C = rays * z[valid].astype(np.float64)[:, None]
     R = X_WC.rotation().matrix()
     return p_C @ R.T + X_WC.translation()[None, :]
-
-
-def _vec3(x, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(x, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "a 3-vector of floats") from err
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise InputError(what, f"a finite 3-vector, got {x!r}")
-    return v
