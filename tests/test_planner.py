@@ -1,0 +1,197 @@
+"""Known answers for the geometric planner [Boularias, Bagnell, Stentz, AAAI 2014, *Planning*]."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model
+from rockgrasp_drake.station.models import (
+    HAND_DISTAL_JOINTS,
+    HAND_PALM_FRAME,
+    HAND_PROXIMAL_JOINTS,
+    add_bh8,
+)
+
+DOWN = (0.0, 0.0, -1.0)
+
+
+def table_cloud(blocks=(), half=0.25, res=0.0025) -> np.ndarray:
+    """A flat table z = 0 seen from above, raised to each block's top inside its x–y extent.
+
+    ``blocks`` are ``(x_lo, x_hi, y_lo, y_hi, top)``.
+    """
+    g = np.arange(-half, half + 1e-9, res)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    Z = np.zeros_like(X)
+    for x_lo, x_hi, y_lo, y_hi, top in blocks:
+        inside = (x_lo <= X) & (x_hi >= X) & (y_lo <= Y) & (y_hi >= Y)
+        Z[inside] = np.maximum(Z[inside], top)
+    return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+
+def clutter_cloud(rng: np.random.Generator, rocks: int = 8) -> np.ndarray:
+    """Random ellipsoidal bumps ("rocks") on a table, seen from above."""
+    g = np.arange(-0.2, 0.2 + 1e-9, 0.004)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    Z = np.zeros_like(X)
+    for _ in range(rocks):
+        cx, cy = rng.uniform(-0.1, 0.1, 2)
+        rx, ry = rng.uniform(0.02, 0.05, 2)
+        h = rng.uniform(0.03, 0.08)
+        r2 = ((X - cx) / rx) ** 2 + ((Y - cy) / ry) ** 2
+        Z = np.maximum(Z, np.where(r2 < 1, h * np.sqrt(np.clip(1 - r2, 0, 1)), 0))
+    return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+
+@pytest.fixture(scope="module")
+def box_planner() -> HandClosingPlanner:
+    return HandClosingPlanner(PerceivedScene(table_cloud([(-0.03, 0.03, -0.03, 0.03, 0.06)])))
+
+
+def test_hand_kinematics_match_the_plant():
+    """The numpy forward kinematics equal the MultibodyPlant's at random finger angles."""
+    hand = hand_model()
+    plant = MultibodyPlant(0.0)
+    add_bh8(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    P = plant.GetFrameByName(HAND_PALM_FRAME)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        qp, qd = rng.uniform(0, 2.4, 3), rng.uniform(0, 0.8, 3)
+        for f in range(3):
+            plant.GetJointByName(HAND_PROXIMAL_JOINTS[f]).set_angle(context, qp[f])
+            plant.GetJointByName(HAND_DISTAL_JOINTS[f]).set_angle(context, qd[f])
+        for f in range(3):
+            X_PL, X_PD = hand.finger_poses(np.array([qp[f]]), np.array([qd[f]]), f)
+            prox = plant.GetJointByName(HAND_PROXIMAL_JOINTS[f]).child_body().body_frame()
+            dist = plant.GetJointByName(HAND_DISTAL_JOINTS[f]).child_body().body_frame()
+            np.testing.assert_allclose(
+                X_PL[0], plant.CalcRelativeTransform(context, P, prox).GetAsMatrix4(), atol=1e-12
+            )
+            np.testing.assert_allclose(
+                X_PD[0], plant.CalcRelativeTransform(context, P, dist).GetAsMatrix4(), atol=1e-12
+            )
+
+
+def test_opening_is_fingertip_distance():
+    """Flat fingers: thumb tip to F1/F2 midpoint = 2 × (knuckle 50 + 70 + 50 cos 42°) mm."""
+    expected = 2 * (0.05 + 0.07 + 0.05 * np.cos(np.deg2rad(42.0)))
+    assert hand_model().opening(np.array([0.0]))[0] == pytest.approx(expected, abs=1e-9)
+
+
+@pytest.mark.parametrize("method", ["stepped", "fast"])
+def test_lone_box_is_wrapped(box_planner: HandClosingPlanner, method: str):
+    """Approached from above at its centre, wider than it: both finger sets wrap the box."""
+    grasp = Grasp(DOWN, 0.0, 0.12, (0.0, 0.0, 0.06))
+    plan = box_planner.simulate(grasp, method=method)
+    assert np.all(plan.h > 0.5), plan.h
+    assert plan.quality > 2.0
+    assert plan.finger_contact.all()
+    # Stopped at the faces: the final pose is free, one more finger step would touch.
+    assert not box_planner.has_collision(plan.X_WP, plan.proximal, plan.distal)
+    step = box_planner.config.finger_step
+    for f in range(3):
+        prox, dist = plan.proximal.copy(), plan.distal.copy()
+        dist[f] = min(dist[f] + step, 0.84)
+        if dist[f] < 0.84:
+            assert box_planner.has_collision(plan.X_WP, prox, dist)
+
+
+def test_blocked_thumb_gives_negative_h():
+    """A tall block beside c on the thumb side stops the thumb above c: h_3 < 0."""
+    scene = PerceivedScene(table_cloud([(0.06, 0.14, -0.05, 0.05, 0.10)]))
+    planner = HandClosingPlanner(scene)
+    grasp = Grasp(DOWN, 0.0, 0.16, (0.0, 0.0, 0.0))
+    plan = planner.simulate(grasp, method="stepped")
+    assert plan.h[2] < 0.0, plan.h
+    assert plan.finger_contact[2]
+    # The palm stopped on the block, high above c (the other fingers then close in the air).
+    assert plan.palm_travel < -0.05
+    fast = planner.simulate(grasp, method="fast")
+    np.testing.assert_allclose(fast.h, plan.h, atol=1e-12)
+
+
+def _hand_points_P(q_prox: float, q_dist: float) -> list[np.ndarray]:
+    """Surface samples of each finger in the palm-surface frame P (z along a)."""
+    hand = hand_model()
+    out = []
+    for f in range(3):
+        X_PL, X_PD = hand.finger_poses(np.array([q_prox]), np.array([q_dist]), f)
+        pts = [
+            local @ X[0, :3, :3].T + X[0, :3, 3]
+            for X, local in ((X_PL, hand.proximal_samples[f]), (X_PD, hand.distal_samples[f]))
+        ]
+        out.append(np.concatenate(pts))
+    return out
+
+
+def test_flat_table_wide_opening_rests_on_plane():
+    """Wide open (d = 20 cm) onto a bare table: the palm stops when the lowest finger corner
+    reaches the plane; closing would push the tips into it, so they stay: each finger's best
+    point is on the plane, h_i = a·(p−c)/‖p−c‖ = 0 (within one step of gap)."""
+    planner = HandClosingPlanner(PerceivedScene(table_cloud()))
+    plan = planner.simulate(Grasp(DOWN, 0.7, 0.20, (0.0, 0.0, 0.0)), method="stepped")
+    k0 = planner.initial_proximal_index(0.20)
+    assert plan.palm_travel == pytest.approx(-planner._reach[k0], abs=1.5e-3)
+    gap = max(planner.config.palm_step, max(b[0] for b in planner._step_bound))
+    assert np.all(plan.h <= 1e-9)
+    assert np.all(plan.h >= -gap / 0.04), plan.h
+    assert plan.quality == pytest.approx(0.0, abs=0.05)
+
+
+def test_flat_table_narrow_opening_closes_in_the_air():
+    """Narrower (d = 8 cm, fingers steep): touching the plane, closing lifts the tips, so every
+    finger closes to its limits above the table. Closed form: palm height H = the hand's reach at
+    q0, fingers at (2.44, 0.84), h_i = max (z_P − H) / ‖(x_P, y_P, z_P − H)‖ over the finger."""
+    planner = HandClosingPlanner(PerceivedScene(table_cloud()))
+    plan = planner.simulate(Grasp(DOWN, 0.7, 0.08, (0.0, 0.0, 0.0)), method="stepped")
+    k0 = planner.initial_proximal_index(0.08)
+    height = planner._reach[k0]
+    np.testing.assert_allclose(plan.proximal, 2.44)
+    np.testing.assert_allclose(plan.distal, 0.84)
+    assert not plan.finger_contact.any()
+    expected = []
+    for pts in _hand_points_P(2.44, 0.84):
+        v = pts - [0.0, 0.0, height]
+        expected.append(np.max(v[:, 2] / np.linalg.norm(v, axis=1)))
+    np.testing.assert_allclose(plan.h, expected, atol=0.02)
+    assert np.all(plan.h < -0.5)
+
+
+def test_fast_equals_stepped_on_random_clutter():
+    """≥ 20 random grasps with the opening sweep: same qualities and best openings."""
+    rng = np.random.default_rng(11)
+    cloud = clutter_cloud(rng)
+    planner = HandClosingPlanner(PerceivedScene(cloud))
+    openings = (0.06, 0.09, 0.12, 0.15, 0.18)
+    near = cloud[np.linalg.norm(cloud[:, :2], axis=1) < 0.12]
+    for _ in range(20):
+        tilt = rng.normal(0.0, 0.15, 2)
+        a = np.array([tilt[0], tilt[1], -1.0])
+        a /= np.linalg.norm(a)
+        c = near[rng.integers(near.shape[0])]
+        grasp = Grasp(tuple(a), float(rng.uniform(0, 2 * np.pi)), 0.12, tuple(c))
+        ref = planner.plan(grasp, openings, method="stepped")
+        fast = planner.plan(grasp, openings, method="fast")
+        np.testing.assert_allclose(fast.sweep_qualities, ref.sweep_qualities, atol=0.02)
+        assert fast.opening == ref.opening
+        np.testing.assert_allclose(fast.proximal, ref.proximal, atol=0.011)
+
+
+@pytest.mark.parametrize("cloud", [np.full((10, 3), np.nan), np.zeros((0, 3)), np.zeros((5, 2))])
+def test_bad_cloud_raises(cloud):
+    with pytest.raises(InputError):
+        PerceivedScene(cloud)
+
+
+def test_bad_opening_and_method_raise(box_planner: HandClosingPlanner):
+    grasp = Grasp(DOWN, 0.0, 0.12, (0.0, 0.0, 0.06))
+    with pytest.raises(InputError):
+        box_planner.simulate(grasp, opening=0.5)
+    with pytest.raises(InputError):
+        box_planner.simulate(grasp, method="exact")
