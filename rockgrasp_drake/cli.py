@@ -67,18 +67,42 @@ def _add_scene(sub) -> None:
         "until they are at rest, render one noisy SR4000 depth frame and write a Rerun "
         "recording (bodies, depth image, point cloud, camera).",
     )
-    p.add_argument("--scenario", type=Path, default=None,
-                   help="scenario YAML (default diagrams/rock_pile.yaml)")
-    p.add_argument("--seed", type=_non_negative_int, default=None,
-                   help="seed of the pile and the noise (default: the scenario's)")
-    p.add_argument("--objects", type=Path, default=None, metavar="DIR",
-                   help="a folder of .obj/.stl meshes in metres to use as the pile's objects")
-    p.add_argument("--count", type=_positive_int, default=None,
-                   help="number of generated objects (default: the scenario's)")
-    p.add_argument("--rrd", type=Path, default=None,
-                   help="recording to write (default logs/<scenario>_seed<seed>.rrd)")
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON object of results as the last line of stdout")
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="scenario YAML (default diagrams/rock_pile.yaml)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=None,
+        help="seed of the pile and the noise (default: the scenario's)",
+    )
+    p.add_argument(
+        "--objects",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a folder of .obj/.stl meshes in metres to use as the pile's objects",
+    )
+    p.add_argument(
+        "--count",
+        type=_positive_int,
+        default=None,
+        help="number of generated objects (default: the scenario's)",
+    )
+    p.add_argument(
+        "--rrd",
+        type=Path,
+        default=None,
+        help="recording to write (default logs/<scenario>_seed<seed>.rrd)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object of results as the last line of stdout",
+    )
     p.set_defaults(func=_cmd_scene)
 
 
@@ -132,6 +156,128 @@ def _cmd_view(args: argparse.Namespace) -> None:
     raise SystemExit(subprocess.call([*command, str(args.path)], env=env))
 
 
+def _load_scenario_arg(path: Path | None):
+    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+    return load_scenario(path or default_scenario_path())
+
+
+def _add_collect(sub) -> None:
+    p = sub.add_parser(
+        "collect",
+        help="collect labelled grasp examples for the k-NN detector",
+        description="Settle random piles of natural and man-made objects, sample random grasps "
+        "on each noisy ToF cloud, label them with the planner (opening optimised) and write "
+        "features, labels, grasps and pile ids to one .npz. Resumes an interrupted run.",
+    )
+    p.add_argument("--scenario", type=Path, default=None, help="scenario YAML (station, camera)")
+    p.add_argument("--piles", type=_positive_int, default=16, help="number of piles (16)")
+    p.add_argument("--grasps", type=_positive_int, default=2000, help="grasps per pile (2000)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    p.add_argument("--out", type=Path, required=True, help="the .npz to write")
+    p.add_argument("--json", action="store_true", help="print one JSON object of results")
+    p.set_defaults(func=_cmd_collect)
+
+
+def _cmd_collect(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.collect import collect
+
+    if args.out.suffix != ".npz":
+        raise InputError(f"--out {args.out}", "a path ending in .npz")
+    check_writable_output(args.out, "--out")
+    return collect(
+        _load_scenario_arg(args.scenario),
+        args.out,
+        piles=args.piles,
+        grasps=args.grasps,
+        seed=args.seed,
+    )
+
+
+def _add_experiment(sub) -> None:
+    p = sub.add_parser(
+        "experiment",
+        help="regenerate one of the paper's tables or figures",
+        description="Each experiment writes Markdown and CSV tables (the paper's numbers "
+        "beside ours), PNG plots and a recording into --out.",
+    )
+    which = p.add_subparsers(dest="experiment", required=True, parser_class=_Parser)
+    t1 = which.add_parser(
+        "table1",
+        help="k-NN vs planner on unseen piles (Table 1, Figure 5b/c)",
+        description="On piles never used for training: planner time for 2,000 grasps, k-NN "
+        "time (features included), std of the planner's values, RMSE and the rate of overlap "
+        "of the top 5 %%; quality maps as PNG and in a recording.",
+    )
+    t1.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
+    t1.add_argument("--piles", type=_positive_int, default=5, help="unseen piles (5)")
+    t1.add_argument("--grasps", type=_positive_int, default=2000, help="grasps per pile (2000)")
+    t1.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    t1.add_argument(
+        "--examples",
+        type=Path,
+        default=None,
+        help="k-NN examples .npz (default: the built-in set, built on first use)",
+    )
+    t1.add_argument("--k", type=_positive_int, default=None, help="neighbours (default 10)")
+    t1.add_argument("--out", type=Path, required=True, help="output folder")
+    t1.add_argument("--json", action="store_true", help="print one JSON object of results")
+    t1.set_defaults(func=_cmd_table1)
+
+
+def _detector(examples: Path | None, k: int | None):
+    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector, ensure_default_examples
+
+    path = examples or ensure_default_examples()
+    if not path.is_file():
+        raise InputError(f"--examples {path}", "an existing .npz written by rockgrasp collect")
+    return GraspDetector.from_file(path, k=k or DEFAULT_K)
+
+
+def _cmd_table1(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.table1 import run_table1
+
+    check_writable_output(args.out / "table1.md", "--out")
+    scenario = _load_scenario_arg(args.scenario)
+    return run_table1(
+        scenario,
+        _detector(args.examples, args.k),
+        args.out,
+        piles=args.piles,
+        grasps=args.grasps,
+        seed=args.seed,
+    )
+
+
+def _add_bench(sub) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="measure the speed of a component (medians, with its reference beside it)",
+        description="Benchmarks on fixed seeds; with --json the last stdout line is the JSON.",
+    )
+    p.add_argument("which", choices=["planner", "knn"], help="what to measure")
+    p.add_argument(
+        "--grasps", type=_positive_int, default=None, help="grasps (planner: 200, knn: 2000)"
+    )
+    p.add_argument(
+        "--examples", type=Path, default=None, help="knn: examples .npz (default: the built-in set)"
+    )
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="pile seed (0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object of results")
+    p.set_defaults(func=_cmd_bench)
+
+
+def _cmd_bench(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake import bench
+
+    scenario = _load_scenario_arg(None)
+    if args.which == "planner":
+        return bench.bench_planner(scenario, grasps=args.grasps or 200, seed=args.seed)
+    return bench.bench_knn(
+        scenario, _detector(args.examples, None), grasps=args.grasps or 2000, seed=args.seed
+    )
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="rockgrasp",
@@ -140,6 +286,9 @@ def make_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_scene(sub)
     _add_view(sub)
+    _add_collect(sub)
+    _add_experiment(sub)
+    _add_bench(sub)
     return parser
 
 

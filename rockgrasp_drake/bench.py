@@ -1,0 +1,95 @@
+"""Benchmarks (``rockgrasp bench ...``): medians measured side by side in one run, on fixed seeds.
+
+Speed is measured here, never in unit tests. Each benchmark reports what it compares with, and
+checks that the fast answer equals its reference.
+"""
+
+import dataclasses
+import time
+
+import numpy as np
+
+from rockgrasp_drake.collect import settle_and_perceive
+from rockgrasp_drake.grasp import sample_grasps
+from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.perception.collision_surface import collision_surfaces
+from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.seeding import rng_for
+
+
+def _settled_cloud(scenario: Scenario, seed: int):
+    return settle_and_perceive(dataclasses.replace(scenario, seed=seed))
+
+
+def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, reference: int = 20):
+    """Median ms per grasp with the opening sweep on a settled pile (fast search), beside the
+    time-stepped reference on the first ``reference`` grasps, and their agreement."""
+    perception = _settled_cloud(scenario, seed)
+    batch = sample_grasps(
+        perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "planner")
+    )
+    t0 = time.perf_counter()
+    scene = PerceivedScene(perception.points_W)
+    planner = HandClosingPlanner(scene)
+    build_s = time.perf_counter() - t0
+    fast_ms, fast_q = [], []
+    for i in range(len(batch)):
+        t = time.perf_counter()
+        fast_q.append(planner.plan(batch[i]).quality)
+        fast_ms.append(1e3 * (time.perf_counter() - t))
+    ref_ms, ref_q = [], []
+    for i in range(min(reference, len(batch))):
+        t = time.perf_counter()
+        ref_q.append(planner.plan(batch[i], method="stepped").quality)
+        ref_ms.append(1e3 * (time.perf_counter() - t))
+    diff = np.abs(np.array(fast_q[: len(ref_q)]) - np.array(ref_q))
+    return {
+        "benchmark": "planner",
+        "grasps": len(batch),
+        "openings_per_grasp": len(planner.config.openings),
+        "cloud_points": len(perception.points_W),
+        "scene_build_s": round(build_s, 3),
+        "median_ms_per_grasp": round(float(np.median(fast_ms)), 3),
+        "reference": "time-stepped planner (method='stepped')",
+        "reference_median_ms_per_grasp": round(float(np.median(ref_ms)), 3),
+        "speedup": round(float(np.median(ref_ms) / np.median(fast_ms)), 2),
+        "max_quality_difference_vs_reference": float(diff.max()) if len(diff) else 0.0,
+        "paper_ms_per_grasp": "80-145",
+    }
+
+
+def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0, repeats: int = 5):
+    """Seconds for a 2,000-grasp quality map (features included) at the detector's index size,
+    beside exact brute force without dimension reduction, and their agreement."""
+    perception = _settled_cloud(scenario, seed)
+    batch = sample_grasps(
+        perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "knn")
+    )
+    times, feature_times = [], []
+    for _ in range(repeats):
+        prediction = detector.predict(perception.points_W, batch)
+        times.append(prediction.seconds)
+    for _ in range(repeats):
+        t = time.perf_counter()
+        collision_surfaces(perception.points_W, batch, detector.spec)
+        feature_times.append(time.perf_counter() - t)
+    exact = KnnRegressor().fit(detector.examples.features, detector.examples.labels)
+    t = time.perf_counter()
+    reference = exact.predict(prediction.features, detector.k)
+    reference_s = time.perf_counter() - t
+    return {
+        "benchmark": "knn",
+        "grasps": grasps,
+        "examples": detector.n_examples,
+        "k": detector.k,
+        "median_s": round(float(np.median(times)), 4),
+        "features_median_s": round(float(np.median(feature_times)), 4),
+        "reference": "exact brute-force k-NN (no reduction), features excluded",
+        "reference_s": round(reference_s, 4),
+        "max_prediction_difference_vs_reference": float(
+            np.max(np.abs(reference - prediction.quality))
+        ),
+        "paper_s": "2.32-3.57",
+    }

@@ -1,0 +1,156 @@
+"""Example collection for the k-NN detector [paper, *Learning the grasp quality* and *Learning*].
+
+"The examples were obtained from depth images of 16 piles of man-made and natural objects. In each
+pile, 2,000 random grasping actions were sampled and evaluated by the planner. [...] The distances
+between the fingers were not randomly sampled [...]: they were always optimized by the planner."
+
+Each pile is one work item keyed by ``(seed, pile index)``: it is settled, seen once by the noisy
+ToF camera, and its random grasps are featurised and labelled. A finished pile is written at once
+(atomically) to ``<out>.parts/pile_NNNN.npz``, so an interrupted collection resumes where it
+stopped; when every pile is there, they are merged into ``<out>`` and the parts are removed.
+"""
+
+import dataclasses
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.grasp import GraspBatch, sample_grasps
+from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
+from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
+from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
+from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.progress import Progress
+from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.seeding import rng_for
+from rockgrasp_drake.station.pile import settle
+
+
+def pile_seed(seed: int, stream: str, index: int) -> int:
+    """The scenario seed of pile ``index`` of a job (``stream``: "collect", "table1", ...)."""
+    return int(rng_for(seed, stream, index).integers(0, 2**31 - 1))
+
+
+def workspace_of(scenario: Scenario) -> Workspace:
+    """The box the robot perceives: the scenario's pile area."""
+    return Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
+
+
+def settle_and_perceive(scenario: Scenario) -> Perception:
+    """Settle the scenario's pile and return what the ToF camera sees of the workspace."""
+    diagram, station, _ = build_scene_diagram(scenario)
+    simulator = initialize_scene(diagram, station, scenario)
+    settle(simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile)
+    context = station.diagram.GetMyContextFromRoot(simulator.get_context())
+    name = scenario.camera.name
+    depth = station.diagram.GetOutputPort(f"{name}.depth_image").Eval(context).data
+    X_WC = station.diagram.GetOutputPort(f"{name}.X_WC").Eval(context)
+    return perceive(depth, station.camera_info, X_WC, workspace_of(scenario))
+
+
+@dataclass(frozen=True)
+class LabelledGrasps:
+    """Random grasps of one perceived pile with their features and planner labels."""
+
+    grasps: GraspBatch
+    features: np.ndarray
+    labels: np.ndarray
+    planner_s: float
+    features_s: float
+
+
+def label_grasps(
+    perception: Perception, count: int, rng: np.random.Generator, spec: GridSpec
+) -> LabelledGrasps:
+    """Sample ``count`` grasps on the cloud, compute their collision surfaces, and label each with
+    the planner's quality at its best opening (the grasp's opening is replaced by that one)."""
+    grasps = sample_grasps(perception.points_W, perception.normals_W, count, rng)
+    t0 = time.perf_counter()
+    features = collision_surfaces(perception.points_W, grasps, spec)
+    t1 = time.perf_counter()
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    plans = [planner.plan(grasps[i]) for i in range(len(grasps))]
+    t2 = time.perf_counter()
+    arrays = grasps.to_arrays()
+    arrays["opening"] = np.array([plan.opening for plan in plans])
+    return LabelledGrasps(
+        grasps=GraspBatch.from_arrays(arrays),
+        features=features,
+        labels=np.array([plan.quality for plan in plans]),
+        planner_s=t2 - t1,
+        features_s=t1 - t0,
+    )
+
+
+def collect_pile(scenario: Scenario, seed: int, index: int, grasps: int, spec: GridSpec) -> Dataset:
+    """One work item: pile ``index`` of a collection with base ``seed``."""
+    pile_scenario = dataclasses.replace(
+        scenario,
+        seed=pile_seed(seed, "collect", index),
+        pile=dataclasses.replace(scenario.pile, kind="mixed"),
+    )
+    perception = settle_and_perceive(pile_scenario)
+    labelled = label_grasps(perception, grasps, rng_for(seed, "collect", "grasps", index), spec)
+    return Dataset(
+        spec=spec,
+        features=labelled.features,
+        labels=labelled.labels,
+        grasps=labelled.grasps,
+        pile_id=np.full(len(labelled.labels), index, dtype=np.int64),
+    )
+
+
+def parts_dir(out: Path) -> Path:
+    return out.with_name(out.name + ".parts")
+
+
+def collect(
+    scenario: Scenario,
+    out: Path,
+    *,
+    piles: int = 16,
+    grasps: int = 2000,
+    seed: int = 0,
+    spec: GridSpec | None = None,
+) -> dict:
+    """Collect ``piles`` × ``grasps`` examples into ``out`` (resuming from its parts folder)."""
+    if piles < 1 or grasps < 1:
+        raise InputError("--piles/--grasps", "positive counts")
+    spec = spec or GridSpec()
+    out = Path(out)
+    parts = parts_dir(out)
+    parts.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    resumed = 0
+    with Progress(piles, "collect") as bar:
+        for index in range(piles):
+            part = parts / f"pile_{index:04d}.npz"
+            if part.exists():
+                load_dataset(part, expected_spec=spec)  # a torn or foreign part is refused
+                resumed += 1
+                bar.update(1, f"pile {index}: already collected")
+                continue
+            t0 = time.perf_counter()
+            save_dataset(part, collect_pile(scenario, seed, index, grasps, spec))
+            bar.update(1, f"pile {index}: {grasps} grasps in {time.perf_counter() - t0:.1f} s")
+    dataset = Dataset.concat(
+        [load_dataset(parts / f"pile_{i:04d}.npz", expected_spec=spec) for i in range(piles)]
+    )
+    save_dataset(out, dataset)
+    shutil.rmtree(parts)
+    return {
+        "out": str(out),
+        "piles": piles,
+        "grasps_per_pile": grasps,
+        "examples": len(dataset.labels),
+        "piles_resumed": resumed,
+        "label_mean": float(np.mean(dataset.labels)),
+        "label_std": float(np.std(dataset.labels)),
+        "wall_s": round(time.perf_counter() - start, 2),
+    }

@@ -1,0 +1,97 @@
+"""The k-NN grasp detector: collision surfaces of random grasps → predicted quality.
+
+[paper, *Learning the grasp quality*] "randomly sampling a large number of grasp configurations,
+and predicting their qualities by matching their collision surfaces with the ones of already
+evaluated grasps". The examples come from :mod:`rockgrasp_drake.collect`; the product builds a
+default set on first use (16 piles × 2,000 grasps, the paper's size) and caches it, so the main job
+works out of the box. ``ROCKGRASP_CACHE`` overrides the cache folder.
+"""
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake.grasp import GraspBatch
+from rockgrasp_drake.learning.dataset import SCHEMA_VERSION, Dataset, load_dataset
+from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
+
+#: k of the k-NN regression (chosen on held-out piles: see ``rockgrasp experiment table1``).
+DEFAULT_K = 10
+#: The default example set: the paper's 16 piles × 2,000 grasps.
+DEFAULT_PILES = 16
+DEFAULT_GRASPS = 2000
+
+
+def cache_dir() -> Path:
+    """Where built indexes live: ``$ROCKGRASP_CACHE`` or ``~/.cache/rockgrasp-drake``."""
+    env = os.environ.get("ROCKGRASP_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "rockgrasp-drake"
+
+
+def default_examples_path(spec: GridSpec | None = None) -> Path:
+    spec = spec or GridSpec()
+    tag = f"v{SCHEMA_VERSION}_cell{round(spec.cell * 1000)}mm"
+    return cache_dir() / f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_{tag}.npz"
+
+
+def ensure_default_examples(spec: GridSpec | None = None) -> Path:
+    """The default example set, collected now (with a progress bar) if it is not cached yet."""
+    from rockgrasp_drake.collect import collect
+    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+    spec = spec or GridSpec()
+    path = default_examples_path(spec)
+    if not path.exists():
+        print(
+            f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
+            f"grasps) into {path}; this happens once",
+            flush=True,
+        )
+        collect(
+            load_scenario(default_scenario_path()),
+            path,
+            piles=DEFAULT_PILES,
+            grasps=DEFAULT_GRASPS,
+            seed=0,
+            spec=spec,
+        )
+    return path
+
+
+@dataclass
+class Prediction:
+    """Predicted qualities of a batch of grasps, with the time it took (features included)."""
+
+    quality: np.ndarray
+    features: np.ndarray
+    seconds: float
+
+
+class GraspDetector:
+    """k-NN regression of grasp quality over collision surfaces."""
+
+    def __init__(self, examples: Dataset, k: int = DEFAULT_K, reduce_dim: int | None = None):
+        self.examples = examples
+        self.spec = examples.spec
+        self.k = k
+        self.n_examples = len(examples.labels)
+        self.regressor = KnnRegressor(reduce_dim=reduce_dim).fit(examples.features, examples.labels)
+
+    @staticmethod
+    def from_file(path: Path, k: int = DEFAULT_K, reduce_dim: int | None = None):
+        return GraspDetector(load_dataset(path), k=k, reduce_dim=reduce_dim)
+
+    @staticmethod
+    def default(k: int = DEFAULT_K) -> "GraspDetector":
+        return GraspDetector.from_file(ensure_default_examples(), k=k)
+
+    def predict(self, points_W: np.ndarray, grasps: GraspBatch) -> Prediction:
+        """Features of ``grasps`` on the cloud, then their k-NN quality."""
+        t0 = time.perf_counter()
+        features = collision_surfaces(points_W, grasps, self.spec)
+        quality = self.regressor.predict(features, self.k)
+        return Prediction(quality=quality, features=features, seconds=time.perf_counter() - t0)

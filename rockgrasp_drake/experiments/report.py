@@ -1,0 +1,60 @@
+"""Writing experiment results: Markdown and CSV tables, atomically, with the paper beside them."""
+
+import csv
+import io
+import os
+from pathlib import Path
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary sibling and ``os.replace`` (never torn)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    if not rows:
+        return "(no rows)\n"
+    keys = list(rows[0])
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(_fmt(row.get(k, "")) for k in keys) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_table(
+    out_dir: Path,
+    name: str,
+    rows: list[dict],
+    *,
+    title: str,
+    notes: str = "",
+    paper_rows: list[dict] | None = None,
+    paper_title: str = "The paper's figures",
+) -> tuple[Path, Path]:
+    """``<out_dir>/<name>.csv`` (our rows) and ``<name>.md`` (ours, notes, and the paper's)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]) if rows else [])
+    writer.writeheader()
+    writer.writerows(rows)
+    csv_path, md_path = out_dir / f"{name}.csv", out_dir / f"{name}.md"
+    atomic_write_text(csv_path, buffer.getvalue())
+    md = f"# {title}\n\n{markdown_table(rows)}\n"
+    if notes:
+        md += notes.strip() + "\n\n"
+    if paper_rows:
+        md += f"## {paper_title}\n\n{markdown_table(paper_rows)}"
+    atomic_write_text(md_path, md)
+    return csv_path, md_path

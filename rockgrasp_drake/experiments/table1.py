@@ -1,0 +1,174 @@
+"""Table 1 and Figure 5(b, c): k-NN predictions against the planner on piles it never saw.
+
+[paper, *Learning*] "We tested the learning method on five piles of unknown objects. [...] Each
+point corresponds to a center of a grasping action. For clarity, the direction of the robotic
+hand is set to the support surface normal, and the rotation is the top-bottom axis in the figure."
+Per pile: 2,000 such grasps; the planner's time to evaluate them (opening optimised), the k-NN's
+time (features included), the std of the planner's values, the RMSE of the k-NN against them and
+the rate of overlap (r.o.): the fraction of the k-NN's top 5 % that is in the planner's top 5 %.
+"""
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.report import write_table
+from rockgrasp_drake.grasp import GraspBatch
+from rockgrasp_drake.paper_results import read as read_paper
+from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.progress import Progress
+from rockgrasp_drake.recording import close_recording, open_recording
+from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.seeding import rng_for
+
+#: The share of the ranking compared by the rate of overlap (the paper's top 5 %).
+TOP_FRACTION = 0.05
+
+
+def map_grasps(points_W: np.ndarray, count: int, rng: np.random.Generator) -> GraspBatch:
+    """The paper's quality-map grasps: centres on the cloud, approach along the support normal
+    (straight down), the thumb along world +x (the image's top-bottom axis), opening 20 cm (the
+    planner optimises it)."""
+    idx = rng.choice(len(points_W), size=count, replace=len(points_W) < count)
+    return GraspBatch(
+        approach=np.tile([0.0, 0.0, -1.0], (count, 1)),
+        rotation=np.zeros(count),
+        opening=np.full(count, 0.20),
+        contact=points_W[idx],
+    )
+
+
+def rate_of_overlap(predicted: np.ndarray, true: np.ndarray, fraction: float = TOP_FRACTION):
+    """|top(predicted) ∩ top(true)| / |top| for the top ``fraction`` of each ranking.
+
+    Ties are broken by index (a stable sort), the same way for both rankings.
+    """
+    n = max(1, round(fraction * len(true)))
+    top_pred = set(np.argsort(-predicted, kind="stable")[:n].tolist())
+    top_true = set(np.argsort(-true, kind="stable")[:n].tolist())
+    return len(top_pred & top_true) / n
+
+
+def _plot_maps(path: Path, points_W, contacts, predicted, true, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lo, hi = np.percentile(true, [2, 98])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharex=True, sharey=True)
+    for ax, values, name in ((axes[0], predicted, "k-NN (5b)"), (axes[1], true, "planner (5c)")):
+        ax.scatter(points_W[:, 1], points_W[:, 0], s=1, c="0.85")
+        sc = ax.scatter(contacts[:, 1], contacts[:, 0], s=6, c=values, cmap="jet", vmin=lo, vmax=hi)
+        ax.set_title(name)
+        ax.set_xlabel("y [m]")
+        ax.set_aspect("equal")
+        ax.invert_xaxis()
+    axes[0].set_ylabel("x [m] (away from the robot)")
+    fig.colorbar(sc, ax=axes, label="grasp quality", shrink=0.8)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _colors(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    import matplotlib
+
+    rgba = matplotlib.colormaps["jet"](np.clip((values - lo) / max(hi - lo, 1e-12), 0, 1))
+    return (rgba[:, :3] * 255).astype(np.uint8)
+
+
+def run_table1(
+    scenario: Scenario,
+    detector: GraspDetector,
+    out_dir: Path,
+    *,
+    piles: int = 5,
+    grasps: int = 2000,
+    seed: int = 0,
+) -> dict:
+    """Evaluate the detector on ``piles`` unseen piles: table1.md/.csv, maps, a recording."""
+    import rerun as rr
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rrd = out_dir / "table1.rrd"
+    rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
+    rows = []
+    try:
+        with Progress(piles, "table1") as bar:
+            for index in range(piles):
+                pile_scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "table1", index))
+                perception = settle_and_perceive(pile_scenario)
+                batch = map_grasps(perception.points_W, grasps, rng_for(seed, "table1", index))
+                prediction = detector.predict(perception.points_W, batch)
+                t0 = time.perf_counter()
+                planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+                true = np.array([planner.plan(batch[i]).quality for i in range(len(batch))])
+                planner_s = time.perf_counter() - t0
+                rmse = float(np.sqrt(np.mean((prediction.quality - true) ** 2)))
+                row = {
+                    "pile": chr(ord("a") + index) if index < 26 else str(index),
+                    "seed": pile_scenario.seed,
+                    "grasps": grasps,
+                    "planner_s": round(planner_s, 2),
+                    "knn_s": round(prediction.seconds, 3),
+                    "data_std": float(np.std(true)),
+                    "rmse": rmse,
+                    "rate_of_overlap": rate_of_overlap(prediction.quality, true),
+                }
+                rows.append(row)
+                _plot_maps(
+                    out_dir / f"table1_pile_{row['pile']}.png",
+                    perception.points_W,
+                    batch.contact,
+                    prediction.quality,
+                    true,
+                    f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
+                    f"RMSE {rmse:.3f}, std {row['data_std']:.3f}",
+                )
+                lo, hi = np.percentile(true, [2, 98])
+                base = f"table1/pile_{row['pile']}"
+                rec.log(
+                    f"{base}/cloud",
+                    rr.Points3D(perception.points_W, radii=0.002, colors=[180, 180, 180]),
+                    static=True,
+                )
+                for name, values in (("knn", prediction.quality), ("planner", true)):
+                    rec.log(
+                        f"{base}/{name}",
+                        rr.Points3D(batch.contact, radii=0.003, colors=_colors(values, lo, hi)),
+                        static=True,
+                    )
+                bar.update(1, f"pile {row['pile']}: r.o. {row['rate_of_overlap']:.0%}")
+    finally:
+        close_recording(rec, rrd)
+    mean = {
+        "pile": "mean",
+        "seed": "",
+        "grasps": grasps,
+        **{
+            key: float(np.mean([r[key] for r in rows]))
+            for key in ("planner_s", "knn_s", "data_std", "rmse", "rate_of_overlap")
+        },
+    }
+    rows.append(mean)
+    write_table(
+        out_dir,
+        "table1",
+        rows,
+        title="Table 1: k-NN regression against the planner on unseen piles",
+        notes=(
+            f"{detector.n_examples} training examples, k = {detector.k}; {grasps} grasps a pile "
+            "from above with a fixed rotation (the paper's Figure 5 maps); planner with its "
+            "opening sweep. r.o. = fraction of the k-NN's top 5 % in the planner's top 5 %."
+        ),
+        paper_rows=read_paper("table1_knn_vs_planner"),
+        paper_title="The paper's Table 1 (2014 single-core CPU; the quality scale differs)",
+    )
+    return {"out": str(out_dir), "rows": rows, "rrd": str(rrd)}

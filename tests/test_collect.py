@@ -1,0 +1,53 @@
+"""Example collection: real piles, real planner labels, resume gives the same file."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.collect import collect, collect_pile, parts_dir
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
+from rockgrasp_drake.perception.collision_surface import GridSpec
+from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 5
+    return scenario
+
+
+@pytest.mark.slow
+def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
+    fresh = tmp_path / "fresh.npz"
+    summary = collect(scenario, fresh, piles=2, grasps=12, seed=7)
+    assert summary["examples"] == 24 and summary["piles_resumed"] == 0
+    assert not parts_dir(fresh).exists()
+    data = load_dataset(fresh, expected_spec=GridSpec())
+    assert sorted(set(data.pile_id.tolist())) == [0, 1]
+    assert np.all(np.isfinite(data.labels)) and np.std(data.labels) > 0
+    # The opening stored is the planner's best one, not the sampler's 20 cm.
+    assert np.all(data.grasps.opening <= 0.2 + 1e-9) and np.any(data.grasps.opening < 0.2)
+
+    # An interrupted run left pile 0 behind; the rerun collects only pile 1.
+    resumed = tmp_path / "resumed.npz"
+    parts_dir(resumed).mkdir()
+    save_dataset(
+        parts_dir(resumed) / "pile_0000.npz", collect_pile(scenario, 7, 0, 12, GridSpec())
+    )
+    summary = collect(scenario, resumed, piles=2, grasps=12, seed=7)
+    assert summary["piles_resumed"] == 1
+    again = load_dataset(resumed)
+    np.testing.assert_array_equal(again.features, data.features)
+    np.testing.assert_array_equal(again.labels, data.labels)
+    np.testing.assert_array_equal(again.grasps.contact, data.grasps.contact)
+
+
+def test_collect_refuses_a_torn_part(tmp_path: Path, scenario) -> None:
+    out = tmp_path / "d.npz"
+    parts_dir(out).mkdir()
+    (parts_dir(out) / "pile_0000.npz").write_bytes(b"PK\x03\x04 torn")
+    with pytest.raises(InputError, match=r"pile_0000\.npz"):
+        collect(scenario, out, piles=1, grasps=5)

@@ -1,0 +1,42 @@
+"""The Table 1 experiment end to end at a small size, and its rate-of-overlap measure."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.collect import collect
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.table1 import rate_of_overlap, run_table1
+from rockgrasp_drake.recording import entity_paths, verify_recording
+from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+
+def test_rate_of_overlap_known_answers() -> None:
+    true = np.arange(100.0)
+    assert rate_of_overlap(true, true) == 1.0
+    assert rate_of_overlap(-true, true) == 0.0
+    shuffled = true.copy()
+    shuffled[[99, 0]] = shuffled[[0, 99]]  # the best and the worst swap places
+    assert rate_of_overlap(shuffled, true, fraction=0.05) == pytest.approx(4 / 5)
+
+
+@pytest.mark.slow
+def test_table1_small(tmp_path: Path) -> None:
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 5
+    examples = tmp_path / "examples.npz"
+    collect(scenario, examples, piles=2, grasps=60, seed=1)
+    detector = GraspDetector.from_file(examples, k=3)
+    result = run_table1(scenario, detector, tmp_path / "t1", piles=1, grasps=40, seed=2)
+    with open(tmp_path / "t1" / "table1.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["pile"] for r in rows] == ["a", "mean"]
+    assert 0.0 <= float(rows[0]["rate_of_overlap"]) <= 1.0
+    assert float(rows[0]["rmse"]) >= 0 and float(rows[0]["planner_s"]) > 0
+    md = (tmp_path / "t1" / "table1.md").read_text()
+    assert "The paper's Table 1" in md and "| a |" in md
+    assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
+    verify_recording(Path(result["rrd"]))
+    assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
