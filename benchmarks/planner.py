@@ -1,4 +1,4 @@
-"""Planner timings: median ms per grasp (with the opening sweep), fast vs stepped, and agreement.
+"""Planner timings: median ms per grasp (with the opening sweep), vectorized vs stepped, agreement.
 
 Boularias, Bagnell, Stentz (AAAI 2014), *Planning*: their PCL planner took 80–145 ms per grasp.
 The cloud is a synthetic pile (ellipsoidal "rocks" on a table, 2.5 mm sampling, ≈ 20k points)
@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, PlannerConfig
+from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene
 
 
 def synthetic_pile(rng: np.random.Generator, rocks: int = 12) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +57,7 @@ def main() -> None:
     grasps = sample_grasps(points[central], normals[central], args.grasps, rng)
     n_open = len(planner.config.openings)
     rows = {}
-    for method in ("fast", "stepped"):
+    for method in ("vectorized", "stepped"):
         times, plans = [], []
         for grasp in grasps:
             start = time.perf_counter()
@@ -66,34 +66,31 @@ def main() -> None:
         rows[method] = (np.array(times), plans)
         queries = np.median([p.queries for p in plans])
         print(
-            f"{method:8s} median {1e3 * np.median(times):7.2f} ms/grasp "
+            f"{method:10s} median {1e3 * np.median(times):7.2f} ms/grasp "
             f"({n_open} openings), p90 {1e3 * np.percentile(times, 90):7.2f} ms, "
             f"median {queries:.0f} queries/grasp, "
-            f"{1e6 * np.sum(times) / sum(p.queries for p in plans):.1f} µs/query"
+            f"{1e3 * np.sum(times) / len(plans):.2f} ms/grasp mean"
         )
-    fast, ref = rows["fast"][1], rows["stepped"][1]
+    fast, ref = rows["vectorized"][1], rows["stepped"][1]
     dq = np.array(
         [
             np.max(np.abs(f.sweep_qualities - r.sweep_qualities))
             for f, r in zip(fast, ref, strict=True)
         ]
     )
-    same_open = np.mean([f.opening == r.opening for f, r in zip(fast, ref, strict=True)])
+    same = np.mean(
+        [
+            f.opening == r.opening
+            and f.palm_travel == r.palm_travel
+            and np.array_equal(f.proximal, r.proximal)
+            and np.array_equal(f.distal, r.distal)
+            for f, r in zip(fast, ref, strict=True)
+        ]
+    )
     print(
         f"agreement over {len(fast)} grasps × {n_open} openings: max |Δquality| {dq.max():.2e}, "
-        f"identical sweeps {np.mean(dq == 0):.1%}, same best opening {same_open:.1%}"
+        f"identical sweeps {np.mean(dq == 0):.1%}, identical best plans {same:.1%}"
     )
-    for cap in (0.005, 0.01, 0.04):
-        p = HandClosingPlanner(scene, PlannerConfig(distance_cap=cap))
-        times = []
-        for grasp in grasps[:40]:
-            start = time.perf_counter()
-            p.plan(grasp, method="fast")
-            times.append(time.perf_counter() - start)
-        print(
-            f"fast, distance_cap {cap:.3f} m: median {1e3 * np.median(times):.2f} ms/grasp "
-            "(40 grasps)"
-        )
 
 
 if __name__ == "__main__":

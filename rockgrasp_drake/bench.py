@@ -24,8 +24,9 @@ def _settled_cloud(scenario: Scenario, seed: int):
 
 
 def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, reference: int = 20):
-    """Median ms per grasp with the opening sweep on a settled pile (fast search), beside the
-    time-stepped reference on the first ``reference`` grasps, and their agreement."""
+    """Median ms per grasp with the opening sweep on a settled pile (the default, vectorised
+    method), beside the time-stepped reference on the first ``reference`` grasps, and their
+    agreement (the two should give identical plans)."""
     perception = _settled_cloud(scenario, seed)
     batch = sample_grasps(
         perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "planner")
@@ -37,7 +38,7 @@ def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, refer
     fast_ms, fast_q = [], []
     for i in range(len(batch)):
         t = time.perf_counter()
-        fast_q.append(planner.plan(batch[i]).quality)
+        fast_q.append(planner.plan(batch[i], method="vectorized").quality)
         fast_ms.append(1e3 * (time.perf_counter() - t))
     ref_ms, ref_q = [], []
     for i in range(min(reference, len(batch))):
@@ -51,6 +52,7 @@ def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, refer
         "openings_per_grasp": len(planner.config.openings),
         "cloud_points": len(perception.points_W),
         "scene_build_s": round(build_s, 3),
+        "method": "vectorized",
         "median_ms_per_grasp": round(float(np.median(fast_ms)), 3),
         "reference": "time-stepped planner (method='stepped')",
         "reference_median_ms_per_grasp": round(float(np.median(ref_ms)), 3),

@@ -84,7 +84,7 @@ def test_opening_is_fingertip_distance():
     assert hand_model().opening(np.array([0.0]))[0] == pytest.approx(expected, abs=1e-9)
 
 
-@pytest.mark.parametrize("method", ["stepped", "fast"])
+@pytest.mark.parametrize("method", ["stepped", "vectorized"])
 def test_lone_box_is_wrapped(box_planner: HandClosingPlanner, method: str):
     """Approached from above at its centre, wider than it: both finger sets wrap the box."""
     grasp = Grasp(DOWN, 0.0, 0.12, (0.0, 0.0, 0.06))
@@ -112,8 +112,7 @@ def test_blocked_thumb_gives_negative_h():
     assert plan.finger_contact[2]
     # The palm stopped on the block, high above c (the other fingers then close in the air).
     assert plan.palm_travel < -0.05
-    fast = planner.simulate(grasp, method="fast")
-    np.testing.assert_allclose(fast.h, plan.h, atol=1e-12)
+    assert_same_plan(planner.simulate(grasp, method="vectorized"), plan)
 
 
 def _hand_points_P(q_prox: float, q_dist: float) -> list[np.ndarray]:
@@ -138,7 +137,8 @@ def test_flat_table_wide_opening_rests_on_plane():
     plan = planner.simulate(Grasp(DOWN, 0.7, 0.20, (0.0, 0.0, 0.0)), method="stepped")
     k0 = planner.initial_proximal_index(0.20)
     assert plan.palm_travel == pytest.approx(-planner._reach[k0], abs=1.5e-3)
-    gap = max(planner.config.palm_step, max(b[0] for b in planner._step_bound))
+    # One finger step moves no finger point more than 0.2 m × finger_step (links < 0.2 m long).
+    gap = max(planner.config.palm_step, 0.2 * planner.config.finger_step)
     assert np.all(plan.h <= 1e-9)
     assert np.all(plan.h >= -gap / 0.04), plan.h
     assert plan.quality == pytest.approx(0.0, abs=0.05)
@@ -163,24 +163,77 @@ def test_flat_table_narrow_opening_closes_in_the_air():
     assert np.all(plan.h < -0.5)
 
 
-def test_fast_equals_stepped_on_random_clutter():
-    """≥ 20 random grasps with the opening sweep: same qualities and best openings."""
-    rng = np.random.default_rng(11)
-    cloud = clutter_cloud(rng)
-    planner = HandClosingPlanner(PerceivedScene(cloud))
-    openings = (0.06, 0.09, 0.12, 0.15, 0.18)
+def assert_same_plan(fast, ref) -> None:
+    """The vectorised plan is the stepped one: same floats, not merely close ones."""
+    assert fast.quality == ref.quality
+    assert fast.opening == ref.opening
+    assert fast.palm_travel == ref.palm_travel
+    assert fast.palm_blocked == ref.palm_blocked
+    np.testing.assert_array_equal(fast.proximal, ref.proximal)
+    np.testing.assert_array_equal(fast.distal, ref.distal)
+    np.testing.assert_array_equal(fast.h, ref.h)
+    np.testing.assert_array_equal(fast.finger_contact, ref.finger_contact)
+    np.testing.assert_array_equal(fast.sweep_qualities, ref.sweep_qualities)
+
+
+def random_grasps(rng: np.random.Generator, cloud: np.ndarray, n: int, tilt: float) -> list:
+    """Grasps at random cloud points, approach tilted by ~``tilt`` rad, random rotations."""
     near = cloud[np.linalg.norm(cloud[:, :2], axis=1) < 0.12]
-    for _ in range(20):
-        tilt = rng.normal(0.0, 0.15, 2)
-        a = np.array([tilt[0], tilt[1], -1.0])
+    out = []
+    for _ in range(n):
+        t = rng.normal(0.0, tilt, 2)
+        a = np.array([t[0], t[1], -1.0])
         a /= np.linalg.norm(a)
         c = near[rng.integers(near.shape[0])]
-        grasp = Grasp(tuple(a), float(rng.uniform(0, 2 * np.pi)), 0.12, tuple(c))
+        out.append(Grasp(tuple(a), float(rng.uniform(0, 2 * np.pi)), 0.12, tuple(c)))
+    return out
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13, 14])
+def test_vectorized_equals_stepped_on_random_clutter(seed: int):
+    """4 clouds × 50 grasps (tilts up to ~35°), 7 openings each: identical plans and sweeps."""
+    rng = np.random.default_rng(seed)
+    cloud = clutter_cloud(rng)
+    planner = HandClosingPlanner(PerceivedScene(cloud))
+    openings = (0.05, 0.07, 0.09, 0.12, 0.15, 0.18, 0.2)
+    for grasp in random_grasps(rng, cloud, 50, 0.3):
         ref = planner.plan(grasp, openings, method="stepped")
-        fast = planner.plan(grasp, openings, method="fast")
-        np.testing.assert_allclose(fast.sweep_qualities, ref.sweep_qualities, atol=0.02)
-        assert fast.opening == ref.opening
-        np.testing.assert_allclose(fast.proximal, ref.proximal, atol=0.011)
+        assert_same_plan(planner.plan(grasp, openings), ref)
+
+
+def test_vectorized_equals_stepped_full_sweep():
+    """The default 31-opening sweep, on a few grasps."""
+    rng = np.random.default_rng(5)
+    cloud = clutter_cloud(rng, rocks=12)
+    planner = HandClosingPlanner(PerceivedScene(cloud))
+    for grasp in random_grasps(rng, cloud, 4, 0.2):
+        assert_same_plan(planner.plan(grasp), planner.plan(grasp, method="stepped"))
+
+
+@pytest.mark.parametrize("rotation", [0.0, 0.7, np.pi / 2])
+@pytest.mark.parametrize("opening", [0.06, 0.12, 0.2])
+def test_vectorized_equals_stepped_on_analytic_scenes(box_planner, rotation, opening):
+    """Exact-contact ties: a vertical approach onto the lone box, the blocked thumb and the bare
+    table, with the hand's faces parallel to the columns' (rotations 0 and 90°), and grazing
+    offsets that put a finger's side face on a column face."""
+    table = HandClosingPlanner(PerceivedScene(table_cloud()))
+    blocked = HandClosingPlanner(PerceivedScene(table_cloud([(0.06, 0.14, -0.05, 0.05, 0.10)])))
+    cases = [
+        (box_planner, (0.0, 0.0, 0.06)),
+        (box_planner, (0.03, 0.0, 0.06)),
+        (box_planner, (0.0, 0.03 - 0.025 - 0.012, 0.06)),  # F1's side face on the box's face
+        (blocked, (0.0, 0.0, 0.0)),
+        (table, (0.0, 0.0, 0.0)),
+        (table, (0.013, -0.021, 0.0)),
+    ]
+    for planner, contact in cases:
+        for approach in (DOWN, (0.3, 0.0, -1.0)):
+            a = np.asarray(approach) / np.linalg.norm(approach)
+            grasp = Grasp(tuple(a), rotation, opening, contact)
+            assert_same_plan(
+                planner.simulate(grasp, method="vectorized"),
+                planner.simulate(grasp, method="stepped"),
+            )
 
 
 @pytest.mark.parametrize("cloud", [np.full((10, 3), np.nan), np.zeros((0, 3)), np.zeros((5, 2))])

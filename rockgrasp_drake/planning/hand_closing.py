@@ -38,16 +38,27 @@ Simulation (one opening)
    included), and the quality is ``Σ h_i`` (range [−3, 3]).
 
 Methods. ``method="stepped"`` is the reference: one ``QueryObject`` call per time step.
-``method="fast"`` uses the *same* grids and finds the same first colliding step by conservative
-advancement: a signed-distance query (``ComputeSignedDistancePairwiseClosestPoints`` capped at
-``distance_cap``) at a free step gives each finger's (or the hand's) clearance φ, and the next
-``floor(φ / b)`` steps are certified free, ``b`` being the most any point of that part moves in one
-step (the palm step for the approach; radius × angle step for a finger). Only uncertified steps
-are queried, and a pose whose |φ| ≤ 1e-6 is classified by the stepped method's own penetration
-query, so nothing is skipped that the stepped method would hit and the answers are identical.
-(A coarse-stride-plus-bisection search was tried first: it missed grazing contacts with column
-edges that are entered and left within one stride.) Both methods start the approach at ``s0``,
-just clear of the tops of the columns near the approach line, so no empty travel is simulated.
+``method="vectorized"`` (the default) gives the same answers on the same grids from exact
+box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
+
+* *Approach.* Along the line ``s ↦ X_WH·T(0, 0, s)`` every (hand box, nearby column) pair
+  overlaps on an exact interval of ``s`` (separating axes, each linear in ``s``); the motor
+  housing (a cylinder about ``a``) likewise from the column's lowest and highest points over its
+  disk. The first colliding step of an opening is the first grid point ``s0 + k·palm_step``
+  inside any interval of its parts (palm, and the fingers at that opening's start angles); only
+  columns whose footprint across ``a`` overlaps a part's are paired with it.
+* *Closing.* The finger boxes at every grid angle are tabulated once in P (coupled phase; distal
+  alone, in the proximal link's frame). After the palm stops, the columns within each finger's
+  sweep sphere are tested against the tabulated boxes at all angles past the start in one call,
+  and each finger stops before its first colliding index, as in the stepped search. Openings whose
+  palm stopped at the same ``s`` share these tables.
+* *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
+  boxes as colliding). A pose within ``_BOX_TOL`` (boxes) or ``_HOUSING_TOL`` (housing, libccd) of
+  contact is ambiguous, and only ambiguous steps are put to the QueryObject, with the stepped
+  method's own query; so the answers are the reference's, exact contact included.
+
+Both methods start the approach at ``s0``, just clear of the tops of the columns near the
+approach line, so no empty travel is simulated.
 """
 
 from __future__ import annotations
@@ -73,6 +84,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.planning import sat
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.station.models import (
     HAND_BASE_BODY,
@@ -88,10 +100,14 @@ from rockgrasp_drake.station.models import (
 __all__ = ["GraspPlan", "HandClosingPlanner", "HandModel", "PlannerConfig", "hand_model"]
 
 _N_FINGERS = 3
-_METHODS = ("fast", "stepped")
-#: Signed distances within this of zero are "touching": the fast method then asks the same
-#: penetration query as the stepped one, so both classify touching poses alike.
-_TOUCH_TOL = 1e-6
+_METHODS = ("vectorized", "stepped")
+#: Box–box poses within this gap [m] of contact are left to the QueryObject (FCL's box–box test is
+#: analytic, good to ~1e-15 m at these sizes).
+_BOX_TOL = 1e-9
+#: The same for the cylindrical motor housing, which FCL tests with libccd (tolerance ~1e-6 m).
+_HOUSING_TOL = 1e-5
+#: "No colliding step": larger than any grid index.
+_NONE = np.iinfo(np.int64).max // 4
 
 
 # ------------------------------------------------------------------------------ kinematics --
@@ -264,19 +280,17 @@ def hand_model(samples_per_edge: int = 5) -> HandModel:
 @dataclass(frozen=True)
 class PlannerConfig:
     """Planner settings (SI units). The steps define the time grid of both methods;
-    ``distance_cap`` bounds the signed-distance queries of the fast method (larger: longer jumps
-    through free space, more pairs per query). ``openings`` is the sweep (paper: 0.5 cm steps)."""
+    ``openings`` is the sweep (paper: 0.5 cm steps)."""
 
     palm_step: float = 0.001
     finger_step: float = 0.01
     start_clearance: float = 0.01
     travel_past: float = 0.10
-    distance_cap: float = 0.01
     openings: tuple[float, ...] = tuple(np.round(np.arange(0.05, 0.2001, 0.005), 4).tolist())
     samples_per_edge: int = 5
 
     def __post_init__(self) -> None:
-        for name in ("palm_step", "finger_step", "start_clearance", "travel_past", "distance_cap"):
+        for name in ("palm_step", "finger_step", "start_clearance", "travel_past"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InputError(f"PlannerConfig.{name}", f"a positive number, got {value!r}")
@@ -343,6 +357,7 @@ class HandClosingPlanner:
         self.scene = scene
         self.hand = hand_model(self.config.samples_per_edge)
         self._build_grids()
+        self._build_box_tables()
         self._build_scene_graph()
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
@@ -350,6 +365,7 @@ class HandClosingPlanner:
         ]
         self._scene_corners = np.stack(corners, axis=1)  # (M, 8, 3)
         self._scene_radius = np.linalg.norm(scene.box_sizes, axis=1) / 2
+        self._scene_half = np.asarray(scene.box_sizes) / 2
 
     # ------------------------------------------------------------------------ set-up --
 
@@ -394,24 +410,79 @@ class HandClosingPlanner:
                     radius = np.maximum(radius, np.linalg.norm(pts[..., :2], axis=2).max(axis=1))
         self._reach = reach
         self._radius = radius
-        # Per-step displacement bounds of any finger point (arc length ≤ radius × angle).
-        self._step_bound = []
+
+    def _build_box_tables(self) -> None:
+        """The vectorised method's hand geometry, as boxes in P (centre, axes, half-sizes).
+
+        Palm boxes and the motor housing (a cylinder about P's z); per finger, its link boxes at
+        every proximal grid angle with the distal coupled (``_coupled[f]``: centres (K, n, 3),
+        axes (K, n, 3, 3), half-sizes (n, 3), and how many are proximal), the
+        distal boxes at every distal grid angle in the proximal link's frame (``_distal_L[f]``),
+        and the sphere about the proximal joint that holds the finger at any angles.
+        """
+        hand = self.hand
+
+        def boxes(pairs: list, X: np.ndarray) -> tuple:
+            """Box shapes ``(shape, X_LG)`` posed by link poses X (K, 4, 4)."""
+            X_G = np.stack([X @ X_LG for _, X_LG in pairs], axis=1)  # (K, n, 4, 4)
+            half = np.array([[s.width(), s.depth(), s.height()] for s, _ in pairs]) / 2
+            return X_G[..., :3, 3], X_G[..., :3, :3], half
+
+        palm_box = [(s, X) for s, X in hand.palm_shapes if isinstance(s, Box)]
+        housing = [(s, X) for s, X in hand.palm_shapes if not isinstance(s, Box)]
+        center, axes, half = boxes(palm_box, np.eye(4)[None])
+        self._palm_boxes = (center[0], axes[0], half)
+        self._housing = []
+        for shape, X in housing:
+            if not np.allclose(np.abs(X[:3, 2]), [0.0, 0.0, 1.0], atol=1e-12):
+                raise NotImplementedError("cylinders must be aligned with the approach")
+            self._housing.append((X[:3, 3], shape.radius(), shape.length() / 2))
+        self._coupled, self._distal_L, self._sweep = [], [], []
         for f in range(_N_FINGERS):
-            prox_joint, dist_joint = hand.proximal[f], hand.distal[f]
-            X_L0 = prox_joint.X_AC0
-            r_p = 0.0
-            for shape, X_LG in hand.proximal_shapes[f]:
-                pts = _corners(shape) @ (X_L0 @ X_LG)[:3, :3].T + (X_L0 @ X_LG)[:3, 3]
-                r_p = max(r_p, float(np.linalg.norm(pts - prox_joint.origin_A, axis=1).max()))
+            shapes_f = hand.proximal_shapes[f] + hand.distal_shapes[f]
+            n_p = len(hand.proximal_shapes[f])
+            cp, ap, hp = boxes(hand.proximal_shapes[f], self._X_PL_np[f])
+            cd, ad, hd = boxes(hand.distal_shapes[f], self._X_PDc_np[f])
+            center = np.concatenate([cp, cd], axis=1)
+            axes = np.concatenate([ap, ad], axis=1)
+            half = np.concatenate([hp, hd])
+            self._coupled.append((center, axes, half, n_p))
+            self._distal_L.append(boxes(hand.distal_shapes[f], hand.distal[f].poses(self._q_dist)))
+            # Distances to the proximal joint's origin are invariant under its rotation.
+            o = hand.proximal[f].origin_A
+            X_L0 = hand.proximal[f].X_AC0
+            r = 0.0
+            for shape, X_LG in shapes_f[:n_p]:
+                X = X_L0 @ X_LG
+                r = max(
+                    r,
+                    float(
+                        np.linalg.norm(_corners(shape) @ X[:3, :3].T + X[:3, 3] - o, axis=1).max()
+                    ),
+                )
+            o_d = hand.distal[f].origin_A
             r_d = 0.0
             for shape, X_DG in hand.distal_shapes[f]:
-                X = dist_joint.X_AC0 @ X_DG
-                pts = _corners(shape) @ X[:3, :3].T + X[:3, 3]
-                r_d = max(r_d, float(np.linalg.norm(pts - dist_joint.origin_A, axis=1).max()))
-            o_d = X_L0[:3, :3] @ dist_joint.origin_A + X_L0[:3, 3]
-            r_p = max(r_p, float(np.linalg.norm(o_d - prox_joint.origin_A)) + r_d)
-            step = cfg.finger_step
-            self._step_bound.append((step * (r_p + r_d / 3.0), step * r_d))
+                X = hand.distal[f].X_AC0 @ X_DG
+                r_d = max(
+                    r_d,
+                    float(
+                        np.linalg.norm(_corners(shape) @ X[:3, :3].T + X[:3, 3] - o_d, axis=1).max()
+                    ),
+                )
+            o_d_P = X_L0[:3, :3] @ o_d + X_L0[:3, 3]
+            # The finger moves in a slab about its joints' common axis n: offsets along n are
+            # invariant under both joints' rotations.
+            n = hand.proximal[f].axis_A
+            if not np.allclose(np.abs(X_L0[:3, :3] @ hand.distal[f].axis_A @ n), 1.0):
+                raise NotImplementedError("the distal axis must be parallel to the proximal one")
+            corners = [
+                _corners(s) @ X[:3, :3].T + X[:3, 3]
+                for s, X in [(s, X_L0 @ X_LG) for s, X_LG in shapes_f[:n_p]]
+                + [(s, X_L0 @ hand.distal[f].X_AC0 @ X_DG) for s, X_DG in shapes_f[n_p:]]
+            ]
+            width = float(np.abs((np.concatenate(corners) - o) @ n).max())
+            self._sweep.append((o, max(r, float(np.linalg.norm(o_d_P - o)) + r_d), n, width))
 
     def _build_scene_graph(self) -> None:
         sg = SceneGraph()
@@ -470,21 +541,6 @@ class HandClosingPlanner:
         group = self._group_of
         return {group.get(p.id_A, group.get(p.id_B)) for p in pairs}
 
-    def _clearances(self) -> dict[int, float]:
-        """Per hand group (−1 palm, 0–2 fingers) the smallest signed distance to the scene,
-        capped at ``distance_cap`` (groups farther than the cap are absent)."""
-        self._queries += 1
-        pairs = self._query_port.Eval(self._context).ComputeSignedDistancePairwiseClosestPoints(
-            self.config.distance_cap
-        )
-        group = self._group_of
-        out: dict[int, float] = {}
-        for p in pairs:
-            g = group.get(p.id_A, group.get(p.id_B))
-            if p.distance < out.get(g, math.inf):
-                out[g] = p.distance
-        return out
-
     # -------------------------------------------------------------------- simulation --
 
     def initial_proximal_index(self, opening: float) -> int:
@@ -497,17 +553,22 @@ class HandClosingPlanner:
             )
         return int(np.argmin(np.abs(branch - opening)))
 
-    def _start_travel(self, X_WH: RigidTransform, k0: int) -> float:
-        """``s0``: the palm offset along ``a`` at which the hand clears every nearby box."""
+    def _start_travels(self, corners_H: np.ndarray, centers_H: np.ndarray, k0s) -> np.ndarray:
+        """``s0`` per start index: the palm offset along ``a`` at which the hand clears every
+        nearby box (``corners_H``/``centers_H``: the scene's box corners and centres in H)."""
+        k0 = np.asarray(k0s, dtype=np.int64)
+        lateral = np.linalg.norm(centers_H[:, :2], axis=1)
+        near = lateral[None, :] <= self._radius[k0][:, None] + self._scene_radius[None, :]
+        # Height toward the hand is −z_H; hand front at s + reach must stay above it.
+        low = np.where(near, corners_H[:, :, 2].min(axis=1)[None, :], np.inf).min(axis=1)
+        top = np.where(np.isfinite(low), -low, 0.0)
+        return -top - self._reach[k0] - self.config.start_clearance
+
+    def _scene_in_H(self, X_WH: RigidTransform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scene's box corners (M, 8, 3), centres (M, 3) and W's axes (rows) in H."""
         R = X_WH.rotation().matrix()
         c = X_WH.translation()
-        corners_H = (self._scene_corners - c) @ R  # (M, 8, 3) in H
-        centers_H = (self.scene.box_centers - c) @ R
-        lateral = np.linalg.norm(centers_H[:, :2], axis=1)
-        near = lateral <= self._radius[k0] + self._scene_radius
-        # Height toward the hand is −z_H; hand front at s + reach must stay above it.
-        top = float(-corners_H[near, :, 2].min()) if np.any(near) else 0.0
-        return -top - float(self._reach[k0]) - self.config.start_clearance
+        return (self._scene_corners - c) @ R, (self.scene.box_centers - c) @ R, R
 
     def _set_palm(self, X_WP: RigidTransform, k0: int) -> None:
         poses = self._poses()
@@ -516,16 +577,22 @@ class HandClosingPlanner:
             poses.set_value(self._prox_frames[f], X_WP @ self._X_PL[f][k0])
             poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k0])
 
+    def _palm_step_collides(self, X_WH: RigidTransform, s0: float, k: int, k0: int) -> bool:
+        """The stepped approach's query: does the hand collide at palm step ``k``?"""
+        cfg = self.config
+        s = min(s0 + k * cfg.palm_step, cfg.travel_past)
+        self._set_palm(X_WH @ RigidTransform([0.0, 0.0, s]), k0)
+        return self._any_collision()
+
     def _approach(self, X_WH: RigidTransform, k0: int, stride: int) -> tuple[float, bool]:
         """First colliding palm step (stepped grid ``s0 + k·palm_step``); returns (s, blocked)."""
         cfg = self.config
-        s0 = self._start_travel(X_WH, k0)
+        corners_H, centers_H, _ = self._scene_in_H(X_WH)
+        s0 = float(self._start_travels(corners_H, centers_H, [k0])[0])
         kmax = max(math.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0)
 
         def collides(k: int) -> bool:
-            s = min(s0 + k * cfg.palm_step, cfg.travel_past)
-            self._set_palm(X_WH @ RigidTransform([0.0, 0.0, s]), k0)
-            return self._any_collision()
+            return self._palm_step_collides(X_WH, s0, k, k0)
 
         if collides(0):
             return s0, True
@@ -596,96 +663,269 @@ class HandClosingPlanner:
                 else:
                     st.free = k
 
-    def _approach_fast(self, X_WH: RigidTransform, k0: int) -> tuple[float, bool]:
-        """The stepped approach's answer by conservative advancement on the same grid.
+    # ------------------------------------------------------------- vectorised method --
 
-        A clearance φ at a free step certifies the next ``floor(φ / palm_step)`` steps free
-        (the hand translates by ``palm_step`` per step), so only uncertified steps are queried.
+    def _first_steps(self, lo, hi, s0, kmax) -> np.ndarray:
+        """The first palm step ``k ∈ [0, kmax]`` whose offset ``min(s0 + k·palm_step,
+        travel_past)`` lies in ``[lo, hi]`` (broadcast arrays), else ``_NONE``."""
+        cfg = self.config
+        with np.errstate(invalid="ignore", over="ignore"):
+            k = np.ceil((lo - s0) / cfg.palm_step)
+        k = np.where(np.isnan(k) | (k == np.inf), _NONE, np.maximum(k, 0.0))
+        k = np.minimum(k, _NONE)
+        kc = np.minimum(k, kmax)
+        s = np.minimum(s0 + kc * cfg.palm_step, cfg.travel_past)
+        ok = (k <= kmax) & (s <= hi) & (lo <= hi)
+        return np.where(ok, kc, _NONE).astype(np.int64)
+
+    def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> list:
+        """The stepped approach's (s, blocked) for every start index in ``k0s`` at once.
+
+        Pairs every hand box (palm; fingers at each start index) with the columns whose
+        footprint across ``a`` overlaps its own, and the housing with those over its disk; each
+        pair's exact interval of palm offsets in contact, widened and narrowed by the tie
+        tolerance, gives the first step that may / surely collides. Steps between the two are
+        put to the QueryObject, as the stepped method would.
         """
         cfg = self.config
-        s0 = self._start_travel(X_WH, k0)
-        kmax = max(math.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0)
-        k = 0
-        while True:
-            s = min(s0 + k * cfg.palm_step, cfg.travel_past)
-            self._set_palm(X_WH @ RigidTransform([0.0, 0.0, s]), k0)
-            clearance = min(self._clearances().values(), default=cfg.distance_cap)
-            if abs(clearance) <= _TOUCH_TOL:  # touching: decide as the stepped method does
-                clearance = -1.0 if self._any_collision() else 0.0
-            if clearance < 0.0:
-                if k == 0:
-                    return s0, True
-                return min(s0 + (k - 1) * cfg.palm_step, cfg.travel_past), True
-            certified = max(math.floor((clearance - _TOUCH_TOL) / cfg.palm_step), 0)
-            if k + certified >= kmax:
-                return min(s0 + kmax * cfg.palm_step, cfg.travel_past), False
-            k += certified + 1
+        corners_H, centers_H, W = scene_H
+        n_open = len(k0s)
+        kk = np.asarray(k0s, dtype=np.int64)
+        s0 = self._start_travels(corners_H, centers_H, kk)
+        kmax = np.maximum(np.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0.0)
+        # Hand boxes in P (= H's orientation): palm, then each opening's finger links.
+        pc, pa, ph = self._palm_boxes
+        centers, axes, halves, owners = [pc], [pa], [ph], [np.full(len(pc), -1)]
+        for f in range(_N_FINGERS):
+            fc, fa, fh, *_ = self._coupled[f]
+            centers.append(fc[kk].reshape(-1, 3))
+            axes.append(fa[kk].reshape(-1, 3, 3))
+            halves.append(np.tile(fh, (n_open, 1)))
+            owners.append(np.repeat(np.arange(n_open), fh.shape[0]))
+        center = np.concatenate(centers)
+        axis = np.concatenate(axes)
+        half = np.concatenate(halves)
+        owner = np.concatenate(owners)
+        reach = np.einsum("nij,nj->ni", np.abs(axis[:, :2, :]), half)
+        part_lo, part_hi = center[:, :2] - reach, center[:, :2] + reach
+        box_lo = corners_H[:, :, :2].min(axis=1)
+        box_hi = corners_H[:, :, :2].max(axis=1)
+        margin = 1e-6
+        hand_lo = part_lo.min(axis=0)
+        hand_hi = part_hi.max(axis=0)
+        for c, r, _ in self._housing:
+            hand_lo = np.minimum(hand_lo, c[:2] - r)
+            hand_hi = np.maximum(hand_hi, c[:2] + r)
+        near = np.flatnonzero(
+            np.all((box_hi >= hand_lo - margin) & (box_lo <= hand_hi + margin), axis=1)
+        )
+        b_lo, b_hi = box_lo[near], box_hi[near]
+        overlap = np.all(
+            (b_hi[None] >= part_lo[:, None] - margin) & (b_lo[None] <= part_hi[:, None] + margin),
+            axis=2,
+        )
+        part, box = np.nonzero(overlap)
+        box = near[box]
+        L, rad_G, W_abs = sat.axes_and_radii(axis, half, W)
+        d = centers_H[box] - center[part]
+        proj, radius = sat.pair_terms(L, rad_G, W_abs, part, box, d, self._scene_half)
+        rate = L[part, :, 2]
+        maybe = sat.line_intervals(proj, rate, radius + _BOX_TOL)
+        sure = sat.line_intervals(proj, rate, radius - _BOX_TOL)
+        pair_owner = owner[part]
+        # The housing: the column's heights over its disk against the cylinder's z extent.
+        for c, r, half_len in self._housing:
+            hit = np.flatnonzero(
+                np.all((box_hi >= c[:2] - r - margin) & (box_lo <= c[:2] + r + margin), axis=1)
+            )
+            rel = centers_H[hit] - [c[0], c[1], 0.0]
+            intervals = []
+            for sign in (1.0, -1.0):
+                z_lo, z_hi = sat.disk_column_z_range(
+                    rel, self._scene_half[hit], W, r + sign * _HOUSING_TOL
+                )
+                intervals.append(
+                    (
+                        z_lo - c[2] - half_len - sign * _HOUSING_TOL,
+                        z_hi - c[2] + half_len + sign * _HOUSING_TOL,
+                    )
+                )
+            maybe = tuple(np.concatenate([m, h]) for m, h in zip(maybe, intervals[0], strict=True))
+            sure = tuple(np.concatenate([m, h]) for m, h in zip(sure, intervals[1], strict=True))
+            pair_owner = np.concatenate([pair_owner, np.full(len(hit), -1)])
+        shared = pair_owner < 0
+        k_may = np.full(n_open, _NONE)
+        k_sure = np.full(n_open, _NONE)
+        for (lo, hi), out in ((maybe, k_may), (sure, k_sure)):
+            if np.any(shared):
+                steps = self._first_steps(lo[shared, None], hi[shared, None], s0, kmax)
+                np.minimum(out, steps.min(axis=0), out=out)
+            own = pair_owner[~shared]
+            steps = self._first_steps(lo[~shared], hi[~shared], s0[own], kmax[own])
+            np.minimum.at(out, own, steps)
+        results = []
+        for i in range(n_open):
+            s0_i, kmax_i = float(s0[i]), int(kmax[i])
+            k_hit = int(k_sure[i])
+            if k_may[i] < k_sure[i]:  # near-contact steps: ask the QueryObject, in order
+                mine = shared | (pair_owner == i)
+                ks = np.arange(k_may[i], min(k_hit, kmax_i + 1))
+                s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
+                inside = (s_k[:, None] >= maybe[0][mine] - 1e-12) & (
+                    s_k[:, None] <= maybe[1][mine] + 1e-12
+                )
+                for k in ks[inside.any(axis=1)]:
+                    if self._palm_step_collides(X_WH, s0_i, int(k), k0s[i]):
+                        k_hit = int(k)
+                        break
+            if k_hit == 0:
+                results.append((s0_i, True))
+            elif k_hit < _NONE:
+                results.append((min(s0_i + (k_hit - 1) * cfg.palm_step, cfg.travel_past), True))
+            else:
+                results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
+        return results
 
-    def _close_fast(self, X_WP: RigidTransform, k0: int) -> list[_Finger]:
-        """The stepped closing's answer by conservative advancement on the same joint grids.
+    def _link_states(self, center, axis, half, boxes_P: tuple) -> np.ndarray:
+        """Per hand box (centres (n, 3), axes (n, 3, 3), half-sizes (n, 3), in P) against the
+        columns ``boxes_P`` = (centres (m, 3) in P, half-sizes (m, 3), W's axes in P): 0 surely
+        free, 1 within the tie tolerance of contact, 2 surely colliding."""
+        b_center, b_half, W = boxes_P
+        state = np.zeros(center.shape[0], dtype=np.int8)
+        if b_center.shape[0] == 0 or center.shape[0] == 0:
+            return state
+        d = b_center[None, :, :] - center[:, None, :]  # (n, m, 3)
+        # The columns' own face normals first (the hand box's bounds along W's axes).
+        rad_w = np.einsum("nij,nj->ni", np.abs(np.einsum("ik,nkj->nij", W, axis)), half)
+        gap = np.abs(d @ W.T) - rad_w[:, None, :] - b_half[None, :, :]
+        part, box = np.nonzero(np.all(gap <= _BOX_TOL, axis=2))
+        if part.size == 0:
+            return state
+        used, part = np.unique(part, return_inverse=True)
+        L, rad_G, W_abs = sat.axes_and_radii(axis[used], half[used], W)
+        proj, radius = sat.pair_terms(L, rad_G, W_abs, part, box, d[used[part], box], b_half)
+        sep = sat.separation(proj, radius)
+        pair_state = np.where(sep < -_BOX_TOL, 2, np.where(sep <= _BOX_TOL, 1, 0)).astype(np.int8)
+        np.maximum.at(state, used[part], pair_state)
+        return state
 
-        ``free`` is the last certified collision-free index, ``hit`` the index being tested; a
-        clearance φ certifies the next ``floor(φ / bound)`` steps, ``bound`` being the largest
-        distance any point of the finger moves in one step of its current phase.
+    def _close_vectorized(self, X_WP: RigidTransform, s: float, k0s: list[int], scene_H) -> dict:
+        """The stepped closing from each start index in ``k0s`` with the palm stopped at offset
+        ``s`` (pose ``X_WP``): ``{k0: [_Finger] * 3}``.
+
+        Each finger's coupled boxes at every grid index past the smallest start are tested in one
+        call, then each start's finger stops before its first colliding index; the distal phase
+        tests the distal boxes at all distal indices about the held proximal link. Indices within
+        the tie tolerance are put to the QueryObject in order, as the stepped method would.
         """
+        _, centers_H, W = scene_H
+        b_center = centers_H - [0.0, 0.0, s]
         n_prox = self._q_prox.size - 1
         n_dist = self._q_dist.size - 1
-        fingers = [_Finger(phase=0, free=k0, kmax=n_prox, hit=k0) for _ in range(_N_FINGERS)]
-        while True:
-            poses = self._poses()
-            active = [f for f, st in enumerate(fingers) if st.phase < 2]
-            if not active:
-                return fingers
-            for f in active:
-                st = fingers[f]
-                k = st.hit
-                if st.phase == 0:
-                    poses.set_value(self._prox_frames[f], X_WP @ self._X_PL[f][k])
-                    poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k])
-                else:
-                    X_WL = X_WP @ self._X_PL[f][st.k_prox]
-                    X_LD = self._X_LD[f][k] if k != st.j_start else None
-                    poses.set_value(
-                        self._dist_frames[f],
-                        X_WP @ self._X_PDc[f][st.k_prox] if X_LD is None else X_WL @ X_LD,
+        k_first = min(k0s) + 1
+        out: dict[int, list[_Finger]] = {k0: [] for k0 in k0s}
+
+        def first_hit(states: np.ndarray, offset: int, start: int, collides) -> int | None:
+            """First index ≥ ``start`` colliding (states[i] is index ``offset + i``)."""
+            for i in np.flatnonzero(states[start - offset :]) + start - offset:
+                if states[i] == 2 or collides(int(i) + offset):
+                    return int(i) + offset
+            return None
+
+        for f in range(_N_FINGERS):
+            o, r, n, width = self._sweep[f]
+            q = np.abs((o - b_center) @ W.T)  # sphere centre in each column's axes
+            excess = np.maximum(q - self._scene_half, 0.0)
+            slab = np.abs((b_center - o) @ n) <= width + self._scene_half @ np.abs(W @ n) + 1e-6
+            near = np.flatnonzero(slab & (np.einsum("ij,ij->i", excess, excess) <= (r + 1e-6) ** 2))
+            boxes_P = (b_center[near], self._scene_half[near], W)
+            fc, fa, fh, *_ = self._coupled[f]
+            ks = slice(k_first, n_prox + 1)
+            n_k, n_b = fc[ks].shape[:2]
+            link = self._link_states(
+                fc[ks].reshape(-1, 3), fa[ks].reshape(-1, 3, 3), np.tile(fh, (n_k, 1)), boxes_P
+            ).reshape(n_k, n_b)
+            coupled = link.max(axis=1)
+
+            def collides0(k: int, f: int = f) -> bool:
+                poses = self._poses()
+                poses.set_value(self._palm_frame, X_WP)
+                poses.set_value(self._prox_frames[f], X_WP @ self._X_PL[f][k])
+                poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k])
+                return f in self._colliding_fingers()
+
+            distal_cache: dict[int, tuple[int, int, bool]] = {}
+            for k0 in k0s:
+                hit = first_hit(coupled, k_first, k0 + 1, collides0)
+                k_prox = n_prox if hit is None else hit - 1
+                contact = hit is not None
+                if k_prox not in distal_cache:
+                    distal_cache[k_prox] = self._distal_phase(
+                        f, k_prox, X_WP, boxes_P, first_hit, n_dist
                     )
-                    poses.set_value(self._prox_frames[f], X_WL)
-            clear = self._clearances()
-            if any(abs(clear.get(f, math.inf)) <= _TOUCH_TOL for f in active):
-                hits = self._colliding_fingers()  # touching: decide as the stepped method does
-                for f in active:
-                    if abs(clear.get(f, math.inf)) <= _TOUCH_TOL:
-                        clear[f] = -1.0 if f in hits else 0.0
-            for f in active:
-                st = fingers[f]
-                phi = clear.get(f, self.config.distance_cap)
-                k = st.hit
-                done = False
-                if phi < 0.0:
-                    st.contact = True
-                    if k != st.free:  # else the phase's start pose already touches
-                        st.free = k - 1
-                    done = True
-                else:
-                    st.free = k
-                    bound = self._step_bound[f][st.phase]
-                    certified = max(math.floor((phi - _TOUCH_TOL) / bound), 0)
-                    if k + certified >= st.kmax:
-                        st.free = st.kmax
-                        done = True
-                    else:
-                        st.hit = k + certified + 1
-                        st.free = k + certified
-                if done:
-                    if st.phase == 0:
-                        st.k_prox = st.free
-                        q_d = self._q_prox[st.free] / 3.0
-                        st.j_start = math.floor(q_d / self.config.finger_step + 1e-9)
-                        st.phase, st.free, st.hit, st.kmax = 1, st.j_start, st.j_start, n_dist
-                        if st.j_start >= n_dist:
-                            st.phase = 2
-                    else:
-                        st.phase = 2
+                j_start, free, hit_d = distal_cache[k_prox]
+                out[k0].append(
+                    _Finger(
+                        phase=2,
+                        free=free,
+                        kmax=n_dist,
+                        k_prox=k_prox,
+                        j_start=j_start,
+                        contact=contact or hit_d,
+                    )
+                )
+        return out
+
+    def _distal_phase(self, f, k_prox, X_WP, boxes_P, first_hit, n_dist) -> tuple:
+        """Finger ``f``'s distal phase about proximal index ``k_prox``: (j_start, free, hit)."""
+        j_start = math.floor(self._q_prox[k_prox] / 3.0 / self.config.finger_step + 1e-9)
+        if j_start >= n_dist:
+            return j_start, j_start, False
+        fc, fa, fh, n_p = self._coupled[f]
+        X_PL = self._X_PL_np[f][k_prox]
+        dc, da, dh = self._distal_L[f]
+        js = slice(j_start + 1, n_dist + 1)
+        n_j, n_d = dc[js].shape[:2]
+        dist_center = dc[js] @ X_PL[:3, :3].T + X_PL[:3, 3]
+        center = np.concatenate([fc[k_prox, :n_p], dist_center.reshape(-1, 3)])
+        axis = np.concatenate([fa[k_prox, :n_p], (X_PL[:3, :3] @ da[js]).reshape(-1, 3, 3)])
+        half = np.concatenate([fh[:n_p], np.tile(dh, (n_j, 1))])
+        link = self._link_states(center, axis, half, boxes_P)
+        states = np.maximum(link[n_p:].reshape(n_j, n_d).max(axis=1), link[:n_p].max())
+        X_WL = X_WP @ self._X_PL[f][k_prox]
+
+        def collides1(j: int) -> bool:
+            poses = self._poses()
+            poses.set_value(self._palm_frame, X_WP)
+            poses.set_value(self._prox_frames[f], X_WL)
+            poses.set_value(self._dist_frames[f], X_WL @ self._X_LD[f][j])
+            return f in self._colliding_fingers()
+
+        hit = first_hit(states, j_start + 1, j_start + 1, collides1)
+        return j_start, (n_dist if hit is None else hit - 1), hit is not None
+
+    def _simulate_vectorized(self, grasp, openings) -> tuple[list[GraspPlan], int]:
+        """Every opening of ``openings`` by the vectorised method: (plans, QueryObject calls)."""
+        ds = [float(d) for d in openings]
+        k0s = [self.initial_proximal_index(d) for d in ds]
+        X_WH = grasp.X_WH()
+        start = self._queries
+        scene_H = self._scene_in_H(X_WH)
+        stops = self._approach_vectorized(X_WH, k0s, scene_H)
+        by_stop: dict[float, list[int]] = {}
+        for i, (s, _) in enumerate(stops):
+            by_stop.setdefault(s, []).append(i)
+        fingers: dict[int, list[_Finger]] = {}
+        for s, idx in by_stop.items():
+            X_WP = X_WH @ RigidTransform([0.0, 0.0, s])
+            closed = self._close_vectorized(X_WP, s, sorted({k0s[i] for i in idx}), scene_H)
+            for i in idx:
+                fingers[i] = closed[k0s[i]]
+        plans = [
+            self._finish(grasp, X_WH, s, blocked, k0s[i], fingers[i], ds[i])
+            for i, (s, blocked) in enumerate(stops)
+        ]
+        return plans, self._queries - start
 
     def _finish(self, grasp, X_WH, s, blocked, k0, fingers, requested) -> GraspPlan:
         a = np.asarray(grasp.approach, dtype=np.float64)
@@ -728,7 +968,9 @@ class HandClosingPlanner:
             queries=0,
         )
 
-    def simulate(self, grasp, opening: float | None = None, method: str = "fast") -> GraspPlan:
+    def simulate(
+        self, grasp, opening: float | None = None, method: str = "vectorized"
+    ) -> GraspPlan:
         """Simulate one grasp at one opening (``grasp.opening`` unless given) [paper, *Planning*].
 
         ``grasp`` has ``approach`` (unit, toward the surface), ``rotation``, ``opening`` [m],
@@ -737,32 +979,35 @@ class HandClosingPlanner:
         if method not in _METHODS:
             raise InputError("method", f"one of {_METHODS}, got {method!r}")
         d = float(grasp.opening if opening is None else opening)
+        if method == "vectorized":
+            plans, queries = self._simulate_vectorized(grasp, [d])
+            return _replace(plans[0], queries=queries)
         k0 = self.initial_proximal_index(d)
         X_WH = grasp.X_WH()
-        fast = method == "fast"
         start = self._queries
-        if fast:
-            s, blocked = self._approach_fast(X_WH, k0)
-        else:
-            s, blocked = self._approach(X_WH, k0, 1)
+        s, blocked = self._approach(X_WH, k0, 1)
         X_WP = X_WH @ RigidTransform([0.0, 0.0, s])
-        fingers = self._close_fast(X_WP, k0) if fast else self._close(X_WP, k0, 1)
+        fingers = self._close(X_WP, k0, 1)
         plan = self._finish(grasp, X_WH, s, blocked, k0, fingers, d)
         return _replace(plan, queries=self._queries - start)
 
-    def plan(self, grasp, openings=None, method: str = "fast") -> GraspPlan:
+    def plan(self, grasp, openings=None, method: str = "vectorized") -> GraspPlan:
         """Sweep the openings (``config.openings`` unless given) and return the best plan.
 
         Ties keep the first opening in sweep order. ``queries`` counts the whole sweep.
         """
+        if method not in _METHODS:
+            raise InputError("method", f"one of {_METHODS}, got {method!r}")
         ops = self.config.openings if openings is None else tuple(openings)
         if len(ops) == 0:
             raise InputError("openings", "a non-empty sequence of openings")
-        best, qualities, total = None, [], 0
-        for d in ops:
-            result = self.simulate(grasp, d, method)
-            total += result.queries
-            qualities.append(result.quality)
+        if method == "vectorized":
+            results, total = self._simulate_vectorized(grasp, ops)
+        else:
+            results = [self.simulate(grasp, d, method) for d in ops]
+            total = sum(r.queries for r in results)
+        best = None
+        for result in results:
             if best is None or result.quality > best.quality:
                 best = result
         assert best is not None
@@ -770,7 +1015,7 @@ class HandClosingPlanner:
             best,
             queries=total,
             sweep_openings=np.asarray(ops, dtype=np.float64),
-            sweep_qualities=np.asarray(qualities),
+            sweep_qualities=np.asarray([r.quality for r in results]),
         )
 
     def has_collision(self, X_WP: RigidTransform, proximal, distal) -> bool:
