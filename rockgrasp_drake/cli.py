@@ -223,6 +223,39 @@ def _add_experiment(sub) -> None:
     t1.add_argument("--out", type=Path, required=True, help="output folder")
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
     t1.set_defaults(func=_cmd_table1)
+    _add_fig5(which)
+
+
+def _add_fig5(which) -> None:
+    f5 = which.add_parser(
+        "fig5",
+        help="anytime optimization: regret and entropy vs evaluations and time (Figure 5d-f)",
+        description="For the k-NN's best starting points on unseen piles, the planner's value at "
+        "every hand rotation, then Grid, Greedy ES, MC ES and Random run to completion: regret "
+        "vs evaluations (5d), entropy of P_max vs evaluations (5e), regret vs time (5f).",
+    )
+    f5.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
+    f5.add_argument("--piles", type=_positive_int, default=1, help="unseen piles (1)")
+    f5.add_argument("--starts", type=_positive_int, default=10, help="k-NN starting points (10)")
+    f5.add_argument("--rotations", type=_positive_int, default=100, help="rotations m (100)")
+    f5.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    f5.add_argument("--examples", type=Path, default=None,
+                    help="k-NN examples .npz (default: the built-in set)")
+    f5.add_argument("--out", type=Path, required=True, help="output folder")
+    f5.add_argument("--json", action="store_true", help="print one JSON object of results")
+    f5.set_defaults(func=_cmd_fig5)
+
+
+def _cmd_fig5(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.fig5 import run_fig5
+
+    if args.rotations < 2:
+        raise InputError(f"--rotations {args.rotations}", "at least 2 rotations")
+    check_writable_output(args.out / "fig5.md", "--out")
+    return run_fig5(
+        _load_scenario_arg(args.scenario), _detector(args.examples, None), args.out,
+        piles=args.piles, starts=args.starts, rotations=args.rotations, seed=args.seed,
+    )
 
 
 def _detector(examples: Path | None, k: int | None):

@@ -64,9 +64,15 @@ def ensure_default_examples(spec: GridSpec | None = None) -> Path:
 
 @dataclass
 class Prediction:
-    """Predicted qualities of a batch of grasps, with the time it took (features included)."""
+    """Predicted qualities of a batch of grasps, with the time it took (features included).
+
+    ``opening`` is the mean planned opening of each grasp's k neighbours: the features do not
+    see the opening (the paper optimises it in the planner), but similar surfaces were best
+    grasped with similar openings, so this is the k-NN's guess where no planner runs.
+    """
 
     quality: np.ndarray
+    opening: np.ndarray
     features: np.ndarray
     seconds: float
 
@@ -93,5 +99,9 @@ class GraspDetector:
         """Features of ``grasps`` on the cloud, then their k-NN quality."""
         t0 = time.perf_counter()
         features = collision_surfaces(points_W, grasps, self.spec)
-        quality = self.regressor.predict(features, self.k)
-        return Prediction(quality=quality, features=features, seconds=time.perf_counter() - t0)
+        _, idx = self.regressor.kneighbors(features, self.k)
+        quality = self.examples.labels[idx].mean(axis=1)
+        opening = self.examples.grasps.opening[idx].mean(axis=1)
+        return Prediction(
+            quality=quality, opening=opening, features=features, seconds=time.perf_counter() - t0
+        )

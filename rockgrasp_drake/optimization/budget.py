@@ -49,10 +49,11 @@ class Budget:
         self.used_evaluations = 0
         self._t0: float | None = None
 
-    def start(self) -> None:
-        """Start the clock (no-op if already started)."""
+    def start(self, at: float | None = None) -> None:
+        """Start the clock now, or at the earlier ``time.perf_counter()`` reading ``at`` (e.g.
+        when the depth image arrived). No-op if already started."""
         if self._t0 is None:
-            self._t0 = time.perf_counter()
+            self._t0 = time.perf_counter() if at is None else float(at)
 
     @property
     def started(self) -> bool:
@@ -137,6 +138,7 @@ def run_optimizer(
     step_cost_estimate: float = 0.0,
     safety: float = DEFAULT_SAFETY,
     record_entropy: bool = True,
+    on_step: Callable[[Step], None] | None = None,
 ) -> RunResult:
     """The anytime loop: propose → evaluate → observe until ``budget`` is spent or all done.
 
@@ -147,7 +149,9 @@ def run_optimizer(
     still fits after proposing, so the loop ends early rather than late; pass
     ``step_cost_estimate`` (seconds) to guard the first step too. ``record_entropy`` adds
     ``H(P_max)`` after each observation to the trace when the optimizer reports one (its cost is
-    counted in the step: the ES optimizers cache it for their next proposal).
+    counted in the step: the ES optimizers cache it for their next proposal). ``on_step(step)``
+    is called after each step (e.g. to log the optimizer's diagnostics); its time is not charged
+    to the step but does count against the budget.
     """
     if not callable(evaluate):
         raise InputError("evaluate", "a callable index -> value")
@@ -208,6 +212,8 @@ def run_optimizer(
                 entropy=h,
             )
         )
+        if on_step is not None:
+            on_step(trace[-1])
     bi, bv = optimizer.best()
     return RunResult(
         optimizer=getattr(optimizer, "name", type(optimizer).__name__),

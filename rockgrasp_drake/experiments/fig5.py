@@ -1,0 +1,205 @@
+"""Figure 5(d, e, f): anytime optimization of the hand rotation around k-NN starting points.
+
+[paper, *Anytime optimization with Entropy Search*] "We keep only the ten best points in Figure
+5(b), and search for the actual optimal grasp in a list of candidates corresponding to different
+hand rotations around each point. We consider 100 regular rotations from 0 to 2π." For each start
+the planner's true value at every rotation is computed first (timed per call); then each optimizer
+runs to completion on those values, and we record, against the number of evaluations, the regret
+|f* − f(best so far)| (5d) and the entropy of ``P_max`` (5e), and the regret against time, where a
+step costs its decision overhead plus the planner time of the candidate it evaluated (5f).
+"""
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.report import atomic_write_text, write_table
+from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
+from rockgrasp_drake.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.optimization.gp import grasp_kernel
+from rockgrasp_drake.optimization.optimizers import (
+    GreedyEntropySearch,
+    GridSearch,
+    MonteCarloEntropySearch,
+    RandomSearch,
+)
+from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.progress import Progress
+from rockgrasp_drake.recording import close_recording, open_recording
+from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.seeding import rng_for
+
+METHODS = ("grid", "greedy_es", "mc_es", "random")
+_LABELS = {"grid": "Grid Search", "greedy_es": "Greedy ES", "mc_es": "MC ES", "random": "Random"}
+
+
+def _optimizer(method: str, m: int, start_value: float, rng):
+    theta = np.arange(m, dtype=float)[:, None] * 2 * np.pi / m
+    if method == "grid":
+        return GridSearch(m, start_index=0, start_value=start_value)
+    if method == "random":
+        return RandomSearch(m, rng, start_index=0, start_value=start_value)
+    cls = GreedyEntropySearch if method == "greedy_es" else MonteCarloEntropySearch
+    return cls(theta, grasp_kernel(), rng, start_index=0, start_value=start_value)
+
+
+def run_start(values: np.ndarray, plan_seconds: np.ndarray, start_value: float, method: str, rng):
+    """One optimizer run to completion on known values; per step: regret, entropy, time."""
+    m = len(values)
+    optimizer = _optimizer(method, m, start_value, rng)
+    run = run_optimizer(optimizer, lambda i: float(values[i]), Budget(evaluations=m))
+    f_star = float(values.max())
+    regret = np.array([f_star - s.best_value for s in run.trace])
+    entropy = np.array([np.nan if s.entropy is None else s.entropy for s in run.trace])
+    # Time as the robot would spend it: the decision overhead plus the planner call it made.
+    step_s = np.array([s.propose_time + s.observe_time + plan_seconds[s.index] for s in run.trace])
+    return regret, entropy, np.cumsum(step_s)
+
+
+def _regret_at(times: np.ndarray, regret: np.ndarray, grid: np.ndarray, initial: float):
+    """Regret of the best-so-far at each time in ``grid`` (``initial`` before the first step)."""
+    idx = np.searchsorted(times, grid, side="right") - 1
+    return np.where(idx >= 0, regret[np.clip(idx, 0, None)], initial)
+
+
+def run_fig5(
+    scenario: Scenario,
+    detector: GraspDetector,
+    out_dir: Path,
+    *,
+    piles: int = 1,
+    starts: int = 10,
+    rotations: int = 100,
+    n_random: int = 2000,
+    seed: int = 0,
+    methods: tuple[str, ...] = METHODS,
+) -> dict:
+    """Regenerate Figure 5(d, e, f) on ``piles`` unseen piles × ``starts`` k-NN starting points."""
+    import rerun as rr
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    curves = {m: {"regret": [], "entropy": [], "time": []} for m in methods}
+    with Progress(piles * starts, "fig5") as bar:
+        for p in range(piles):
+            pile = dataclasses.replace(scenario, seed=pile_seed(seed, "fig5", p))
+            perception = settle_and_perceive(pile)
+            rng = rng_for(seed, "fig5", "grasps", p)
+            random = sample_grasps(perception.points_W, perception.normals_W, n_random, rng)
+            prediction = detector.predict(perception.points_W, random)
+            planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+            for rank, i in enumerate(np.argsort(-prediction.quality, kind="stable")[:starts]):
+                g = random[int(i)]
+                start = Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
+                candidates = rotations_about(start, rotations)
+                values, seconds = np.empty(rotations), np.empty(rotations)
+                for j in range(rotations):
+                    t0 = time.perf_counter()
+                    values[j] = planner.plan(candidates[j]).quality
+                    seconds[j] = time.perf_counter() - t0
+                for method in methods:
+                    regret, entropy, times = run_start(
+                        values,
+                        seconds,
+                        float(prediction.quality[i]),
+                        method,
+                        rng_for(seed, "fig5", method, p, rank),
+                    )
+                    curves[method]["regret"].append(regret)
+                    curves[method]["entropy"].append(entropy)
+                    curves[method]["time"].append(times)
+                bar.update(1, f"pile {p} start {rank}: f* = {values.max():.3f}")
+    return _write_outputs(out_dir, curves, rotations, piles * starts, seed, rr)
+
+
+def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    evals = np.arange(1, m + 1)
+    t_max = max(float(np.median([t[-1] for t in c["time"]])) for c in curves.values())
+    t_grid = np.linspace(0, t_max, 200)
+    rows, summary = [], {}
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    rrd = out_dir / "fig5.rrd"
+    rec = open_recording(rrd, recording_id=f"fig5-seed{seed}")
+    try:
+        for method, c in curves.items():
+            regret = np.mean(c["regret"], axis=0)
+            entropy = np.nanmean(np.array(c["entropy"]), axis=0) if method.endswith("es") else None
+            initial = float(np.mean([r[0] for r in c["regret"]]))
+            regret_t = np.mean(
+                [
+                    _regret_at(t, r, t_grid, initial)
+                    for t, r in zip(c["time"], c["regret"], strict=True)
+                ],
+                axis=0,
+            )
+            label = _LABELS[method]
+            axes[0].plot(evals, regret, label=label)
+            if entropy is not None:
+                axes[1].plot(evals, entropy, label=label)
+            axes[2].plot(t_grid, regret_t, label=label)
+            zero = np.flatnonzero(regret <= 1e-12)
+            summary[method] = {
+                "mean_regret_after_10_evals": float(regret[min(9, m - 1)]),
+                "mean_regret_after_20_evals": float(regret[min(19, m - 1)]),
+                "evals_to_zero_mean_regret": int(zero[0] + 1) if len(zero) else None,
+                "median_total_time_s": float(np.median([t[-1] for t in c["time"]])),
+            }
+            for n in range(m):
+                rows.append(
+                    {
+                        "method": method,
+                        "evaluations": n + 1,
+                        "mean_regret": float(regret[n]),
+                        "mean_entropy": "" if entropy is None else float(entropy[n]),
+                    }
+                )
+            for n in range(m):
+                rec.set_time("evaluations", sequence=n + 1)
+                rec.log(f"fig5/regret/{method}", rr.Scalars(float(regret[n])))
+                if entropy is not None:
+                    rec.log(f"fig5/entropy/{method}", rr.Scalars(float(entropy[n])))
+    finally:
+        close_recording(rec, rrd)
+    for ax, title, ylabel in zip(
+        axes,
+        ("(d) regret vs evaluations", "(e) entropy of P_max vs evaluations", "(f) regret vs time"),
+        ("|f* - f(best so far)|", "H(P_max) [nats]", "|f* - f(best so far)|"),
+        strict=True,
+    ):
+        ax.set_title(title)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    axes[0].set_xlabel("evaluations")
+    axes[1].set_xlabel("evaluations")
+    axes[2].set_xlabel("time [s] (decision overhead + planner)")
+    fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig5.png", dpi=110)
+    plt.close(fig)
+    atomic_write_text(out_dir / "fig5_summary.json", json.dumps(summary, indent=2))
+    write_table(
+        out_dir,
+        "fig5",
+        [{"method": k, **v} for k, v in summary.items()],
+        title="Figure 5(d-f): anytime optimization of the hand rotation",
+        notes=(
+            f"{runs} runs (piles × k-NN starting points), m = {m}; per-evaluation curves in "
+            "fig5_curves.csv. The paper (plots only): both ES converge faster than Grid by "
+            "evaluations; entropy falls faster with MC ES; Greedy ES beats Grid in regret vs "
+            "time; MC ES's advantage over Greedy ES is unclear."
+        ),
+    )
+    write_table(out_dir, "fig5_curves", rows, title="Figure 5(d, e) curves")
+    return {"out": str(out_dir), "summary": summary, "rrd": str(rrd)}

@@ -1,0 +1,212 @@
+"""Choosing a grasp from one depth frame within a hard decision budget (the paper's Figure 2).
+
+1. Random grasps on the perceived cloud, ranked by the k-NN detector [*Learning the grasp
+   quality*].
+2. The best ``n_starts`` of them become starting points; the candidates are ``n_rotations`` hand
+   rotations around each [*Anytime optimization with Entropy Search*: "100 regular rotations from 0
+   to 2π"].
+3. An anytime optimizer (Greedy ES, MC ES, Grid, Random, or none) spends the budget on planner
+   evaluations of candidates; the best evaluated grasp is executed [*Grasp optimization with
+   Entropy Search*].
+
+Everything from the depth image to the choice counts against a wall-clock budget; an evaluation
+budget counts planner calls only (deterministic, for tests and the paper's regime). Only the
+perceived cloud is used here (DESIGN.md, the wall): no object pose or mesh.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
+from rockgrasp_drake.optimization.budget import Budget, RunResult, run_optimizer
+from rockgrasp_drake.optimization.gp import grasp_kernel
+from rockgrasp_drake.optimization.optimizers import (
+    GreedyEntropySearch,
+    GridSearch,
+    KnnOnly,
+    MonteCarloEntropySearch,
+    RandomSearch,
+)
+from rockgrasp_drake.perception.perceive import Perception
+from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+
+#: The selectors a user can name (CLI ``--selector``).
+SELECTORS = ("ges", "mces", "grid", "random", "knn")
+#: GP length scale over the contact point when candidates come from several starts [m].
+CONTACT_LENGTH_SCALE = 0.02
+
+
+@dataclass(frozen=True)
+class SelectorConfig:
+    """How a grasp is chosen: the optimizer, its budget and the sizes of the search."""
+
+    selector: str = "ges"
+    #: Wall-clock budget [s] from the depth image to the choice; None for no time limit.
+    budget_s: float | None = 1.0
+    #: Planner-evaluation budget; None for no count limit.
+    budget_evals: int | None = None
+    n_random: int = 2000
+    n_starts: int = 1
+    n_rotations: int = 100
+    #: Monte Carlo samples of the GP for ``P_max`` (ES methods).
+    n_samples: int = 1000
+
+    def __post_init__(self) -> None:
+        if self.selector not in SELECTORS:
+            raise InputError(f"selector {self.selector!r}", f"one of {', '.join(SELECTORS)}")
+        if self.budget_s is None and self.budget_evals is None and self.selector != "knn":
+            raise InputError("budget", "a time (seconds) or an evaluation count")
+        if self.budget_s is not None and not self.budget_s > 0:
+            raise InputError(f"budget {self.budget_s} s", "a positive number of seconds")
+        if self.budget_evals is not None and self.budget_evals < 1:
+            raise InputError(f"budget {self.budget_evals} evaluations", "a positive count")
+        for name in ("n_random", "n_starts", "n_rotations", "n_samples"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} {getattr(self, name)}", "a positive count")
+        if self.n_starts > self.n_random:
+            raise InputError(f"n_starts {self.n_starts}", f"at most n_random ({self.n_random})")
+
+
+@dataclass
+class Selection:
+    """A chosen grasp and how it was chosen (for execution, the recording and the episode log)."""
+
+    grasp: Grasp
+    plan: GraspPlan | None
+    predicted_quality: float
+    planned_quality: float | None
+    evaluations: int
+    seconds: float
+    stop_reason: str
+    random_grasps: GraspBatch
+    random_predictions: np.ndarray
+    candidates: GraspBatch
+    run: RunResult | None
+    #: Optimizer diagnostics (GP mean, std, P_max, entropy) after each evaluation.
+    steps: list[dict] = field(default_factory=list)
+
+
+class _RecentSeconds:
+    """The longest of the last few planner calls: guards the first step of a wall-clock budget
+    (the planner's cost depends on the machine and the scene, so it is measured, not assumed)."""
+
+    def __init__(self, keep: int = 50, initial: float = 0.0) -> None:
+        self._keep = keep
+        self._values: list[float] = [initial]
+
+    def add(self, seconds: float) -> None:
+        self._values = [*self._values, seconds][-self._keep :]
+
+    def estimate(self) -> float:
+        return max(self._values)
+
+
+_planner_seconds = _RecentSeconds()
+
+
+def candidate_parameters(candidates: GraspBatch) -> np.ndarray:
+    """GP inputs of candidates: ``[θ, c_x, c_y, c_z]`` (the kernel is periodic in θ)."""
+    return np.column_stack([candidates.rotation, candidates.contact])
+
+
+def make_optimizer(config: SelectorConfig, candidates: GraspBatch, start_value: float, rng):
+    """The configured optimizer over ``candidates`` (index 0 is the k-NN's best start)."""
+    m = len(candidates)
+    if config.selector == "knn":
+        return KnnOnly(0, start_value)
+    if config.selector == "grid":
+        return GridSearch(m, start_index=0, start_value=start_value)
+    if config.selector == "random":
+        return RandomSearch(m, rng, start_index=0, start_value=start_value)
+    kernel = grasp_kernel(other_length_scales=(CONTACT_LENGTH_SCALE,) * 3)
+    es = GreedyEntropySearch if config.selector == "ges" else MonteCarloEntropySearch
+    return es(
+        candidate_parameters(candidates),
+        kernel,
+        rng,
+        n_samples=config.n_samples,
+        start_index=0,
+        start_value=start_value,
+    )
+
+
+def select_grasp(
+    perception: Perception,
+    detector: GraspDetector,
+    config: SelectorConfig,
+    rng: np.random.Generator,
+    *,
+    started: float | None = None,
+    record_steps: bool = False,
+) -> Selection:
+    """Choose a grasp on ``perception`` within ``config``'s budget.
+
+    ``started`` is the ``time.perf_counter()`` at which the depth image arrived (default: now);
+    a wall-clock budget runs from it.
+    """
+    started = time.perf_counter() if started is None else started
+    budget = None
+    if config.selector != "knn":
+        budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
+        budget.start(at=started)
+    random = sample_grasps(perception.points_W, perception.normals_W, config.n_random, rng)
+    prediction = detector.predict(perception.points_W, random)
+    predicted = prediction.quality
+    order = np.argsort(-predicted, kind="stable")[: config.n_starts]
+    # Until the planner says otherwise, a start's opening is its neighbours' planned one.
+    starts = [random[int(i)] for i in order]
+    starts = [
+        Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
+        for g, i in zip(starts, order, strict=True)
+    ]
+    candidates = GraspBatch.concat([rotations_about(g, config.n_rotations) for g in starts])
+    start_value = float(predicted[order[0]])
+    optimizer = make_optimizer(config, candidates, start_value, rng)
+    plans: dict[int, GraspPlan] = {}
+    steps: list[dict] = []
+    planner = None
+    if budget is not None:  # built once per frame, before the loop: not a per-step cost
+        planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+
+    def evaluate(index: int) -> float:
+        plans[index] = planner.plan(candidates[index])
+        return plans[index].quality
+
+    def record(step) -> None:
+        steps.append({"index": step.index, "value": step.value, **optimizer.diagnostics()})
+
+    run = None
+    if budget is not None:
+        run = run_optimizer(
+            optimizer,
+            evaluate,
+            budget,
+            step_cost_estimate=_planner_seconds.estimate(),
+            on_step=record if record_steps else None,
+        )
+        for step in run.trace:
+            _planner_seconds.add(step.evaluate_time)
+    best_index, _ = optimizer.best()
+    plan = plans.get(best_index)
+    grasp = candidates[best_index]
+    if plan is not None:
+        grasp = Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact)
+    return Selection(
+        grasp=grasp,
+        plan=plan,
+        predicted_quality=start_value,
+        planned_quality=None if plan is None else plan.quality,
+        evaluations=0 if run is None else run.evaluations,
+        seconds=time.perf_counter() - started,
+        stop_reason="knn" if run is None else run.stop_reason,
+        random_grasps=random,
+        random_predictions=predicted,
+        candidates=candidates,
+        run=run,
+        steps=steps,
+    )

@@ -1,0 +1,155 @@
+"""``GraspSelector``: a thin LeafSystem over :func:`rockgrasp_drake.selection.select_grasp`.
+
+Ports (named):
+
+- ``depth_image`` (``ImageDepth32F``) and ``X_WC`` (``RigidTransform``): the ToF frame and the
+  camera pose: the only view of the world the selector has (DESIGN.md, the wall).
+- ``request`` (1-vector): a counter the executor increments when it wants a new grasp.
+- ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`, or None
+  before the first request.
+
+State (in the Context): the last request served and its selection. When ``request`` exceeds the
+last one served, a periodic unrestricted update perceives, selects within the budget and stores
+the result. Simulated time does not advance while it thinks; the wall-clock budget bounds that.
+With a recording, each selection is logged on the ``eval`` timeline (the random grasps coloured by
+their k-NN quality, the candidates, the GP mean ± σ, ``P_max`` and the entropy after each planner
+evaluation, and the choice).
+"""
+
+import time
+
+import numpy as np
+import rerun as rr
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.sensors import CameraInfo, ImageDepth32F
+
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.perception.perceive import Workspace, perceive
+from rockgrasp_drake.seeding import rng_for
+from rockgrasp_drake.selection import Selection, SelectorConfig, select_grasp
+
+_SERVED, _SELECTION = 0, 1
+
+
+def _quality_colors(values: np.ndarray) -> np.ndarray:
+    import matplotlib
+
+    finite = values[np.isfinite(values)]
+    lo, hi = (np.percentile(finite, [2, 98]) if len(finite) else (0.0, 1.0))
+    rgba = matplotlib.colormaps["jet"](np.clip((values - lo) / max(hi - lo, 1e-12), 0, 1))
+    return (rgba[:, :3] * 255).astype(np.uint8)
+
+
+def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t: float) -> None:
+    """Log one selection: the k-NN map, the optimizer's steps (``eval`` timeline), the choice."""
+    rec.set_time("sim_time", duration=t)
+    base = "world/selection"
+    rec.log(
+        f"{base}/knn_map",
+        rr.Points3D(
+            selection.random_grasps.contact,
+            radii=0.003,
+            colors=_quality_colors(selection.random_predictions),
+        ),
+    )
+    rec.log(f"{base}/candidates", rr.Points3D(selection.candidates.contact, radii=0.004))
+    for n, step in enumerate(selection.steps):
+        rec.set_time("eval", sequence=1000 * action + n)
+        rec.log("selection/value", rr.Scalars(step["value"]))
+        if "entropy" in step and step["entropy"] is not None:
+            rec.log("selection/entropy", rr.Scalars(float(step["entropy"])))
+        if "mean" in step:
+            mean, std = np.asarray(step["mean"]), np.asarray(step["std"])
+            rec.log("selection/gp_mean", rr.BarChart(mean))
+            rec.log("selection/gp_std", rr.BarChart(std))
+        if "p_max" in step:
+            rec.log("selection/p_max", rr.BarChart(np.asarray(step["p_max"])))
+    rec.reset_time()
+    rec.set_time("sim_time", duration=t)
+    a = np.asarray(selection.grasp.approach)
+    c = np.asarray(selection.grasp.contact)
+    rec.log(
+        f"{base}/chosen",
+        rr.Arrows3D(origins=[c - 0.15 * a], vectors=[0.15 * a], colors=[[255, 0, 255]]),
+    )
+    planned = "-" if selection.planned_quality is None else f"{selection.planned_quality:.3f}"
+    rec.log(
+        "log/selection",
+        rr.TextLog(
+            f"action {action}: predicted {selection.predicted_quality:.3f}, planned {planned}, "
+            f"{selection.evaluations} evaluations in {selection.seconds:.3f} s "
+            f"({selection.stop_reason})"
+        ),
+    )
+
+
+class GraspSelector(LeafSystem):
+    """Chooses a grasp from the depth image when the executor asks (see the module docstring)."""
+
+    def __init__(
+        self,
+        detector: GraspDetector,
+        config: SelectorConfig,
+        camera_info: CameraInfo,
+        workspace: Workspace,
+        *,
+        seed: int = 0,
+        recording: rr.RecordingStream | None = None,
+        period: float = 0.01,
+    ) -> None:
+        super().__init__()
+        if not period > 0:
+            raise InputError(f"period {period}", "a positive number of seconds")
+        self._detector = detector
+        self._config = config
+        self._camera_info = camera_info
+        self._workspace = workspace
+        self._seed = seed
+        self._recording = recording
+        self._depth = self.DeclareAbstractInputPort(
+            "depth_image", AbstractValue.Make(ImageDepth32F())
+        )
+        self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        self._request = self.DeclareVectorInputPort("request", BasicVector(1))
+        self._served = self.DeclareAbstractState(AbstractValue.Make(0))
+        self._selection = self.DeclareAbstractState(Value[object](None))
+        self.DeclareAbstractOutputPort(
+            "selection",
+            lambda: Value[object](None),
+            self._output,
+            prerequisites_of_calc={self.abstract_state_ticket(self._selection)},
+        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    def _update(self, context, state) -> None:
+        request = round(float(self._request.Eval(context)[0]))
+        served = context.get_abstract_state(self._served).get_value()
+        if request <= served:
+            return
+        selection = self.select(
+            self._depth.Eval(context).data, self._X_WC.Eval(context), request
+        )
+        state.get_mutable_abstract_state(self._served).set_value(request)
+        state.get_mutable_abstract_state(self._selection).set_value(selection)
+        if self._recording is not None:
+            log_selection(self._recording, selection, request, context.get_time())
+
+    def select(self, depth: np.ndarray, X_WC: RigidTransform, request: int) -> Selection:
+        """One selection from a depth frame (also usable without a diagram); a wall-clock
+        budget runs from the moment the frame is handed over."""
+        started = time.perf_counter()
+        perception = perceive(depth, self._camera_info, X_WC, self._workspace)
+        return select_grasp(
+            perception,
+            self._detector,
+            self._config,
+            rng_for(self._seed, "select", request),
+            started=started,
+            record_steps=self._recording is not None,
+        )
+
+    def _output(self, context, output) -> None:
+        output.set_value(context.get_abstract_state(self._selection).get_value())

@@ -1,0 +1,46 @@
+"""Shared, expensive fixtures: a small real example set and one settled, perceived frame."""
+
+from pathlib import Path
+
+import pytest
+
+from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+
+@pytest.fixture(scope="session")
+def small_scenario():
+    """The rock-pile station with 5 rocks (settles in a few seconds)."""
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 5
+    return scenario
+
+
+@pytest.fixture(scope="session")
+def small_examples(tmp_path_factory, small_scenario) -> Path:
+    """A real example set: 2 settled piles × 40 random grasps labelled by the planner."""
+    from rockgrasp_drake.collect import collect
+
+    path = tmp_path_factory.mktemp("examples") / "examples.npz"
+    collect(small_scenario, path, piles=2, grasps=40, seed=11)
+    return path
+
+
+@pytest.fixture(scope="session")
+def settled_frame(small_scenario):
+    """(depth image, X_WC, camera_info) of one settled 5-rock pile, seen by the noisy ToF."""
+    from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+    from rockgrasp_drake.station.pile import settle
+
+    diagram, station, _ = build_scene_diagram(small_scenario)
+    simulator = initialize_scene(diagram, station, small_scenario)
+    settle(
+        simulator,
+        station.plant,
+        station.object_bodies,
+        station.object_radii(),
+        small_scenario.pile,
+    )
+    context = station.diagram.GetMyContextFromRoot(simulator.get_context())
+    depth = station.diagram.GetOutputPort("tof.depth_image").Eval(context)
+    X_WC = station.diagram.GetOutputPort("tof.X_WC").Eval(context)
+    return depth, X_WC, station.camera_info

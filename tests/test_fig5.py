@@ -1,0 +1,41 @@
+"""Figure 5(d-f) at a small size: every optimizer run to completion reaches zero regret."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.fig5 import METHODS, run_fig5, run_start
+from rockgrasp_drake.recording import verify_recording
+
+
+def test_run_start_regret_is_monotone_and_ends_at_zero() -> None:
+    rng = np.random.default_rng(0)
+    theta = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    values = np.sin(theta) + 0.3 * np.cos(3 * theta)
+    seconds = np.full(24, 0.01)
+    for method in METHODS:
+        regret, entropy, times = run_start(values, seconds, 0.0, method, rng)
+        assert len(regret) == 24 and regret[-1] == 0.0
+        assert np.all(np.diff(regret) <= 1e-12)
+        assert np.all(np.diff(times) > 0)
+        if method.endswith("es"):
+            assert np.all(entropy[np.isfinite(entropy)] >= 0)
+            assert np.all(entropy[np.isfinite(entropy)] <= np.log(24) + 1e-9)
+
+
+@pytest.mark.slow
+def test_fig5_small(tmp_path: Path, small_examples, small_scenario) -> None:
+    detector = GraspDetector.from_file(small_examples, k=3)
+    result = run_fig5(
+        small_scenario, detector, tmp_path, piles=1, starts=2, rotations=8, n_random=200, seed=3
+    )
+    summary = json.loads((tmp_path / "fig5_summary.json").read_text())
+    assert set(summary) == set(METHODS)
+    for method in METHODS:
+        assert summary[method]["evals_to_zero_mean_regret"] <= 8
+    assert (tmp_path / "fig5.png").stat().st_size > 20_000
+    assert "greedy_es" in (tmp_path / "fig5.md").read_text()
+    verify_recording(Path(result["rrd"]))

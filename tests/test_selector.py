@@ -1,0 +1,115 @@
+"""Grasp selection within a budget, alone and as the GraspSelector LeafSystem."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from rockgrasp_drake.collect import workspace_of
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.selection import SELECTORS, SelectorConfig
+from rockgrasp_drake.systems.grasp_selector import GraspSelector
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"selector": "bogus"},
+        {"budget_s": 0.0},
+        {"budget_s": -1.0},
+        {"budget_s": None, "budget_evals": 0},
+        {"budget_s": None, "budget_evals": None},
+        {"n_random": 0},
+        {"n_starts": 5, "n_random": 3},
+    ],
+)
+def test_bad_selector_configs(kwargs) -> None:
+    with pytest.raises(InputError):
+        SelectorConfig(**kwargs)
+
+
+def _selector(small_examples, small_scenario, settled_frame, **config):
+    depth, X_WC, camera_info = settled_frame
+    detector = GraspDetector.from_file(small_examples, k=3)
+    system = GraspSelector(
+        detector, SelectorConfig(**config), camera_info, workspace_of(small_scenario), seed=4
+    )
+    context = system.CreateDefaultContext()
+    system.GetInputPort("depth_image").FixValue(context, depth)
+    system.GetInputPort("X_WC").FixValue(context, X_WC)
+    return system, context
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SELECTORS)
+def test_selector_system_answers_within_an_evaluation_budget(
+    name, small_examples, small_scenario, settled_frame
+) -> None:
+    system, context = _selector(
+        small_examples,
+        small_scenario,
+        settled_frame,
+        selector=name,
+        budget_s=None,
+        budget_evals=3,
+        n_random=300,
+        n_rotations=12,
+        n_samples=200,
+    )
+    simulator = Simulator(system, context)
+    system.GetInputPort("request").FixValue(context, [0.0])
+    simulator.AdvanceTo(0.05)
+    assert system.GetOutputPort("selection").Eval(context) is None  # nothing asked yet
+    system.GetInputPort("request").FixValue(context, [1.0])
+    simulator.AdvanceTo(0.1)
+    selection = system.GetOutputPort("selection").Eval(context)
+    assert selection is not None
+    assert np.isclose(np.linalg.norm(selection.grasp.approach), 1.0)
+    lower, upper = workspace_of(small_scenario).lower, workspace_of(small_scenario).upper
+    assert np.all(np.asarray(selection.grasp.contact) >= lower)
+    assert np.all(np.asarray(selection.grasp.contact) <= upper)
+    assert 0 < selection.grasp.opening <= 0.20 + 1e-9
+    if name == "knn":
+        assert selection.evaluations == 0 and selection.plan is None
+    else:
+        assert selection.evaluations == 3
+        values = [s.value for s in selection.run.trace]
+        assert selection.planned_quality == pytest.approx(max(values))
+    # Served once: the same request does not select again (the state keeps request 1's answer).
+    simulator.AdvanceTo(0.2)
+    again = system.GetOutputPort("selection").Eval(context)
+    assert again.grasp == selection.grasp and again.seconds == selection.seconds
+
+
+@pytest.mark.slow
+def test_selection_is_deterministic_per_seed(small_examples, small_scenario, settled_frame):
+    depth, X_WC, _ = settled_frame
+    config = dict(
+        selector="ges", budget_s=None, budget_evals=4, n_random=300, n_rotations=12, n_samples=200
+    )
+    first, _ = _selector(small_examples, small_scenario, settled_frame, **config)
+    second, _ = _selector(small_examples, small_scenario, settled_frame, **config)
+    a = first.select(depth.data, X_WC, 1)
+    b = second.select(depth.data, X_WC, 1)
+    assert a.grasp == b.grasp and a.planned_quality == b.planned_quality
+    assert [s.index for s in a.run.trace] == [s.index for s in b.run.trace]
+
+
+@pytest.mark.slow
+def test_wall_clock_budget_is_respected(small_examples, small_scenario, settled_frame) -> None:
+    depth, X_WC, _ = settled_frame
+    system, _ = _selector(
+        small_examples,
+        small_scenario,
+        settled_frame,
+        selector="ges",
+        budget_s=1.0,
+        n_random=500,
+        n_rotations=50,
+        n_samples=300,
+    )
+    system.select(depth.data, X_WC, 1)  # warm caches (hand model, kernels)
+    for request in (2, 3):
+        selection = system.select(depth.data, X_WC, request)
+        assert selection.seconds <= 1.05, selection.seconds
+        assert selection.evaluations >= 1
