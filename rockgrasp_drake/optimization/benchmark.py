@@ -12,9 +12,9 @@ with 1000 joint samples, the median ``propose() + observe()`` per step of
 
 and reports how many times slower MC ES is. Targets: Greedy ES ≤ 1 ms a step at m = 100 and
 ≤ 10 ms at m = 1000. The objective is a cheap sum of sinusoids of θ (it does not affect the
-timings, only which candidates get chosen). Run:
-``.venv/bin/python benchmarks/optimizer.py [--m 100 1000] [--samples 1000] [--repeats 20]
-[--json]``; ``bench_optimizer`` is the entry point for ``rockgrasp bench optimizer``.
+timings, only which candidates get chosen). Run ``rockgrasp bench optimizer [--json]``, or
+``python -m rockgrasp_drake.optimization.benchmark [--m 100 1000] [--samples 1000]
+[--repeats 20] [--json]`` for other sizes.
 """
 
 from __future__ import annotations
