@@ -113,3 +113,49 @@ def test_wall_clock_budget_is_respected(small_examples, small_scenario, settled_
         selection = system.select(depth.data, X_WC, request)
         assert selection.seconds <= 1.05, selection.seconds
         assert selection.evaluations >= 1
+
+
+@pytest.mark.slow
+def test_selector_recording(tmp_path, small_examples, small_scenario, settled_frame) -> None:
+    from rockgrasp_drake.recording import (
+        close_recording,
+        entity_paths,
+        open_recording,
+        verify_recording,
+    )
+
+    depth, X_WC, camera_info = settled_frame
+    rrd = tmp_path / "selector.rrd"
+    rec = open_recording(rrd)
+    system = GraspSelector(
+        GraspDetector.from_file(small_examples, k=3),
+        SelectorConfig(
+            selector="ges",
+            budget_s=None,
+            budget_evals=3,
+            n_random=200,
+            n_rotations=10,
+            n_samples=200,
+        ),
+        camera_info,
+        workspace_of(small_scenario),
+        recording=rec,
+    )
+    context = system.CreateDefaultContext()
+    system.GetInputPort("depth_image").FixValue(context, depth)
+    system.GetInputPort("X_WC").FixValue(context, X_WC)
+    system.GetInputPort("request").FixValue(context, [1.0])
+    Simulator(system, context).AdvanceTo(0.05)
+    close_recording(rec, rrd)
+    verify_recording(rrd)
+    paths = entity_paths(rrd)
+    for expected in (
+        "world/selection/knn_map",
+        "world/selection/candidates",
+        "world/selection/chosen",
+        "selection/gp_mean",
+        "selection/p_max",
+        "selection/entropy",
+        "log/selection",
+    ):
+        assert expected in paths, sorted(paths)
