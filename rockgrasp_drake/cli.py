@@ -224,6 +224,16 @@ def _add_experiment(sub) -> None:
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
     t1.set_defaults(func=_cmd_table1)
     _add_fig5(which)
+    kp = which.add_parser(
+        "knn-params",
+        help="choose the collision-surface cell size and k on held-out piles",
+        description="Recompute a collection's features on several grids (from its stored "
+        "clouds) and score k by leave-one-pile-out: RMSE and rate of overlap of the top 5 %%.",
+    )
+    kp.add_argument("--examples", type=Path, required=True, help="a collection (.npz)")
+    kp.add_argument("--out", type=Path, required=True, help="output folder")
+    kp.add_argument("--json", action="store_true", help="print one JSON object of results")
+    kp.set_defaults(func=_cmd_knn_params)
 
 
 def _add_fig5(which) -> None:
@@ -239,8 +249,9 @@ def _add_fig5(which) -> None:
     f5.add_argument("--starts", type=_positive_int, default=10, help="k-NN starting points (10)")
     f5.add_argument("--rotations", type=_positive_int, default=100, help="rotations m (100)")
     f5.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
-    f5.add_argument("--examples", type=Path, default=None,
-                    help="k-NN examples .npz (default: the built-in set)")
+    f5.add_argument(
+        "--examples", type=Path, default=None, help="k-NN examples .npz (default: the built-in set)"
+    )
     f5.add_argument("--out", type=Path, required=True, help="output folder")
     f5.add_argument("--json", action="store_true", help="print one JSON object of results")
     f5.set_defaults(func=_cmd_fig5)
@@ -253,9 +264,23 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
         raise InputError(f"--rotations {args.rotations}", "at least 2 rotations")
     check_writable_output(args.out / "fig5.md", "--out")
     return run_fig5(
-        _load_scenario_arg(args.scenario), _detector(args.examples, None), args.out,
-        piles=args.piles, starts=args.starts, rotations=args.rotations, seed=args.seed,
+        _load_scenario_arg(args.scenario),
+        _detector(args.examples, None),
+        args.out,
+        piles=args.piles,
+        starts=args.starts,
+        rotations=args.rotations,
+        seed=args.seed,
     )
+
+
+def _cmd_knn_params(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.knn_params import run_knn_params
+
+    if not args.examples.is_file():
+        raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
+    check_writable_output(args.out / "knn_params.md", "--out")
+    return run_knn_params(args.examples, args.out)
 
 
 def _detector(examples: Path | None, k: int | None):

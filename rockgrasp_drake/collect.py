@@ -6,13 +6,17 @@ between the fingers were not randomly sampled [...]: they were always optimized 
 
 Each pile is one work item keyed by ``(seed, pile index)``: it is settled, seen once by the noisy
 ToF camera, and its random grasps are featurised and labelled. A finished pile is written at once
-(atomically) to ``<out>.parts/pile_NNNN.npz``, so an interrupted collection resumes where it
-stopped; when every pile is there, they are merged into ``<out>`` and the parts are removed.
+(atomically) to ``<out>.parts/pile_NNNN.npz`` with its cloud beside it, so an interrupted
+collection resumes where it stopped; when every pile is there, they are merged into ``<out>``
+(the examples) and ``<out stem>.clouds.npz`` (each pile's perceived cloud, so features can be
+recomputed on another grid: ``rockgrasp experiment knn-params``), and the parts are removed.
 """
 
 import dataclasses
+import os
 import shutil
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,17 +101,41 @@ def collect_pile(scenario: Scenario, seed: int, index: int, grasps: int, spec: G
     )
     perception = settle_and_perceive(pile_scenario)
     labelled = label_grasps(perception, grasps, rng_for(seed, "collect", "grasps", index), spec)
-    return Dataset(
+    examples = Dataset(
         spec=spec,
         features=labelled.features,
         labels=labelled.labels,
         grasps=labelled.grasps,
         pile_id=np.full(len(labelled.labels), index, dtype=np.int64),
     )
+    return examples, perception.points_W
 
 
 def parts_dir(out: Path) -> Path:
     return out.with_name(out.name + ".parts")
+
+
+def clouds_path(out: Path) -> Path:
+    """Where a collection keeps its piles' clouds: ``examples.npz`` → ``examples.clouds.npz``."""
+    return out.with_name(out.stem + ".clouds.npz")
+
+
+def _save_npz_atomic(path: Path, **arrays: np.ndarray) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load_clouds(path: Path) -> dict[int, np.ndarray]:
+    """Pile id → perceived cloud (N, 3) from a collection's clouds file."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {int(key.split("_")[1]): data[key].astype(np.float64) for key in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as err:
+        raise InputError(f"clouds {path}", f"a clouds file written by collect ({err})") from None
 
 
 def collect(
@@ -131,21 +159,30 @@ def collect(
     with Progress(piles, "collect") as bar:
         for index in range(piles):
             part = parts / f"pile_{index:04d}.npz"
-            if part.exists():
+            cloud = parts / f"pile_{index:04d}.cloud.npz"
+            if part.exists() and cloud.exists():
                 load_dataset(part, expected_spec=spec)  # a torn or foreign part is refused
                 resumed += 1
                 bar.update(1, f"pile {index}: already collected")
                 continue
             t0 = time.perf_counter()
-            save_dataset(part, collect_pile(scenario, seed, index, grasps, spec))
+            examples, points = collect_pile(scenario, seed, index, grasps, spec)
+            _save_npz_atomic(cloud, points=points.astype(np.float32))
+            save_dataset(part, examples)  # last: its presence marks the pile done
             bar.update(1, f"pile {index}: {grasps} grasps in {time.perf_counter() - t0:.1f} s")
     dataset = Dataset.concat(
         [load_dataset(parts / f"pile_{i:04d}.npz", expected_spec=spec) for i in range(piles)]
     )
+    clouds = {}
+    for i in range(piles):
+        with np.load(parts / f"pile_{i:04d}.cloud.npz", allow_pickle=False) as data:
+            clouds[f"pile_{i:04d}"] = data["points"]
+    _save_npz_atomic(clouds_path(out), **clouds)
     save_dataset(out, dataset)
     shutil.rmtree(parts)
     return {
         "out": str(out),
+        "clouds": str(clouds_path(out)),
         "piles": piles,
         "grasps_per_pile": grasps,
         "examples": len(dataset.labels),

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rockgrasp_drake.collect import collect, collect_pile, parts_dir
+from rockgrasp_drake.collect import clouds_path, collect, collect_pile, load_clouds, parts_dir
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
 from rockgrasp_drake.perception.collision_surface import GridSpec
@@ -34,20 +34,24 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
     # An interrupted run left pile 0 behind; the rerun collects only pile 1.
     resumed = tmp_path / "resumed.npz"
     parts_dir(resumed).mkdir()
-    save_dataset(
-        parts_dir(resumed) / "pile_0000.npz", collect_pile(scenario, 7, 0, 12, GridSpec())
-    )
+    examples, points = collect_pile(scenario, 7, 0, 12, GridSpec())
+    np.savez(parts_dir(resumed) / "pile_0000.cloud.npz", points=points.astype(np.float32))
+    save_dataset(parts_dir(resumed) / "pile_0000.npz", examples)
     summary = collect(scenario, resumed, piles=2, grasps=12, seed=7)
     assert summary["piles_resumed"] == 1
     again = load_dataset(resumed)
     np.testing.assert_array_equal(again.features, data.features)
     np.testing.assert_array_equal(again.labels, data.labels)
     np.testing.assert_array_equal(again.grasps.contact, data.grasps.contact)
+    clouds = load_clouds(clouds_path(resumed))
+    assert sorted(clouds) == [0, 1]
+    np.testing.assert_array_equal(clouds[0], load_clouds(clouds_path(fresh))[0])
 
 
 def test_collect_refuses_a_torn_part(tmp_path: Path, scenario) -> None:
     out = tmp_path / "d.npz"
     parts_dir(out).mkdir()
     (parts_dir(out) / "pile_0000.npz").write_bytes(b"PK\x03\x04 torn")
+    (parts_dir(out) / "pile_0000.cloud.npz").write_bytes(b"")
     with pytest.raises(InputError, match=r"pile_0000\.npz"):
         collect(scenario, out, piles=1, grasps=5)

@@ -40,3 +40,14 @@ def test_table1_small(tmp_path: Path) -> None:
     assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
     verify_recording(Path(result["rrd"]))
     assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
+
+
+@pytest.mark.slow
+def test_knn_params_small(tmp_path: Path, small_examples) -> None:
+    from rockgrasp_drake.experiments.knn_params import run_knn_params
+
+    result = run_knn_params(small_examples, tmp_path, cells=(0.01, 0.02), ks=(1, 3))
+    assert len(result["rows"]) == 4
+    assert all(0.0 <= r["rate_of_overlap"] <= 1.0 and r["rmse"] >= 0 for r in result["rows"])
+    assert {r["features"] for r in result["rows"]} == {36 * 8, 18 * 4}
+    assert (tmp_path / "knn_params.png").exists() and (tmp_path / "knn_params.md").exists()
