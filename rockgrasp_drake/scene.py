@@ -15,7 +15,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from rockgrasp_drake.recording import close_recording, open_recording
+from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
@@ -147,8 +147,13 @@ def run_scene(
             )
             for body in station.object_bodies
         )
-    finally:
-        close_recording(rec, rrd_path)
+    except BaseException:
+        # Nothing is published for a failed run: no half-written recording under the user's name.
+        partial = abandon_recording(rec)
+        if partial is not None:
+            partial.unlink(missing_ok=True)
+        raise
+    close_recording(rec, rrd_path)
     progress(
         f"settled: {result.settled} after {result.sim_s:.2f} s simulated in {result.wall_s:.2f} s "
         f"(real-time factor {result.real_time_factor:.2f}); recording {rrd_path}"

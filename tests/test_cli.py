@@ -62,15 +62,18 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
 
 
 def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
+    out = tmp_path / "out"
     for args, needle in _bad_cases(tmp_path):
+        if args[0] == "scene" and "--rrd" not in args:
+            args = [*args, "--rrd", str(out / "scene.rrd")]
         done = run_cli(*args)
         lines = [line for line in done.stderr.splitlines() if line.strip()]
         assert done.returncode == 2, (args, done.stderr)
         assert len(lines) == 1, (args, done.stderr)
         assert needle in lines[0], (args, lines[0])
         assert "Traceback" not in done.stderr
-    leftovers = [p for p in tmp_path.rglob("*.rrd*")]
-    assert leftovers == []
+    leftovers = list(tmp_path.rglob("*.rrd*"))
+    assert leftovers == [], "a failed run left a recording behind"
 
 
 def test_every_command_has_help() -> None:
