@@ -9,6 +9,7 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch
 from rockgrasp_drake.perception.collision_surface import (
     GridSpec,
+    _kd_blocks,
     collision_surface_reference,
     collision_surfaces,
 )
@@ -48,13 +49,41 @@ def test_equals_reference(seed: int) -> None:
     assert np.count_nonzero(np.ptp(fast, axis=1) > 0) > 30  # most surfaces are not trivial
 
 
-def test_voxel_size_does_not_change_the_result() -> None:
+def test_block_size_does_not_change_the_result() -> None:
     rng = np.random.default_rng(7)
     pts = _bumpy_cloud(rng, 2000)
     grasps = _random_grasps(rng, pts, 30)
-    a = collision_surfaces(pts, grasps, voxel_m=0.01)
-    b = collision_surfaces(pts, grasps, voxel_m=0.07)
-    np.testing.assert_array_equal(a, b)
+    a = collision_surfaces(pts, grasps, block=1)
+    for block in (5, 32, 3000):  # 3000: one block holds the whole cloud
+        np.testing.assert_array_equal(collision_surfaces(pts, grasps, block=block), a)
+
+
+def test_kd_blocks_partition_the_cloud() -> None:
+    pts = _bumpy_cloud(np.random.default_rng(8), 1001)
+    blocks, centre, half = _kd_blocks(pts, 16)
+    assert blocks.shape == (63, 3, 16)  # ⌈1001 / 16⌉: only one block is short
+    stored = blocks.transpose(0, 2, 1).reshape(-1, 3)
+    stored = stored[~np.isnan(stored[:, 0])]
+    np.testing.assert_array_equal(np.unique(stored, axis=0), np.unique(pts, axis=0))
+    inside = np.abs(blocks - centre[:, :, None]) <= half[:, :, None] + 1e-12
+    assert np.all(inside | np.isnan(blocks))
+
+
+def test_contact_point_on_the_sub_cell_edge() -> None:
+    """The contact is a cloud point, at x_H = y_H = 0 exactly: a sub-cell edge (even counts)."""
+    rng = np.random.default_rng(9)
+    pts = rng.uniform(-0.2, 0.2, size=(500, 3)) + np.array([0.3, -0.1, 0.6])
+    a = rng.normal(size=(20, 3))
+    contact = pts[rng.integers(0, len(pts), 20)]
+    grasps = GraspBatch(
+        a / np.linalg.norm(a, axis=1, keepdims=True),
+        rng.uniform(0, 6, 20),
+        np.full(20, 0.1),
+        contact,
+    )
+    fast = collision_surfaces(pts, grasps)
+    for i in range(len(grasps)):
+        np.testing.assert_array_equal(fast[i], collision_surface_reference(pts, grasps[i]))
 
 
 def test_flat_plane_vertical_approach() -> None:

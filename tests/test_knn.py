@@ -70,15 +70,17 @@ def test_ties_resolved_by_lower_index() -> None:
     np.testing.assert_array_equal(vals, [[0.0, 1.0, 1.0]] * 2)
 
 
-def test_k_smallest_strided_path() -> None:
+@pytest.mark.parametrize("n", [5000, 5001, 37])
+@pytest.mark.parametrize("k", [1, 10, 37])
+def test_k_smallest_grouped_path(n: int, k: int) -> None:
     rng = np.random.default_rng(5)
-    d = rng.normal(size=(20, 5000)).astype(np.float32)
-    d[:, ::32] += (
-        3.0  # the strided sample (stride 32 here) is biased high: the threshold must still be safe
-    )
-    _, cols = k_smallest(d, 10)
-    ref = np.argsort(d, axis=1, kind="stable")[:, :10]
+    d = rng.normal(size=(20, n)).astype(np.float32)
+    d[:, : n // 8] += 3.0  # the first slice of the groups is biased high
+    d[3] = 0.5  # a row of ties
+    vals, cols = k_smallest(d, min(k, n))
+    ref = np.argsort(d, axis=1, kind="stable")[:, : min(k, n)]
     np.testing.assert_array_equal(cols, ref)
+    np.testing.assert_array_equal(vals, np.take_along_axis(d, ref, 1))
 
 
 def test_input_errors() -> None:

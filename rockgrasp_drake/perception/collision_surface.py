@@ -46,12 +46,12 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch
 from rockgrasp_drake.validation import as_points, finite, positive, positive_int
 
-#: Voxel edge (m) of the cloud's candidate index; affects speed only, never the result.
-DEFAULT_VOXEL_M = 0.025
-#: Points per block inside a voxel (blocks are padded; a (grasp, block) pair is the work unit).
-BLOCK = 16
+#: Points per block of the cloud's candidate index; affects speed only, never the result.
+#: Measured on a real 7,400-point ToF cloud, 2,000 grasps (2 cores): 8 → 0.15 s, 16 → 0.11 s,
+#: 32 → 0.10 s (fewer blocks to test outweighs the looser bounding boxes).
+DEFAULT_BLOCK = 32
 #: Grasps processed together. Small on purpose: temporaries stay below glibc's mmap threshold,
-#: so they are recycled instead of page-faulted in again for every chunk (measured 2× faster).
+#: so they are recycled instead of page-faulted in again for every chunk (32 vs 64: 0.10 vs 0.12 s).
 DEFAULT_CHUNK = 32
 
 
@@ -119,38 +119,50 @@ class GridSpec:
         return cls(**data)
 
 
-def _voxel_blocks(points: np.ndarray, voxel: float, block: int) -> tuple[np.ndarray, np.ndarray]:
-    """Bucket points by voxel, in blocks of ``block`` points padded with NaN.
+def _kd_blocks(points: np.ndarray, block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split the cloud into compact blocks of ``block`` points by recursive splits of each
+    segment along its longest side (a k-d tree's leaves).
 
-    Returns ``(blocks (B, block, 3), centres (B, 3))``: each block holds points of one voxel and
-    carries that voxel's centre, so a block lies inside the voxel's bounding sphere.
+    The left part of every split holds a whole number of blocks, so only one leaf is short and
+    the padding is below ``block`` points in all. Returns ``(blocks (B, 3, block), centre (B, 3),
+    half (B, 3))``: the coordinates of each block as rows x, y, z (NaN padding), and its
+    axis-aligned bounding box as centre and half extents.
     """
-    lo = points.min(axis=0)
-    ijk = np.floor((points - lo) / voxel).astype(np.int64)
-    dims = ijk.max(axis=0) + 1
-    flat = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
-    order = np.argsort(flat, kind="stable")
-    uniq, start, count = np.unique(flat[order], return_index=True, return_counts=True)
-    centre = lo + (np.stack(np.unravel_index(uniq, tuple(dims)), axis=1) + 0.5) * voxel
-    n_blocks = (count + block - 1) // block
-    first_block = np.cumsum(n_blocks) - n_blocks
-    slot = np.repeat(first_block * block - start, count) + np.arange(points.shape[0])
-    blocks = np.full((int(n_blocks.sum()) * block, 3), np.nan)
-    blocks[slot] = points[order]
-    return blocks.reshape(-1, block, 3), np.repeat(centre, n_blocks, axis=0)
+    n = points.shape[0]
+    order = np.arange(n)
+    starts = np.zeros(1, dtype=np.int64)
+    while True:
+        size = np.diff(np.append(starts, n))
+        split = size > block
+        if not split.any():
+            break
+        p = points[order]
+        extent = np.maximum.reduceat(p, starts, axis=0) - np.minimum.reduceat(p, starts, axis=0)
+        segment = np.repeat(np.arange(len(starts)), size)
+        along = p[np.arange(n), np.argmax(extent, axis=1)[segment]]
+        order = order[np.lexsort((np.where(split[segment], along, 0.0), segment))]
+        n_blocks = -(-size[split] // block)
+        starts = np.sort(np.concatenate([starts, starts[split] + (n_blocks + 1) // 2 * block]))
+    size = np.diff(np.append(starts, n))
+    p = points[order]
+    lo, hi = np.minimum.reduceat(p, starts, axis=0), np.maximum.reduceat(p, starts, axis=0)
+    slot = np.repeat(np.arange(len(starts)) * block - starts, size) + np.arange(n)
+    blocks = np.full((len(starts) * block, 3), np.nan)
+    blocks[slot] = p
+    blocks = np.ascontiguousarray(blocks.reshape(-1, block, 3).transpose(0, 2, 1))
+    return blocks, 0.5 * (lo + hi), 0.5 * (hi - lo)
 
 
 def _surfaces_from_subcells(submax: np.ndarray, spec: GridSpec) -> np.ndarray:
     """(g · nxs · nys,) per-sub-cell maxima (−inf = empty) → (g, F) cell means, empties filled."""
     nx, ny = spec.shape
     s = spec.subdiv
-    nxs, nys = nx * s, ny * s
+    nys = ny * s
     n_features = nx * ny
-    g = submax.size // (nxs * nys)
+    g = submax.size // (nx * s * nys)
     filled = np.flatnonzero(submax > -np.inf)
-    grasp, rest = np.divmod(filled, nxs * nys)
-    ixs, iys = np.divmod(rest, nys)
-    cell = (grasp * nx + ixs // s) * ny + iys // s
+    row = filled // nys  # = (grasp · nx + ix) · s + sub-row, as the sub-cell key is row · nys + iys
+    cell = (row // s) * ny + (filled - row * nys) // s
     total = np.bincount(cell, weights=submax[filled], minlength=g * n_features)
     count = np.bincount(cell, minlength=g * n_features)
     total, count = total.reshape(g, n_features), count.reshape(g, n_features)
@@ -166,29 +178,36 @@ def collision_surfaces(
     grasps: GraspBatch,
     spec: GridSpec | None = None,
     *,
-    voxel_m: float = DEFAULT_VOXEL_M,
+    block: int = DEFAULT_BLOCK,
     chunk: int = DEFAULT_CHUNK,
 ) -> np.ndarray:
     """Collision surfaces (G, n_features) float32 of a batch of grasps on one cloud.
 
-    Vectorised: the cloud is bucketed into voxels of edge ``voxel_m``, each voxel's points stored
-    as padded blocks of ``BLOCK`` points. For each chunk of grasps, all block centres are moved to
-    every hand frame at once; blocks whose voxel's bounding sphere meets the box
-    ``D × [−h_below, h_above]`` become (grasp, block) candidates, whose points are transformed by
-    one batched matmul (``p_HQ = R_WHᵀ (p_WQ − p_WH)``), filtered exactly, binned with
-    ``np.maximum.at`` (highest point per sub-cell) and reduced to cells with ``np.bincount``. The
-    voxel stage only prunes, so the result equals :func:`collision_surface_reference` (float64
-    inside, float32 out). Measured (2 cores): 2,000 grasps on 20,000 points, ≈ 0.4 s when the
-    cloud covers 50 × 50 cm (8 points/cm², ≈ 1,500 points under each footprint) and ≈ 0.2 s for
-    1 m × 1 m; the cost grows with the (grasp, point) pairs under the footprints (≈ 6 M
-    candidates, 3 M kept, in the first case).
+    Vectorised: the cloud is split once into compact blocks of ``block`` points
+    (:func:`_kd_blocks`). For each chunk of grasps, every block's bounding box is moved to every
+    hand frame at once (centre rotated, half extents projected through ``|R_WH|``); blocks whose
+    box meets ``D × [−h_below, h_above]`` become (grasp, block) candidates. Their points are
+    mapped by one batched matmul straight to sub-cell units and height, ``(u, v, h) =
+    diag(1/dx, 1/dy, −1) R_WHᵀ (p_WQ − p_WH) + (x_half/dx, y_half/dy, 0)``, filtered exactly,
+    binned with ``np.maximum.at`` (highest point per sub-cell) and reduced to cells with
+    ``np.bincount``. The difference ``p_WQ − p_WH`` is taken first, as in
+    :func:`collision_surface_reference`: a grasp's contact point is a cloud point and lies exactly
+    on a sub-cell edge (x_H = y_H = 0), so it must come out as exactly 0, not as a rounding error
+    either side. The block stage only prunes, so the result equals the reference (float64
+    inside, float32 out; identical to the previous voxel-sphere version on real clouds).
+
+    Measured (2 cores), 2,000 grasps on a real 7,400-point ToF cloud of an 11-rock pile:
+    ≈ 0.10 s (was 0.24 s with voxel blocks and sphere pruning, which padded half the block
+    slots). float64 stays: float32 rounding (≈ 10⁻⁸ m at these coordinates, an estimate, not
+    measured) could move a point across a sub-cell edge, and the arithmetic is no longer the
+    bottleneck.
     """
     spec = GridSpec() if spec is None else spec
     if not isinstance(spec, GridSpec):
         raise InputError("spec", f"a GridSpec, got {type(spec).__name__}")
     if not isinstance(grasps, GraspBatch):
         raise InputError("grasps", f"a GraspBatch, got {type(grasps).__name__}")
-    voxel_m = positive(voxel_m, "voxel_m", " in m")
+    block = positive_int(block, "block")
     chunk = positive_int(chunk, "chunk")
     pts = as_points(points_W, "points_W")
     n_grasps = len(grasps)
@@ -199,41 +218,53 @@ def collision_surfaces(
     nx, ny = spec.shape
     nxs, nys = nx * spec.subdiv, ny * spec.subdiv
     dxs, dys = spec.subcell_size
-    blocks, centre = _voxel_blocks(pts, voxel_m, BLOCK)
-    margin = 0.5 * math.sqrt(3.0) * voxel_m  # voxel bounding-sphere radius
-
+    blocks, centre, half = _kd_blocks(pts, block)
     R_all = grasps.R_WH()
     p_all = grasps.p_WH()
+    # Rows of A_Hᵀ map a hand-frame offset to (u, v, h); offset added after the rotation.
+    A_T_all = np.ascontiguousarray(
+        (R_all * np.array([1.0 / dxs, 1.0 / dys, -1.0])).transpose(0, 2, 1)
+    )
+    offset = np.array([spec.x_half / dxs, spec.y_half / dys, 0.0])[None, :, None]
+    tol = 1e-9  # m, so that rounding in the box test can never drop a block that touches D
     for g0 in range(0, n_grasps, chunk):
         R = R_all[g0 : g0 + chunk]
         p = p_all[g0 : g0 + chunk]
         g = len(R)
-        # Block centres in every hand frame of the chunk: (g, B, 3), row i = R_WHᵀ (centre − c).
+        # Block boxes in every hand frame of the chunk: centres (g, B, 3), half extents (g, B, 3).
         c_H = np.matmul(centre[None, :, :] - p[:, None, :], R)
+        e_H = np.matmul(half[None, :, :], np.abs(R))
         near = (
-            (np.abs(c_H[..., 0]) <= spec.x_half + margin)
-            & (np.abs(c_H[..., 1]) <= spec.y_half + margin)
-            & (c_H[..., 2] <= spec.h_below + margin)
-            & (c_H[..., 2] >= -spec.h_above - margin)
+            (np.abs(c_H[..., 0]) - e_H[..., 0] <= spec.x_half + tol)
+            & (np.abs(c_H[..., 1]) - e_H[..., 1] <= spec.y_half + tol)
+            & (c_H[..., 2] - e_H[..., 2] <= spec.h_below + tol)
+            & (c_H[..., 2] + e_H[..., 2] >= -spec.h_above - tol)
         )
         gi, bi = np.nonzero(near)
         if gi.size == 0:
             continue
-        # Every point of every candidate block in its grasp's frame: (pairs, BLOCK, 3).
-        p_HQ = np.matmul(blocks[bi] - p[gi][:, None, :], R[gi])
-        x, y, h = p_HQ[..., 0].ravel(), p_HQ[..., 1].ravel(), -p_HQ[..., 2].ravel()
+        # Every point of every candidate block as rows (u, v, h): (pairs, 3, block).
+        rel = blocks[bi]
+        rel -= p[gi][:, :, None]
+        uvh = np.matmul(A_T_all[g0 : g0 + chunk][gi], rel)
+        uvh += offset
+        u, v, h = uvh[:, 0], uvh[:, 1], uvh[:, 2]
         keep = (  # NaN padding fails every comparison
-            (np.abs(x) <= spec.x_half)
-            & (np.abs(y) <= spec.y_half)
+            (u >= 0.0)
+            & (u <= nxs)
+            & (v >= 0.0)
+            & (v <= nys)
             & (h >= -spec.h_below)
             & (h <= spec.h_above)
         )
-        x, y, h = x[keep], y[keep], h[keep]
-        pair_g = np.repeat(gi, BLOCK)[keep]
-        ixs = np.clip(np.floor((x + spec.x_half) / dxs).astype(np.int64), 0, nxs - 1)
-        iys = np.clip(np.floor((y + spec.y_half) / dys).astype(np.int64), 0, nys - 1)
+        flat = np.flatnonzero(keep)  # pair · block + column
+        pair = flat // block
+        at = flat + pair * (2 * block)  # position of u in uvh.ravel(); v, h follow by block
+        flat_uvh = uvh.ravel()
+        ixs = np.minimum(flat_uvh[at].astype(np.int64), nxs - 1)  # u ≥ 0: truncation = floor
+        iys = np.minimum(flat_uvh[at + block].astype(np.int64), nys - 1)
         submax = np.full(g * nxs * nys, -np.inf)
-        np.maximum.at(submax, (pair_g * nxs + ixs) * nys + iys, h)
+        np.maximum.at(submax, (gi[pair] * nxs + ixs) * nys + iys, flat_uvh[at + 2 * block])
         out[g0 : g0 + g] = _surfaces_from_subcells(submax, spec)
     return out
 
