@@ -248,3 +248,18 @@ def test_bad_opening_and_method_raise(box_planner: HandClosingPlanner):
         box_planner.simulate(grasp, opening=0.5)
     with pytest.raises(InputError):
         box_planner.simulate(grasp, method="exact")
+
+
+def test_scene_graph_is_built_on_first_query():
+    """The vectorised method needs no SceneGraph unless a step is within the tie tolerance; the
+    stepped method builds it (registering every column) on its first query."""
+    rng = np.random.default_rng(21)
+    cloud = clutter_cloud(rng)
+    planner = HandClosingPlanner(PerceivedScene(cloud))
+    grasp = random_grasps(rng, cloud, 1, 0.3)[0]
+    fast = planner.plan(grasp)
+    assert fast.queries == 0
+    assert planner._scene_graph is None
+    ref = planner.plan(grasp, method="stepped")
+    assert planner._scene_graph is not None
+    assert_same_plan(fast, ref)

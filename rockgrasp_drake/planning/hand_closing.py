@@ -14,7 +14,8 @@ Model and frames (Drake monogram notation; DESIGN.md "Grasp parameterisation and
   a MultibodyPlant once (:class:`HandModel`) and posed directly as SceneGraph frames: one rigid
   palm frame (hand base, motor housing, palm plate, three knuckles; spread = 0) and a proximal and
   a distal frame per finger. The perceived scene (:mod:`.perceived_scene`) is anchored geometry
-  of the same SceneGraph; hand–hand pairs are filtered. One context is reused for every query.
+  of the same SceneGraph; hand–hand pairs are filtered. One context is reused for every query;
+  the SceneGraph is built on the first query (registering a real pile takes seconds).
 * The palm-surface frame P of the moving hand has H's orientation (``Hz = a``, ``Hx`` = thumb) and
   origin ``c + s·a``: ``X_WP(s) = X_WH · T(0, 0, s)``. The palm starts at ``s0 < 0`` clear of every
   scene box near the approach line and moves in steps of ``palm_step`` (a constant speed) to at
@@ -48,10 +49,14 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   inside any interval of its parts (palm, and the fingers at that opening's start angles); only
   columns whose footprint across ``a`` overlaps a part's are paired with it.
 * *Closing.* The finger boxes at every grid angle are tabulated once in P (coupled phase; distal
-  alone, in the proximal link's frame). After the palm stops, the columns within each finger's
-  sweep sphere are tested against the tabulated boxes at all angles past the start in one call,
-  and each finger stops before its first colliding index, as in the stepped search. Openings whose
-  palm stopped at the same ``s`` share these tables.
+  alone, in the proximal link's frame). Every (finger box at a grid index, nearby column) pair
+  touches on an exact interval of palm offsets ``s``, computed once per grasp and shared by all
+  openings: an opening's finger stops before the first index past its start whose interval holds
+  its palm stop, as in the stepped search. The distal phase does the same about each distinct
+  held proximal index. A broad phase (W-axis intervals of bounding boxes of consecutive grid
+  poses, then of the boxes) leaves few pairs for the 15-axis test.
+* *Quality.* ``h`` is evaluated in H on tabulated sample points with element-wise operations, by
+  one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
   boxes as colliding). A pose within ``_BOX_TOL`` (boxes) or ``_HOUSING_TOL`` (housing, libccd) of
   contact is ambiguous, and only ambiguous steps are put to the QueryObject, with the stepped
@@ -106,6 +111,8 @@ _METHODS = ("vectorized", "stepped")
 _BOX_TOL = 1e-9
 #: The same for the cylindrical motor housing, which FCL tests with libccd (tolerance ~1e-6 m).
 _HOUSING_TOL = 1e-5
+#: The broad phase of the finger closing bounds this many consecutive grid poses of a link at once.
+_CHUNK = 8
 #: "No colliding step": larger than any grid index.
 _NONE = np.iinfo(np.int64).max // 4
 
@@ -330,6 +337,39 @@ class GraspPlan:
     sweep_qualities: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
+@dataclass(frozen=True)
+class _Sweep:
+    """The final configurations of a sweep, as arrays over its openings (per finger: (n, 3))."""
+
+    X_WH: RigidTransform
+    openings: np.ndarray
+    requested: np.ndarray
+    s: np.ndarray
+    blocked: np.ndarray
+    proximal: np.ndarray
+    distal: np.ndarray
+    h: np.ndarray
+    quality: np.ndarray
+    contact: np.ndarray
+    queries: int
+
+    def plan(self, i: int) -> GraspPlan:
+        """Opening ``i`` as a :class:`GraspPlan` (``queries``: the whole sweep's)."""
+        return GraspPlan(
+            quality=float(self.quality[i]),
+            opening=float(self.openings[i]),
+            requested_opening=float(self.requested[i]),
+            X_WP=self.X_WH @ RigidTransform([0.0, 0.0, float(self.s[i])]),
+            palm_travel=float(self.s[i]),
+            proximal=self.proximal[i].copy(),
+            distal=self.distal[i].copy(),
+            h=self.h[i].copy(),
+            finger_contact=self.contact[i].copy(),
+            palm_blocked=bool(self.blocked[i]),
+            queries=self.queries,
+        )
+
+
 @dataclass
 class _Finger:
     """Search state of one finger along its current joint grid (phase 0 proximal, 1 distal)."""
@@ -346,7 +386,8 @@ class _Finger:
 class HandClosingPlanner:
     """Simulates BarrettHand grasps against one :class:`PerceivedScene` through a QueryObject.
 
-    Build once per scene (≈ ms + the scene's registration); :meth:`simulate` runs one opening,
+    Build once per scene (≈ ms; the SceneGraph with the scene registered is built when a query
+    first needs it); :meth:`simulate` runs one opening,
     :meth:`plan` sweeps the openings and keeps the best [paper, *Planning*].
     """
 
@@ -358,7 +399,10 @@ class HandClosingPlanner:
         self.hand = hand_model(self.config.samples_per_edge)
         self._build_grids()
         self._build_box_tables()
-        self._build_scene_graph()
+        # The SceneGraph (every column registered: seconds on a real pile) is built on first use:
+        # the stepped method, and the vectorised one only for an exact-contact tie.
+        self._scene_graph: SceneGraph | None = None
+        self._queries = 0
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -378,6 +422,8 @@ class HandClosingPlanner:
         n_dist = math.ceil((dhi - dlo) / cfg.finger_step - 1e-9)
         self._q_dist = np.minimum(dlo + cfg.finger_step * np.arange(n_dist + 1), dhi)
         self._open = hand.opening(self._q_prox)
+        # The distal grid index at which a held proximal link's distal phase starts.
+        self._j_start = np.floor(self._q_prox / 3.0 / cfg.finger_step + 1e-9).astype(np.int64)
         # The decreasing branch of the opening curve (fingers flat → pointing along a).
         k_min = int(np.argmin(self._open))
         self._open_branch = self._open[: k_min + 1]
@@ -483,8 +529,36 @@ class HandClosingPlanner:
             ]
             width = float(np.abs((np.concatenate(corners) - o) @ n).max())
             self._sweep.append((o, max(r, float(np.linalg.norm(o_d_P - o)) + r_d), n, width))
+        # The same tables stacked over fingers (all fingers have the same shapes and samples).
+        self._sweep_arrays = tuple(np.array(v) for v in zip(*self._sweep, strict=True))
+        self._coupled_arrays = (
+            np.stack([c[0] for c in self._coupled]),
+            np.stack([c[1] for c in self._coupled]),
+            np.stack([c[2] for c in self._coupled]),
+        )
+        self._distal_arrays = tuple(np.stack(v) for v in zip(*self._distal_L, strict=True))
+        self._X_PL_stack = np.stack(self._X_PL_np)
+
+        def posed(X: np.ndarray, local: np.ndarray) -> np.ndarray:
+            return np.einsum("kij,nj->kni", X[:, :3, :3], local) + X[:, None, :3, 3]
+
+        # Surface samples for the quality: proximal and coupled distal links in P per proximal
+        # index, and the distal link in the proximal link's frame per distal index.
+        self._samples_PL = np.stack(
+            [posed(self._X_PL_np[f], hand.proximal_samples[f]) for f in range(_N_FINGERS)]
+        )
+        self._samples_PDc = np.stack(
+            [posed(self._X_PDc_np[f], hand.distal_samples[f]) for f in range(_N_FINGERS)]
+        )
+        self._samples_LD = np.stack(
+            [
+                posed(hand.distal[f].poses(self._q_dist), hand.distal_samples[f])
+                for f in range(_N_FINGERS)
+            ]
+        )
 
     def _build_scene_graph(self) -> None:
+        """The hand's frames and the scene's columns in a SceneGraph, with one reusable context."""
         sg = SceneGraph()
         hand_src = sg.RegisterSource("bh8_planner")
         props = ProximityProperties()
@@ -523,12 +597,16 @@ class HandClosingPlanner:
         sg.get_source_pose_port(scene_src).FixValue(self._context, FramePoseVector())
         self._fixed = sg.get_source_pose_port(hand_src).FixValue(self._context, poses)
         self._query_port = sg.get_query_output_port()
-        self._queries = 0
 
     # ----------------------------------------------------------------------- queries --
 
     def _poses(self):
-        """The hand's pose vector, marked as changed (invalidates the query cache)."""
+        """The hand's pose vector, marked as changed (invalidates the query cache).
+
+        Every query starts here, so this is where the SceneGraph is built on first need.
+        """
+        if self._scene_graph is None:
+            self._build_scene_graph()
         return self._fixed.GetMutableData().get_mutable_value()
 
     def _any_collision(self) -> bool:
@@ -629,8 +707,7 @@ class HandClosingPlanner:
                     # The current phase is over: the proximal link holds, the distal goes on.
                     if st.phase == 0:
                         st.k_prox = st.free
-                        q_d = self._q_prox[st.free] / 3.0
-                        st.j_start = math.floor(q_d / self.config.finger_step + 1e-9)
+                        st.j_start = int(self._j_start[st.free])
                         st.phase, st.free, st.hit, st.kmax = 1, st.j_start, None, n_dist
                         if st.j_start >= n_dist:
                             st.phase = 2
@@ -786,186 +863,283 @@ class HandClosingPlanner:
                 results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
         return results
 
-    def _link_states(self, center, axis, half, boxes_P: tuple) -> np.ndarray:
-        """Per hand box (centres (n, 3), axes (n, 3, 3), half-sizes (n, 3), in P) against the
-        columns ``boxes_P`` = (centres (m, 3) in P, half-sizes (m, 3), W's axes in P): 0 surely
-        free, 1 within the tie tolerance of contact, 2 surely colliding."""
-        b_center, b_half, W = boxes_P
-        state = np.zeros(center.shape[0], dtype=np.int8)
-        if b_center.shape[0] == 0 or center.shape[0] == 0:
-            return state
-        d = b_center[None, :, :] - center[:, None, :]  # (n, m, 3)
-        # The columns' own face normals first (the hand box's bounds along W's axes).
-        rad_w = np.einsum("nij,nj->ni", np.abs(np.einsum("ik,nkj->nij", W, axis)), half)
-        gap = np.abs(d @ W.T) - rad_w[:, None, :] - b_half[None, :, :]
-        part, box = np.nonzero(np.all(gap <= _BOX_TOL, axis=2))
-        if part.size == 0:
-            return state
-        used, part = np.unique(part, return_inverse=True)
-        L, rad_G, W_abs = sat.axes_and_radii(axis[used], half[used], W)
-        proj, radius = sat.pair_terms(L, rad_G, W_abs, part, box, d[used[part], box], b_half)
-        sep = sat.separation(proj, radius)
-        pair_state = np.where(sep < -_BOX_TOL, 2, np.where(sep <= _BOX_TOL, 1, 0)).astype(np.int8)
-        np.maximum.at(state, used[part], pair_state)
-        return state
+    def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
+        """(3, M) whether column m is within reach of finger f, at any joint angles, for some
+        palm offset in ``[s_lo, s_hi]``: the finger's sweep sphere about its proximal joint (and
+        its slab along the joint axis) at the middle offset, grown by half the range."""
+        mid, grow = (s_lo + s_hi) / 2, (s_hi - s_lo) / 2
+        o, r, n, width = self._sweep_arrays
+        b_center = centers_H - [0.0, 0.0, mid]
+        excess = np.maximum(np.abs((o[:, None, :] - b_center[None]) @ W.T) - self._scene_half, 0.0)
+        slab = np.abs(np.einsum("mk,fk->fm", b_center, n) - np.einsum("fk,fk->f", o, n)[:, None])
+        reach = width[:, None] + np.einsum("mj,fj->fm", self._scene_half, np.abs(n @ W.T))
+        slab = slab <= reach + np.abs(n[:, 2:3]) * grow + 1e-6
+        return slab & (np.einsum("fmj,fmj->fm", excess, excess) <= (r[:, None] + grow + 1e-6) ** 2)
 
-    def _close_vectorized(self, X_WP: RigidTransform, s: float, k0s: list[int], scene_H) -> dict:
-        """The stepped closing from each start index in ``k0s`` with the palm stopped at offset
-        ``s`` (pose ``X_WP``): ``{k0: [_Finger] * 3}``.
+    def _broad_phase(self, centers_H, W, near, boxes: tuple, s_lo, s_hi) -> tuple:
+        """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
 
-        Each finger's coupled boxes at every grid index past the smallest start are tested in one
-        call, then each start's finger stops before its first colliding index; the distal phase
-        tests the distal boxes at all distal indices about the held proximal link. Indices within
-        the tie tolerance are put to the QueryObject in order, as the stepped method would.
+        The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
+        interval of offsets over which its extent along each W axis overlaps the column's. It is
+        applied first to bounding boxes of up to ``_CHUNK`` consecutive boxes of a run (axes of
+        the chunk's middle box, half-sizes grown to hold them all), then to the boxes of the
+        chunks that pass; pairs are formed only with the columns ``near`` the box's finger.
+        """
+        center, axis, half, finger, series, _, run = boxes
+        n = center.shape[0]
+        pos = np.arange(n)
+        run_start = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
+        offset = pos - run_start[np.cumsum(np.r_[True, run[1:] != run[:-1]]) - 1]
+        start = np.flatnonzero(offset % _CHUNK == 0)
+        end = np.r_[start[1:], n]
+        mid = (start + end - 1) // 2
+        chunk = np.repeat(np.arange(start.size), end - start)
+        A = axis[mid]
+        rel = np.einsum("nki,nk->ni", A[chunk], center - center[mid][chunk])
+        ext = np.abs(rel) + np.einsum(
+            "nij,nj->ni", np.abs(np.einsum("nki,nkj->nij", A[chunk], axis)), half
+        )
+        c_half = np.maximum.reduceat(ext, start, axis=0)
+        c_lo = np.minimum.reduceat(s_lo[series], start)
+        c_hi = np.maximum.reduceat(s_hi[series], start)
+
+        def prune(item, col, c, R, h, lo_s, hi_s):
+            rad_w = np.einsum("nij,nj->ni", np.abs(np.einsum("ik,nkj->nij", W, R)), h)
+            d_w = (centers_H[col] - c[item]) @ W.T
+            lo, hi = sat.line_intervals(
+                d_w, W[:, 2], rad_w[item] + self._scene_half[col] + 2 * _BOX_TOL
+            )
+            keep = (lo <= hi) & (lo <= hi_s[item]) & (hi >= lo_s[item])
+            return item[keep], col[keep]
+
+        cols = np.flatnonzero(near.any(axis=0))
+        item, col = np.nonzero(near[:, cols][finger[mid]])
+        item, col = prune(item, cols[col], center[mid], A, c_half, c_lo, c_hi)
+        length = end[item] - start[item]
+        first = np.cumsum(length) - length
+        box = np.repeat(start[item] - first, length) + np.arange(int(length.sum()))
+        return prune(box, np.repeat(col, length), center, axis, half, s_lo[series], s_hi[series])
+
+    def _contact_steps(self, scene_H, near, boxes: tuple, queries: tuple, collides) -> np.ndarray:
+        """First grid index each query's finger collides at, along one series of finger poses.
+
+        ``boxes`` = (centres (n, 3), axes (n, 3, 3), half-sizes (n, 3) in P at ``s = 0``, finger
+        (n,), series (n,), index (n,), run (n,)): box b stands on grid index ``index[b]`` of its
+        series (a series is a finger's coupled closing, or its distal closing about a held
+        proximal link); a run is a contiguous block of boxes of one link of one series at
+        consecutive indices (the broad phase bounds runs piecewise).
+        ``queries`` = (series (Q,), palm offset s (Q,), first index (Q,)). Returns per query the
+        first index ≥ its first index at which any box of its series touches a column ``near``
+        its finger (``_NONE`` if none), with the palm at ``s``.
+
+        Each (box, column) pair's exact interval of palm offsets in contact is shared by every
+        query of the series; :meth:`_broad_phase` prunes pairs first. Within the tie tolerance
+        the answer is ``collides(q, index)`` (the stepped method's query), asked in index order.
         """
         _, centers_H, W = scene_H
-        b_center = centers_H - [0.0, 0.0, s]
-        n_prox = self._q_prox.size - 1
-        n_dist = self._q_dist.size - 1
-        k_first = min(k0s) + 1
-        out: dict[int, list[_Finger]] = {k0: [] for k0 in k0s}
-
-        def first_hit(states: np.ndarray, offset: int, start: int, collides) -> int | None:
-            """First index ≥ ``start`` colliding (states[i] is index ``offset + i``)."""
-            for i in np.flatnonzero(states[start - offset :]) + start - offset:
-                if states[i] == 2 or collides(int(i) + offset):
-                    return int(i) + offset
-            return None
-
-        for f in range(_N_FINGERS):
-            o, r, n, width = self._sweep[f]
-            q = np.abs((o - b_center) @ W.T)  # sphere centre in each column's axes
-            excess = np.maximum(q - self._scene_half, 0.0)
-            slab = np.abs((b_center - o) @ n) <= width + self._scene_half @ np.abs(W @ n) + 1e-6
-            near = np.flatnonzero(slab & (np.einsum("ij,ij->i", excess, excess) <= (r + 1e-6) ** 2))
-            boxes_P = (b_center[near], self._scene_half[near], W)
-            fc, fa, fh, *_ = self._coupled[f]
-            ks = slice(k_first, n_prox + 1)
-            n_k, n_b = fc[ks].shape[:2]
-            link = self._link_states(
-                fc[ks].reshape(-1, 3), fa[ks].reshape(-1, 3, 3), np.tile(fh, (n_k, 1)), boxes_P
-            ).reshape(n_k, n_b)
-            coupled = link.max(axis=1)
-
-            def collides0(k: int, f: int = f) -> bool:
-                poses = self._poses()
-                poses.set_value(self._palm_frame, X_WP)
-                poses.set_value(self._prox_frames[f], X_WP @ self._X_PL[f][k])
-                poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k])
-                return f in self._colliding_fingers()
-
-            distal_cache: dict[int, tuple[int, int, bool]] = {}
-            for k0 in k0s:
-                hit = first_hit(coupled, k_first, k0 + 1, collides0)
-                k_prox = n_prox if hit is None else hit - 1
-                contact = hit is not None
-                if k_prox not in distal_cache:
-                    distal_cache[k_prox] = self._distal_phase(
-                        f, k_prox, X_WP, boxes_P, first_hit, n_dist
-                    )
-                j_start, free, hit_d = distal_cache[k_prox]
-                out[k0].append(
-                    _Finger(
-                        phase=2,
-                        free=free,
-                        kmax=n_dist,
-                        k_prox=k_prox,
-                        j_start=j_start,
-                        contact=contact or hit_d,
-                    )
-                )
+        center, axis, half, _, series, index, _ = boxes
+        q_series, q_s, q_start = queries
+        out = np.full(q_series.size, _NONE)
+        if center.shape[0] == 0 or q_series.size == 0:
+            return out
+        n_series = int(max(series.max(), q_series.max())) + 1
+        s_lo = np.full(n_series, np.inf)
+        s_hi = np.full(n_series, -np.inf)
+        np.minimum.at(s_lo, q_series, q_s)
+        np.maximum.at(s_hi, q_series, q_s)
+        box, col = self._broad_phase(centers_H, W, near, boxes, s_lo, s_hi)
+        if box.size == 0:
+            return out
+        used, part = np.unique(box, return_inverse=True)
+        L, rad_G, W_abs = sat.axes_and_radii(axis[used], half[used], W)
+        proj, radius = sat.pair_terms(
+            L, rad_G, W_abs, part, col, centers_H[col] - center[box], self._scene_half
+        )
+        rate = L[part, :, 2]
+        may_lo, may_hi = sat.line_intervals(proj, rate, radius + _BOX_TOL)
+        sure_lo, sure_hi = sat.line_intervals(proj, rate, radius - _BOX_TOL)
+        p_series, p_index = series[box], index[box]
+        match = (p_series[None] == q_series[:, None]) & (p_index[None] >= q_start[:, None])
+        s = q_s[:, None]
+        may = match & (may_lo[None] <= s) & (s <= may_hi[None])
+        sure = match & (sure_lo[None] <= s) & (s <= sure_hi[None])
+        k_may = np.where(may, p_index[None], _NONE).min(axis=1)
+        k_sure = np.where(sure, p_index[None], _NONE).min(axis=1)
+        out[:] = k_sure
+        for q in np.flatnonzero(k_may < k_sure):
+            for k in np.unique(p_index[may[q] & (p_index < k_sure[q])]):
+                if collides(int(q), int(k)):
+                    out[q] = k
+                    break
         return out
 
-    def _distal_phase(self, f, k_prox, X_WP, boxes_P, first_hit, n_dist) -> tuple:
-        """Finger ``f``'s distal phase about proximal index ``k_prox``: (j_start, free, hit)."""
-        j_start = math.floor(self._q_prox[k_prox] / 3.0 / self.config.finger_step + 1e-9)
-        if j_start >= n_dist:
-            return j_start, j_start, False
-        fc, fa, fh, n_p = self._coupled[f]
-        X_PL = self._X_PL_np[f][k_prox]
-        dc, da, dh = self._distal_L[f]
-        js = slice(j_start + 1, n_dist + 1)
-        n_j, n_d = dc[js].shape[:2]
-        dist_center = dc[js] @ X_PL[:3, :3].T + X_PL[:3, 3]
-        center = np.concatenate([fc[k_prox, :n_p], dist_center.reshape(-1, 3)])
-        axis = np.concatenate([fa[k_prox, :n_p], (X_PL[:3, :3] @ da[js]).reshape(-1, 3, 3)])
-        half = np.concatenate([fh[:n_p], np.tile(dh, (n_j, 1))])
-        link = self._link_states(center, axis, half, boxes_P)
-        states = np.maximum(link[n_p:].reshape(n_j, n_d).max(axis=1), link[:n_p].max())
-        X_WL = X_WP @ self._X_PL[f][k_prox]
+    def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
+        """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
+        per opening and finger, (final proximal index, distal free index, distal start index,
+        contact), each (n, 3).
 
-        def collides1(j: int) -> bool:
+        The coupled phase tests each finger's boxes at every grid index past the smallest start
+        (one series per finger); the distal phase, the distal boxes at every distal index about
+        each distinct held proximal index (one series per finger and index), with the held
+        proximal link standing at the first distal index.
+        """
+        n_open = stops.size
+        n_prox = self._q_prox.size - 1
+        n_dist = self._q_dist.size - 1
+        _, centers_H, W = scene_H
+        near = self._near_columns(centers_H, W, float(stops.min()), float(stops.max()))
+        fingers = np.arange(_N_FINGERS)
+
+        def X_WP(i: int) -> RigidTransform:
+            return X_WH @ RigidTransform([0.0, 0.0, float(stops[i])])
+
+        # Coupled phase: query q = 3·i + f.
+        k_lo = int(k0.min()) + 1
+        kc, ac, hc = self._coupled_arrays
+        ks = np.arange(k_lo, n_prox + 1)
+        n_b = hc.shape[1]
+        box_f = np.repeat(fingers, n_b * ks.size)
+        boxes = (  # ordered by finger, link box, index: one run per link
+            kc[:, k_lo:].transpose(0, 2, 1, 3).reshape(-1, 3),
+            ac[:, k_lo:].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3),
+            np.broadcast_to(hc[:, :, None], (_N_FINGERS, n_b, ks.size, 3)).reshape(-1, 3),
+            box_f,
+            box_f,
+            np.tile(ks, _N_FINGERS * n_b),
+            np.repeat(np.arange(_N_FINGERS * n_b), ks.size),
+        )
+        q_f = np.tile(fingers, n_open)
+        q_i = np.repeat(np.arange(n_open), _N_FINGERS)
+
+        def collides0(q: int, k: int) -> bool:
+            f, i = int(q_f[q]), int(q_i[q])
+            X = X_WP(i)
             poses = self._poses()
-            poses.set_value(self._palm_frame, X_WP)
-            poses.set_value(self._prox_frames[f], X_WL)
-            poses.set_value(self._dist_frames[f], X_WL @ self._X_LD[f][j])
+            poses.set_value(self._palm_frame, X)
+            poses.set_value(self._prox_frames[f], X @ self._X_PL[f][k])
+            poses.set_value(self._dist_frames[f], X @ self._X_PDc[f][k])
             return f in self._colliding_fingers()
 
-        hit = first_hit(states, j_start + 1, j_start + 1, collides1)
-        return j_start, (n_dist if hit is None else hit - 1), hit is not None
+        queries = (q_f, stops[q_i], k0[q_i] + 1)
+        hit = self._contact_steps(scene_H, near, boxes, queries, collides0)
+        k_prox = np.where(hit < _NONE, hit - 1, n_prox).reshape(n_open, _N_FINGERS)
+        contact = (hit < _NONE).reshape(n_open, _N_FINGERS)
+        # Distal phase: one series per distinct (finger, held proximal index).
+        j_start = self._j_start[k_prox]
+        free = j_start.copy()
+        active = j_start < n_dist
+        if active.any():
+            keys, q_series = np.unique((k_prox * _N_FINGERS + fingers)[active], return_inverse=True)
+            u_f, u_k = keys % _N_FINGERS, keys // _N_FINGERS
+            u_j = self._j_start[u_k]
+            n_j = n_dist - u_j
+            dc, da, dh = self._distal_arrays
+            n_d = dh.shape[1]
+            # Distal boxes at j = u_j + 1 … n_dist for each series, posed by its proximal link.
+            s_of = np.repeat(np.arange(keys.size), n_j)
+            js = np.arange(s_of.size) - np.repeat(np.cumsum(n_j) - n_j, n_j) + u_j[s_of] + 1
+            X_PL = self._X_PL_stack[u_f[s_of], u_k[s_of]]  # (nj, 4, 4)
+            R, t = X_PL[:, None, :3, :3], X_PL[:, None, :3, 3]
+            d_center = np.einsum("nbij,nbj->nbi", R, dc[u_f[s_of], js]) + t
+            d_axis = R @ da[u_f[s_of], js]
+            n_p = hc.shape[1] - n_d
+            p_center = kc[u_f, u_k, :n_p]
+            p_axis = ac[u_f, u_k, :n_p]
+            # Held proximal boxes (one run each), then the distal boxes by link box, series, j.
+            n_runs = n_d * keys.size
+            boxes = (
+                np.concatenate([p_center.reshape(-1, 3), d_center.swapaxes(0, 1).reshape(-1, 3)]),
+                np.concatenate([p_axis.reshape(-1, 3, 3), d_axis.swapaxes(0, 1).reshape(-1, 3, 3)]),
+                np.concatenate(
+                    [
+                        np.broadcast_to(hc[u_f, :n_p], p_center.shape).reshape(-1, 3),
+                        dh[u_f[s_of]].swapaxes(0, 1).reshape(-1, 3),
+                    ]
+                ),
+                np.concatenate([np.repeat(u_f, n_p), np.tile(u_f[s_of], n_d)]),
+                np.concatenate([np.repeat(np.arange(keys.size), n_p), np.tile(s_of, n_d)]),
+                np.concatenate([np.repeat(u_j + 1, n_p), np.tile(js, n_d)]),
+                np.concatenate(
+                    [
+                        n_runs + np.arange(keys.size * n_p),
+                        np.repeat(np.arange(n_d), s_of.size) * keys.size + np.tile(s_of, n_d),
+                    ]
+                ),
+            )
+            a_i, a_f = np.nonzero(active)
 
-    def _simulate_vectorized(self, grasp, openings) -> tuple[list[GraspPlan], int]:
-        """Every opening of ``openings`` by the vectorised method: (plans, QueryObject calls)."""
-        ds = [float(d) for d in openings]
-        k0s = [self.initial_proximal_index(d) for d in ds]
+            def collides1(q: int, j: int) -> bool:
+                f, i = int(a_f[q]), int(a_i[q])
+                X = X_WP(i)
+                X_WL = X @ self._X_PL[f][int(k_prox[i, f])]
+                poses = self._poses()
+                poses.set_value(self._palm_frame, X)
+                poses.set_value(self._prox_frames[f], X_WL)
+                poses.set_value(self._dist_frames[f], X_WL @ self._X_LD[f][j])
+                return f in self._colliding_fingers()
+
+            queries = (q_series, stops[a_i], j_start[active] + 1)
+            hit_d = self._contact_steps(scene_H, near, boxes, queries, collides1)
+            free[active] = np.where(hit_d < _NONE, hit_d - 1, n_dist)
+            contact[active] |= hit_d < _NONE
+        return k_prox, free, j_start, contact
+
+    def _simulate_vectorized(self, grasp, openings) -> _Sweep:
+        """Every opening of ``openings`` by the vectorised method."""
+        ds = np.asarray(openings, dtype=np.float64)
+        k0 = np.array([self.initial_proximal_index(float(d)) for d in ds], dtype=np.int64)
         X_WH = grasp.X_WH()
         start = self._queries
         scene_H = self._scene_in_H(X_WH)
-        stops = self._approach_vectorized(X_WH, k0s, scene_H)
-        by_stop: dict[float, list[int]] = {}
-        for i, (s, _) in enumerate(stops):
-            by_stop.setdefault(s, []).append(i)
-        fingers: dict[int, list[_Finger]] = {}
-        for s, idx in by_stop.items():
-            X_WP = X_WH @ RigidTransform([0.0, 0.0, s])
-            closed = self._close_vectorized(X_WP, s, sorted({k0s[i] for i in idx}), scene_H)
-            for i in idx:
-                fingers[i] = closed[k0s[i]]
-        plans = [
-            self._finish(grasp, X_WH, s, blocked, k0s[i], fingers[i], ds[i])
-            for i, (s, blocked) in enumerate(stops)
-        ]
-        return plans, self._queries - start
+        stops = self._approach_vectorized(X_WH, list(k0), scene_H)
+        s = np.array([st for st, _ in stops])
+        blocked = np.array([b for _, b in stops])
+        k_prox, free, j_start, contact = self._close_vectorized(X_WH, s, k0, scene_H)
+        return self._finish(
+            grasp, ds, s, blocked, k0, k_prox, free, j_start, contact, self._queries - start
+        )
 
-    def _finish(self, grasp, X_WH, s, blocked, k0, fingers, requested) -> GraspPlan:
-        a = np.asarray(grasp.approach, dtype=np.float64)
-        c = np.asarray(grasp.contact, dtype=np.float64)
-        X_WP = X_WH @ RigidTransform([0.0, 0.0, s])
-        M_WP = _as_matrix(X_WP)
-        prox = np.empty(_N_FINGERS)
-        dist = np.empty(_N_FINGERS)
-        h = np.empty(_N_FINGERS)
-        for f, st in enumerate(fingers):
-            prox[f] = self._q_prox[st.k_prox]
-            X_PL = self._X_PL_np[f][st.k_prox]
-            if st.free == st.j_start:
-                dist[f] = prox[f] / 3.0
-                X_PD = self._X_PDc_np[f][st.k_prox]
-            else:
-                dist[f] = self._q_dist[st.free]
-                X_PD = X_PL @ self.hand.distal[f].poses(np.array([dist[f]]))[0]
-            pts = []
-            for X, local in (
-                (X_PL, self.hand.proximal_samples[f]),
-                (X_PD, self.hand.distal_samples[f]),
-            ):
-                X_W = M_WP @ X
-                pts.append(local @ X_W[:3, :3].T + X_W[:3, 3])
-            v = np.concatenate(pts) - c
-            norm = np.linalg.norm(v, axis=1)
-            h[f] = float(np.max((v @ a) / np.maximum(norm, 1e-12)))
-        return GraspPlan(
-            quality=float(h.sum()),
-            opening=float(self._open[k0]),
-            requested_opening=float(requested),
-            X_WP=X_WP,
-            palm_travel=float(s),
+    def _finish(self, grasp, ds, s, blocked, k0, k_prox, free, j_start, contact, queries):
+        """Joint angles, ``h`` and quality of the final configurations of a sweep (arrays over
+        openings; ``k_prox``/``free``/``j_start``/``contact`` (n, 3) per finger).
+
+        ``h(p) = a·(p − c)/‖p − c‖`` is evaluated in H (origin c, z = a), where a point p_P of
+        the hand is at ``p_P + s·z``; every operation is element-wise on the tabulated sample
+        points, so an opening's floats do not depend on how many are evaluated together (both
+        methods call this).
+        """
+        f_idx = np.arange(_N_FINGERS)[None, :]
+        prox = self._q_prox[k_prox]
+        coupled = free == j_start
+        dist = np.where(coupled, prox / 3.0, self._q_dist[free])
+        pts_d = self._samples_PDc[f_idx, k_prox]  # (n, 3, N_d, 3)
+        if not coupled.all():
+            X = self._X_PL_stack[f_idx, k_prox][~coupled]  # (m, 4, 4)
+            p = self._samples_LD[f_idx, free][~coupled]  # (m, N_d, 3)
+            R, t = X[:, None, :3, :3], X[:, None, :3, 3]
+            pts_d[~coupled] = (
+                R[..., 0] * p[..., 0, None]
+                + R[..., 1] * p[..., 1, None]
+                + R[..., 2] * p[..., 2, None]
+                + t
+            )
+        pts = np.concatenate([self._samples_PL[f_idx, k_prox], pts_d], axis=2)
+        x, y = pts[..., 0], pts[..., 1]
+        z = pts[..., 2] + s[:, None, None]
+        norm = np.sqrt(x * x + y * y + z * z)
+        h = np.max(z / np.maximum(norm, 1e-12), axis=2)
+        return _Sweep(
+            X_WH=grasp.X_WH(),
+            openings=self._open[k0],
+            requested=ds,
+            s=s,
+            blocked=blocked,
             proximal=prox,
             distal=dist,
             h=h,
-            finger_contact=np.array([st.contact for st in fingers]),
-            palm_blocked=bool(blocked),
-            queries=0,
+            quality=h[:, 0] + h[:, 1] + h[:, 2],
+            contact=contact,
+            queries=queries,
         )
 
     def simulate(
@@ -979,17 +1153,35 @@ class HandClosingPlanner:
         if method not in _METHODS:
             raise InputError("method", f"one of {_METHODS}, got {method!r}")
         d = float(grasp.opening if opening is None else opening)
+        return self._simulate_sweep(grasp, [d], method).plan(0)
+
+    def _simulate_sweep(self, grasp, openings, method: str) -> _Sweep:
+        """Every opening of ``openings`` by ``method`` (checked by the caller)."""
         if method == "vectorized":
-            plans, queries = self._simulate_vectorized(grasp, [d])
-            return _replace(plans[0], queries=queries)
-        k0 = self.initial_proximal_index(d)
+            return self._simulate_vectorized(grasp, openings)
         X_WH = grasp.X_WH()
         start = self._queries
-        s, blocked = self._approach(X_WH, k0, 1)
-        X_WP = X_WH @ RigidTransform([0.0, 0.0, s])
-        fingers = self._close(X_WP, k0, 1)
-        plan = self._finish(grasp, X_WH, s, blocked, k0, fingers, d)
-        return _replace(plan, queries=self._queries - start)
+        rows = []
+        for d in openings:
+            k0 = self.initial_proximal_index(float(d))
+            s, blocked = self._approach(X_WH, k0, 1)
+            fingers = self._close(X_WH @ RigidTransform([0.0, 0.0, s]), k0, 1)
+            rows.append(
+                (s, blocked, k0, [[st.k_prox, st.free, st.j_start, st.contact] for st in fingers])
+            )
+        per_finger = np.array([r[3] for r in rows], dtype=np.int64)  # (n, 3, 4)
+        return self._finish(
+            grasp,
+            np.asarray(openings, dtype=np.float64),
+            np.array([r[0] for r in rows]),
+            np.array([r[1] for r in rows]),
+            np.array([r[2] for r in rows], dtype=np.int64),
+            per_finger[..., 0],
+            per_finger[..., 1],
+            per_finger[..., 2],
+            per_finger[..., 3].astype(bool),
+            self._queries - start,
+        )
 
     def plan(self, grasp, openings=None, method: str = "vectorized") -> GraspPlan:
         """Sweep the openings (``config.openings`` unless given) and return the best plan.
@@ -1001,21 +1193,11 @@ class HandClosingPlanner:
         ops = self.config.openings if openings is None else tuple(openings)
         if len(ops) == 0:
             raise InputError("openings", "a non-empty sequence of openings")
-        if method == "vectorized":
-            results, total = self._simulate_vectorized(grasp, ops)
-        else:
-            results = [self.simulate(grasp, d, method) for d in ops]
-            total = sum(r.queries for r in results)
-        best = None
-        for result in results:
-            if best is None or result.quality > best.quality:
-                best = result
-        assert best is not None
+        sweep = self._simulate_sweep(grasp, ops, method)
         return _replace(
-            best,
-            queries=total,
+            sweep.plan(int(np.argmax(sweep.quality))),
             sweep_openings=np.asarray(ops, dtype=np.float64),
-            sweep_qualities=np.asarray([r.quality for r in results]),
+            sweep_qualities=sweep.quality.copy(),
         )
 
     def has_collision(self, X_WP: RigidTransform, proximal, distal) -> bool:
