@@ -8,6 +8,7 @@ works out of the box. ``ROCKGRASP_CACHE`` overrides the cache folder.
 """
 
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +50,7 @@ def ensure_default_examples(spec: GridSpec | None = None) -> Path:
         print(
             f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
             f"grasps) into {path}; this happens once",
+            file=sys.stderr,
             flush=True,
         )
         collect(
