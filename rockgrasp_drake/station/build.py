@@ -23,8 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     MakeRenderEngineVtk,
     RenderEngineVtkParams,
     SceneGraph,
@@ -42,7 +40,7 @@ from pydrake.systems.sensors import CameraInfo, PixelType, RgbdSensor
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.scenario import ArmConfig, Scenario
 from rockgrasp_drake.station.camera import ToFNoise, backprojection_camera_info
-from rockgrasp_drake.station.models import WAM_URL, make_parser
+from rockgrasp_drake.station.models import WAM_URL, exclude_collisions_between, make_parser
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
 
 
@@ -100,19 +98,6 @@ def _arm_mount_and_hand(
     p_WHcm = plant.CalcCenterOfMassPositionInWorld(context, [hand])
     X_WTool = plant.GetFrameByName("wam_tool", wam).CalcPoseInWorld(context)
     return X_WBase, mass, X_WTool.inverse() @ p_WHcm
-
-
-def _exclude_robot_self_collisions(
-    plant: MultibodyPlant, scene_graph: SceneGraph, instances: list[ModelInstanceIndex]
-) -> None:
-    """An arm and its hand never collide with themselves in this model (drake_notes.md)."""
-    geometries = []
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            geometries += plant.GetCollisionGeometriesForBody(plant.get_body(index))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(geometries))
-    )
 
 
 def _add_camera(
@@ -178,7 +163,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         )
     plant.Finalize()
     for wam, hand in arm_instances:
-        _exclude_robot_self_collisions(plant, scene_graph, [wam, hand])
+        # An arm and its hand never collide with themselves in this model (drake_notes.md).
+        exclude_collisions_between(plant, scene_graph, [wam, hand])
 
     for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
         lower = plant.GetPositionsFromArray(wam, plant.GetPositionLowerLimits())
