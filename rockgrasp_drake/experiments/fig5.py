@@ -37,6 +37,7 @@ from rockgrasp_drake.seeding import rng_for
 
 METHODS = ("grid", "greedy_es", "mc_es", "random")
 _LABELS = {"grid": "Grid Search", "greedy_es": "Greedy ES", "mc_es": "MC ES", "random": "Random"}
+_COLORS = {"grid": "tab:blue", "greedy_es": "tab:orange", "mc_es": "tab:green", "random": "tab:gray"}
 
 
 def _optimizer(method: str, m: int, start_value: float, rng):
@@ -143,11 +144,11 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
                 ],
                 axis=0,
             )
-            label = _LABELS[method]
-            axes[0].plot(evals, regret, label=label)
+            style = {"label": _LABELS[method], "color": _COLORS[method]}
+            axes[0].plot(evals, regret, **style)
             if entropy is not None:
-                axes[1].plot(evals, entropy, label=label)
-            axes[2].plot(t_grid, regret_t, label=label)
+                axes[1].plot(evals, entropy, **style)
+            axes[2].plot(t_grid, regret_t, **style)
             zero = np.flatnonzero(regret <= 1e-12)
             summary[method] = {
                 "mean_regret_after_10_evals": float(regret[min(9, m - 1)]),
@@ -184,6 +185,9 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
     axes[0].set_xlabel("evaluations")
     axes[1].set_xlabel("evaluations")
     axes[2].set_xlabel("time [s] (decision overhead + planner)")
+    # Where the methods differ: up to the time Grid Search needs to evaluate every rotation.
+    axes[2].set_xlim(0, 1.2 * float(np.median([t[-1] for t in curves["grid"]["time"]]))
+                     if "grid" in curves else None)
     fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
     fig.tight_layout()
     fig.savefig(out_dir / "fig5.png", dpi=110)
