@@ -37,7 +37,12 @@ from rockgrasp_drake.seeding import rng_for
 
 METHODS = ("grid", "greedy_es", "mc_es", "random")
 _LABELS = {"grid": "Grid Search", "greedy_es": "Greedy ES", "mc_es": "MC ES", "random": "Random"}
-_COLORS = {"grid": "tab:blue", "greedy_es": "tab:orange", "mc_es": "tab:green", "random": "tab:gray"}
+_COLORS = {
+    "grid": "tab:blue",
+    "greedy_es": "tab:orange",
+    "mc_es": "tab:green",
+    "random": "tab:gray",
+}
 
 
 def _optimizer(method: str, m: int, start_value: float, rng):
@@ -186,8 +191,12 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
     axes[1].set_xlabel("evaluations")
     axes[2].set_xlabel("time [s] (decision overhead + planner)")
     # Where the methods differ: up to the time Grid Search needs to evaluate every rotation.
-    axes[2].set_xlim(0, 1.2 * float(np.median([t[-1] for t in curves["grid"]["time"]]))
-                     if "grid" in curves else None)
+    axes[2].set_xlim(
+        0,
+        1.2 * float(np.median([t[-1] for t in curves["grid"]["time"]]))
+        if "grid" in curves
+        else None,
+    )
     fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
     fig.tight_layout()
     fig.savefig(out_dir / "fig5.png", dpi=110)
