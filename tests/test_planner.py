@@ -8,7 +8,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model
+from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
 from rockgrasp_drake.station.models import (
     HAND_DISTAL_JOINTS,
     HAND_PALM_FRAME,
@@ -234,6 +234,56 @@ def test_vectorized_equals_stepped_on_analytic_scenes(box_planner, rotation, ope
                 planner.simulate(grasp, method="vectorized"),
                 planner.simulate(grasp, method="stepped"),
             )
+
+
+def _intervals(proj, rate, radius):
+    """Reference: per pair, the ``s`` with ``|proj − s·rate| ≤ radius`` on every axis (rows)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        still = np.abs(rate) < 1e-12
+        a, b = (proj - radius) / rate, (proj + radius) / rate
+        inside = np.abs(proj) <= radius
+        lo = np.where(still, np.where(inside, -np.inf, np.inf), np.minimum(a, b))
+        hi = np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(a, b))
+    return lo.max(axis=0), hi.min(axis=0)
+
+
+def _assert_same_intervals(got, ref) -> None:
+    (lo, hi), (ref_lo, ref_hi) = got, ref
+    empty = ref_lo > ref_hi
+    np.testing.assert_array_equal(lo > hi, empty)
+    np.testing.assert_allclose(lo[~empty], ref_lo[~empty], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(hi[~empty], ref_hi[~empty], rtol=1e-12, atol=1e-12)
+
+
+def _interval_data(rng, n_axes: int, tol: float) -> tuple:
+    """Offsets, rates (a fifth of them 0) and radii, some offsets at rest within tol of contact."""
+    proj = rng.normal(0.0, 0.1, (n_axes, 4000))
+    rate = rng.normal(0.0, 1.0, (n_axes, 4000))
+    rate[rng.random(rate.shape) < 0.2] = 0.0
+    radius = rng.uniform(0.05, 0.15, (n_axes, 4000))
+    edge = rng.random(proj.shape) < 0.05
+    proj[edge] = radius[edge] + rng.uniform(-tol, tol, int(edge.sum()))
+    return proj, rate, radius
+
+
+def test_line_bands_are_the_intervals_at_both_radii():
+    """The one-pass bands equal the intervals at ``radius ± tol`` (to rounding), including axes
+    the motion does not change (rate 0: all or nothing) and offsets within ``tol`` of contact."""
+    tol = 1e-3
+    proj, rate, radius = _interval_data(np.random.default_rng(4), 15, tol)
+    may, sure = sat.line_bands(proj, rate, radius, tol)
+    _assert_same_intervals(may, _intervals(proj, rate, radius + tol))
+    _assert_same_intervals(sure, _intervals(proj, rate, radius - tol))
+
+
+@pytest.mark.parametrize("rate", [(0.3, -0.5, 0.81), (0.0, 0.0, 1.0), (0.0, -0.6, -0.8)])
+def test_axis_intervals_with_shared_rates(rate):
+    """Rates shared by all pairs (the columns' axes), vertical approaches included."""
+    proj, _, radius = _interval_data(np.random.default_rng(6), 3, 1e-3)
+    r = np.array(rate)
+    _assert_same_intervals(
+        sat.axis_intervals(proj, r, radius), _intervals(proj, r[:, None], radius)
+    )
 
 
 @pytest.mark.parametrize("cloud", [np.full((10, 3), np.nan), np.zeros((0, 3)), np.zeros((5, 2))])

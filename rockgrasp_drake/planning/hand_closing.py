@@ -47,14 +47,20 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   housing (a cylinder about ``a``) likewise from the column's lowest and highest points over its
   disk. The first colliding step of an opening is the first grid point ``s0 + k·palm_step``
   inside any interval of its parts (palm, and the fingers at that opening's start angles); only
-  columns whose footprint across ``a`` overlaps a part's are paired with it.
+  columns whose footprint across ``a`` overlaps a part's are paired with it. A pair's interval on
+  W's axes alone (cheap, and containing the exact one) bounds where it can start, so the exact
+  test runs on the pairs that can start near an opening's lowest bound, then on those that can
+  start before the first sure contact so found (every later pair is irrelevant).
 * *Closing.* The finger boxes at every grid angle are tabulated once in P (coupled phase; distal
   alone, in the proximal link's frame). Every (finger box at a grid index, nearby column) pair
   touches on an exact interval of palm offsets ``s``, computed once per grasp and shared by all
   openings: an opening's finger stops before the first index past its start whose interval holds
   its palm stop, as in the stepped search. The distal phase does the same about each distinct
   held proximal index. A broad phase (W-axis intervals of bounding boxes of consecutive grid
-  poses, then of the boxes) leaves few pairs for the 15-axis test.
+  poses, then of the boxes) leaves few pairs, and of those the 15-axis test sees only the ones
+  within a few indices of a query's first W-axis hit, then the ones before the first sure hit
+  so found. Matching sorts the pairs by (series, index): a query's candidates are a contiguous
+  suffix of its series' block.
 * *Quality.* ``h`` is evaluated in H on tabulated sample points with element-wise operations, by
   one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
@@ -64,6 +70,12 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
 
 Both methods start the approach at ``s0``, just clear of the tops of the columns near the
 approach line, so no empty travel is simulated.
+
+Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
+sweep takes ≈ 9.5 ms median per grasp (mean of the parts: approach ≈ 3 ms, closing ≈ 6.5 ms,
+of which the broad phase ≈ 2 ms and the exact test ≈ 2 ms; ``_finish`` ≈ 0.8 ms), the stepped
+one ≈ 140 ms. A grasp with an exact-contact tie first pays for building the SceneGraph
+(≈ 2 s, once per scene).
 """
 
 from __future__ import annotations
@@ -112,7 +124,13 @@ _BOX_TOL = 1e-9
 #: The same for the cylindrical motor housing, which FCL tests with libccd (tolerance ~1e-6 m).
 _HOUSING_TOL = 1e-5
 #: The broad phase of the finger closing bounds this many consecutive grid poses of a link at once.
-_CHUNK = 8
+_CHUNK = 16
+#: The approach's first exact round tests, per opening, the pairs whose W-axis bound starts within
+#: this palm offset [m] of the opening's lowest bound (a few palm steps: the bound is near tight).
+_ROUND1 = 0.003
+#: The finger closing's first exact round tests the pairs within this many grid indices of a
+#: query's first W-axis hit (a finger that touches usually does so within a few steps of it).
+_ROUND1_STEPS = 6
 #: "No colliding step": larger than any grid index.
 _NONE = np.iinfo(np.int64).max // 4
 
@@ -403,6 +421,7 @@ class HandClosingPlanner:
         # the stepped method, and the vectorised one only for an exact-contact tie.
         self._scene_graph: SceneGraph | None = None
         self._queries = 0
+        self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -410,6 +429,7 @@ class HandClosingPlanner:
         self._scene_corners = np.stack(corners, axis=1)  # (M, 8, 3)
         self._scene_radius = np.linalg.norm(scene.box_sizes, axis=1) / 2
         self._scene_half = np.asarray(scene.box_sizes) / 2
+        self._scene_half_T = np.ascontiguousarray(self._scene_half.T)
 
     # ------------------------------------------------------------------------ set-up --
 
@@ -638,7 +658,8 @@ class HandClosingPlanner:
         lateral = np.linalg.norm(centers_H[:, :2], axis=1)
         near = lateral[None, :] <= self._radius[k0][:, None] + self._scene_radius[None, :]
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
-        low = np.where(near, corners_H[:, :, 2].min(axis=1)[None, :], np.inf).min(axis=1)
+        z = corners_H[:, :, 2]
+        low = np.where(near, np.minimum.reduce(z.T, axis=0)[None, :], np.inf).min(axis=1)
         top = np.where(np.isfinite(low), -low, 0.0)
         return -top - self._reach[k0] - self.config.start_clearance
 
@@ -758,11 +779,19 @@ class HandClosingPlanner:
     def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> list:
         """The stepped approach's (s, blocked) for every start index in ``k0s`` at once.
 
-        Pairs every hand box (palm; fingers at each start index) with the columns whose
-        footprint across ``a`` overlaps its own, and the housing with those over its disk; each
-        pair's exact interval of palm offsets in contact, widened and narrowed by the tie
-        tolerance, gives the first step that may / surely collides. Steps between the two are
-        put to the QueryObject, as the stepped method would.
+        Parts: the palm's boxes and the motor housing (shared by all openings) and each finger
+        link at every opening's start angles. A part is paired with the columns whose footprint
+        across ``a`` overlaps its own (two levels: a bounding rectangle per link over all
+        openings first). Each pair's exact interval of palm offsets in contact, widened and
+        narrowed by the tie tolerance, gives the first step that may / surely collides; steps
+        between the two are put to the QueryObject, as the stepped method would.
+
+        Most pairs cannot be an opening's first contact, so the exact test runs in two rounds
+        behind a cheap bound: the pair's interval on W's axes alone (the columns' faces; for the
+        housing, the column's height range), which contains the exact one. Round 1 tests, per
+        opening, the pairs whose bound starts within ``_ROUND1`` of the opening's lowest bound;
+        the first sure contact found caps the stop, and round 2 tests only the remaining pairs
+        whose bound starts before the cap (a pair starting later cannot change the answer).
         """
         cfg = self.config
         corners_H, centers_H, W = scene_H
@@ -770,88 +799,112 @@ class HandClosingPlanner:
         kk = np.asarray(k0s, dtype=np.int64)
         s0 = self._start_travels(corners_H, centers_H, kk)
         kmax = np.maximum(np.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0.0)
-        # Hand boxes in P (= H's orientation): palm, then each opening's finger links.
+        s_end = np.minimum(s0 + kmax * cfg.palm_step, cfg.travel_past)
+        # Hand boxes in P (= H's orientation): the palm's, then by finger, link box, opening.
         pc, pa, ph = self._palm_boxes
-        centers, axes, halves, owners = [pc], [pa], [ph], [np.full(len(pc), -1)]
-        for f in range(_N_FINGERS):
-            fc, fa, fh, *_ = self._coupled[f]
-            centers.append(fc[kk].reshape(-1, 3))
-            axes.append(fa[kk].reshape(-1, 3, 3))
-            halves.append(np.tile(fh, (n_open, 1)))
-            owners.append(np.repeat(np.arange(n_open), fh.shape[0]))
-        center = np.concatenate(centers)
-        axis = np.concatenate(axes)
-        half = np.concatenate(halves)
-        owner = np.concatenate(owners)
+        fc, fa, fh = self._coupled_arrays
+        n_links = _N_FINGERS * fh.shape[1]
+        n_palm = len(pc)
+        center = np.concatenate([pc, fc[:, kk].transpose(0, 2, 1, 3).reshape(-1, 3)])
+        axis = np.concatenate([pa, fa[:, kk].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3)])
+        half = np.concatenate([ph, np.repeat(fh.reshape(-1, 3), n_open, axis=0)])
+        owner = np.concatenate([np.full(n_palm, -1), np.tile(np.arange(n_open), n_links)])
+        group = np.concatenate(
+            [np.zeros(n_palm, np.int64), 1 + np.repeat(np.arange(n_links), n_open)]
+        )
+        # Footprints across a: per part, per group (palm; each link over all openings), housings.
         reach = np.einsum("nij,nj->ni", np.abs(axis[:, :2, :]), half)
         part_lo, part_hi = center[:, :2] - reach, center[:, :2] + reach
-        box_lo = corners_H[:, :, :2].min(axis=1)
-        box_hi = corners_H[:, :, :2].max(axis=1)
-        margin = 1e-6
-        hand_lo = part_lo.min(axis=0)
-        hand_hi = part_hi.max(axis=0)
+        starts = np.r_[0, n_palm + n_open * np.arange(n_links)]
+        g_lo = [np.minimum.reduceat(part_lo, starts)]
+        g_hi = [np.maximum.reduceat(part_hi, starts)]
         for c, r, _ in self._housing:
-            hand_lo = np.minimum(hand_lo, c[:2] - r)
-            hand_hi = np.maximum(hand_hi, c[:2] + r)
-        near = np.flatnonzero(
-            np.all((box_hi >= hand_lo - margin) & (box_lo <= hand_hi + margin), axis=1)
+            g_lo.append((c[:2] - r)[None])
+            g_hi.append((c[:2] + r)[None])
+        g_lo, g_hi = np.concatenate(g_lo), np.concatenate(g_hi)
+        # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
+        margin = 1e-6
+        extent = self._scene_half @ np.abs(W)
+        box_lo = (centers_H[:, :2] - extent[:, :2] - margin).T
+        box_hi = (centers_H[:, :2] + extent[:, :2] + margin).T
+        over = (box_hi[0] >= g_lo[:, 0, None]) & (box_lo[0] <= g_hi[:, 0, None])
+        over &= (box_hi[1] >= g_lo[:, 1, None]) & (box_lo[1] <= g_hi[:, 1, None])
+        g_of, m_of = np.nonzero(over)
+        count = np.bincount(g_of, minlength=g_lo.shape[0])
+        first = np.cumsum(count) - count
+        n_per = count[group]
+        part = np.repeat(np.arange(center.shape[0]), n_per)
+        col = m_of[
+            np.repeat(first[group] - (np.cumsum(n_per) - n_per), n_per) + np.arange(part.size)
+        ]
+        keep = (box_hi[0, col] >= part_lo[part, 0]) & (box_lo[0, col] <= part_hi[part, 0])
+        keep &= (box_hi[1, col] >= part_lo[part, 1]) & (box_lo[1, col] <= part_hi[part, 1])
+        part, col = part[keep], col[keep]
+        # The bound: W's axes only (boxes); the column's z range in H (housings: part −1 − h).
+        centers_W = (centers_H @ W.T).T
+        rad_w = np.einsum("nij,nj->in", np.abs(W @ axis), half)
+        lo, hi = sat.axis_intervals(
+            centers_W[:, col] - (W @ center.T)[:, part],
+            W[:, 2],
+            rad_w[:, part] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
         )
-        b_lo, b_hi = box_lo[near], box_hi[near]
-        overlap = np.all(
-            (b_hi[None] >= part_lo[:, None] - margin) & (b_lo[None] <= part_hi[:, None] + margin),
-            axis=2,
-        )
-        part, box = np.nonzero(overlap)
-        box = near[box]
-        L, rad_G, W_abs = sat.axes_and_radii(axis, half, W)
-        d = centers_H[box] - center[part]
-        proj, radius = sat.pair_terms(L, rad_G, W_abs, part, box, d, self._scene_half)
-        rate = L[part, :, 2]
-        maybe = sat.line_intervals(proj, rate, radius + _BOX_TOL)
-        sure = sat.line_intervals(proj, rate, radius - _BOX_TOL)
-        pair_owner = owner[part]
-        # The housing: the column's heights over its disk against the cylinder's z extent.
-        for c, r, half_len in self._housing:
-            hit = np.flatnonzero(
-                np.all((box_hi >= c[:2] - r - margin) & (box_lo <= c[:2] + r + margin), axis=1)
-            )
-            rel = centers_H[hit] - [c[0], c[1], 0.0]
-            intervals = []
-            for sign in (1.0, -1.0):
-                z_lo, z_hi = sat.disk_column_z_range(
-                    rel, self._scene_half[hit], W, r + sign * _HOUSING_TOL
-                )
-                intervals.append(
-                    (
-                        z_lo - c[2] - half_len - sign * _HOUSING_TOL,
-                        z_hi - c[2] + half_len + sign * _HOUSING_TOL,
-                    )
-                )
-            maybe = tuple(np.concatenate([m, h]) for m, h in zip(maybe, intervals[0], strict=True))
-            sure = tuple(np.concatenate([m, h]) for m, h in zip(sure, intervals[1], strict=True))
-            pair_owner = np.concatenate([pair_owner, np.full(len(hit), -1)])
-        shared = pair_owner < 0
+        parts, cols, los, his = [part], [col], [lo], [hi]
+        for h, (c, _, half_len) in enumerate(self._housing):
+            m = m_of[g_of == n_links + 1 + h]
+            parts.append(np.full(m.size, -1 - h))
+            cols.append(m)
+            los.append(centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL)
+            his.append(centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL)
+        part, col, lo, hi = (np.concatenate(v) for v in (parts, cols, los, his))
+        own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
+        shared = own < 0
+        s_a = np.where(shared, s0.min(), s0[own])
+        s_b = np.where(shared, s_end.max(), s_end[own])
+        live = (lo <= hi) & (lo <= s_b + 1e-12) & (hi >= s_a - 1e-12)
+        part, col, lo, own, shared = part[live], col[live], lo[live], own[live], shared[live]
+
+        def cap_of(bound: np.ndarray) -> np.ndarray:
+            """A bound per pair from one per opening (shared pairs: the largest)."""
+            return np.where(shared, bound.max(), bound[np.maximum(own, 0)])
+
+        lowest = np.full(n_open, np.inf)
+        np.minimum.at(lowest, own[~shared], lo[~shared])
+        lowest = np.maximum(np.minimum(lowest, lo[shared].min(initial=np.inf)), s0)
+        round1 = lo <= cap_of(lowest) + _ROUND1
+        axes = sat.axes_and_radii(axis, half, W) if part.size else None
         k_may = np.full(n_open, _NONE)
         k_sure = np.full(n_open, _NONE)
-        for (lo, hi), out in ((maybe, k_may), (sure, k_sure)):
-            if np.any(shared):
-                steps = self._first_steps(lo[shared, None], hi[shared, None], s0, kmax)
-                np.minimum(out, steps.min(axis=0), out=out)
-            own = pair_owner[~shared]
-            steps = self._first_steps(lo[~shared], hi[~shared], s0[own], kmax[own])
-            np.minimum.at(out, own, steps)
+        bands = []
+        for sel in (round1, None):
+            if sel is None:  # round 2: pairs that may start before the cap
+                s_cap = np.where(
+                    k_sure < _NONE,
+                    np.minimum(s0 + np.minimum(k_sure, kmax) * cfg.palm_step, cfg.travel_past),
+                    s_end,
+                )
+                sel = ~round1 & (lo <= cap_of(s_cap) + 1e-12)
+            idx = np.flatnonzero(sel)
+            if idx.size == 0:
+                continue
+            maybe, sure = self._approach_bands(axes, centers_H, W, center, part[idx], col[idx])
+            bands.append((maybe, own[idx]))
+            for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
+                np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
         results = []
         for i in range(n_open):
             s0_i, kmax_i = float(s0[i]), int(kmax[i])
             k_hit = int(k_sure[i])
             if k_may[i] < k_sure[i]:  # near-contact steps: ask the QueryObject, in order
-                mine = shared | (pair_owner == i)
                 ks = np.arange(k_may[i], min(k_hit, kmax_i + 1))
                 s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
-                inside = (s_k[:, None] >= maybe[0][mine] - 1e-12) & (
-                    s_k[:, None] <= maybe[1][mine] + 1e-12
-                )
-                for k in ks[inside.any(axis=1)]:
+                inside = np.zeros(ks.size, dtype=bool)
+                for (b_lo, b_hi), b_own in bands:
+                    mine = (b_own < 0) | (b_own == i)
+                    inside |= np.any(
+                        (s_k[:, None] >= b_lo[mine] - 1e-12) & (s_k[:, None] <= b_hi[mine] + 1e-12),
+                        axis=1,
+                    )
+                for k in ks[inside]:
                     if self._palm_step_collides(X_WH, s0_i, int(k), k0s[i]):
                         k_hit = int(k)
                         break
@@ -862,6 +915,45 @@ class HandClosingPlanner:
             else:
                 results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
         return results
+
+    def _opening_first_steps(self, lo, hi, own, s0, kmax) -> np.ndarray:
+        """Per opening, the first step inside any of the intervals ``[lo, hi]`` of its pairs
+        (``own`` the opening, −1 for the palm's pairs, shared by all), else ``_NONE``."""
+        out = np.full(s0.size, _NONE)
+        shared = own < 0
+        if shared.any():
+            steps = self._first_steps(lo[shared, None], hi[shared, None], s0, kmax)
+            out = steps.min(axis=0)
+        mine = own[~shared]
+        np.minimum.at(out, mine, self._first_steps(lo[~shared], hi[~shared], s0[mine], kmax[mine]))
+        return out
+
+    def _approach_bands(self, axes, centers_H, W, center, part, col) -> tuple:
+        """The exact contact intervals of palm offsets of (part, column) pairs, widened and
+        narrowed by the tie tolerance: ``((lo, hi) may, (lo, hi) sure)``; ``part`` indexes the
+        hand boxes, or is ``−1 − h`` for housing h."""
+        box = part >= 0
+        may_lo, may_hi, sure_lo, sure_hi = (np.empty(part.size) for _ in range(4))
+        if box.any():
+            p, m = part[box], col[box]
+            d = (centers_H[m] - center[p]) @ W.T  # in the columns' frame
+            terms = sat.pair_terms(axes, p, m, d, self._scene_half)
+            (may_lo[box], may_hi[box]), (sure_lo[box], sure_hi[box]) = sat.line_bands(
+                *terms, _BOX_TOL
+            )
+        for h, (c, r, half_len) in enumerate(self._housing):
+            here = part == -1 - h
+            if not here.any():
+                continue
+            m = col[here]
+            rel = centers_H[m] - [c[0], c[1], 0.0]
+            for sign, b_lo, b_hi in ((1.0, may_lo, may_hi), (-1.0, sure_lo, sure_hi)):
+                z_lo, z_hi = sat.disk_column_z_range(
+                    rel, self._scene_half[m], W, r + sign * _HOUSING_TOL
+                )
+                b_lo[here] = z_lo - c[2] - half_len - sign * _HOUSING_TOL
+                b_hi[here] = z_hi - c[2] + half_len + sign * _HOUSING_TOL
+        return (may_lo, may_hi), (sure_lo, sure_hi)
 
     def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
         """(3, M) whether column m is within reach of finger f, at any joint angles, for some
@@ -903,18 +995,21 @@ class HandClosingPlanner:
         c_lo = np.minimum.reduceat(s_lo[series], start)
         c_hi = np.maximum.reduceat(s_hi[series], start)
 
+        centers_W = (centers_H @ W.T).T
+
         def prune(item, col, c, R, h, lo_s, hi_s):
-            rad_w = np.einsum("nij,nj->ni", np.abs(np.einsum("ik,nkj->nij", W, R)), h)
-            d_w = (centers_H[col] - c[item]) @ W.T
-            lo, hi = sat.line_intervals(
-                d_w, W[:, 2], rad_w[item] + self._scene_half[col] + 2 * _BOX_TOL
+            rad_w = np.einsum("nij,nj->in", np.abs(W @ R), h)
+            lo, hi = sat.axis_intervals(
+                centers_W[:, col] - (W @ c.T)[:, item],
+                W[:, 2],
+                rad_w[:, item] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
             )
             keep = (lo <= hi) & (lo <= hi_s[item]) & (hi >= lo_s[item])
-            return item[keep], col[keep]
+            return item[keep], col[keep], lo[keep], hi[keep]
 
         cols = np.flatnonzero(near.any(axis=0))
         item, col = np.nonzero(near[:, cols][finger[mid]])
-        item, col = prune(item, cols[col], center[mid], A, c_half, c_lo, c_hi)
+        item, col, _, _ = prune(item, cols[col], center[mid], A, c_half, c_lo, c_hi)
         length = end[item] - start[item]
         first = np.cumsum(length) - length
         box = np.repeat(start[item] - first, length) + np.arange(int(length.sum()))
@@ -947,27 +1042,71 @@ class HandClosingPlanner:
         s_hi = np.full(n_series, -np.inf)
         np.minimum.at(s_lo, q_series, q_s)
         np.maximum.at(s_hi, q_series, q_s)
-        box, col = self._broad_phase(centers_H, W, near, boxes, s_lo, s_hi)
+        box, col, w_lo, w_hi = self._broad_phase(centers_H, W, near, boxes, s_lo, s_hi)
         if box.size == 0:
             return out
-        used, part = np.unique(box, return_inverse=True)
-        L, rad_G, W_abs = sat.axes_and_radii(axis[used], half[used], W)
-        proj, radius = sat.pair_terms(
-            L, rad_G, W_abs, part, col, centers_H[col] - center[box], self._scene_half
-        )
-        rate = L[part, :, 2]
-        may_lo, may_hi = sat.line_intervals(proj, rate, radius + _BOX_TOL)
-        sure_lo, sure_hi = sat.line_intervals(proj, rate, radius - _BOX_TOL)
-        p_series, p_index = series[box], index[box]
-        match = (p_series[None] == q_series[:, None]) & (p_index[None] >= q_start[:, None])
-        s = q_s[:, None]
-        may = match & (may_lo[None] <= s) & (s <= may_hi[None])
-        sure = match & (sure_lo[None] <= s) & (s <= sure_hi[None])
-        k_may = np.where(may, p_index[None], _NONE).min(axis=1)
-        k_sure = np.where(sure, p_index[None], _NONE).min(axis=1)
-        out[:] = k_sure
+        # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
+        # block from its first index on, and the first hit in it is the smallest index.
+        stride = int(max(index.max(), q_start.max())) + 1
+        key = series[box] * stride + index[box]
+        order = np.argsort(key, kind="stable")
+        key, box, col, w_lo, w_hi = key[order], box[order], col[order], w_lo[order], w_hi[order]
+        p_index = index[box]
+        first = np.searchsorted(key, q_series * stride + q_start)
+        count = np.searchsorted(key, (q_series + 1) * stride) - first
+        seg = np.cumsum(count) - count
+        p = np.repeat(first - seg, count) + np.arange(int(count.sum()))
+        s, k_p = np.repeat(q_s, count), p_index[p]
+        q_of = np.repeat(np.arange(q_series.size), count)
+        # Only (query, pair) with the offset in the W-axis interval can hit (it holds the exact
+        # one); the entries stay grouped by query, each group in index order.
+        hit = (w_lo[p] <= s) & (s <= w_hi[p])
+        p, s, k_p, q_of = p[hit], s[hit], k_p[hit], q_of[hit]
+        count = np.bincount(q_of, minlength=q_series.size)
+        seg = np.cumsum(count) - count
+        nonempty = count > 0
+
+        def first_hits(lo: np.ndarray, hi: np.ndarray) -> tuple:
+            """Per query, the first index whose pair holds its offset; and which entries do."""
+            hits = (lo[p] <= s) & (s <= hi[p])
+            k = np.full(q_series.size, _NONE)
+            if nonempty.any():
+                k[nonempty] = np.minimum.reduceat(np.where(hits, k_p, _NONE), seg[nonempty])
+            return k, hits
+
+        # Exact bands in two rounds: the pairs within _ROUND1_STEPS of a query's first W-axis
+        # hit, then those before the first sure hit found (later ones cannot change the answer).
+        bands = np.empty((4, box.size))
+        bands[0::2], bands[1::2] = np.inf, -np.inf  # not tested: never in contact
+        k_w = np.full(q_series.size, _NONE)
+        k_w[nonempty] = k_p[seg[nonempty]]
+        tested = np.zeros(box.size, dtype=bool)
+        sel = np.zeros(box.size, dtype=bool)
+        sel[p[k_p < k_w[q_of] + _ROUND1_STEPS]] = True
+        for round_ in (1, 2):
+            if round_ == 2:
+                k_sure, _ = first_hits(bands[2], bands[3])
+                sel[:] = False
+                sel[p[k_p < k_sure[q_of]]] = True
+                sel &= ~tested
+            idx = np.flatnonzero(sel)
+            if idx.size == 0:
+                continue
+            tested[idx] = True
+            used, part = np.unique(box[idx], return_inverse=True)
+            axes = sat.axes_and_radii(axis[used], half[used], W)
+            m = col[idx]
+            d = (centers_H[m] - center[box[idx]]) @ W.T  # in the columns' frame
+            terms = sat.pair_terms(axes, part, m, d, self._scene_half)
+            (bands[0, idx], bands[1, idx]), (bands[2, idx], bands[3, idx]) = sat.line_bands(
+                *terms, _BOX_TOL
+            )
+        k_may, hit_may = first_hits(bands[0], bands[1])
+        k_sure, _ = first_hits(bands[2], bands[3])
+        out = k_sure.copy()
         for q in np.flatnonzero(k_may < k_sure):
-            for k in np.unique(p_index[may[q] & (p_index < k_sure[q])]):
+            ks = k_p[seg[q] : seg[q] + count[q]][hit_may[seg[q] : seg[q] + count[q]]]
+            for k in np.unique(ks[ks < k_sure[q]]):
                 if collides(int(q), int(k)):
                     out[q] = k
                     break
@@ -1087,7 +1226,12 @@ class HandClosingPlanner:
     def _simulate_vectorized(self, grasp, openings) -> _Sweep:
         """Every opening of ``openings`` by the vectorised method."""
         ds = np.asarray(openings, dtype=np.float64)
-        k0 = np.array([self.initial_proximal_index(float(d)) for d in ds], dtype=np.int64)
+        key = tuple(ds.tolist())
+        if self._last_k0[0] != key:  # a sweep is usually the same every grasp: index it once
+            k0 = np.array([self.initial_proximal_index(d) for d in key], dtype=np.int64)
+            k0.setflags(write=False)
+            self._last_k0 = (key, k0)
+        k0 = self._last_k0[1]
         X_WH = grasp.X_WH()
         start = self._queries
         scene_H = self._scene_in_H(X_WH)
@@ -1096,10 +1240,10 @@ class HandClosingPlanner:
         blocked = np.array([b for _, b in stops])
         k_prox, free, j_start, contact = self._close_vectorized(X_WH, s, k0, scene_H)
         return self._finish(
-            grasp, ds, s, blocked, k0, k_prox, free, j_start, contact, self._queries - start
+            X_WH, ds, s, blocked, k0, k_prox, free, j_start, contact, self._queries - start
         )
 
-    def _finish(self, grasp, ds, s, blocked, k0, k_prox, free, j_start, contact, queries):
+    def _finish(self, X_WH, ds, s, blocked, k0, k_prox, free, j_start, contact, queries):
         """Joint angles, ``h`` and quality of the final configurations of a sweep (arrays over
         openings; ``k_prox``/``free``/``j_start``/``contact`` (n, 3) per finger).
 
@@ -1129,7 +1273,7 @@ class HandClosingPlanner:
         norm = np.sqrt(x * x + y * y + z * z)
         h = np.max(z / np.maximum(norm, 1e-12), axis=2)
         return _Sweep(
-            X_WH=grasp.X_WH(),
+            X_WH=X_WH,
             openings=self._open[k0],
             requested=ds,
             s=s,
@@ -1171,7 +1315,7 @@ class HandClosingPlanner:
             )
         per_finger = np.array([r[3] for r in rows], dtype=np.int64)  # (n, 3, 4)
         return self._finish(
-            grasp,
+            X_WH,
             np.asarray(openings, dtype=np.float64),
             np.array([r[0] for r in rows]),
             np.array([r[1] for r in rows]),

@@ -8,9 +8,9 @@ its time-stepped QueryObject reference without a query per step.
   projections. All boxes of one set share their axes here (the columns are axis-aligned in W), so
   the axes are built per hand part. Along a straight-line motion ``x(s) = x0 + s·a`` each axis
   gives the interval of ``s`` on which the projections overlap, and the 15 intersected give the
-  exact interval of travel over which the two boxes touch (:func:`line_intervals`). At a fixed
-  pose, :func:`separation` is the largest normalised gap over the axes: positive iff disjoint
-  (a lower bound on the distance), minus the penetration depth otherwise.
+  exact interval of travel over which the two boxes touch (:func:`line_bands`, widened and
+  narrowed by a tolerance in one pass; :func:`axis_intervals` for a few axes shared by all
+  pairs, the planner's prefilter on the columns' own axes).
 * **The palm's motor housing** (a cylinder whose axis is the approach direction) against a box:
   the box meets the cylinder iff the part of the box above the housing's disk, ``B ∩ (D × ℝ)``,
   overlaps it in height, so :func:`disk_column_z_range` gives the lowest and highest points of
@@ -27,7 +27,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["axes_and_radii", "disk_column_z_range", "line_intervals", "pair_terms", "separation"]
+__all__ = [
+    "axes_and_radii",
+    "axis_intervals",
+    "disk_column_z_range",
+    "line_bands",
+    "pair_terms",
+]
 
 #: Cross-product axes shorter than this (near-parallel edges) are dropped: for exactly parallel
 #: edges the face normals already decide, and a normalised near-zero axis is numerically noise.
@@ -38,50 +44,111 @@ def axes_and_radii(G: np.ndarray, half_G: np.ndarray, W: np.ndarray) -> tuple:
     """The 15 SAT axes of parts with axes ``G`` against boxes with the shared axes ``W``.
 
     ``G`` (n, 3, 3): each part's axes as columns; ``half_G`` (n, 3) its half-sizes; ``W`` (3, 3):
-    the boxes' axes as rows, all in one frame. Returns ``L`` (n, 15, 3) unit axes (zero rows for
-    dropped ones), ``rad_G`` (n, 15) the parts' projection radii (``inf`` on dropped axes, so they
-    never separate) and ``W_abs`` (n, 15, 3) ``|L·w_j|`` for the boxes' radii.
+    the boxes' axes as rows, all in one frame F whose z is the direction of motion. The axes are
+    built in the boxes' frame (coordinates along ``W``'s rows), where the boxes' axes are the
+    unit vectors and the cross products mere permutations of the parts' axes. Returned
+    axis-major (the per-pair arrays built from them are (15, pairs), so reductions over the axes
+    run along contiguous rows, ~20× faster than along a short last axis): ``L`` (3, 15, n) the
+    unit axes' components in the boxes' frame (zero for dropped axes), ``rate`` (15, n) their
+    components along F's z, ``rad_G`` (15, n) the parts' projection radii (``inf`` on dropped
+    axes, so they never separate); the boxes' radii are ``Σ_j |L[j]|·half_j``.
     """
     n = G.shape[0]
-    g = np.swapaxes(G, 1, 2)  # rows: part axes
-    cross = np.cross(W[None, :, None, :], g[:, None, :, :]).reshape(n, 9, 3)
-    L = np.concatenate([np.broadcast_to(W, (n, 3, 3)), g, cross], axis=1)
-    norm = np.linalg.norm(L, axis=2)
+    g = W @ G  # (n, 3, 3): component i of part axis j, in the boxes' frame
+    L = np.zeros((3, 15, n))
+    for i in range(3):
+        L[i, i] = 1.0
+        L[:, 3 + i] = g[:, :, i].T
+    for i in range(3):  # e_i × g_j: components (i+1, i+2) = (−g_{i+2}, g_{i+1}) cyclically
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            L[i1, 6 + 3 * i + j] = -g[:, i2, j]
+            L[i2, 6 + 3 * i + j] = g[:, i1, j]
+    cross = L[:, 6:]
+    norm = np.sqrt(cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2)
     keep = norm > AXIS_EPS
-    L = np.where(keep[..., None], L / np.where(keep, norm, 1.0)[..., None], 0.0)
-    rad_G = np.abs(L @ G) @ half_G[:, :, None]
-    rad_G = np.where(keep, rad_G[..., 0], np.inf)
-    W_abs = np.abs(L @ W.T)
-    return L, rad_G, W_abs
+    cross *= np.where(keep, 1.0 / np.where(keep, norm, 1.0), 0.0)
+    rad_G = np.zeros((15, n))
+    for j in range(3):
+        rad_G += np.abs(L[0] * g[:, 0, j] + L[1] * g[:, 1, j] + L[2] * g[:, 2, j]) * half_G[:, j]
+    rad_G[6:][~keep] = np.inf
+    rate = L[0] * W[0, 2] + L[1] * W[1, 2] + L[2] * W[2, 2]
+    return L, rate, rad_G
 
 
-def pair_terms(L, rad_G, W_abs, part, box, d: np.ndarray, half_B: np.ndarray) -> tuple:
-    """Per pair and axis: the projection of the centre offset ``d`` (pairs, 3) (box centre minus
-    part centre) and the sum of both radii; ``part``/``box`` index the pairs' parts and boxes."""
-    proj = np.einsum("pk,pak->pa", d, L[part])
-    radius = rad_G[part] + np.einsum("pak,pk->pa", W_abs[part], half_B[box])
-    return proj, radius
+def pair_terms(axes: tuple, part, box, d: np.ndarray, half_B: np.ndarray) -> tuple:
+    """Per axis and pair (15, pairs): the projection of the centre offset ``d`` (pairs, 3) (box
+    centre minus part centre, in the boxes' frame), the axis' rate (the projection shrinks by
+    ``s·rate`` as the part moves by ``s`` along F's z) and the sum of both radii; ``axes`` is
+    :func:`axes_and_radii`'s, ``part``/``box`` index the pairs' parts and boxes."""
+    L, rate, rad_G = axes
+    Lx, Ly, Lz = L[0][:, part], L[1][:, part], L[2][:, part]
+    proj = Lx * d[:, 0]
+    proj += Ly * d[:, 1]
+    proj += Lz * d[:, 2]
+    hb = half_B[box]
+    radius = rad_G[:, part]
+    radius += np.abs(Lx) * hb[:, 0]
+    radius += np.abs(Ly) * hb[:, 1]
+    radius += np.abs(Lz) * hb[:, 2]
+    return proj, rate[:, part], radius
 
 
-def separation(proj: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """SAT gap per pair at a fixed pose: max over axes of ``|proj| − radius`` (≤ 0: overlap)."""
-    return np.max(np.abs(proj) - radius, axis=1)
-
-
-def line_intervals(proj: np.ndarray, rate: np.ndarray, radius: np.ndarray) -> tuple:
+def axis_intervals(proj: np.ndarray, rate: np.ndarray, radius: np.ndarray) -> tuple:
     """Interval of ``s`` with ``|proj − s·rate| ≤ radius`` on every axis: (lo, hi) per pair.
 
-    ``rate`` is the axis' component of the part's direction of motion (the offset shrinks by
-    ``s·rate``). Empty intervals have ``lo > hi``.
+    Arrays are axis-major, (axes, pairs); ``rate`` (axes,) is shared by all pairs (the columns'
+    own axes): the axis' component of the part's direction of motion (the offset shrinks by
+    ``s·rate``). An axis with ``|rate| < 1e-12`` does not change: it only rules out the pairs
+    apart on it. Empty intervals have ``lo > hi``. One axis at a time, so the few axes cost a
+    few 1-D operations each (the planner's prefilter, padded by a margin far above rounding).
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        still = np.abs(rate) < 1e-12
-        a = (proj - radius) / rate
-        b = (proj + radius) / rate
-        inside = np.abs(proj) <= radius
-        lo = np.where(still, np.where(inside, -np.inf, np.inf), np.minimum(a, b))
-        hi = np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(a, b))
-    return lo.max(axis=1), hi.min(axis=1)
+    lo = np.full(proj.shape[1], -np.inf)
+    hi = np.full(proj.shape[1], np.inf)
+    for a, r in enumerate(rate):
+        if abs(r) < 1e-12:
+            out = np.abs(proj[a]) > radius[a]
+            lo[out] = np.inf
+            hi[out] = -np.inf
+            continue
+        p = proj[a] if r > 0 else -proj[a]
+        np.maximum(lo, (p - radius[a]) * (1.0 / abs(r)), out=lo)
+        np.minimum(hi, (p + radius[a]) * (1.0 / abs(r)), out=hi)
+    return lo, hi
+
+
+def line_bands(proj: np.ndarray, rate: np.ndarray, radius: np.ndarray, tol: float) -> tuple:
+    """Intervals of ``s`` with ``|proj − s·rate| ≤ radius ± tol`` on every axis, in one pass.
+
+    Arrays (axes, pairs), any rates (an axis with ``|rate| < 1e-12`` is all or nothing, by the
+    offset at rest). Returns ``((lo, hi) may, (lo, hi) sure)`` per pair, for ``radius + tol`` and
+    ``radius − tol``; empty intervals have ``lo > hi``. Computed as ``proj/rate ± (radius ±
+    tol)/|rate|``, whose rounding differs from other forms far below ``tol``: the planner only
+    uses the bands to tell surely colliding or free grid steps from ambiguous ones.
+    """
+    still = np.abs(rate) < 1e-12
+    inv = 1.0 / np.where(still, 1.0, rate)
+    ainv = np.abs(inv)
+    c = proj * inv
+    w = radius * ainv
+    t = ainv * tol
+    lo = c - w
+    hi = np.add(c, w, out=c)
+    any_still = bool(still.any())
+    if any_still:  # no constraint from axes the motion does not change (unless apart, below)
+        np.copyto(lo, -np.inf, where=still)
+        np.copyto(hi, np.inf, where=still)
+    may_lo = np.subtract(lo, t, out=w).max(axis=0)
+    sure_lo = np.add(lo, t, out=lo).max(axis=0)
+    may_hi = (hi + t).min(axis=0)
+    sure_hi = np.subtract(hi, t, out=hi).min(axis=0)
+    if any_still:  # apart at rest on such an axis: never in contact
+        gap = np.abs(proj) - radius
+        for band, g in (((may_lo, may_hi), gap - tol), ((sure_lo, sure_hi), gap + tol)):
+            out = np.any(still & (g > 0), axis=0)
+            band[0][out] = np.inf
+            band[1][out] = -np.inf
+    return (may_lo, may_hi), (sure_lo, sure_hi)
 
 
 _SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
