@@ -167,7 +167,7 @@ def collect(
                 continue
             t0 = time.perf_counter()
             examples, points = collect_pile(scenario, seed, index, grasps, spec)
-            _save_npz_atomic(cloud, points=points.astype(np.float32))
+            _save_npz_atomic(cloud, points=points)
             save_dataset(part, examples)  # last: its presence marks the pile done
             bar.update(1, f"pile {index}: {grasps} grasps in {time.perf_counter() - t0:.1f} s")
     dataset = Dataset.concat(
@@ -191,3 +191,34 @@ def collect(
         "label_std": float(np.std(dataset.labels)),
         "wall_s": round(time.perf_counter() - start, 2),
     }
+
+
+def features_on_grid(examples: Dataset, clouds: dict[int, np.ndarray], spec: GridSpec):
+    """The collision surfaces of a collection's grasps on another grid, from its piles' clouds."""
+    features = np.empty((len(examples.labels), spec.n_features), dtype=np.float32)
+    for pile in np.unique(examples.pile_id):
+        rows = np.flatnonzero(examples.pile_id == pile)
+        features[rows] = collision_surfaces(clouds[int(pile)], examples.grasps[rows], spec)
+    return features
+
+
+def refeaturize(examples_path: Path, spec: GridSpec, out: Path) -> Path:
+    """A collection re-expressed on grid ``spec`` (labels do not depend on the grid, so no
+    planner runs): ``out`` and its clouds file are written atomically."""
+    examples = load_dataset(examples_path)
+    clouds = load_clouds(clouds_path(Path(examples_path)))
+    save_dataset(
+        out,
+        Dataset(
+            spec=spec,
+            features=features_on_grid(examples, clouds, spec),
+            labels=examples.labels,
+            grasps=examples.grasps,
+            pile_id=examples.pile_id,
+        ),
+    )
+    _save_npz_atomic(
+        clouds_path(Path(out)),
+        **{f"pile_{i:04d}": c for i, c in clouds.items()},
+    )
+    return Path(out)

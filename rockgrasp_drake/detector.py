@@ -20,7 +20,9 @@ from rockgrasp_drake.learning.dataset import SCHEMA_VERSION, Dataset, load_datas
 from rockgrasp_drake.learning.knn import KnnRegressor
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
 
-#: k of the k-NN regression (chosen on held-out piles: see ``rockgrasp experiment table1``).
+#: k of the k-NN regression, chosen with the grid by leave-one-pile-out (``rockgrasp experiment
+#: knn-params``): at the 4 cm default grid k = 10 gave RMSE 0.659 and 48 % top-5 % overlap; k = 5
+#: 0.674 / 48 %, k = 20 0.660 / 49 %.
 DEFAULT_K = 10
 #: The default example set: the paper's 16 piles × 2,000 grasps.
 DEFAULT_PILES = 16
@@ -39,14 +41,31 @@ def default_examples_path(spec: GridSpec | None = None) -> Path:
     return cache_dir() / f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_{tag}.npz"
 
 
+def _same_collection_on_another_grid(path: Path) -> Path | None:
+    """A cached default collection on another grid that still has its clouds, if any."""
+    from rockgrasp_drake.collect import clouds_path
+
+    prefix = f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_v{SCHEMA_VERSION}_cell"
+    for candidate in sorted(path.parent.glob(f"{prefix}*mm.npz")):
+        if candidate != path and clouds_path(candidate).exists():
+            return candidate
+    return None
+
+
 def ensure_default_examples(spec: GridSpec | None = None) -> Path:
     """The default example set, collected now (with a progress bar) if it is not cached yet."""
-    from rockgrasp_drake.collect import collect
+    from rockgrasp_drake.collect import collect, refeaturize
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
     spec = spec or GridSpec()
     path = default_examples_path(spec)
     if not path.exists():
+        other = _same_collection_on_another_grid(path)
+        if other is not None:
+            print(
+                f"re-featurising {other.name} on the {spec.cell * 100:g} cm grid", file=sys.stderr
+            )
+            return refeaturize(other, spec, path)
         print(
             f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
             f"grasps) into {path}; this happens once",

@@ -5,7 +5,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rockgrasp_drake.collect import clouds_path, collect, collect_pile, load_clouds, parts_dir
+from rockgrasp_drake.collect import (
+    clouds_path,
+    collect,
+    collect_pile,
+    load_clouds,
+    parts_dir,
+    refeaturize,
+)
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
 from rockgrasp_drake.perception.collision_surface import GridSpec
@@ -35,7 +42,7 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
     resumed = tmp_path / "resumed.npz"
     parts_dir(resumed).mkdir()
     examples, points = collect_pile(scenario, 7, 0, 12, GridSpec())
-    np.savez(parts_dir(resumed) / "pile_0000.cloud.npz", points=points.astype(np.float32))
+    np.savez(parts_dir(resumed) / "pile_0000.cloud.npz", points=points)
     save_dataset(parts_dir(resumed) / "pile_0000.npz", examples)
     summary = collect(scenario, resumed, piles=2, grasps=12, seed=7)
     assert summary["piles_resumed"] == 1
@@ -46,6 +53,14 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
     clouds = load_clouds(clouds_path(resumed))
     assert sorted(clouds) == [0, 1]
     np.testing.assert_array_equal(clouds[0], load_clouds(clouds_path(fresh))[0])
+
+    # The stored clouds and grasps reproduce the features: on the same grid exactly, and on
+    # another grid without running the planner again.
+    same = load_dataset(refeaturize(fresh, GridSpec(), tmp_path / "same.npz"))
+    np.testing.assert_array_equal(same.features, data.features)
+    coarse = load_dataset(refeaturize(fresh, GridSpec(cell=0.08), tmp_path / "coarse.npz"))
+    assert coarse.features.shape == (24, GridSpec(cell=0.08).n_features)
+    np.testing.assert_array_equal(coarse.labels, data.labels)
 
 
 def test_collect_refuses_a_torn_part(tmp_path: Path, scenario) -> None:

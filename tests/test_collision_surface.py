@@ -103,7 +103,7 @@ def test_flat_plane_vertical_approach() -> None:
 
 
 def test_empty_cells_get_the_mean_of_filled_cells() -> None:
-    spec = GridSpec()
+    spec = GridSpec(cell=0.01)  # a fine grid, so the three filled cells are far apart
     nx, ny = spec.shape
     dx, dy = 2 * spec.x_half / nx, 2 * spec.y_half / ny
     # a = −z, θ = 0: H is world-aligned up to the sign of y and z (x_H = x_W, y_H = −y_W).
@@ -141,7 +141,8 @@ def test_highest_point_per_subcell_wins() -> None:
 
 def test_grid_spec() -> None:
     spec = GridSpec()
-    assert spec.shape == (36, 8) and spec.n_features == 288
+    assert spec.shape == (9, 2) and spec.n_features == 18  # the measured default, 4 cm
+    assert GridSpec(cell=0.01).shape == (36, 8)  # the paper-sized grid
     assert GridSpec.from_dict(spec.to_dict()) == spec
     assert GridSpec(cell=0.02) != spec
     assert GridSpec(x_half=0.04, y_half=0.04, cell=0.01).shape == (8, 8)
@@ -151,4 +152,4 @@ def test_grid_spec() -> None:
         GridSpec.from_dict({**spec.to_dict(), "bogus": 1})
     with pytest.raises(InputError, match="points_W"):
         collision_surfaces(np.zeros((3, 2)), GraspBatch.from_grasps([]))
-    assert collision_surfaces(np.zeros((0, 3)), GraspBatch.from_grasps([])).shape == (0, 288)
+    assert collision_surfaces(np.zeros((0, 3)), GraspBatch.from_grasps([])).shape == (0, 18)

@@ -78,7 +78,10 @@ def test_refuses_bad_contents(tmp_path: Path) -> None:
         "version.npz": ({"schema_version": np.array(2)}, "schema version 1"),
         "nolabels.npz": ({"labels": None}, "labels"),
         "nanlabels.npz": ({"labels": np.full(30, np.nan)}, "finite"),
-        "inffeat.npz": ({"features": np.full((30, 288), np.inf, np.float32)}, "finite"),
+        "inffeat.npz": (
+            {"features": np.full((30, GridSpec().n_features), np.inf, np.float32)},
+            "finite",
+        ),
         "shape.npz": ({"rotation": np.zeros(29)}, "rotation"),
         "spec.npz": ({"grid_spec": np.array(json.dumps({"cell": 0.01}))}, "grid_spec"),
     }

@@ -12,24 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.collect import clouds_path, load_clouds
+from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import load_dataset
 from rockgrasp_drake.learning.knn import KnnRegressor
-from rockgrasp_drake.perception.collision_surface import collision_surfaces
 from rockgrasp_drake.progress import Progress
 
 CELLS_M = (0.005, 0.01, 0.02)
 KS = (1, 3, 5, 10, 20, 40)
-
-
-def _features_on_grid(examples, clouds: dict[int, np.ndarray], spec) -> np.ndarray:
-    features = np.empty((len(examples.labels), spec.n_features), dtype=np.float32)
-    for pile in np.unique(examples.pile_id):
-        rows = np.flatnonzero(examples.pile_id == pile)
-        features[rows] = collision_surfaces(clouds[int(pile)], examples.grasps[rows], spec)
-    return features
 
 
 def leave_one_pile_out(features, labels, pile_id, ks) -> dict[int, tuple[float, float]]:
@@ -65,7 +56,7 @@ def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS) 
     with Progress(len(cells), "knn-params") as bar:
         for cell in cells:
             spec = dataclasses.replace(examples.spec, cell=cell)
-            features = _features_on_grid(examples, clouds, spec)
+            features = features_on_grid(examples, clouds, spec)
             for k, (rmse, overlap) in leave_one_pile_out(
                 features, labels, examples.pile_id, ks
             ).items():

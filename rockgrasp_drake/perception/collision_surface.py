@@ -23,11 +23,12 @@ see :mod:`rockgrasp_drake.grasp`) and reads them as a function ``S(x, y)`` on a 
   of that grasp; a grasp with no point at all gets 0 everywhere (the hand would meet nothing: "the
   surface at c's height" is the least-informative default).
 * **Grid.** ``nx = ceil(2 x_half / cell)``, ``ny = ceil(2 y_half / cell)`` cells tile ``D``
-  exactly, so actual cell sides are ``2 x_half / nx`` and ``2 y_half / ny`` (≤ ``cell``). With the
-  default 1 cm: 36 × 8 = 288 features, the paper's size. The paper picks the resolution by
-  measurement; that needs labelled examples, so ``cell`` is a parameter to be tuned once the
-  collection exists. Feature ``ix * ny + iy`` is cell ``(ix, iy)``, ``ix`` along the thumb from
-  ``−x_half``.
+  exactly, so actual cell sides are ``2 x_half / nx`` and ``2 y_half / ny`` (≤ ``cell``). The
+  default 4 cm (9 × 2 = 18 features) was chosen by measurement (``rockgrasp experiment
+  knn-params`` on the default 16 × 2,000 collection, leave-one-pile-out): RMSE 0.66 and top-5 %
+  overlap 48 % at 4 cm, against 1.01 and 41 % at the paper-sized 1 cm (36 × 8 = 288 features)
+  and 1.52 / 32 % at 5 mm: with the SR4000's millimetre noise, fine cells mostly measure noise.
+  Feature ``ix * ny + iy`` is cell ``(ix, iy)``, ``ix`` along the thumb from ``−x_half``.
 
 :func:`collision_surfaces` is vectorised over a batch of grasps (no Python loop per grasp or per
 point); :func:`collision_surface_reference` is a slow per-point loop that defines the same result
@@ -61,7 +62,7 @@ class GridSpec:
 
     x_half: float = 0.176
     y_half: float = 0.0375
-    cell: float = 0.01
+    cell: float = 0.04
     subdiv: int = 4
     h_below: float = 0.05
     h_above: float = 0.20
