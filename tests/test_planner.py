@@ -313,3 +313,45 @@ def test_scene_graph_is_built_on_first_query():
     ref = planner.plan(grasp, method="stepped")
     assert planner._scene_graph is not None
     assert_same_plan(fast, ref)
+
+
+def test_ties_are_resolved_on_their_own_columns(monkeypatch):
+    """Exact-contact ties amid a rough floor of hundreds of columns: the hand landing on the lone
+    box's top (approach), and F1 closing with its inner side face in the plane of the box's face
+    (c_y = 0.03 − 0.025 + 0.012; closing). The vectorised method agrees with the stepped one,
+    never builds the SceneGraph of every column, and puts each tie to a SceneGraph holding the
+    hand and that step's tie columns only (a few registered, not the scene's hundreds). How fast
+    that is is measured by ``rockgrasp bench planner``, not here."""
+    cloud = table_cloud([(-0.03, 0.03, -0.03, 0.03, 0.06)])
+    far = np.abs(cloud[:, :2]).max(axis=1) > 0.17
+    cloud[far, 2] = np.random.default_rng(0).uniform(0.0, 0.02, int(far.sum()))
+    scene = PerceivedScene(cloud)
+    assert len(scene) > 400
+    fast, ref = HandClosingPlanner(scene), HandClosingPlanner(scene)
+    calls = []
+
+    def recorded(name):
+        method = getattr(fast, name)
+
+        def run(*args):
+            calls.append(name)
+            return method(*args)
+
+        return run
+
+    for name in ("_tie_graph_with", "_any_collision", "_colliding_fingers"):
+        monkeypatch.setattr(fast, name, recorded(name))
+    queries = 0
+    for contact in [(0.0, 0.0, 0.06), (0.03, 0.0, 0.06), (0.0, 0.03 - 0.025 + 0.012, 0.06)]:
+        for rotation in (0.0, 0.7, np.pi / 2):
+            for opening in (0.06, 0.12, 0.2):
+                grasp = Grasp(DOWN, rotation, opening, contact)
+                plan = fast.simulate(grasp)
+                queries += plan.queries
+                assert_same_plan(plan, ref.simulate(grasp, method="stepped"))
+    assert fast._scene_graph is None
+    assert 0 < int(fast._tie_graph._registered.sum()) <= 10
+    # A tie is one registration (the tie graph when new, and the tie columns) and one query.
+    assert calls[0::2] == ["_tie_graph_with"] * queries
+    assert "_any_collision" in calls[1::2]
+    assert "_colliding_fingers" in calls[1::2]

@@ -15,7 +15,8 @@ Model and frames (Drake monogram notation; DESIGN.md "Grasp parameterisation and
   palm frame (hand base, motor housing, palm plate, three knuckles; spread = 0) and a proximal and
   a distal frame per finger. The perceived scene (:mod:`.perceived_scene`) is anchored geometry
   of the same SceneGraph; hand–hand pairs are filtered. One context is reused for every query;
-  the SceneGraph is built on the first query (registering a real pile takes seconds).
+  the SceneGraph is built on the first query (registering a real pile takes seconds). The
+  vectorised method's ties use a second one (below) that holds only the columns they need.
 * The palm-surface frame P of the moving hand has H's orientation (``Hz = a``, ``Hx`` = thumb) and
   origin ``c + s·a``: ``X_WP(s) = X_WH · T(0, 0, s)``. The palm starts at ``s0 < 0`` clear of every
   scene box near the approach line and moves in steps of ``palm_step`` (a constant speed) to at
@@ -65,8 +66,15 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
   boxes as colliding). A pose within ``_BOX_TOL`` (boxes) or ``_HOUSING_TOL`` (housing, libccd) of
-  contact is ambiguous, and only ambiguous steps are put to the QueryObject, with the stepped
-  method's own query; so the answers are the reference's, exact contact included.
+  contact is ambiguous, and only ambiguous steps are put to a QueryObject, with the stepped
+  method's own query; so the answers are the reference's, exact contact included. At such a step
+  no pair surely collides (that step would be a sure hit) and every surely free pair is free in
+  FCL too (the premise of deciding the other steps without a query), so the step's answer is
+  decided by its tie pairs alone, each tested by FCL exactly as in the full SceneGraph (same
+  shapes and poses, hand registered first, columns anchored). The query therefore runs in a
+  *tie graph*: the hand, and only the columns of the ties met so far, registered through its
+  context as ties need them (any further column is a surely free one, which cannot change an
+  answer), never the scene's thousands.
 
 Both methods start the approach at ``s0``, just clear of the tops of the columns near the
 approach line, so no empty travel is simulated.
@@ -74,8 +82,9 @@ approach line, so no empty travel is simulated.
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
 sweep takes ≈ 9.5 ms median per grasp (mean of the parts: approach ≈ 3 ms, closing ≈ 6.5 ms,
 of which the broad phase ≈ 2 ms and the exact test ≈ 2 ms; ``_finish`` ≈ 0.8 ms), the stepped
-one ≈ 140 ms. A grasp with an exact-contact tie first pays for building the SceneGraph
-(≈ 2 s, once per scene).
+one ≈ 140 ms. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is built once
+per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms, so a grasp
+with ties takes 9–30 ms (the full SceneGraph would first cost ≈ 2.2 s to build).
 """
 
 from __future__ import annotations
@@ -401,12 +410,90 @@ class _Finger:
     contact: bool = False
 
 
+class _HandGraph:
+    """The hand's frames and columns of the perceived scene in a SceneGraph, with one context.
+
+    Frames: ``palm`` (base, motor housing, palm plate, knuckles), ``prox[f]`` and ``dist[f]``;
+    hand–hand pairs are filtered, the columns are anchored, and ``group_of`` maps a hand geometry
+    to its finger (−1 for the palm). With ``all_columns`` every column is registered before the
+    context is made (the stepped reference's graph: seconds on a real pile, the registration cost
+    growing quadratically); without, none is, and :meth:`add_columns` registers columns in the
+    context on demand (≈ 0.15 ms each while few are registered). Either way the hand geometries
+    come first and a column's geometry is :meth:`PerceivedScene.column_instance`, so a hand–column
+    pair is tested exactly as in the other graph.
+    """
+
+    def __init__(self, hand: HandModel, scene: PerceivedScene, all_columns: bool) -> None:
+        sg = SceneGraph()
+        hand_src = sg.RegisterSource("bh8_planner")
+        props = ProximityProperties()
+
+        def frame(name: str, shapes: list) -> tuple:
+            fid = sg.RegisterFrame(hand_src, GeometryFrame(name))
+            gids = []
+            for k, (shape, X_FG) in enumerate(shapes):
+                inst = GeometryInstance(RigidTransform(X_FG), shape, f"{name}_{k}")
+                inst.set_proximity_properties(props)
+                gids.append(sg.RegisterGeometry(hand_src, fid, inst))
+            return fid, gids
+
+        self.palm, palm_ids = frame("palm", hand.palm_shapes)
+        self.group_of: dict = dict.fromkeys(palm_ids, -1)
+        self.prox, self.dist = [], []
+        all_ids = list(palm_ids)
+        for f in range(_N_FINGERS):
+            fp, gp = frame(f"f{f + 1}_proximal", hand.proximal_shapes[f])
+            fd, gd = frame(f"f{f + 1}_distal", hand.distal_shapes[f])
+            self.prox.append(fp)
+            self.dist.append(fd)
+            for g in gp + gd:
+                self.group_of[g] = f
+            all_ids += gp + gd
+        sg.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(all_ids))
+        )
+        self._scene = scene
+        self._scene_src = sg.RegisterSource("perceived_scene")
+        if all_columns:
+            scene.register(sg, self._scene_src)
+        self._registered = np.full(len(scene), all_columns)
+        self._sg = sg
+        self._context = sg.CreateDefaultContext()
+        poses = FramePoseVector()
+        for fid in [self.palm, *self.prox, *self.dist]:
+            poses.set_value(fid, RigidTransform())
+        sg.get_source_pose_port(self._scene_src).FixValue(self._context, FramePoseVector())
+        self._fixed = sg.get_source_pose_port(hand_src).FixValue(self._context, poses)
+        self._query_port = sg.get_query_output_port()
+
+    def add_columns(self, columns: np.ndarray) -> None:
+        """Register the columns ``columns`` (indices) not registered yet, as anchored geometry."""
+        for k in columns[~self._registered[columns]].tolist():
+            if not self._registered[k]:  # (a column may be listed more than once)
+                self._sg.RegisterGeometry(
+                    self._context,
+                    self._scene_src,
+                    self._sg.world_frame_id(),
+                    self._scene.column_instance(k),
+                )
+                self._registered[k] = True
+
+    def poses(self) -> FramePoseVector:
+        """The hand's pose vector, marked as changed (invalidates the query cache)."""
+        return self._fixed.GetMutableData().get_mutable_value()
+
+    def query(self):
+        """The QueryObject at the current poses."""
+        return self._query_port.Eval(self._context)
+
+
 class HandClosingPlanner:
     """Simulates BarrettHand grasps against one :class:`PerceivedScene` through a QueryObject.
 
-    Build once per scene (≈ ms; the SceneGraph with the scene registered is built when a query
-    first needs it); :meth:`simulate` runs one opening,
-    :meth:`plan` sweeps the openings and keeps the best [paper, *Planning*].
+    Build once per scene (≈ ms; the SceneGraphs are built when a query first needs them: the full
+    one for the stepped method and :meth:`has_collision`, the tie graph for the vectorised
+    method's exact-contact ties); :meth:`simulate` runs one opening, :meth:`plan` sweeps the
+    openings and keeps the best [paper, *Planning*].
     """
 
     def __init__(self, scene: PerceivedScene, config: PlannerConfig | None = None) -> None:
@@ -417,9 +504,11 @@ class HandClosingPlanner:
         self.hand = hand_model(self.config.samples_per_edge)
         self._build_grids()
         self._build_box_tables()
-        # The SceneGraph (every column registered: seconds on a real pile) is built on first use:
-        # the stepped method, and the vectorised one only for an exact-contact tie.
-        self._scene_graph: SceneGraph | None = None
+        # Built on first use: the full SceneGraph (every column registered: seconds on a real
+        # pile) for the stepped method, the tie graph (the hand, and the columns of the ties
+        # so far) for the vectorised one.
+        self._scene_graph: _HandGraph | None = None
+        self._tie_graph: _HandGraph | None = None
         self._queries = 0
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         corners = [
@@ -577,67 +666,33 @@ class HandClosingPlanner:
             ]
         )
 
-    def _build_scene_graph(self) -> None:
-        """The hand's frames and the scene's columns in a SceneGraph, with one reusable context."""
-        sg = SceneGraph()
-        hand_src = sg.RegisterSource("bh8_planner")
-        props = ProximityProperties()
-
-        def frame(name: str, shapes: list) -> tuple:
-            fid = sg.RegisterFrame(hand_src, GeometryFrame(name))
-            gids = []
-            for k, (shape, X_FG) in enumerate(shapes):
-                inst = GeometryInstance(RigidTransform(X_FG), shape, f"{name}_{k}")
-                inst.set_proximity_properties(props)
-                gids.append(sg.RegisterGeometry(hand_src, fid, inst))
-            return fid, gids
-
-        self._palm_frame, palm_ids = frame("palm", self.hand.palm_shapes)
-        self._group_of: dict = dict.fromkeys(palm_ids, -1)
-        self._prox_frames, self._dist_frames = [], []
-        all_ids = list(palm_ids)
-        for f in range(_N_FINGERS):
-            fp, gp = frame(f"f{f + 1}_proximal", self.hand.proximal_shapes[f])
-            fd, gd = frame(f"f{f + 1}_distal", self.hand.distal_shapes[f])
-            self._prox_frames.append(fp)
-            self._dist_frames.append(fd)
-            for g in gp + gd:
-                self._group_of[g] = f
-            all_ids += gp + gd
-        sg.collision_filter_manager().Apply(
-            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(all_ids))
-        )
-        scene_src = sg.RegisterSource("perceived_scene")
-        self.scene.register(sg, scene_src)
-        self._scene_graph = sg
-        self._context = sg.CreateDefaultContext()
-        poses = FramePoseVector()
-        for fid in [self._palm_frame, *self._prox_frames, *self._dist_frames]:
-            poses.set_value(fid, RigidTransform())
-        sg.get_source_pose_port(scene_src).FixValue(self._context, FramePoseVector())
-        self._fixed = sg.get_source_pose_port(hand_src).FixValue(self._context, poses)
-        self._query_port = sg.get_query_output_port()
-
     # ----------------------------------------------------------------------- queries --
 
-    def _poses(self):
-        """The hand's pose vector, marked as changed (invalidates the query cache).
-
-        Every query starts here, so this is where the SceneGraph is built on first need.
-        """
+    def _full_graph(self) -> _HandGraph:
+        """The hand with every column (the stepped method's graph), built on first use."""
         if self._scene_graph is None:
-            self._build_scene_graph()
-        return self._fixed.GetMutableData().get_mutable_value()
+            self._scene_graph = _HandGraph(self.hand, self.scene, all_columns=True)
+        return self._scene_graph
 
-    def _any_collision(self) -> bool:
-        self._queries += 1
-        return self._query_port.Eval(self._context).HasCollisions()
+    def _tie_graph_with(self, columns: np.ndarray) -> _HandGraph:
+        """The vectorised method's tie graph (the hand alone when built, on first use) with the
+        columns ``columns`` registered, besides those registered for earlier ties."""
+        if self._tie_graph is None:
+            self._tie_graph = _HandGraph(self.hand, self.scene, all_columns=False)
+        self._tie_graph.add_columns(columns)
+        return self._tie_graph
 
-    def _colliding_fingers(self) -> set[int]:
+    def _any_collision(self, graph: _HandGraph) -> bool:
         self._queries += 1
-        pairs = self._query_port.Eval(self._context).ComputePointPairPenetration()
-        group = self._group_of
-        return {group.get(p.id_A, group.get(p.id_B)) for p in pairs}
+        return graph.query().HasCollisions()
+
+    def _colliding_fingers(self, graph: _HandGraph) -> set[int]:
+        self._queries += 1
+        group = graph.group_of
+        return {
+            group.get(p.id_A, group.get(p.id_B))
+            for p in graph.query().ComputePointPairPenetration()
+        }
 
     # -------------------------------------------------------------------- simulation --
 
@@ -669,19 +724,19 @@ class HandClosingPlanner:
         c = X_WH.translation()
         return (self._scene_corners - c) @ R, (self.scene.box_centers - c) @ R, R
 
-    def _set_palm(self, X_WP: RigidTransform, k0: int) -> None:
-        poses = self._poses()
-        poses.set_value(self._palm_frame, X_WP)
-        for f in range(_N_FINGERS):
-            poses.set_value(self._prox_frames[f], X_WP @ self._X_PL[f][k0])
-            poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k0])
-
-    def _palm_step_collides(self, X_WH: RigidTransform, s0: float, k: int, k0: int) -> bool:
-        """The stepped approach's query: does the hand collide at palm step ``k``?"""
+    def _palm_step_collides(
+        self, graph: _HandGraph, X_WH: RigidTransform, s0: float, k: int, k0: int
+    ) -> bool:
+        """The stepped approach's query in ``graph``: does the hand collide at palm step ``k``
+        (fingers at proximal index ``k0``, distal coupled)?"""
         cfg = self.config
-        s = min(s0 + k * cfg.palm_step, cfg.travel_past)
-        self._set_palm(X_WH @ RigidTransform([0.0, 0.0, s]), k0)
-        return self._any_collision()
+        X_WP = X_WH @ RigidTransform([0.0, 0.0, min(s0 + k * cfg.palm_step, cfg.travel_past)])
+        poses = graph.poses()
+        poses.set_value(graph.palm, X_WP)
+        for f in range(_N_FINGERS):
+            poses.set_value(graph.prox[f], X_WP @ self._X_PL[f][k0])
+            poses.set_value(graph.dist[f], X_WP @ self._X_PDc[f][k0])
+        return self._any_collision(graph)
 
     def _approach(self, X_WH: RigidTransform, k0: int, stride: int) -> tuple[float, bool]:
         """First colliding palm step (stepped grid ``s0 + k·palm_step``); returns (s, blocked)."""
@@ -689,9 +744,10 @@ class HandClosingPlanner:
         corners_H, centers_H, _ = self._scene_in_H(X_WH)
         s0 = float(self._start_travels(corners_H, centers_H, [k0])[0])
         kmax = max(math.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0)
+        graph = self._full_graph()
 
         def collides(k: int) -> bool:
-            return self._palm_step_collides(X_WH, s0, k, k0)
+            return self._palm_step_collides(graph, X_WH, s0, k, k0)
 
         if collides(0):
             return s0, True
@@ -716,7 +772,7 @@ class HandClosingPlanner:
         n_prox = self._q_prox.size - 1
         n_dist = self._q_dist.size - 1
         fingers = [_Finger(phase=0, free=k0, kmax=n_prox) for _ in range(_N_FINGERS)]
-        poses = None
+        graph = self._full_graph()
         while True:
             candidates: dict[int, int] = {}
             for f, st in enumerate(fingers):
@@ -742,18 +798,18 @@ class HandClosingPlanner:
                     candidates[f] = min(st.free + stride, st.kmax)
             if not candidates:
                 return fingers
-            poses = self._poses()
+            poses = graph.poses()
             for f, k in candidates.items():
                 st = fingers[f]
                 if st.phase == 0:
                     X_WL = X_WP @ self._X_PL[f][k]
-                    poses.set_value(self._prox_frames[f], X_WL)
-                    poses.set_value(self._dist_frames[f], X_WP @ self._X_PDc[f][k])
+                    poses.set_value(graph.prox[f], X_WL)
+                    poses.set_value(graph.dist[f], X_WP @ self._X_PDc[f][k])
                 else:
                     X_WL = X_WP @ self._X_PL[f][st.k_prox]
-                    poses.set_value(self._prox_frames[f], X_WL)
-                    poses.set_value(self._dist_frames[f], X_WL @ self._X_LD[f][k])
-            hits = self._colliding_fingers()
+                    poses.set_value(graph.prox[f], X_WL)
+                    poses.set_value(graph.dist[f], X_WL @ self._X_LD[f][k])
+            hits = self._colliding_fingers(graph)
             for f, k in candidates.items():
                 st = fingers[f]
                 if f in hits:
@@ -784,7 +840,8 @@ class HandClosingPlanner:
         across ``a`` overlaps its own (two levels: a bounding rectangle per link over all
         openings first). Each pair's exact interval of palm offsets in contact, widened and
         narrowed by the tie tolerance, gives the first step that may / surely collides; steps
-        between the two are put to the QueryObject, as the stepped method would.
+        between the two that lie in a pair's "may" interval are put to the QueryObject of the
+        tie graph holding those pairs' columns, with the stepped method's query, in order.
 
         Most pairs cannot be an opening's first contact, so the exact test runs in two rounds
         behind a cheap bound: the pair's interval on W's axes alone (the columns' faces; for the
@@ -887,9 +944,11 @@ class HandClosingPlanner:
             if idx.size == 0:
                 continue
             maybe, sure = self._approach_bands(axes, centers_H, W, center, part[idx], col[idx])
-            bands.append((maybe, own[idx]))
+            bands.append((*maybe, own[idx], col[idx]))
             for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
                 np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
+        if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
+            t_lo, t_hi, t_own, t_col = (np.concatenate(v) for v in zip(*bands, strict=True))
         results = []
         for i in range(n_open):
             s0_i, kmax_i = float(s0[i]), int(kmax[i])
@@ -897,16 +956,13 @@ class HandClosingPlanner:
             if k_may[i] < k_sure[i]:  # near-contact steps: ask the QueryObject, in order
                 ks = np.arange(k_may[i], min(k_hit, kmax_i + 1))
                 s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
-                inside = np.zeros(ks.size, dtype=bool)
-                for (b_lo, b_hi), b_own in bands:
-                    mine = (b_own < 0) | (b_own == i)
-                    inside |= np.any(
-                        (s_k[:, None] >= b_lo[mine] - 1e-12) & (s_k[:, None] <= b_hi[mine] + 1e-12),
-                        axis=1,
-                    )
-                for k in ks[inside]:
-                    if self._palm_step_collides(X_WH, s0_i, int(k), k0s[i]):
-                        k_hit = int(k)
+                mine = (t_own < 0) | (t_own == i)
+                ties = (s_k[:, None] >= t_lo[mine] - 1e-12) & (s_k[:, None] <= t_hi[mine] + 1e-12)
+                cols = t_col[mine]
+                for r in np.flatnonzero(ties.any(axis=1)):  # with the step's tie columns only
+                    graph = self._tie_graph_with(cols[ties[r]])
+                    if self._palm_step_collides(graph, X_WH, s0_i, int(ks[r]), k0s[i]):
+                        k_hit = int(ks[r])
                         break
             if k_hit == 0:
                 results.append((s0_i, True))
@@ -1029,7 +1085,9 @@ class HandClosingPlanner:
 
         Each (box, column) pair's exact interval of palm offsets in contact is shared by every
         query of the series; :meth:`_broad_phase` prunes pairs first. Within the tie tolerance
-        the answer is ``collides(q, index)`` (the stepped method's query), asked in index order.
+        the answer is ``collides(q, index, columns)`` (the stepped method's query, in the tie
+        graph with ``columns``: those of the query's tie pairs at that index), asked in index
+        order.
         """
         _, centers_H, W = scene_H
         center, axis, half, _, series, index, _ = boxes
@@ -1105,9 +1163,11 @@ class HandClosingPlanner:
         k_sure, _ = first_hits(bands[2], bands[3])
         out = k_sure.copy()
         for q in np.flatnonzero(k_may < k_sure):
-            ks = k_p[seg[q] : seg[q] + count[q]][hit_may[seg[q] : seg[q] + count[q]]]
+            mine = slice(seg[q], seg[q] + count[q])
+            may = hit_may[mine]
+            ks, cols = k_p[mine][may], col[p[mine][may]]
             for k in np.unique(ks[ks < k_sure[q]]):
-                if collides(int(q), int(k)):
+                if collides(int(q), int(k), cols[ks == k]):
                     out[q] = k
                     break
         return out
@@ -1120,7 +1180,9 @@ class HandClosingPlanner:
         The coupled phase tests each finger's boxes at every grid index past the smallest start
         (one series per finger); the distal phase, the distal boxes at every distal index about
         each distinct held proximal index (one series per finger and index), with the held
-        proximal link standing at the first distal index.
+        proximal link standing at the first distal index. (Its pose is the same at every distal
+        index: a tie of it is decided there, by the first query, so the later ones need only the
+        distal link's tie columns.)
         """
         n_open = stops.size
         n_prox = self._q_prox.size - 1
@@ -1150,14 +1212,15 @@ class HandClosingPlanner:
         q_f = np.tile(fingers, n_open)
         q_i = np.repeat(np.arange(n_open), _N_FINGERS)
 
-        def collides0(q: int, k: int) -> bool:
+        def collides0(q: int, k: int, columns: np.ndarray) -> bool:
             f, i = int(q_f[q]), int(q_i[q])
             X = X_WP(i)
-            poses = self._poses()
-            poses.set_value(self._palm_frame, X)
-            poses.set_value(self._prox_frames[f], X @ self._X_PL[f][k])
-            poses.set_value(self._dist_frames[f], X @ self._X_PDc[f][k])
-            return f in self._colliding_fingers()
+            graph = self._tie_graph_with(columns)
+            poses = graph.poses()
+            poses.set_value(graph.palm, X)
+            poses.set_value(graph.prox[f], X @ self._X_PL[f][k])
+            poses.set_value(graph.dist[f], X @ self._X_PDc[f][k])
+            return f in self._colliding_fingers(graph)
 
         queries = (q_f, stops[q_i], k0[q_i] + 1)
         hit = self._contact_steps(scene_H, near, boxes, queries, collides0)
@@ -1207,15 +1270,16 @@ class HandClosingPlanner:
             )
             a_i, a_f = np.nonzero(active)
 
-            def collides1(q: int, j: int) -> bool:
+            def collides1(q: int, j: int, columns: np.ndarray) -> bool:
                 f, i = int(a_f[q]), int(a_i[q])
                 X = X_WP(i)
                 X_WL = X @ self._X_PL[f][int(k_prox[i, f])]
-                poses = self._poses()
-                poses.set_value(self._palm_frame, X)
-                poses.set_value(self._prox_frames[f], X_WL)
-                poses.set_value(self._dist_frames[f], X_WL @ self._X_LD[f][j])
-                return f in self._colliding_fingers()
+                graph = self._tie_graph_with(columns)
+                poses = graph.poses()
+                poses.set_value(graph.palm, X)
+                poses.set_value(graph.prox[f], X_WL)
+                poses.set_value(graph.dist[f], X_WL @ self._X_LD[f][j])
+                return f in self._colliding_fingers(graph)
 
             queries = (q_series, stops[a_i], j_start[active] + 1)
             hit_d = self._contact_steps(scene_H, near, boxes, queries, collides1)
@@ -1346,14 +1410,15 @@ class HandClosingPlanner:
 
     def has_collision(self, X_WP: RigidTransform, proximal, distal) -> bool:
         """Whether the hand at palm pose ``X_WP`` with these joint angles touches the scene."""
-        poses = self._poses()
-        poses.set_value(self._palm_frame, X_WP)
+        graph = self._full_graph()
+        poses = graph.poses()
+        poses.set_value(graph.palm, X_WP)
         for f in range(_N_FINGERS):
             X_PL = self.hand.proximal[f].poses(np.array([proximal[f]]))[0]
             X_LD = self.hand.distal[f].poses(np.array([distal[f]]))[0]
-            poses.set_value(self._prox_frames[f], X_WP @ RigidTransform(X_PL))
-            poses.set_value(self._dist_frames[f], X_WP @ RigidTransform(X_PL @ X_LD))
-        return self._any_collision()
+            poses.set_value(graph.prox[f], X_WP @ RigidTransform(X_PL))
+            poses.set_value(graph.dist[f], X_WP @ RigidTransform(X_PL @ X_LD))
+        return self._any_collision(graph)
 
 
 def _replace(plan: GraspPlan, **changes) -> GraspPlan:

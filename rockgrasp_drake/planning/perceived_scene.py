@@ -209,14 +209,20 @@ class PerceivedScene:
                 corners.append(c + s * np.array([sx, sy, 0.5]))
         return np.concatenate(corners)
 
+    def column_instance(self, k: int) -> GeometryInstance:
+        """Box ``k`` as a proximity geometry instance posed in W (to register anchored)."""
+        instance = GeometryInstance(
+            RigidTransform(self.box_centers[k]), Box(*self.box_sizes[k]), f"perceived_column_{k}"
+        )
+        instance.set_proximity_properties(ProximityProperties())
+        return instance
+
     def register(self, scene_graph: SceneGraph, source_id: SourceId) -> list[GeometryId]:
         """Register every box as anchored proximity geometry of ``source_id``; return the ids.
 
         Call before the SceneGraph's context is created.
         """
-        ids = []
-        for k, (center, size) in enumerate(zip(self.box_centers, self.box_sizes, strict=True)):
-            instance = GeometryInstance(RigidTransform(center), Box(*size), f"perceived_column_{k}")
-            instance.set_proximity_properties(ProximityProperties())
-            ids.append(scene_graph.RegisterAnchoredGeometry(source_id, instance))
-        return ids
+        return [
+            scene_graph.RegisterAnchoredGeometry(source_id, self.column_instance(k))
+            for k in range(len(self))
+        ]
