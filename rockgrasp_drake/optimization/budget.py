@@ -24,8 +24,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.optimization.gp import finite_float, positive_float, positive_int
 from rockgrasp_drake.optimization.optimizers import Optimizer
+from rockgrasp_drake.validation import finite, positive, positive_int
 
 #: Multiplier on the largest step time seen, when deciding whether one more step fits.
 DEFAULT_SAFETY = 1.2
@@ -42,7 +42,7 @@ class Budget:
     def __init__(self, seconds: float | None = None, evaluations: int | None = None) -> None:
         if seconds is None and evaluations is None:
             raise InputError("budget", "seconds and/or evaluations")
-        self.seconds = None if seconds is None else positive_float(seconds, "budget seconds")
+        self.seconds = None if seconds is None else positive(seconds, "budget seconds")
         self.evaluations = (
             None if evaluations is None else positive_int(evaluations, "budget evaluations")
         )
@@ -155,10 +155,10 @@ def run_optimizer(
     """
     if not callable(evaluate):
         raise InputError("evaluate", "a callable index -> value")
-    est0 = finite_float(step_cost_estimate, "step_cost_estimate")
+    est0 = finite(step_cost_estimate, "step_cost_estimate")
     if est0 < 0.0:
         raise InputError("step_cost_estimate", f"≥ 0 seconds, got {step_cost_estimate}")
-    safety = positive_float(safety, "safety")
+    safety = positive(safety, "safety")
     budget.start()
     longest_propose = longest_evaluate = longest_observe = 0.0
     hint = getattr(optimizer, "propose_cost_hint", None)

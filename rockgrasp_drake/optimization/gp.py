@@ -60,6 +60,7 @@ import numpy as np
 from scipy.linalg import cho_factor, solve_triangular
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.validation import finite, positive, positive_int
 
 TWO_PI = 2.0 * math.pi
 #: Default θ length scale (rad), about five spacings of 100 rotations over [0, 2π).
@@ -92,32 +93,6 @@ def as_candidates(candidates, what: str = "candidates") -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InputError(what, "finite values (no NaN/inf)")
     return arr
-
-
-def finite_float(x, what: str) -> float:
-    """``x`` as a finite float, else :class:`InputError`."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, f"a finite number, got {x!r}") from err
-    if not math.isfinite(v):
-        raise InputError(what, f"a finite number, got {x!r}")
-    return v
-
-
-def positive_float(x, what: str) -> float:
-    """``x`` as a finite float > 0, else :class:`InputError`."""
-    v = finite_float(x, what)
-    if v <= 0.0:
-        raise InputError(what, f"a positive number, got {x!r}")
-    return v
-
-
-def positive_int(x, what: str) -> int:
-    """``x`` as an int ≥ 1, else :class:`InputError`."""
-    if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
-        raise InputError(what, f"a positive integer, got {x!r}")
-    return int(x)
 
 
 def _dims(dims: Iterable[int] | None) -> tuple[int, ...] | None:
@@ -175,9 +150,9 @@ class PeriodicKernel:
     dims: tuple[int, ...] | None = (0,)
 
     def __post_init__(self) -> None:
-        positive_float(self.length_scale, "PeriodicKernel length_scale")
-        positive_float(self.period, "PeriodicKernel period")
-        positive_float(self.variance, "PeriodicKernel variance")
+        positive(self.length_scale, "PeriodicKernel length_scale")
+        positive(self.period, "PeriodicKernel period")
+        positive(self.variance, "PeriodicKernel variance")
         object.__setattr__(self, "dims", _dims(self.dims))
 
     def __call__(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -206,7 +181,7 @@ class RBFKernel:
         ls = np.atleast_1d(np.asarray(self.length_scales, dtype=np.float64))
         if ls.ndim != 1 or ls.size < 1 or not np.all(np.isfinite(ls)) or np.any(ls <= 0):
             raise InputError("RBFKernel length_scales", "positive finite numbers")
-        positive_float(self.variance, "RBFKernel variance")
+        positive(self.variance, "RBFKernel variance")
         dims = _dims(self.dims)
         if dims is not None and ls.size not in (1, len(dims)):
             raise InputError("RBFKernel length_scales", f"1 or {len(dims)} values")
@@ -275,7 +250,7 @@ def grasp_kernel(
 def rotation_candidates(m: int, theta0: float = 0.0) -> np.ndarray:
     """``m`` regular rotations ``θ0 + 2π i / m`` as an ``(m, 1)`` array (the paper: m = 100)."""
     m = positive_int(m, "m")
-    theta0 = finite_float(theta0, "theta0")
+    theta0 = finite(theta0, "theta0")
     return (theta0 + TWO_PI * np.arange(m) / m)[:, None]
 
 
@@ -355,10 +330,10 @@ class GaussianProcess:
         if not callable(kernel):
             raise InputError("kernel", "a Kernel: callable(A, B) -> Gram matrix")
         self.kernel = kernel
-        self.noise = positive_float(noise, "noise")
-        self._mu0_given = finite_float(prior_mean, "prior_mean")
+        self.noise = positive(noise, "noise")
+        self._mu0_given = finite(prior_mean, "prior_mean")
         self.empirical_mean = bool(empirical_mean)
-        self.jitter = positive_float(jitter, "jitter")
+        self.jitter = positive(jitter, "jitter")
         m = self._X.shape[0]
         K = np.asarray(kernel(self._X, self._X), dtype=np.float64)
         if K.shape != (m, m) or not np.all(np.isfinite(K)):
@@ -492,7 +467,7 @@ class GaussianProcess:
     def _add(
         self, x: np.ndarray, k_cand: np.ndarray, kxx: float, value: float, index: int | None
     ) -> RankOneUpdate:
-        value = finite_float(value, "observed value")
+        value = finite(value, "observed value")
         t = self._t
         if t == self._cap:
             self._grow()
@@ -702,7 +677,7 @@ def fit_hyperparameters(
     within one planning cycle and the likelihood surface is then flat and multi-modal.
     """
     idx = list(indices)
-    vals = [finite_float(v, "values") for v in values]
+    vals = [finite(v, "values") for v in values]
     if len(idx) != len(vals) or not idx:
         raise InputError("indices/values", "equal, non-zero numbers of indices and values")
     best: tuple[dict, Kernel, float] | None = None

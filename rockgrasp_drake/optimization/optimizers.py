@@ -38,10 +38,9 @@ from rockgrasp_drake.optimization.gp import (
     as_candidates,
     entropy,
     entropy_terms,
-    finite_float,
     p_max_from_samples,
-    positive_int,
 )
+from rockgrasp_drake.validation import finite, positive_int
 
 #: Bytes allowed for one chunk of MC ES's fantasised samples (candidates × fantasies × S × m).
 DEFAULT_MC_MEMORY_BYTES = 4 * 2**20
@@ -86,7 +85,7 @@ def _start_value(x) -> float:
     """The start's predicted value; ``None`` means unknown (−inf, beaten by any evaluation)."""
     if x is None:
         return -math.inf
-    return finite_float(x, "start_value")
+    return finite(x, "start_value")
 
 
 class _Bookkeeping:
@@ -107,7 +106,7 @@ class _Bookkeeping:
         i = _index(index, self.m, "index")
         if self.evaluated[i]:
             raise InputError("index", f"a candidate not yet evaluated, {i} already is")
-        v = finite_float(value, "value")
+        v = finite(value, "value")
         self.evaluated[i] = True
         self.values[i] = v
         self.order.append(i)
@@ -197,7 +196,7 @@ class KnnOnly:
         if start_index < 0:
             raise InputError("start_index", f"a non-negative index, got {start_index}")
         self.start_index = int(start_index)
-        self.start_value = finite_float(start_value, "start_value")
+        self.start_value = finite(start_value, "start_value")
 
     def propose(self) -> int:
         """Never valid: there is nothing to evaluate."""
