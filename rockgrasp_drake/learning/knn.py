@@ -37,8 +37,10 @@ import numpy as np
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.validation import as_matrix, positive_int
 
-#: Bytes allowed for one chunk's query × training distance buffer.
-DEFAULT_MEMORY_BYTES = 64 * 2**20
+#: Bytes allowed for one chunk's query × training distance buffer. Smaller chunks stay in cache:
+#: 2,000 queries × 32,000 examples × 18 features took 0.14 s at 16 MiB against 0.18 s at 64 MiB
+#: (same neighbours; medians of 5, 2 cores).
+DEFAULT_MEMORY_BYTES = 16 * 2**20
 #: Training rows used for the PCA's SVD.
 DEFAULT_PCA_SAMPLE = 20_000
 _EPS32 = float(np.finfo(np.float32).eps)
