@@ -58,10 +58,11 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   openings: an opening's finger stops before the first index past its start whose interval holds
   its palm stop, as in the stepped search. The distal phase does the same about each distinct
   held proximal index. A broad phase (W-axis intervals of bounding boxes of consecutive grid
-  poses, then of the boxes) leaves few pairs, and of those the 15-axis test sees only the ones
-  within a few indices of a query's first W-axis hit, then the ones before the first sure hit
-  so found. Matching sorts the pairs by (series, index): a query's candidates are a contiguous
-  suffix of its series' block.
+  poses, then of the boxes; the coupled phase's bounding boxes, like the approach's hand parts,
+  depend only on the sweep's start indices and are kept from the last grasp) leaves few pairs,
+  and of those the 15-axis test sees only the ones within a few indices of a query's first
+  W-axis hit, then the ones before the first sure hit so found. Matching sorts the pairs by
+  (series, index): a query's candidates are a contiguous suffix of its series' block.
 * *Quality.* ``h`` is evaluated in H on tabulated sample points with element-wise operations, by
   one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
@@ -80,8 +81,8 @@ Both methods start the approach at ``s0``, just clear of the tops of the columns
 approach line, so no empty travel is simulated.
 
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
-sweep takes ≈ 9.5 ms median per grasp (mean of the parts: approach ≈ 3 ms, closing ≈ 6.5 ms,
-of which the broad phase ≈ 2 ms and the exact test ≈ 2 ms; ``_finish`` ≈ 0.8 ms), the stepped
+sweep takes ≈ 9 ms median per grasp (mean of the parts: approach ≈ 2.5 ms, closing ≈ 5.5 ms,
+of which the broad phase ≈ 1 ms and the exact test ≈ 1.5 ms; ``_finish`` ≈ 0.7 ms), the stepped
 one ≈ 140 ms. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is built once
 per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms, so a grasp
 with ties takes 9–30 ms (the full SceneGraph would first cost ≈ 2.2 s to build).
@@ -511,6 +512,8 @@ class HandClosingPlanner:
         self._tie_graph: _HandGraph | None = None
         self._queries = 0
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
+        self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
+        self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -832,6 +835,39 @@ class HandClosingPlanner:
         ok = (k <= kmax) & (s <= hi) & (lo <= hi)
         return np.where(ok, kc, _NONE).astype(np.int64)
 
+    def _approach_parts(self, kk: np.ndarray) -> tuple:
+        """The approach's hand parts for start indices ``kk``: box centres, axes and half-sizes
+        in P (= H's orientation; the palm's, then by finger, link box, opening), each box's
+        opening (−1: the palm's) and group (palm; each link over all openings), its footprint
+        across ``a`` (lo, hi), and the groups' then housings' footprints, and the number of
+        links. The same every grasp of a sweep, so the last ones are kept."""
+        key = tuple(kk.tolist())
+        if self._last_parts[0] != key:
+            n_open = kk.size
+            pc, pa, ph = self._palm_boxes
+            fc, fa, fh = self._coupled_arrays
+            n_links = _N_FINGERS * fh.shape[1]
+            n_palm = len(pc)
+            center = np.concatenate([pc, fc[:, kk].transpose(0, 2, 1, 3).reshape(-1, 3)])
+            axis = np.concatenate([pa, fa[:, kk].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3)])
+            half = np.concatenate([ph, np.repeat(fh.reshape(-1, 3), n_open, axis=0)])
+            owner = np.concatenate([np.full(n_palm, -1), np.tile(np.arange(n_open), n_links)])
+            group = np.concatenate(
+                [np.zeros(n_palm, np.int64), 1 + np.repeat(np.arange(n_links), n_open)]
+            )
+            reach = np.einsum("nij,nj->ni", np.abs(axis[:, :2, :]), half)
+            part_lo, part_hi = center[:, :2] - reach, center[:, :2] + reach
+            starts = np.r_[0, n_palm + n_open * np.arange(n_links)]
+            g_lo = [np.minimum.reduceat(part_lo, starts)]
+            g_hi = [np.maximum.reduceat(part_hi, starts)]
+            for c, r, _ in self._housing:
+                g_lo.append((c[:2] - r)[None])
+                g_hi.append((c[:2] + r)[None])
+            parts = (center, axis, half, owner, group, part_lo, part_hi)
+            parts += (np.concatenate(g_lo), np.concatenate(g_hi), n_links)
+            self._last_parts = (key, parts)
+        return self._last_parts[1]
+
     def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> list:
         """The stepped approach's (s, blocked) for every start index in ``k0s`` at once.
 
@@ -857,28 +893,9 @@ class HandClosingPlanner:
         s0 = self._start_travels(corners_H, centers_H, kk)
         kmax = np.maximum(np.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0.0)
         s_end = np.minimum(s0 + kmax * cfg.palm_step, cfg.travel_past)
-        # Hand boxes in P (= H's orientation): the palm's, then by finger, link box, opening.
-        pc, pa, ph = self._palm_boxes
-        fc, fa, fh = self._coupled_arrays
-        n_links = _N_FINGERS * fh.shape[1]
-        n_palm = len(pc)
-        center = np.concatenate([pc, fc[:, kk].transpose(0, 2, 1, 3).reshape(-1, 3)])
-        axis = np.concatenate([pa, fa[:, kk].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3)])
-        half = np.concatenate([ph, np.repeat(fh.reshape(-1, 3), n_open, axis=0)])
-        owner = np.concatenate([np.full(n_palm, -1), np.tile(np.arange(n_open), n_links)])
-        group = np.concatenate(
-            [np.zeros(n_palm, np.int64), 1 + np.repeat(np.arange(n_links), n_open)]
+        center, axis, half, owner, group, part_lo, part_hi, g_lo, g_hi, n_links = (
+            self._approach_parts(kk)
         )
-        # Footprints across a: per part, per group (palm; each link over all openings), housings.
-        reach = np.einsum("nij,nj->ni", np.abs(axis[:, :2, :]), half)
-        part_lo, part_hi = center[:, :2] - reach, center[:, :2] + reach
-        starts = np.r_[0, n_palm + n_open * np.arange(n_links)]
-        g_lo = [np.minimum.reduceat(part_lo, starts)]
-        g_hi = [np.maximum.reduceat(part_hi, starts)]
-        for c, r, _ in self._housing:
-            g_lo.append((c[:2] - r)[None])
-            g_hi.append((c[:2] + r)[None])
-        g_lo, g_hi = np.concatenate(g_lo), np.concatenate(g_hi)
         # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
         margin = 1e-6
         extent = self._scene_half @ np.abs(W)
@@ -1024,20 +1041,15 @@ class HandClosingPlanner:
         slab = slab <= reach + np.abs(n[:, 2:3]) * grow + 1e-6
         return slab & (np.einsum("fmj,fmj->fm", excess, excess) <= (r[:, None] + grow + 1e-6) ** 2)
 
-    def _broad_phase(self, centers_H, W, near, boxes: tuple, s_lo, s_hi) -> tuple:
-        """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
-
-        The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
-        interval of offsets over which its extent along each W axis overlaps the column's. It is
-        applied first to bounding boxes of up to ``_CHUNK`` consecutive boxes of a run (axes of
-        the chunk's middle box, half-sizes grown to hold them all), then to the boxes of the
-        chunks that pass; pairs are formed only with the columns ``near`` the box's finger.
-        """
-        center, axis, half, finger, series, _, run = boxes
+    @staticmethod
+    def _chunks(boxes: tuple) -> tuple:
+        """The broad phase's bounding boxes of up to ``_CHUNK`` consecutive boxes of each run of
+        ``boxes`` (see :meth:`_contact_steps`): (first box, end, middle box, axes (the middle
+        box's), half-sizes grown to hold the chunk's boxes). They depend on the hand alone."""
+        center, axis, half, _, _, _, run = boxes
         n = center.shape[0]
-        pos = np.arange(n)
-        run_start = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
-        offset = pos - run_start[np.cumsum(np.r_[True, run[1:] != run[:-1]]) - 1]
+        new_run = np.r_[True, run[1:] != run[:-1]]
+        offset = np.arange(n) - np.flatnonzero(new_run)[np.cumsum(new_run) - 1]
         start = np.flatnonzero(offset % _CHUNK == 0)
         end = np.r_[start[1:], n]
         mid = (start + end - 1) // 2
@@ -1047,9 +1059,21 @@ class HandClosingPlanner:
         ext = np.abs(rel) + np.einsum(
             "nij,nj->ni", np.abs(np.einsum("nki,nkj->nij", A[chunk], axis)), half
         )
-        c_half = np.maximum.reduceat(ext, start, axis=0)
-        c_lo = np.minimum.reduceat(s_lo[series], start)
-        c_hi = np.maximum.reduceat(s_hi[series], start)
+        return start, end, mid, A, np.maximum.reduceat(ext, start, axis=0)
+
+    def _broad_phase(self, centers_H, W, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
+        """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
+
+        The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
+        interval of offsets over which its extent along each W axis overlaps the column's. It is
+        applied first to the bounding boxes ``chunks`` (:meth:`_chunks`) of consecutive boxes of
+        a run, then to the boxes of the chunks that pass; pairs are formed only with the columns
+        ``near`` the box's finger.
+        """
+        center, axis, half, finger, series, _, _ = boxes
+        start, end, mid, A, c_half = chunks
+        c_series = series[start]  # a run, hence a chunk, lies in one series
+        c_lo, c_hi = s_lo[c_series], s_hi[c_series]
 
         centers_W = (centers_H @ W.T).T
 
@@ -1071,14 +1095,17 @@ class HandClosingPlanner:
         box = np.repeat(start[item] - first, length) + np.arange(int(length.sum()))
         return prune(box, np.repeat(col, length), center, axis, half, s_lo[series], s_hi[series])
 
-    def _contact_steps(self, scene_H, near, boxes: tuple, queries: tuple, collides) -> np.ndarray:
+    def _contact_steps(
+        self, scene_H, near, boxes: tuple, chunks: tuple, queries: tuple, collides
+    ) -> np.ndarray:
         """First grid index each query's finger collides at, along one series of finger poses.
 
         ``boxes`` = (centres (n, 3), axes (n, 3, 3), half-sizes (n, 3) in P at ``s = 0``, finger
         (n,), series (n,), index (n,), run (n,)): box b stands on grid index ``index[b]`` of its
         series (a series is a finger's coupled closing, or its distal closing about a held
         proximal link); a run is a contiguous block of boxes of one link of one series at
-        consecutive indices (the broad phase bounds runs piecewise).
+        consecutive indices (the broad phase bounds runs piecewise, by ``chunks``:
+        :meth:`_chunks` of ``boxes``).
         ``queries`` = (series (Q,), palm offset s (Q,), first index (Q,)). Returns per query the
         first index ≥ its first index at which any box of its series touches a column ``near``
         its finger (``_NONE`` if none), with the palm at ``s``.
@@ -1100,7 +1127,7 @@ class HandClosingPlanner:
         s_hi = np.full(n_series, -np.inf)
         np.minimum.at(s_lo, q_series, q_s)
         np.maximum.at(s_hi, q_series, q_s)
-        box, col, w_lo, w_hi = self._broad_phase(centers_H, W, near, boxes, s_lo, s_hi)
+        box, col, w_lo, w_hi = self._broad_phase(centers_H, W, near, boxes, chunks, s_lo, s_hi)
         if box.size == 0:
             return out
         # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
@@ -1172,6 +1199,29 @@ class HandClosingPlanner:
                     break
         return out
 
+    def _coupled_boxes(self, k_lo: int) -> tuple:
+        """The coupled phase's boxes (as :meth:`_contact_steps` takes them) at grid indices
+        ``k_lo`` … end, and their :meth:`_chunks`: the same every grasp of a sweep, so the last
+        ones are kept."""
+        if self._last_coupled[0] != k_lo:
+            n_prox = self._q_prox.size - 1
+            kc, ac, hc = self._coupled_arrays
+            fingers = np.arange(_N_FINGERS)
+            ks = np.arange(k_lo, n_prox + 1)
+            n_b = hc.shape[1]
+            box_f = np.repeat(fingers, n_b * ks.size)
+            boxes = (  # ordered by finger, link box, index: one run per link
+                kc[:, k_lo:].transpose(0, 2, 1, 3).reshape(-1, 3),
+                ac[:, k_lo:].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3),
+                np.broadcast_to(hc[:, :, None], (_N_FINGERS, n_b, ks.size, 3)).reshape(-1, 3),
+                box_f,
+                box_f,
+                np.tile(ks, _N_FINGERS * n_b),
+                np.repeat(np.arange(_N_FINGERS * n_b), ks.size),
+            )
+            self._last_coupled = (k_lo, (boxes, self._chunks(boxes)))
+        return self._last_coupled[1]
+
     def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
         """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
         per opening and finger, (final proximal index, distal free index, distal start index,
@@ -1195,20 +1245,8 @@ class HandClosingPlanner:
             return X_WH @ RigidTransform([0.0, 0.0, float(stops[i])])
 
         # Coupled phase: query q = 3·i + f.
-        k_lo = int(k0.min()) + 1
         kc, ac, hc = self._coupled_arrays
-        ks = np.arange(k_lo, n_prox + 1)
-        n_b = hc.shape[1]
-        box_f = np.repeat(fingers, n_b * ks.size)
-        boxes = (  # ordered by finger, link box, index: one run per link
-            kc[:, k_lo:].transpose(0, 2, 1, 3).reshape(-1, 3),
-            ac[:, k_lo:].transpose(0, 2, 1, 3, 4).reshape(-1, 3, 3),
-            np.broadcast_to(hc[:, :, None], (_N_FINGERS, n_b, ks.size, 3)).reshape(-1, 3),
-            box_f,
-            box_f,
-            np.tile(ks, _N_FINGERS * n_b),
-            np.repeat(np.arange(_N_FINGERS * n_b), ks.size),
-        )
+        boxes, chunks = self._coupled_boxes(int(k0.min()) + 1)
         q_f = np.tile(fingers, n_open)
         q_i = np.repeat(np.arange(n_open), _N_FINGERS)
 
@@ -1223,7 +1261,7 @@ class HandClosingPlanner:
             return f in self._colliding_fingers(graph)
 
         queries = (q_f, stops[q_i], k0[q_i] + 1)
-        hit = self._contact_steps(scene_H, near, boxes, queries, collides0)
+        hit = self._contact_steps(scene_H, near, boxes, chunks, queries, collides0)
         k_prox = np.where(hit < _NONE, hit - 1, n_prox).reshape(n_open, _N_FINGERS)
         contact = (hit < _NONE).reshape(n_open, _N_FINGERS)
         # Distal phase: one series per distinct (finger, held proximal index).
@@ -1282,7 +1320,9 @@ class HandClosingPlanner:
                 return f in self._colliding_fingers(graph)
 
             queries = (q_series, stops[a_i], j_start[active] + 1)
-            hit_d = self._contact_steps(scene_H, near, boxes, queries, collides1)
+            hit_d = self._contact_steps(
+                scene_H, near, boxes, self._chunks(boxes), queries, collides1
+            )
             free[active] = np.where(hit_d < _NONE, hit_d - 1, n_dist)
             contact[active] |= hit_d < _NONE
         return k_prox, free, j_start, contact
