@@ -67,31 +67,7 @@ def _add_scene(sub) -> None:
         "until they are at rest, render one noisy SR4000 depth frame and write a Rerun "
         "recording (bodies, depth image, point cloud, camera).",
     )
-    p.add_argument(
-        "--scenario",
-        type=Path,
-        default=None,
-        help="scenario YAML (default diagrams/rock_pile.yaml)",
-    )
-    p.add_argument(
-        "--seed",
-        type=_non_negative_int,
-        default=None,
-        help="seed of the pile and the noise (default: the scenario's)",
-    )
-    p.add_argument(
-        "--objects",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="a folder of .obj/.stl meshes in metres to use as the pile's objects",
-    )
-    p.add_argument(
-        "--count",
-        type=_positive_int,
-        default=None,
-        help="number of generated objects (default: the scenario's)",
-    )
+    _add_pile_arguments(p)
     p.add_argument(
         "--rrd",
         type=Path,
@@ -106,11 +82,11 @@ def _add_scene(sub) -> None:
     p.set_defaults(func=_cmd_scene)
 
 
-def _cmd_scene(args: argparse.Namespace) -> dict:
+def _scenario_from_args(args: argparse.Namespace):
+    """The scenario of ``--scenario``, with ``--seed``, ``--objects`` and ``--count`` applied."""
     import dataclasses
 
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
-    from rockgrasp_drake.scene import run_scene
 
     scenario = load_scenario(args.scenario or default_scenario_path())
     if args.seed is not None:
@@ -125,9 +101,167 @@ def _cmd_scene(args: argparse.Namespace) -> dict:
         if args.objects is not None:
             raise InputError("--count", "no --count with --objects (the folder sets the count)")
         scenario.pile = dataclasses.replace(scenario.pile, count=args.count)
+    return scenario
+
+
+def _cmd_scene(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.scene import run_scene
+
+    scenario = _scenario_from_args(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
     return run_scene(scenario, rrd)
+
+
+def _budget_seconds(text: str) -> float:
+    """``1s``, ``0.5`` or ``500ms`` → seconds (> 0)."""
+    raw = text.strip().lower()
+    scale = 1.0
+    if raw.endswith("ms"):
+        raw, scale = raw[:-2], 1e-3
+    elif raw.endswith("s"):
+        raw = raw[:-1]
+    try:
+        value = float(raw) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a time such as 1s or 500ms") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a positive time such as 1s")
+    return value
+
+
+def _add_pile_arguments(p) -> None:
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="scenario YAML (default diagrams/rock_pile.yaml)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=None,
+        help="seed of the pile, the noise and the choices (default: the scenario's)",
+    )
+    p.add_argument(
+        "--objects",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a folder of .obj/.stl meshes in metres to use as the pile's objects",
+    )
+    p.add_argument(
+        "--count",
+        type=_positive_int,
+        default=None,
+        help="number of generated objects (default: the scenario's)",
+    )
+
+
+def _add_selector_arguments(p) -> None:
+    from rockgrasp_drake.selection import SELECTORS
+
+    p.add_argument(
+        "--selector",
+        choices=list(SELECTORS),
+        default="ges",
+        help="how a grasp is chosen (ges: Greedy Entropy Search)",
+    )
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument(
+        "--budget",
+        type=_budget_seconds,
+        default=None,
+        metavar="TIME",
+        help="wall-clock budget per choice, e.g. 1s (the paper's 1 s / 5 s); machine-dependent",
+    )
+    budget.add_argument(
+        "--budget-evals",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="planner evaluations per choice (default 8, the paper's 1 s regime; deterministic)",
+    )
+    p.add_argument(
+        "--examples",
+        type=Path,
+        default=None,
+        help="k-NN examples .npz (default: the built-in set, built on first use)",
+    )
+
+
+def _selector_config(args: argparse.Namespace):
+    from rockgrasp_drake.selection import SelectorConfig
+
+    if args.budget is not None:
+        return SelectorConfig(selector=args.selector, budget_s=args.budget, budget_evals=None)
+    return SelectorConfig(
+        selector=args.selector, budget_s=None, budget_evals=args.budget_evals or 8
+    )
+
+
+def _add_clear(sub) -> None:
+    p = sub.add_parser(
+        "clear",
+        help="the main job: clear a pile with the two arms, closed loop, and record it",
+        description="Drop and settle a pile, then perceive, choose a grasp within the budget, "
+        "execute it in physics with the arm that reaches it, judge the outcome and repeat "
+        "until the pile area is empty, --max-actions is reached or no candidate is left. "
+        "Progress per action on stderr; the recording holds every perception, optimizer step, "
+        "arm path and outcome.",
+    )
+    _add_pile_arguments(p)
+    _add_selector_arguments(p)
+    p.add_argument("--max-actions", type=_positive_int, default=40, help="action budget (40)")
+    p.add_argument(
+        "--rrd",
+        type=Path,
+        default=None,
+        help="recording (default logs/<scenario>_clear_seed<seed>.rrd)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object of results as the last line of stdout",
+    )
+    p.set_defaults(func=_cmd_clear)
+
+
+def _cmd_clear(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.episode import run_episode
+
+    scenario = _scenario_from_args(args)
+    config = _selector_config(args)
+    rrd = args.rrd or LOGS_DIR / f"{scenario.name}_clear_seed{scenario.seed}.rrd"
+    check_writable_output(rrd)
+    detector = _detector(args.examples, None)
+    return run_episode(scenario, detector, config, max_actions=args.max_actions, rrd_path=rrd)
+
+
+def _add_diagram(sub) -> None:
+    p = sub.add_parser(
+        "diagram",
+        help="write the episode diagram's wiring (Graphviz source, and SVG with Graphviz)",
+        description="Build the clearing-episode Diagram (station, GraspSelector, "
+        "GraspExecutor, logger) and write its GetGraphvizString() to DIR/episode.dot, and "
+        "DIR/episode.svg when the Graphviz 'dot' program is installed.",
+    )
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="scenario YAML (default diagrams/rock_pile.yaml)",
+    )
+    p.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (diagrams/)")
+    p.add_argument("--json", action="store_true", help="print one JSON object of results")
+    p.set_defaults(func=_cmd_diagram)
+
+
+def _cmd_diagram(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.episode import write_diagram
+
+    check_writable_output(args.out / "episode.dot", "--out")
+    return write_diagram(_load_scenario_arg(args.scenario), args.out)
 
 
 def _add_view(sub) -> None:
@@ -346,7 +480,9 @@ def make_parser() -> argparse.ArgumentParser:
         description="Autonomous clearing of rock piles in Drake (Boularias, Bagnell, Stentz 2014).",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_clear(sub)
     _add_scene(sub)
+    _add_diagram(sub)
     _add_view(sub)
     _add_collect(sub)
     _add_experiment(sub)

@@ -277,3 +277,24 @@ def read_transform_track(
         return np.zeros(0), np.zeros((0, 0))
     order = np.argsort(np.asarray(times), kind="stable")
     return np.asarray(times)[order], np.stack(values)[order]
+
+
+def read_text_log(path: Path, entity_path: str, timeline: str = "sim_time") -> list[str]:
+    """The ``TextLog`` texts logged to one entity, in time order."""
+    want = "/" + entity_path.strip("/")
+    rows: list[tuple[int, str]] = []
+    for chunk in _chunks(path):
+        if str(chunk.entity_path) != want:
+            continue
+        batch = chunk.to_record_batch()
+        if "TextLog:text" not in batch.schema.names:
+            continue
+        times = (
+            batch.column(timeline).cast("int64").to_numpy(zero_copy_only=False)
+            if timeline in batch.schema.names
+            else np.zeros(batch.num_rows, dtype=np.int64)
+        )
+        for t, cell in zip(times, batch.column("TextLog:text").to_pylist(), strict=True):
+            if cell:
+                rows.append((int(t), str(cell[0])))
+    return [text for _, text in sorted(rows, key=lambda row: row[0])]

@@ -37,6 +37,10 @@ from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 
 #: The selectors a user can name (CLI ``--selector``).
 SELECTORS = ("ges", "mces", "grid", "random", "knn")
+#: Contacts are not sampled this near [m] a point to avoid.
+AVOID_RADIUS = 0.03
+#: Fewer graspable points than this in a frame: nothing to grasp.
+MIN_GRASPABLE_POINTS = 10
 #: GP length scale over the contact point when candidates come from several starts [m].
 CONTACT_LENGTH_SCALE = 0.02
 
@@ -89,6 +93,11 @@ class Selection:
     run: RunResult | None
     #: Optimizer diagnostics (GP mean, std, P_max, entropy) after each evaluation.
     steps: list[dict] = field(default_factory=list)
+
+    def __deepcopy__(self, memo) -> "Selection":
+        # Treated as immutable once made: a Context holding it (the GraspSelector's state) is
+        # copied at every update event, and a deep copy of 2,000 grasps each time is waste.
+        return self
 
 
 class _RecentSeconds:
@@ -143,18 +152,32 @@ def select_grasp(
     *,
     started: float | None = None,
     record_steps: bool = False,
+    avoid_W: np.ndarray | None = None,
 ) -> Selection:
     """Choose a grasp on ``perception`` within ``config``'s budget.
 
     ``started`` is the ``time.perf_counter()`` at which the depth image arrived (default: now);
-    a wall-clock budget runs from it.
+    a wall-clock budget runs from it. No contact is sampled within :data:`AVOID_RADIUS` of the
+    points ``avoid_W`` (K, 3) (e.g. where the last grasps failed: the same spot, seen the same
+    way, would be chosen again).
     """
     started = time.perf_counter() if started is None else started
     budget = None
     if config.selector != "knn":
         budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
         budget.start(at=started)
-    random = sample_grasps(perception.points_W, perception.normals_W, config.n_random, rng)
+    points, normals = perception.graspable_points()
+    if avoid_W is not None and len(avoid_W):
+        gap = np.linalg.norm(points[:, None, :] - np.asarray(avoid_W)[None, :, :], axis=2)
+        keep = np.all(gap > AVOID_RADIUS, axis=1)
+        points, normals = points[keep], normals[keep]
+    if len(points) < MIN_GRASPABLE_POINTS:
+        raise InputError(
+            "perception",
+            f"at least {MIN_GRASPABLE_POINTS} graspable points (nothing left to grasp?), "
+            f"got {len(points)}",
+        )
+    random = sample_grasps(points, normals, config.n_random, rng)
     prediction = detector.predict(perception.points_W, random)
     predicted = prediction.quality
     order = np.argsort(-predicted, kind="stable")[: config.n_starts]

@@ -18,22 +18,47 @@ from rockgrasp_drake.station.camera import depth_to_points_W
 
 @dataclass(frozen=True)
 class Workspace:
-    """The axis-aligned box (world frame) the robot perceives and clears [m]."""
+    """The axis-aligned box (world frame) the robot perceives and clears [m].
+
+    ``grasp_lower``/``grasp_upper`` bound the *graspable* part of it, where grasp contact points
+    may be sampled (default: the whole box). The whole box is the scene the planner collides
+    with; the graspable part leaves out what is not to be picked: the tray's walls and floor.
+    """
 
     lower: tuple[float, float, float]
     upper: tuple[float, float, float]
+    grasp_lower: tuple[float, float, float] | None = None
+    grasp_upper: tuple[float, float, float] | None = None
 
     @staticmethod
-    def around_pile(center, half_extent: float, margin: float = 0.03, height: float = 0.35):
-        """The pile area's square plus a margin, from just below the table to ``height`` above."""
+    def around_pile(
+        center,
+        half_extent: float,
+        margin: float = 0.03,
+        height: float = 0.35,
+        wall_clearance: float = 0.02,
+        floor_clearance: float = 0.015,
+    ):
+        """The pile area's square plus a margin, from just below the table to ``height`` above;
+        graspable: the square shrunk by ``wall_clearance``, from ``floor_clearance`` above the
+        table."""
         c = np.asarray(center, dtype=float)
         h = half_extent + margin
+        g = half_extent - wall_clearance
         return Workspace(
-            lower=(c[0] - h, c[1] - h, c[2] - 0.02), upper=(c[0] + h, c[1] + h, c[2] + height)
+            lower=(c[0] - h, c[1] - h, c[2] - 0.02),
+            upper=(c[0] + h, c[1] + h, c[2] + height),
+            grasp_lower=(c[0] - g, c[1] - g, c[2] + floor_clearance),
+            grasp_upper=(c[0] + g, c[1] + g, c[2] + height),
         )
 
     def contains(self, points_W: np.ndarray) -> np.ndarray:
         return np.all((points_W >= self.lower) & (points_W <= self.upper), axis=1)
+
+    def graspable(self, points_W: np.ndarray) -> np.ndarray:
+        lower = self.lower if self.grasp_lower is None else self.grasp_lower
+        upper = self.upper if self.grasp_upper is None else self.grasp_upper
+        return np.all((points_W >= lower) & (points_W <= upper), axis=1)
 
 
 @dataclass(frozen=True)
@@ -44,6 +69,14 @@ class Perception:
     normals_W: np.ndarray
     X_WC: RigidTransform
     depth: np.ndarray
+    #: Which points grasp contacts may be sampled on (see :meth:`Workspace.graspable`).
+    graspable: np.ndarray | None = None
+
+    def graspable_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The points (and their normals) grasps may be sampled on."""
+        if self.graspable is None:
+            return self.points_W, self.normals_W
+        return self.points_W[self.graspable], self.normals_W[self.graspable]
 
     @property
     def p_W_camera(self) -> np.ndarray:
@@ -80,4 +113,10 @@ def perceive(
     if voxel_size_m > 0:
         points = voxel_downsample(points, voxel_size_m)
     normals = estimate_normals(points, normal_radius_m, normal_max_nn, X_WC.translation())
-    return Perception(points_W=points, normals_W=normals, X_WC=X_WC, depth=depth)
+    return Perception(
+        points_W=points,
+        normals_W=normals,
+        X_WC=X_WC,
+        depth=depth,
+        graspable=workspace.graspable(points),
+    )

@@ -124,7 +124,14 @@ from rockgrasp_drake.station.models import (
     add_bh8,
 )
 
-__all__ = ["GraspPlan", "HandClosingPlanner", "HandModel", "PlannerConfig", "hand_model"]
+__all__ = [
+    "GraspPlan",
+    "HandClosingPlanner",
+    "HandModel",
+    "PlannerConfig",
+    "hand_model",
+    "preshape_angle",
+]
 
 _N_FINGERS = 3
 _METHODS = ("vectorized", "stepped")
@@ -698,6 +705,11 @@ class HandClosingPlanner:
         }
 
     # -------------------------------------------------------------------- simulation --
+
+    def start_proximal_angle(self, opening: float) -> float:
+        """The proximal angle [rad] the fingers start closing from for ``opening`` (the
+        preshape an executor gives the hand before its approach)."""
+        return float(self._q_prox[self.initial_proximal_index(opening)])
 
     def initial_proximal_index(self, opening: float) -> int:
         """The proximal grid index whose coupled-finger opening is nearest to ``opening``."""
@@ -1459,6 +1471,17 @@ class HandClosingPlanner:
             poses.set_value(graph.prox[f], X_WP @ RigidTransform(X_PL))
             poses.set_value(graph.dist[f], X_WP @ RigidTransform(X_PL @ X_LD))
         return self._any_collision(graph)
+
+
+@functools.cache
+def _empty_scene_planner() -> HandClosingPlanner:
+    return HandClosingPlanner(PerceivedScene(np.zeros((1, 3))))  # one point: grids only
+
+
+def preshape_angle(opening: float) -> float:
+    """The proximal angle [rad] from which the default planner closes a grasp of fingertip
+    ``opening`` [m]: the executor preshapes the hand to it before the approach."""
+    return _empty_scene_planner().start_proximal_angle(opening)
 
 
 def _replace(plan: GraspPlan, **changes) -> GraspPlan:

@@ -148,8 +148,10 @@ class ObjectSpec:
 
     def __post_init__(self) -> None:
         if self.kind not in ("rock", "box", "cylinder", "mesh"):
-            raise InputError(f"object {self.name!r} kind {self.kind!r}",
-                             "one of 'rock', 'box', 'cylinder', 'mesh'")
+            raise InputError(
+                f"object {self.name!r} kind {self.kind!r}",
+                "one of 'rock', 'box', 'cylinder', 'mesh'",
+            )
         vertices = np.array(self.vertices, dtype=np.float64)
         faces = np.array(self.faces, dtype=np.int64)
         if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) < 4:
@@ -173,7 +175,8 @@ class ObjectSpec:
         if self.kind == "cylinder":
             radius, length = self.dimensions
             return SpatialInertia.SolidCylinderWithDensity(
-                self.density, radius, length, np.array([0.0, 0.0, 1.0]))
+                self.density, radius, length, np.array([0.0, 0.0, 1.0])
+            )
         return CalcSpatialInertia(_surface_mesh(self.vertices, self.faces), self.density)
 
     def bounding_radius(self) -> float:
@@ -246,8 +249,9 @@ def _convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(vertices), np.ascontiguousarray(faces)
 
 
-def obj_text(vertices: np.ndarray, faces: np.ndarray, *,
-             crease_angle_deg: float | None = None) -> str:
+def obj_text(
+    vertices: np.ndarray, faces: np.ndarray, *, crease_angle_deg: float | None = None
+) -> str:
     """Wavefront OBJ text of a triangle mesh, with per-vertex normals (``vn``, ``f a//a ...``).
 
     ``crease_angle_deg`` None: smooth normals (area-weighted over each vertex's faces). Otherwise
@@ -275,15 +279,25 @@ def obj_text(vertices: np.ndarray, faces: np.ndarray, *,
         offset = np.arange(len(pair_corner)) - np.repeat(np.cumsum(count) - count, count)
         pair_face = corner_face[by_vertex[start[corner_vertex[pair_corner]] + offset]]
         near = np.einsum("ij,ij->i", unit[pair_face], unit[corner_face[pair_corner]]) >= cos_limit
-        corner_normals = np.stack([
-            np.bincount(pair_corner[near], weights=fn[pair_face[near], axis],
-                        minlength=len(corner_vertex)) for axis in range(3)], axis=1)
+        corner_normals = np.stack(
+            [
+                np.bincount(
+                    pair_corner[near],
+                    weights=fn[pair_face[near], axis],
+                    minlength=len(corner_vertex),
+                )
+                for axis in range(3)
+            ],
+            axis=1,
+        )
         corner_normals = corner_normals.reshape(-1, 3, 3)
         corner_unit = corner_normals / np.maximum(
-            np.linalg.norm(corner_normals, axis=2, keepdims=True), 1e-300)
+            np.linalg.norm(corner_normals, axis=2, keepdims=True), 1e-300
+        )
         # One output vertex per (vertex, rounded normal) pair, in first-use order.
-        keys = np.column_stack([faces.reshape(-1).astype(np.float64),
-                                np.round(corner_unit.reshape(-1, 3), 9)])
+        keys = np.column_stack(
+            [faces.reshape(-1).astype(np.float64), np.round(corner_unit.reshape(-1, 3), 9)]
+        )
         _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
         order = np.argsort(first)
         rank = np.empty_like(order)
@@ -331,17 +345,48 @@ def drake_shapes(spec: ObjectSpec) -> tuple[Shape, Shape]:
 @functools.cache
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     t = (1.0 + math.sqrt(5.0)) / 2.0
-    v = np.array([
-        [-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0],
-        [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-        [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1],
-    ], dtype=np.float64)
-    f = np.array([
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
-    ], dtype=np.int64)
+    v = np.array(
+        [
+            [-1, t, 0],
+            [1, t, 0],
+            [-1, -t, 0],
+            [1, -t, 0],
+            [0, -1, t],
+            [0, 1, t],
+            [0, -1, -t],
+            [0, 1, -t],
+            [t, 0, -1],
+            [t, 0, 1],
+            [-t, 0, -1],
+            [-t, 0, 1],
+        ],
+        dtype=np.float64,
+    )
+    f = np.array(
+        [
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
+        ],
+        dtype=np.int64,
+    )
     v /= np.linalg.norm(v, axis=1, keepdims=True)
     for _ in range(subdivisions):
         edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
@@ -350,11 +395,16 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
         mid = v[unique[:, 0]] + v[unique[:, 1]]
         mid /= np.linalg.norm(mid, axis=1, keepdims=True)
         m = len(f)
-        m01, m12, m20 = (inverse[i * m:(i + 1) * m] + len(v) for i in range(3))
+        m01, m12, m20 = (inverse[i * m : (i + 1) * m] + len(v) for i in range(3))
         a, b, c = f[:, 0], f[:, 1], f[:, 2]
-        f = np.concatenate([
-            np.stack([a, m01, m20], axis=1), np.stack([b, m12, m01], axis=1),
-            np.stack([c, m20, m12], axis=1), np.stack([m01, m12, m20], axis=1)])
+        f = np.concatenate(
+            [
+                np.stack([a, m01, m20], axis=1),
+                np.stack([b, m12, m01], axis=1),
+                np.stack([c, m20, m12], axis=1),
+                np.stack([m01, m12, m20], axis=1),
+            ]
+        )
         v = np.concatenate([v, mid])
     v.setflags(write=False)
     f.setflags(write=False)
@@ -418,15 +468,25 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     vertices, faces = _convex_hull(points)
     vertices, mass = _recentre(vertices, faces, density)
     return ObjectSpec(
-        name=name, kind="rock", vertices=vertices, faces=faces, mass=mass, density=density,
-        friction=ROCK_FRICTION, dimensions=tuple(np.ptp(vertices, axis=0)),
-        source=f"generated(seed={int(seed)}, type={rock_type})", rgba=rgba)
+        name=name,
+        kind="rock",
+        vertices=vertices,
+        faces=faces,
+        mass=mass,
+        density=density,
+        friction=ROCK_FRICTION,
+        dimensions=tuple(np.ptp(vertices, axis=0)),
+        source=f"generated(seed={int(seed)}, type={rock_type})",
+        rgba=rgba,
+    )
 
 
 def _check_name(name: object) -> str:
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        raise InputError(f"object name {name!r}",
-                         "a non-empty identifier of letters, digits and '_' (not leading digit)")
+        raise InputError(
+            f"object name {name!r}",
+            "a non-empty identifier of letters, digits and '_' (not leading digit)",
+        )
     return name
 
 
@@ -470,16 +530,29 @@ def _box_mesh(lx: float, ly: float, lz: float) -> tuple[np.ndarray, np.ndarray]:
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     vertices = corners * (0.5 * np.array([lx, ly, lz]))
     # Index = 4 * (x > 0) + 2 * (y > 0) + (z > 0); two outward triangles per side.
-    faces = np.array([
-        [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5],  # -x, +x
-        [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],  # -y, +y
-        [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],  # -z, +z
-    ], dtype=np.int64)
+    faces = np.array(
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],  # -x, +x
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],  # -y, +y
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],  # -z, +z
+        ],
+        dtype=np.int64,
+    )
     return vertices, faces
 
 
-def _cylinder_mesh(radius: float, length: float,
-                   segments: int = _CYLINDER_SEGMENTS) -> tuple[np.ndarray, np.ndarray]:
+def _cylinder_mesh(
+    radius: float, length: float, segments: int = _CYLINDER_SEGMENTS
+) -> tuple[np.ndarray, np.ndarray]:
     """Closed cylinder about Bz: rim vertices on the true circle, a centre vertex per cap."""
     theta = 2.0 * math.pi * np.arange(segments) / segments
     ring = np.stack([radius * np.cos(theta), radius * np.sin(theta)], axis=1)
@@ -490,12 +563,14 @@ def _cylinder_mesh(radius: float, length: float,
     i = np.arange(segments)
     j = (i + 1) % segments
     cb, ct = 2 * segments, 2 * segments + 1
-    faces = np.concatenate([
-        np.stack([i, j, segments + j], axis=1),
-        np.stack([i, segments + j, segments + i], axis=1),
-        np.stack([np.full(segments, cb), j, i], axis=1),
-        np.stack([np.full(segments, ct), segments + i, segments + j], axis=1),
-    ]).astype(np.int64)
+    faces = np.concatenate(
+        [
+            np.stack([i, j, segments + j], axis=1),
+            np.stack([i, segments + j, segments + i], axis=1),
+            np.stack([np.full(segments, cb), j, i], axis=1),
+            np.stack([np.full(segments, ct), segments + i, segments + j], axis=1),
+        ]
+    ).astype(np.int64)
     return vertices, faces
 
 
@@ -514,13 +589,22 @@ def _regular_from_seed(seed: int, name: str) -> ObjectSpec:
     lo, hi = max(150.0, 0.05 / volume), min(800.0, 0.6 / volume)
     density = float(rng.uniform(lo, hi))
     return ObjectSpec(
-        name=name, kind=kind, vertices=vertices, faces=faces, mass=density * volume,
-        density=density, friction=REGULAR_FRICTION, dimensions=dims,
-        source=f"generated(seed={seed}, type={kind})", rgba=_regular_colour(rng))
+        name=name,
+        kind=kind,
+        vertices=vertices,
+        faces=faces,
+        mass=density * volume,
+        density=density,
+        friction=REGULAR_FRICTION,
+        dimensions=dims,
+        source=f"generated(seed={seed}, type={kind})",
+        rgba=_regular_colour(rng),
+    )
 
 
-def make_regular_objects(count: int, rng: np.random.Generator,
-                         prefix: str = "object") -> list[ObjectSpec]:
+def make_regular_objects(
+    count: int, rng: np.random.Generator, prefix: str = "object"
+) -> list[ObjectSpec]:
     """``count`` household boxes (4–12 cm sides) and cylinders (r 2.5–4.5 cm, 6–14 cm long).
 
     Each is a box or a cylinder with equal probability; 50–600 g at 150–800 kg/m³, friction
@@ -560,8 +644,11 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     except Exception as err:  # open3d raises RuntimeError for some corrupt files
         raise InputError(what, f"a readable .obj/.stl triangle mesh ({err})") from err
     if len(mesh.vertices) == 0 or len(mesh.triangles) == 0:
-        raise InputError(what, "a readable .obj/.stl triangle mesh with vertices and triangles "
-                               "(it is empty or unreadable)")
+        raise InputError(
+            what,
+            "a readable .obj/.stl triangle mesh with vertices and triangles "
+            "(it is empty or unreadable)",
+        )
     # STL stores each triangle's corners separately: weld them before checking the topology.
     mesh.remove_duplicated_vertices()
     mesh.remove_duplicated_triangles()
@@ -570,16 +657,25 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     vertices = np.asarray(mesh.vertices, dtype=np.float64).copy()
     faces = np.asarray(mesh.triangles, dtype=np.int64).copy()
     if len(faces) < 4 or not np.all(np.isfinite(vertices)):
-        raise InputError(what, "a closed triangle mesh with finite vertices (too few triangles "
-                               "or non-finite coordinates)")
+        raise InputError(
+            what,
+            "a closed triangle mesh with finite vertices (too few triangles "
+            "or non-finite coordinates)",
+        )
 
     extent = float(np.ptp(vertices, axis=0).max())
     if extent > 1.0:
-        raise InputError(what, f"longest extent {extent:.4g} m looks like millimetres; "
-                               "expected metres (an object at most 1 m long)")
+        raise InputError(
+            what,
+            f"longest extent {extent:.4g} m looks like millimetres; "
+            "expected metres (an object at most 1 m long)",
+        )
     if extent < 0.005:
-        raise InputError(what, f"longest extent {extent * 1000:.3g} mm is too small; expected an "
-                               "object at least 5 mm long, in metres")
+        raise InputError(
+            what,
+            f"longest extent {extent * 1000:.3g} mm is too small; expected an "
+            "object at least 5 mm long, in metres",
+        )
     if not mesh.is_edge_manifold(allow_boundary_edges=True):
         raise InputError(what, "an edge-manifold mesh (some edge has more than two triangles)")
     if not mesh.is_edge_manifold(allow_boundary_edges=False):
@@ -591,11 +687,17 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     volume = _signed_volume(vertices, faces)
     scale = extent**3
     if abs(volume) <= 1e-9 * scale:
-        raise InputError(what, f"a solid with positive volume; its volume is {volume:.3g} m³ "
-                               "(degenerate, e.g. all vertices coplanar)")
+        raise InputError(
+            what,
+            f"a solid with positive volume; its volume is {volume:.3g} m³ "
+            "(degenerate, e.g. all vertices coplanar)",
+        )
     if volume < 0.0:
-        raise InputError(what, f"outward-oriented triangles; the enclosed volume is {volume:.3g} "
-                               "m³ (negative: the faces point inwards)")
+        raise InputError(
+            what,
+            f"outward-oriented triangles; the enclosed volume is {volume:.3g} "
+            "m³ (negative: the faces point inwards)",
+        )
     # Open3D's self-intersection test is quadratic (0.25 s at 14k triangles, 11 s at 89k): only
     # meshes of up to _SELF_INTERSECTION_MAX_TRIANGLES triangles get it.
     if len(faces) <= _SELF_INTERSECTION_MAX_TRIANGLES and mesh.is_self_intersecting():
@@ -603,8 +705,9 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
-def load_mesh_objects(folder: Path, density: float = 2650.0,
-                      friction: tuple[float, float] = ROCK_FRICTION) -> list[ObjectSpec]:
+def load_mesh_objects(
+    folder: Path, density: float = 2650.0, friction: tuple[float, float] = ROCK_FRICTION
+) -> list[ObjectSpec]:
     """Every ``.obj``/``.stl`` file (sizes in metres) directly in ``folder``, as kind "mesh".
 
     Files are taken in filename order; names are the sanitised stems, made unique with ``_2``,
@@ -630,9 +733,10 @@ def load_mesh_objects(folder: Path, density: float = 2650.0,
         raise InputError(f"mesh folder {folder}", "an existing directory of .obj/.stl meshes")
     if not folder.is_dir():
         raise InputError(f"mesh folder {folder}", "a directory of .obj/.stl meshes, not a file")
-    files = sorted((p for p in folder.iterdir()
-                    if p.is_file() and p.suffix.lower() in _MESH_SUFFIXES),
-                   key=lambda p: p.name)
+    files = sorted(
+        (p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in _MESH_SUFFIXES),
+        key=lambda p: p.name,
+    )
     if not files:
         raise InputError(f"mesh folder {folder}", "at least one .obj or .stl file inside")
     specs: list[ObjectSpec] = []
@@ -645,10 +749,19 @@ def load_mesh_objects(folder: Path, density: float = 2650.0,
         while name in used:
             name, k = f"{base}_{k}", k + 1
         used.add(name)
-        specs.append(ObjectSpec(
-            name=name, kind="mesh", vertices=vertices, faces=faces, mass=mass,
-            density=float(density), friction=(mu_s, mu_k),
-            dimensions=tuple(np.ptp(vertices, axis=0)), source=str(path)))
+        specs.append(
+            ObjectSpec(
+                name=name,
+                kind="mesh",
+                vertices=vertices,
+                faces=faces,
+                mass=mass,
+                density=float(density),
+                friction=(mu_s, mu_k),
+                dimensions=tuple(np.ptp(vertices, axis=0)),
+                source=str(path),
+            )
+        )
     return specs
 
 
@@ -657,9 +770,12 @@ def load_mesh_objects(folder: Path, density: float = 2650.0,
 # --------------------------------------------------------------------------------------------
 
 
-def add_object_to_plant(plant: MultibodyPlant, spec: ObjectSpec,
-                        hydroelastic_modulus: float = 1e7,
-                        rgba: Sequence[float] | None = None) -> RigidBody:
+def add_object_to_plant(
+    plant: MultibodyPlant,
+    spec: ObjectSpec,
+    hydroelastic_modulus: float = 1e7,
+    rgba: Sequence[float] | None = None,
+) -> RigidBody:
     """Add ``spec`` as a free body (model instance and body both named ``spec.name``).
 
     Registers visual geometry with illustration and perception roles (diffuse ``rgba``, default
@@ -670,8 +786,10 @@ def add_object_to_plant(plant: MultibodyPlant, spec: ObjectSpec,
         raise InputError(f"object spec {spec!r}", "an ObjectSpec")
     if not plant.geometry_source_is_registered():
         # Registering geometry on a plant without a SceneGraph kills the interpreter.
-        raise InputError(f"plant for object {spec.name!r}",
-                         "a MultibodyPlant registered with a SceneGraph (AddMultibodyPlant)")
+        raise InputError(
+            f"plant for object {spec.name!r}",
+            "a MultibodyPlant registered with a SceneGraph (AddMultibodyPlant)",
+        )
     if plant.is_finalized():
         raise InputError(f"plant for object {spec.name!r}", "a plant that is not finalised yet")
     if plant.HasModelInstanceNamed(spec.name):

@@ -5,8 +5,12 @@ Ports (named):
 - ``depth_image`` (``ImageDepth32F``) and ``X_WC`` (``RigidTransform``): the ToF frame and the
   camera pose: the only view of the world the selector has (DESIGN.md, the wall).
 - ``request`` (1-vector): a counter the executor increments when it wants a new grasp.
+- ``avoid`` (abstract, optional): an (K, 3) array of points near which no contact is sampled
+  (the executor's recent failures).
 - ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`, or None
-  before the first request.
+  before the first request and when the frame holds nothing to grasp (fewer than 10 points in
+  the workspace: the pile is gone or the camera is blind).
+- ``served`` (1-vector): the last request served, so a client knows when ``selection`` is new.
 
 State (in the Context): the last request served and its selection. When ``request`` exceeds the
 last one served, a periodic unrestricted update perceives, selects within the budget and stores
@@ -27,7 +31,7 @@ from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.perception.perceive import Workspace, perceive
+from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.seeding import rng_for
 from rockgrasp_drake.selection import Selection, SelectorConfig, select_grasp
 
@@ -38,9 +42,22 @@ def _quality_colors(values: np.ndarray) -> np.ndarray:
     import matplotlib
 
     finite = values[np.isfinite(values)]
-    lo, hi = (np.percentile(finite, [2, 98]) if len(finite) else (0.0, 1.0))
+    lo, hi = np.percentile(finite, [2, 98]) if len(finite) else (0.0, 1.0)
     rgba = matplotlib.colormaps["jet"](np.clip((values - lo) / max(hi - lo, 1e-12), 0, 1))
     return (rgba[:, :3] * 255).astype(np.uint8)
+
+
+def log_perception(rec: rr.RecordingStream, perception: Perception, t: float) -> None:
+    """Log what the selector saw: the depth frame and the cropped cloud."""
+    rec.set_time("sim_time", duration=t)
+    rec.log(
+        "world/selection/depth",
+        rr.DepthImage(np.nan_to_num(perception.depth, posinf=0.0), meter=1.0),
+    )
+    rec.log(
+        "world/selection/cloud",
+        rr.Points3D(perception.points_W, radii=0.002, colors=[[150, 150, 150]]),
+    )
 
 
 def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t: float) -> None:
@@ -114,6 +131,7 @@ class GraspSelector(LeafSystem):
         )
         self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
         self._request = self.DeclareVectorInputPort("request", BasicVector(1))
+        self._avoid = self.DeclareAbstractInputPort("avoid", Value[object](np.zeros((0, 3))))
         self._served = self.DeclareAbstractState(AbstractValue.Make(0))
         self._selection = self.DeclareAbstractState(Value[object](None))
         self.DeclareAbstractOutputPort(
@@ -122,6 +140,14 @@ class GraspSelector(LeafSystem):
             self._output,
             prerequisites_of_calc={self.abstract_state_ticket(self._selection)},
         )
+        self.DeclareVectorOutputPort(
+            "served",
+            1,
+            lambda context, out: out.SetAtIndex(
+                0, context.get_abstract_state(self._served).get_value()
+            ),
+            prerequisites_of_calc={self.abstract_state_ticket(self._served)},
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     def _update(self, context, state) -> None:
@@ -129,19 +155,40 @@ class GraspSelector(LeafSystem):
         served = context.get_abstract_state(self._served).get_value()
         if request <= served:
             return
-        selection = self.select(
-            self._depth.Eval(context).data, self._X_WC.Eval(context), request
-        )
+        started = time.perf_counter()
+        try:
+            perception = perceive(
+                self._depth.Eval(context).data,
+                self._camera_info,
+                self._X_WC.Eval(context),
+                self._workspace,
+            )
+        except InputError:  # nothing left to see in the workspace: no candidate
+            perception = None
+        selection = None
+        if perception is not None:
+            avoid = self._avoid.Eval(context) if self._avoid.HasValue(context) else None
+            try:
+                selection = self._select(perception, request, started, avoid)
+            except InputError:  # nothing graspable left: no candidate
+                selection = None
         state.get_mutable_abstract_state(self._served).set_value(request)
         state.get_mutable_abstract_state(self._selection).set_value(selection)
-        if self._recording is not None:
-            log_selection(self._recording, selection, request, context.get_time())
+        if self._recording is not None and perception is not None:
+            log_perception(self._recording, perception, context.get_time())
+            if selection is not None:
+                log_selection(self._recording, selection, request, context.get_time())
 
     def select(self, depth: np.ndarray, X_WC: RigidTransform, request: int) -> Selection:
         """One selection from a depth frame (also usable without a diagram); a wall-clock
         budget runs from the moment the frame is handed over."""
         started = time.perf_counter()
         perception = perceive(depth, self._camera_info, X_WC, self._workspace)
+        return self._select(perception, request, started)
+
+    def _select(
+        self, perception: Perception, request: int, started: float, avoid=None
+    ) -> Selection:
         return select_grasp(
             perception,
             self._detector,
@@ -149,6 +196,7 @@ class GraspSelector(LeafSystem):
             rng_for(self._seed, "select", request),
             started=started,
             record_steps=self._recording is not None,
+            avoid_W=avoid,
         )
 
     def _output(self, context, output) -> None:

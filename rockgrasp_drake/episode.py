@@ -1,0 +1,395 @@
+"""The main job: a clearing episode, closed loop, in one Drake Diagram (seed, *Autonomous
+clearing of rock clutters*).
+
+::
+
+    station ── tof.depth_image, tof.X_WC ──► GraspSelector ── selection, served ──► GraspExecutor
+       ▲                                        ▲  request ◄─────────────────────────┘   │
+       │  <wam>.desired_state, <hand>.desired_state ◄───────────────────────────────────┘
+       └── body_poses ──► GraspExecutor (outcome from the physics), RerunLogger
+
+The pile is dropped and settled first (the executor waits); then the executor asks for a grasp,
+the selector perceives and chooses within its budget, the executor plans and runs the action
+in physics and judges it, and so on until no object is left in the pile area, ``max_actions``
+actions were made, or the selector finds no candidate.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+
+from rockgrasp_drake.collect import workspace_of
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
+from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
+from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
+from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.station.build import Station, build_station, set_object_poses
+from rockgrasp_drake.station.models import HAND_DISTAL_JOINTS
+from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
+from rockgrasp_drake.systems.grasp_executor import GraspExecutor, PileArea, in_bin
+from rockgrasp_drake.systems.grasp_selector import GraspSelector
+from rockgrasp_drake.systems.rerun_logger import RerunLogger
+
+#: Simulated time allowed for one action before the episode is stopped as stuck [s].
+ACTION_TIMEOUT_S = 60.0
+#: Simulated time advanced between progress checks [s].
+CHECK_PERIOD_S = 0.1
+
+
+def _print_progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+@dataclass
+class Episode:
+    """The episode diagram and handles into it."""
+
+    diagram: Diagram
+    station: Station
+    selector: LeafSystem
+    executor: GraspExecutor
+    logger: RerunLogger | None
+
+
+def bins_of(station: Station) -> list[np.ndarray]:
+    """Floor centres of the station's bins (bodies named ``bin``) in world."""
+    plant = station.plant
+    context = plant.CreateDefaultContext()
+    bodies = [
+        plant.get_body(index)
+        for instance in range(plant.num_model_instances())
+        for index in plant.GetBodyIndices(ModelInstanceIndex(instance))
+    ]
+    return [b.EvalPoseInWorld(context).translation() for b in bodies if b.name() == "bin"]
+
+
+def build_episode(
+    scenario: Scenario,
+    detector: GraspDetector | None,
+    config: SelectorConfig,
+    *,
+    max_actions: int = 40,
+    rec=None,
+    selector: LeafSystem | None = None,
+) -> Episode:
+    """The episode diagram for ``scenario`` (its pile from the scenario's seed).
+
+    ``detector`` may be None for a diagram that is only looked at (``rockgrasp diagram``).
+    ``selector`` replaces the :class:`GraspSelector` by any system with the same ports
+    (``depth_image``, ``X_WC``, ``request``, ``avoid`` in; ``selection``, ``served`` out), e.g.
+    a fixed sequence of grasps in a test of the executor."""
+    station = build_station(scenario, make_pile_objects(scenario.pile, scenario.seed))
+    bins = bins_of(station)
+    if not bins:
+        raise InputError(f"scenario {scenario.name}: directives", "at least one bin model")
+    builder = DiagramBuilder()
+    builder.AddSystem(station.diagram)
+    sd = station.diagram
+    name = scenario.camera.name
+    if selector is None:
+        selector = GraspSelector(
+            detector,
+            config,
+            station.camera_info,
+            workspace_of(scenario),
+            seed=scenario.seed,
+            recording=rec,
+        )
+    builder.AddNamedSystem("grasp_selector", selector)
+    executor = builder.AddNamedSystem(
+        "grasp_executor",
+        GraspExecutor(
+            ArmMotionPlanner(scenario, seed=scenario.seed),
+            [(arm.wam, arm.hand) for arm in scenario.arms],
+            [int(body.index()) for body in station.object_bodies],
+            PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent),
+            bins,
+            max_actions=max_actions,
+            recording=rec,
+        ),
+    )
+    builder.Connect(sd.GetOutputPort(f"{name}.depth_image"), selector.GetInputPort("depth_image"))
+    builder.Connect(sd.GetOutputPort(f"{name}.X_WC"), selector.GetInputPort("X_WC"))
+    builder.Connect(executor.GetOutputPort("request"), selector.GetInputPort("request"))
+    builder.Connect(executor.GetOutputPort("avoid"), selector.GetInputPort("avoid"))
+    builder.Connect(selector.GetOutputPort("selection"), executor.GetInputPort("selection"))
+    builder.Connect(selector.GetOutputPort("served"), executor.GetInputPort("served"))
+    builder.Connect(sd.GetOutputPort("body_poses"), executor.GetInputPort("body_poses"))
+    for arm in scenario.arms:
+        for part in (arm.wam, arm.hand):
+            port = f"{part}.desired_state"
+            builder.Connect(executor.GetOutputPort(port), sd.GetInputPort(port))
+    logger = None
+    if rec is not None:
+        logger = builder.AddNamedSystem(
+            "rerun_logger",
+            RerunLogger(
+                station.plant, station.scene_graph, rec, publish_period=scenario.record_period
+            ),
+        )
+        builder.Connect(sd.GetOutputPort("body_poses"), logger.GetInputPort("body_poses"))
+    diagram = builder.Build()
+    diagram.set_name(f"episode_{scenario.name}")
+    return Episode(diagram, station, selector, executor, logger)
+
+
+def write_diagram(scenario: Scenario, out: Path) -> dict:
+    """Write the episode diagram's Graphviz source to ``out/episode.dot`` (and an SVG when
+    Graphviz's ``dot`` is installed)."""
+    import shutil
+    import subprocess
+
+    from rockgrasp_drake.experiments.report import atomic_write_text
+
+    episode = build_episode(scenario, None, SelectorConfig(budget_s=None, budget_evals=8))
+    out.mkdir(parents=True, exist_ok=True)
+    dot_path = out / "episode.dot"
+    atomic_write_text(dot_path, episode.diagram.GetGraphvizString(max_depth=1))
+    result = {"dot": str(dot_path), "svg": None}
+    dot = shutil.which("dot")
+    if dot is not None:
+        svg_path = out / "episode.svg"
+        partial = svg_path.with_suffix(".svg.partial")
+        subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(partial)], check=True)
+        partial.replace(svg_path)
+        result["svg"] = str(svg_path)
+    return result
+
+
+def run_episode(
+    scenario: Scenario,
+    detector: GraspDetector,
+    config: SelectorConfig,
+    *,
+    max_actions: int = 40,
+    rrd_path: Path | None = None,
+    progress: Callable[[str], None] = _print_progress,
+    rest_objects: bool = True,
+    selector: LeafSystem | None = None,
+) -> dict:
+    """Drop and settle the scenario's pile, clear it, and return the episode's summary (see
+    :func:`summarize`). With ``rrd_path`` the whole episode is recorded there (atomically).
+
+    ``rest_objects`` locks objects at rest away from the action
+    (:class:`~rockgrasp_drake.execution.resting.RestingObjects`): several times faster; False
+    simulates every object all the time (the reference). ``selector``: see
+    :func:`build_episode`."""
+    rec = None
+    if rrd_path is not None:
+        rec = open_recording(
+            rrd_path,
+            application_id="rockgrasp",
+            recording_id=f"clear-{scenario.name}-seed{scenario.seed}-{config.selector}",
+        )
+    try:
+        summary = _run(
+            scenario, detector, config, max_actions, rec, progress, rest_objects, selector
+        )
+    except BaseException:
+        if rec is not None:  # nothing is published for a failed run
+            partial = abandon_recording(rec)
+            if partial is not None:
+                partial.unlink(missing_ok=True)
+        raise
+    if rec is not None:
+        close_recording(rec, rrd_path)
+        summary["rrd"] = str(rrd_path)
+    return summary
+
+
+def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, selector) -> dict:
+    wall0 = time.perf_counter()
+    episode = build_episode(
+        scenario, detector, config, max_actions=max_actions, rec=rec, selector=selector
+    )
+    station = episode.station
+    simulator = Simulator(episode.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    plant_context = station.plant.GetMyMutableContextFromRoot(context)
+    for arm in scenario.arms:
+        wam = station.plant.GetModelInstanceByName(arm.wam)
+        station.plant.SetPositions(plant_context, wam, np.asarray(arm.home, dtype=float))
+    set_object_poses(
+        station, plant_context, drop_poses(station.objects, scenario.pile, scenario.seed)
+    )
+    simulator.Initialize()
+    progress(
+        f"clear {scenario.name}: seed {scenario.seed}, "
+        f"{len(station.objects)} {scenario.pile.kind}, "
+        f"selector {config.selector}, budget "
+        + (
+            f"{config.budget_s} s"
+            if config.budget_s is not None
+            else f"{config.budget_evals} evaluations"
+        )
+    )
+    settled = settle(
+        simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile
+    )
+    progress(f"  pile settled after {settled.sim_s:.2f} s simulated")
+    executor = episode.executor
+    executor_context = executor.GetMyMutableContextFromRoot(context)
+    executor.start(executor_context)
+    t_start = context.get_time()
+    wall_start = time.perf_counter()
+    reported = 0
+    last_action_t = t_start
+    locks = HandLocks(station, scenario)
+    resting = None
+    if rest_objects:
+        resting = RestingObjects(
+            station.plant,
+            station.scene_graph,
+            station.object_bodies,
+            station.object_radii(),
+            fixed_world_bodies(station.plant),
+        )
+    action_started = None
+    while executor.state(executor_context).mode != "done":
+        st = executor.state(executor_context)
+        locks.apply(plant_context, executor.hand_holds(executor_context))
+        if resting is not None:
+            started = None if st.script is None else st.script.start_time
+            if started != action_started:
+                action_started = started
+                resting.release_all()
+                if st.script is not None:
+                    resting.wake_near(context, st.script.X_WP_grasp.translation())
+            resting.update(context, in_hand=set(st.lifted))
+        t_next = context.get_time() + CHECK_PERIOD_S
+        boundary = executor.next_boundary(executor_context)
+        if boundary is not None and boundary < t_next:
+            # Stop on a segment boundary (plus one executor period, for the switch to happen).
+            t_next = boundary + executor.period + 1e-6
+        simulator.AdvanceTo(t_next)
+        st = executor.state(executor_context)
+        for record in st.records[reported:]:
+            progress(_describe(record))
+            last_action_t = context.get_time()
+        reported = len(st.records)
+        if context.get_time() - last_action_t > ACTION_TIMEOUT_S:
+            executor.stop(executor_context, "stuck")
+    st = executor.state(executor_context)
+    positions = np.array(
+        [b.EvalPoseInWorld(plant_context).translation() for b in station.object_bodies]
+    )
+    bins = bins_of(station)
+    in_bins = np.any([in_bin(positions, b) for b in bins], axis=0)
+    area = PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent)
+    summary = summarize(
+        st.records,
+        n_objects=len(station.objects),
+        cleared=int(np.count_nonzero(in_bins)),
+        remaining=int(np.count_nonzero(area.contains(positions))),
+        end_reason=st.end_reason,
+        sim_s=context.get_time() - t_start,
+        wall_s=time.perf_counter() - wall_start,
+    )
+    summary.update(
+        scenario=scenario.name,
+        seed=scenario.seed,
+        selector=config.selector,
+        budget_s=config.budget_s,
+        budget_evals=config.budget_evals,
+        settle_sim_s=round(settled.sim_s, 3),
+        total_wall_s=round(time.perf_counter() - wall0, 2),
+    )
+    if rec is not None:
+        rec.set_time("sim_time", duration=context.get_time())
+        for key in ("cleared", "actions", "success_rate", "real_time_factor"):
+            rec.log(f"episode/summary/{key}", rr.Scalars(float(summary[key] or 0.0)))
+    progress(
+        f"  {summary['end_reason']}: {summary['cleared']} of {summary['objects']} objects in the "
+        f"bins after {summary['actions']} actions ({summary['failures']} failed), "
+        f"{summary['sim_s']:.1f} s simulated in {summary['wall_s']:.1f} s "
+        f"(real-time factor {summary['real_time_factor']:.2f})"
+    )
+    return summary
+
+
+class HandLocks:
+    """Locks each hand's distal joints while it holds a grasp (non-backdrivable worm drives;
+    drake_notes: slip during a lift falls from up to 31 mm to 0.3 mm). The couplers then hold
+    the proximal joints too. Only unactuated joints may be locked (SAP PD joints abort)."""
+
+    def __init__(self, station: Station, scenario: Scenario) -> None:
+        plant = station.plant
+        self._joints = [
+            [
+                plant.GetJointByName(name, plant.GetModelInstanceByName(arm.hand))
+                for name in HAND_DISTAL_JOINTS
+            ]
+            for arm in scenario.arms
+        ]
+        self._locked = [False] * len(self._joints)
+
+    def apply(self, plant_context, wanted: list[bool]) -> None:
+        for i, want in enumerate(wanted):
+            if want == self._locked[i]:
+                continue
+            for joint in self._joints[i]:
+                joint.Lock(plant_context) if want else joint.Unlock(plant_context)
+            self._locked[i] = want
+
+
+def _describe(record: dict) -> str:
+    quality = record["planned_quality"]
+    planned = "-" if quality is None else f"{quality:.2f}"
+    reason = f" ({record['reason']})" if record["reason"] else ""
+    return (
+        f"  action {record['action']:2d} {record['arm'] or '-':>9}: {record['outcome']}{reason}, "
+        f"lifted {record['lifted']}, delivered {record['delivered']}; predicted "
+        f"{record['predicted_quality']:.2f}, planned {planned}, {record['evaluations']} "
+        f"evaluations in {record['selection_s']:.2f} s"
+    )
+
+
+def summarize(records, *, n_objects, cleared, remaining, end_reason, sim_s, wall_s) -> dict:
+    """The episode's JSON: counts, rates, times and the per-action details."""
+    actions = len(records)
+    successes = sum(r["outcome"] == "success" for r in records)
+    return {
+        "objects": n_objects,
+        "cleared": cleared,
+        "remaining_in_pile": remaining,
+        "actions": actions,
+        "successes": successes,
+        "failures": actions - successes,
+        "success_rate": round(successes / actions, 4) if actions else None,
+        "failure_reasons": {
+            reason: sum(r["reason"] == reason for r in records)
+            for reason in sorted({r["reason"] for r in records if r["reason"]})
+        },
+        "end_reason": end_reason,
+        "sim_s": round(sim_s, 3),
+        "wall_s": round(wall_s, 3),
+        "real_time_factor": round(sim_s / wall_s, 4) if wall_s > 0 else None,
+        "actions_detail": [_rounded(r) for r in records],
+    }
+
+
+def _rounded(record: dict) -> dict:
+    def r(v):
+        if isinstance(v, float):
+            return round(v, 6)
+        if isinstance(v, list):
+            return [r(x) for x in v]
+        if isinstance(v, dict):
+            return {k: r(x) for k, x in v.items()}
+        return v
+
+    return r(record)

@@ -1,0 +1,494 @@
+"""``GraspExecutor``: the trajectory controller of a clearing episode, as a state machine.
+
+Seed, *Autonomous clearing of rock clutters*: the robot perceives, chooses a grasp, executes it
+with one arm, sees what happened and repeats. This LeafSystem is the executing half:
+
+1. **request**: it ends the episode when no object is left in the pile area or the action
+   budget is spent; otherwise it increments its ``request`` output, which makes the
+   :class:`~rockgrasp_drake.systems.grasp_selector.GraspSelector` perceive and choose.
+2. **waiting**: when the selector's ``served`` count reaches the request, it reads the
+   ``selection``. No candidate ends the episode. It picks the arm (the one on the grasp's side
+   first, then the other) and plans the action (:func:`~rockgrasp_drake.execution.script.
+   plan_action`); an unreachable or colliding grasp is recorded (``no_ik``/``collision``) and the
+   next grasp requested.
+3. **acting**: it outputs the arm's desired state along the script and the hand's actuator
+   targets, which the station's inverse-dynamics and SAP PD drivers track. At the end of ``hold``
+   it judges the grasp from the physics (``body_poses``, the ground truth the selector never
+   sees): objects raised by at least :data:`LIFT_CLEAR` and near the palm are *lifted* — the
+   paper's success. Nothing raised is ``empty_grasp``; raised at the end of ``lift`` but not
+   after ``hold`` is ``slipped`` (both retreat home with the hand open). At the end of ``to_bin``
+   an object no longer near the palm is ``dropped``; after ``release`` the objects inside the bin
+   are counted as delivered.
+
+State (in the Context): one immutable :class:`ExecutorState`, replaced at each change. Outputs:
+``<wam>.desired_state`` (q, v) and ``<hand>.desired_state`` (actuator q, v) per arm, and
+``request``, and ``avoid`` (the contact points of recent failures, for the selector). Each
+action's record is a dict (see :data:`RECORD_KEYS`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rerun as rr
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
+from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
+from rockgrasp_drake.selection import Selection
+from rockgrasp_drake.station.models import HAND_OPEN_Q
+
+#: An object counts as lifted when its centre rose this much [m] and is this near the palm.
+LIFT_CLEAR = 0.08
+NEAR_PALM = 0.20
+#: Inside half-extent and wall height of a bin (models/station/bin.sdf) [m].
+BIN_HALF_INSIDE = 0.125
+BIN_WALL_HEIGHT = 0.12
+#: Pause at home before the next perception, for the pile to come to rest [s].
+SETTLE_S = 0.3
+#: The recording's entity with one text event per action: its outcome.
+OUTCOME_ENTITY = "episode/outcomes"
+#: Failures among this many last actions are avoided by the next choices.
+AVOID_LAST = 3
+#: Segments over which a hand holds what it grasped (its distal joints are locked).
+HOLD_SEGMENTS = ("lift", "hold", "to_bin")
+#: The keys of an action record.
+RECORD_KEYS = (
+    "action",
+    "arm",
+    "grasp",
+    "predicted_quality",
+    "planned_quality",
+    "outcome",
+    "reason",
+    "detail",
+    "lifted",
+    "delivered",
+    "selection_s",
+    "evaluations",
+    "stop_reason",
+    "planning_s",
+    "t_start",
+    "t_end",
+)
+
+
+@dataclass(frozen=True)
+class PileArea:
+    """The square (world frame) the pile occupies and the robot clears [m]."""
+
+    center: tuple[float, float, float]
+    half_extent: float
+    height: float = 0.35
+
+    def contains(self, p_W: np.ndarray) -> np.ndarray:
+        p = np.atleast_2d(p_W)
+        c = np.asarray(self.center)
+        inside = np.all(np.abs(p[:, :2] - c[:2]) < self.half_extent, axis=1)
+        return inside & (p[:, 2] > c[2] - 0.05) & (p[:, 2] < c[2] + self.height)
+
+
+def in_bin(p_W: np.ndarray, p_W_bin: np.ndarray) -> np.ndarray:
+    """Whether points are inside a bin whose floor centre is ``p_W_bin``."""
+    p = np.atleast_2d(p_W)
+    inside = np.all(np.abs(p[:, :2] - np.asarray(p_W_bin)[:2]) < BIN_HALF_INSIDE, axis=1)
+    return inside & (p[:, 2] > p_W_bin[2] - 0.02) & (p[:, 2] < p_W_bin[2] + BIN_WALL_HEIGHT + 0.05)
+
+
+@dataclass(frozen=True)
+class ExecutorState:
+    """Everything the executor knows, immutable (a change makes a new one)."""
+
+    #: paused (the pile settles), request, waiting (for the selector), acting, done.
+    mode: str = "paused"
+    request: int = 0
+    arms_q: tuple = ()
+    hands_q: tuple = ()
+    script: ActionScript | None = None
+    #: Index of the next script segment whose end is to be judged.
+    checkpoint: int = 0
+    #: The record of the action in progress, and those finished.
+    action: dict | None = None
+    records: tuple = ()
+    #: Object heights at the start of the action, and which were raised at the end of ``lift``.
+    z_start: np.ndarray | None = None
+    lifted: tuple = ()
+    #: Simulated time from which the next request may be made.
+    ready_at: float = 0.0
+    end_reason: str | None = None
+    events: tuple = field(default_factory=tuple)
+
+    def __deepcopy__(self, memo) -> ExecutorState:  # immutable: a Context clone may share it
+        return self
+
+
+class GraspExecutor(LeafSystem):
+    """Executes the selector's grasps with the station's arms (see the module docstring)."""
+
+    def __init__(
+        self,
+        motion: ArmMotionPlanner,
+        arm_names: list[tuple[str, str]],
+        object_body_indices: list[int],
+        pile_area: PileArea,
+        bins_W: list[np.ndarray],
+        *,
+        max_actions: int = 40,
+        period: float = 0.02,
+        recording: rr.RecordingStream | None = None,
+    ) -> None:
+        super().__init__()
+        self._motion = motion
+        self._arm_names = list(arm_names)
+        self._objects = list(object_body_indices)
+        self._area = pile_area
+        self._bins = [np.asarray(b, dtype=float) for b in bins_W]
+        self._max_actions = int(max_actions)
+        self._recording = recording
+        self.period = float(period)
+        n = len(arm_names)
+        self._arm_bin = [self._nearest_bin(i) for i in range(n)]
+        self._selection = self.DeclareAbstractInputPort("selection", Value[object](None))
+        self._served = self.DeclareVectorInputPort("served", BasicVector(1))
+        self._body_poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        initial = ExecutorState(
+            arms_q=tuple(motion.home(i) for i in range(n)),
+            hands_q=tuple(HAND_OPEN_Q.copy() for _ in range(n)),
+        )
+        self._state = self.DeclareAbstractState(Value[object](initial))
+        ticket = {self.abstract_state_ticket(self._state), self.time_ticket()}
+        for i, (wam, hand) in enumerate(arm_names):
+            self.DeclareVectorOutputPort(
+                f"{wam}.desired_state", 14, self._arm_output(i), prerequisites_of_calc=ticket
+            )
+            self.DeclareVectorOutputPort(
+                f"{hand}.desired_state",
+                2 * len(HAND_OPEN_Q),
+                self._hand_output(i),
+                prerequisites_of_calc=ticket,
+            )
+        self.DeclareVectorOutputPort(
+            "request",
+            1,
+            lambda context, out: out.SetAtIndex(0, self.state(context).request),
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)},
+        )
+        self.DeclareAbstractOutputPort(
+            "avoid",
+            lambda: Value[object](np.zeros((0, 3))),
+            lambda context, out: out.set_value(self.avoid_points(self.state(context))),
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)},
+        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    # ------------------------------------------------------------------ outputs --
+
+    def state(self, context) -> ExecutorState:
+        return context.get_abstract_state(self._state).get_value()
+
+    @staticmethod
+    def avoid_points(st: ExecutorState) -> np.ndarray:
+        """Contact points of the failed grasps among the last :data:`AVOID_LAST` actions: the
+        selector samples no contact near them (the same spot would be chosen again)."""
+        failed = [
+            r["grasp"]["contact"] for r in st.records[-AVOID_LAST:] if r["outcome"] != "success"
+        ]
+        return np.array(failed, dtype=float).reshape(-1, 3)
+
+    def hand_holds(self, context) -> list[bool]:
+        """Per arm, whether its hand holds its grasp now: from the end of ``close`` to the start
+        of ``release`` (the BH8's worm drives are not backdrivable, seed robot_facts §2.3).
+
+        The episode runner locks the distal joints over these spans (``Joint.Lock`` is a change
+        of the plant's context that a LeafSystem cannot make)."""
+        st = self.state(context)
+        holds = [False] * len(self._arm_names)
+        if st.script is not None:
+            name = st.script.segments[st.script.index_at(context.get_time())].name
+            holds[st.script.arm] = name in HOLD_SEGMENTS
+        return holds
+
+    def next_boundary(self, context) -> float | None:
+        """The next segment boundary of the running script (None when idle)."""
+        st = self.state(context)
+        if st.script is None:
+            return None
+        t = context.get_time()
+        later = [s.end_time for s in st.script.segments if s.end_time > t + 1e-9]
+        return min(later) if later else None
+
+    def start(self, context) -> None:
+        """Begin the episode (the executor waits, arms at home, until this is called)."""
+        st = self.state(context)
+        if st.mode == "paused":
+            context.SetAbstractState(
+                self._state, dataclasses.replace(st, mode="request", ready_at=context.get_time())
+            )
+
+    def stop(self, context, reason: str) -> None:
+        """End the episode now with ``reason`` (e.g. a stuck action); records so far are kept."""
+        st = self.state(context)
+        context.SetAbstractState(
+            self._state, dataclasses.replace(st, mode="done", end_reason=reason)
+        )
+
+    def _arm_output(self, arm: int):
+        def calc(context, out) -> None:
+            st = self.state(context)
+            t = context.get_time()
+            if st.script is not None and st.script.arm == arm:
+                path = st.script.segments[st.script.index_at(t)].path
+                out.SetFromVector(np.concatenate([path.q(t), path.v(t)]))
+            else:
+                out.SetFromVector(np.concatenate([st.arms_q[arm], np.zeros(7)]))
+
+        return calc
+
+    def _hand_output(self, arm: int):
+        def calc(context, out) -> None:
+            st = self.state(context)
+            t = context.get_time()
+            if st.script is not None and st.script.arm == arm:
+                q = st.script.segments[st.script.index_at(t)].hand_q
+            else:
+                q = st.hands_q[arm]
+            out.SetFromVector(np.concatenate([q, np.zeros(len(q))]))
+
+        return calc
+
+    # ------------------------------------------------------------------- update --
+
+    def _nearest_bin(self, arm: int) -> int:
+        p = self._motion.X_WP(arm, self._motion.home(arm)).translation()
+        return int(np.argmin([np.linalg.norm(p[:2] - b[:2]) for b in self._bins]))
+
+    def _object_positions(self, context) -> np.ndarray:
+        poses = self._body_poses.Eval(context)
+        return np.array([poses[i].translation() for i in self._objects])
+
+    def _set(self, state, new: ExecutorState) -> None:
+        state.get_mutable_abstract_state(self._state).set_value(new)
+
+    def _update(self, context, state) -> None:
+        st = self.state(context)
+        t = context.get_time()
+        if st.mode == "request" and t >= st.ready_at - 1e-9:
+            self._set(state, self._request(context, st))
+        elif st.mode == "waiting":
+            if round(float(self._served.Eval(context)[0])) >= st.request:
+                self._set(state, self._start_action(context, st, t))
+        elif st.mode == "acting":
+            new = self._judge(context, st, t)
+            if new is not st:
+                self._set(state, new)
+
+    def _request(self, context, st: ExecutorState) -> ExecutorState:
+        remaining = int(np.count_nonzero(self._area.contains(self._object_positions(context))))
+        if remaining == 0:
+            return dataclasses.replace(st, mode="done", end_reason="cleared")
+        if len(st.records) >= self._max_actions:
+            return dataclasses.replace(st, mode="done", end_reason="max_actions")
+        return dataclasses.replace(st, mode="waiting", request=st.request + 1)
+
+    def _start_action(self, context, st: ExecutorState, t: float) -> ExecutorState:
+        selection: Selection | None = self._selection.Eval(context)
+        if selection is None:
+            return dataclasses.replace(st, mode="done", end_reason="no_candidate")
+        record = {
+            "action": len(st.records) + 1,
+            "arm": None,
+            "grasp": {
+                "approach": list(selection.grasp.approach),
+                "rotation": selection.grasp.rotation,
+                "opening": selection.grasp.opening,
+                "contact": list(selection.grasp.contact),
+            },
+            "predicted_quality": selection.predicted_quality,
+            "planned_quality": selection.planned_quality,
+            "outcome": None,
+            "reason": None,
+            "detail": None,
+            "lifted": 0,
+            "delivered": 0,
+            "selection_s": selection.seconds,
+            "evaluations": selection.evaluations,
+            "stop_reason": selection.stop_reason,
+            "planning_s": None,
+            "t_start": t,
+            "t_end": None,
+        }
+        started = time.perf_counter()
+        contact = np.asarray(selection.grasp.contact)
+        # The arm on the grasp's side first (its base is nearer), then the other.
+        order = sorted(
+            range(len(self._arm_names)),
+            key=lambda i: np.linalg.norm(
+                self._motion.X_WP(i, self._motion.home(i)).translation()[:2] - contact[:2]
+            ),
+        )
+        failure = None
+        for arm in order:
+            try:
+                script = plan_action(
+                    self._motion,
+                    arm,
+                    selection.grasp,
+                    selection.plan,
+                    list(st.arms_q),
+                    self._bins[self._arm_bin[arm]],
+                    t,
+                )
+            except MotionError as err:
+                failure = failure or err
+                continue
+            record.update(arm=self._arm_names[arm][0], planning_s=time.perf_counter() - started)
+            self._log_plan(script, record, t)
+            return dataclasses.replace(
+                st,
+                mode="acting",
+                script=script,
+                checkpoint=0,
+                action=record,
+                z_start=self._object_positions(context)[:, 2].copy(),
+                lifted=(),
+            )
+        record.update(
+            outcome="failure",
+            reason=failure.reason,
+            detail=str(failure),
+            planning_s=time.perf_counter() - started,
+            t_end=t,
+        )
+        self._log_outcome(record, str(failure), t)
+        return dataclasses.replace(st, mode="request", records=(*st.records, record), ready_at=t)
+
+    def _raised_near(self, context, st: ExecutorState, X_WP: RigidTransform) -> tuple:
+        p = self._object_positions(context)
+        raised = p[:, 2] - st.z_start > LIFT_CLEAR
+        near = np.linalg.norm(p - X_WP.translation(), axis=1) < NEAR_PALM
+        return tuple(int(i) for i in np.flatnonzero(raised & near))
+
+    def _judge(self, context, st: ExecutorState, t: float) -> ExecutorState:
+        script = st.script
+        if st.checkpoint >= len(script.segments):
+            return st
+        segment = script.segments[st.checkpoint]
+        if t < segment.end_time - 1e-9:
+            return st
+        record = dict(st.action)
+        name = segment.name
+        new = dataclasses.replace(st, checkpoint=st.checkpoint + 1)
+        if name == "lift":
+            new = dataclasses.replace(new, lifted=self._raised_near(context, st, script.X_WP_lift))
+        elif name == "hold":
+            held = self._raised_near(context, st, script.X_WP_lift)
+            if held:
+                record.update(outcome="success", lifted=len(held))
+                self._log_event(f"action {record['action']}: lifted {len(held)} object(s)", t)
+            else:
+                reason = "slipped" if st.lifted else "empty_grasp"
+                record.update(outcome="failure", reason=reason)
+                return self._retreat(new, record, script, t)
+            new = dataclasses.replace(new, lifted=held)
+        elif name == "to_bin":
+            p = self._object_positions(context)
+            near = np.linalg.norm(p - script.X_WP_release.translation(), axis=1) < NEAR_PALM
+            if not np.any(near[list(st.lifted)]):
+                record.update(reason="dropped")
+        elif name == "release":
+            pass
+        elif name == "home" and st.checkpoint == len(script.segments) - 1:
+            p = self._object_positions(context)
+            bin_W = self._bins[self._arm_bin[script.arm]]
+            record.update(
+                delivered=int(np.count_nonzero(in_bin(p[list(st.lifted)], bin_W)))
+                if st.lifted
+                else 0
+            )
+            return self._finish(new, record, t)
+        return dataclasses.replace(new, action=record)
+
+    def _retreat(
+        self, st: ExecutorState, record: dict, script: ActionScript, t: float
+    ) -> ExecutorState:
+        arm = script.arm
+        q_here = script.segments[script.index_at(t)].path.q(t)
+        retreat = plan_retreat(self._motion, arm, q_here, list(st.arms_q), t)
+        self._log_event(f"action {record['action']}: {record['reason']}, retreating", t)
+        return dataclasses.replace(
+            st, script=retreat, checkpoint=0, action=record, lifted=(), z_start=st.z_start
+        )
+
+    def _finish(self, st: ExecutorState, record: dict, t: float) -> ExecutorState:
+        record["t_end"] = t
+        text = (
+            f"action {record['action']} ({record['arm']}): {record['outcome']}"
+            + (f" ({record['reason']})" if record["reason"] else "")
+            + f", lifted {record['lifted']}, delivered {record['delivered']}"
+        )
+        self._log_outcome(record, text, t)
+        arm = st.script.arm
+        arms_q = list(st.arms_q)
+        arms_q[arm] = st.script.segments[-1].path.q(t)
+        return dataclasses.replace(
+            st,
+            mode="request",
+            script=None,
+            action=None,
+            records=(*st.records, record),
+            arms_q=tuple(arms_q),
+            lifted=(),
+            ready_at=t + SETTLE_S,
+        )
+
+    # ---------------------------------------------------------------- recording --
+
+    def _log_event(self, text: str, t: float, level: str = "INFO") -> None:
+        if self._recording is not None:
+            self._recording.set_time("sim_time", duration=t)
+            self._recording.log("log/executor", rr.TextLog(text, level=level))
+
+    def _log_outcome(self, record: dict, text: str, t: float) -> None:
+        self._log_event(text, t, "INFO" if record["outcome"] == "success" else "WARN")
+        if self._recording is not None:
+            level = "INFO" if record["outcome"] == "success" else "WARN"
+            self._recording.log(OUTCOME_ENTITY, rr.TextLog(text, level=level))
+            self._recording.log(
+                "episode/success", rr.Scalars(float(record["outcome"] == "success"))
+            )
+            self._recording.log("episode/actions", rr.Scalars(float(record["action"])))
+
+    def _log_plan(self, script: ActionScript, record: dict, t: float) -> None:
+        if self._recording is None:
+            return
+        rec = self._recording
+        rec.set_time("sim_time", duration=t)
+        palm = np.array(
+            [self._motion.X_WP(script.arm, q).translation() for q in script.trajectory_samples()]
+        )
+        rec.log("world/execution/palm_path", rr.LineStrips3D([palm], colors=[[255, 200, 0]]))
+        X = script.X_WP_grasp
+        rec.log(
+            "world/execution/planned_palm",
+            rr.Transform3D(translation=X.translation(), mat3x3=X.rotation().matrix()),
+        )
+        rec.log(
+            "world/execution/planned_palm/axes",
+            rr.Arrows3D(
+                origins=[[0, 0, 0]] * 3,
+                vectors=np.eye(3) * 0.08,
+                colors=[[255, 0, 0], [0, 255, 0], [0, 0, 255]],
+            ),
+        )
+        self._log_event(
+            f"action {record['action']}: {record['arm']} executes "
+            f"({record['planning_s']:.2f} s to plan)",
+            t,
+        )

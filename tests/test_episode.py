@@ -1,0 +1,174 @@
+"""Clearing episodes in physics: the executor alone on one rock, and short closed-loop episodes."""
+
+import json
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.sensors import ImageDepth32F
+
+from rockgrasp_drake.collect import settle_and_perceive
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.episode import run_episode
+from rockgrasp_drake.grasp import Grasp, GraspBatch
+from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.recording import read_text_log, verify_recording
+from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.selection import Selection, SelectorConfig
+from rockgrasp_drake.station.pile import make_pile_objects
+from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY, RECORD_KEYS
+
+#: Keys of an episode's JSON that measure the machine, not the episode.
+TIMING_KEYS = ("wall_s", "real_time_factor", "total_wall_s", "selection_s", "planning_s")
+
+
+class ScriptedSelector(LeafSystem):
+    """Serves a fixed list of selections, one per request (the last one repeats): the
+    GraspSelector's ports, for testing the executor on grasps chosen by hand."""
+
+    def __init__(self, selections: list[Selection]) -> None:
+        super().__init__()
+        self._selections = selections
+        self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
+        self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        self._request = self.DeclareVectorInputPort("request", BasicVector(1))
+        self.DeclareAbstractInputPort("avoid", Value[object](np.zeros((0, 3))))
+        self.DeclareAbstractOutputPort("selection", lambda: Value[object](None), self._selection)
+        self.DeclareVectorOutputPort(
+            "served", 1, lambda context, out: out.SetFromVector(self._request.Eval(context))
+        )
+
+    def _selection(self, context, out) -> None:
+        request = round(float(self._request.Eval(context)[0]))
+        if request >= 1:
+            out.set_value(self._selections[min(request, len(self._selections)) - 1])
+
+
+def _selection(grasp: Grasp, plan) -> Selection:
+    quality = 0.0 if plan is None else plan.quality
+    return Selection(
+        grasp=grasp,
+        plan=plan,
+        predicted_quality=quality,
+        planned_quality=None if plan is None else quality,
+        evaluations=0 if plan is None else 1,
+        seconds=0.0,
+        stop_reason="scripted",
+        random_grasps=GraspBatch.from_grasps([grasp]),
+        random_predictions=np.array([quality]),
+        candidates=GraspBatch.from_grasps([grasp]),
+        run=None,
+    )
+
+
+def _one_rock_scenario():
+    """A scenario whose pile is one mid-sized rock (5-10 cm across) alone on the table."""
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 1
+    for seed in range(50):
+        radius = make_pile_objects(scenario.pile, seed)[0].bounding_radius()
+        if 0.035 < radius < 0.05:
+            scenario.seed = seed
+            return scenario
+    raise AssertionError("no mid-sized rock in 50 seeds")
+
+
+def _top_down_grasp(scenario) -> Selection:
+    """The best of 12 top-down grasps at the rock's highest point, planned on its cloud."""
+    perception = settle_and_perceive(scenario)
+    points, _ = perception.graspable_points()
+    top = points[np.argmax(points[:, 2])]
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    best = None
+    for theta in np.linspace(0, np.pi, 12, endpoint=False):
+        grasp = Grasp((0.0, 0.0, -1.0), float(theta), 0.15, tuple(top))
+        plan = planner.plan(grasp)
+        if best is None or plan.quality > best[1].quality:
+            best = (grasp, plan)
+    grasp, plan = best
+    return _selection(Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact), plan)
+
+
+def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
+    scenario = _one_rock_scenario()
+    unreachable = _selection(Grasp((0.0, 0.0, -1.0), 0.0, 0.1, (2.0, 0.0, 0.85)), None)
+    good = _top_down_grasp(scenario)
+    rrd = tmp_path / "one_rock.rrd"
+    summary = run_episode(
+        scenario,
+        None,
+        SelectorConfig(budget_s=None, budget_evals=1),
+        max_actions=4,
+        rrd_path=rrd,
+        progress=lambda _: None,
+        selector=ScriptedSelector([unreachable, good]),
+    )
+    first, second = summary["actions_detail"][:2]
+    assert first["outcome"] == "failure" and first["reason"] == "no_ik"
+    assert first["arm"] is None
+    assert second["outcome"] == "success", second
+    assert second["lifted"] == 1 and second["delivered"] == 1
+    assert summary["end_reason"] == "cleared"
+    assert summary["cleared"] == 1 and summary["remaining_in_pile"] == 0
+    assert summary["actions"] == 2
+    assert set(RECORD_KEYS) <= set(second)
+    verify_recording(rrd)
+    outcomes = read_text_log(rrd, OUTCOME_ENTITY)
+    assert len(outcomes) == 2 and "no_ik" in outcomes[0] and "success" in outcomes[1]
+
+
+@pytest.fixture(scope="module")
+def three_rocks():
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 3
+    return scenario
+
+
+def _episode(scenario, examples, rrd=None, max_actions=4):
+    return run_episode(
+        scenario,
+        GraspDetector.from_file(examples),
+        SelectorConfig(selector="ges", budget_s=None, budget_evals=8),
+        max_actions=max_actions,
+        rrd_path=rrd,
+        progress=lambda _: None,
+    )
+
+
+def test_short_episode_clears_a_rock_and_its_json_matches_its_recording(
+    three_rocks, small_examples, tmp_path
+):
+    rrd = tmp_path / "episode.rrd"
+    summary = _episode(three_rocks, small_examples, rrd)
+    json.dumps(summary)  # the CLI's --json output
+    assert summary["objects"] == 3
+    assert summary["cleared"] >= 1
+    assert summary["actions"] == len(summary["actions_detail"]) >= 1
+    assert summary["successes"] + summary["failures"] == summary["actions"]
+    assert summary["failures"] == sum(
+        summary["failure_reasons"].get(r, 0)
+        for r in ("no_ik", "collision", "empty_grasp", "slipped")
+    )
+    assert summary["sim_s"] > 0 and summary["real_time_factor"] > 0
+    verify_recording(rrd)
+    outcomes = read_text_log(rrd, OUTCOME_ENTITY)
+    assert len(outcomes) == summary["actions"]
+    for text, record in zip(outcomes, summary["actions_detail"], strict=True):
+        assert record["outcome"] in text
+
+
+def test_same_seed_gives_the_same_episode(three_rocks, small_examples):
+    def strip(value):
+        if isinstance(value, dict):
+            return {k: strip(v) for k, v in value.items() if k not in TIMING_KEYS}
+        if isinstance(value, list):
+            return [strip(v) for v in value]
+        return value
+
+    first = strip(_episode(three_rocks, small_examples, max_actions=2))
+    second = strip(_episode(three_rocks, small_examples, max_actions=2))
+    assert first == second
+    assert first["actions"] == 2
