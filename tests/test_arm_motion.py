@@ -1,5 +1,7 @@
 """Arm motions: IK against forward kinematics, splines, collision checks, action scripts."""
 
+import itertools
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -62,7 +64,7 @@ def test_spline_passes_waypoints_and_stops_at_the_ends():
     speeds = [np.max(np.abs(path.v(t))) for t in np.linspace(2.0, path.end_time, 400)]
     assert max(speeds) < 1.3
     samples = path_samples(path)
-    gaps = [np.max(np.abs(b - a)) for a, b in zip(samples[:-1], samples[1:], strict=True)]
+    gaps = [np.max(np.abs(b - a)) for a, b in itertools.pairwise(samples)]
     assert max(gaps) <= 0.02
 
 
