@@ -58,14 +58,26 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["scene", "--rrd", str(a_file / "out.rrd")], "out.rrd"),
         (["view", str(tmp_path / "missing.rrd")], "missing.rrd"),
         (["scene", "--selector", "ges"], "--selector"),
+        (["clear", "--budget", "0s"], "--budget"),
+        (["clear", "--budget", "-1"], "--budget"),
+        (["clear", "--budget", "soon"], "--budget"),
+        (["clear", "--budget-evals", "0"], "--budget-evals"),
+        (["clear", "--budget", "1s", "--budget-evals", "3"], "--budget-evals"),
+        (["clear", "--selector", "bogus"], "--selector"),
+        (["clear", "--max-actions", "0"], "--max-actions"),
+        (["clear", "--seed", "-2"], "--seed"),
+        (["clear", "--examples", str(tmp_path / "missing.npz")], "missing.npz"),
+        (["clear", "--rrd", str(a_file / "out.rrd")], "out.rrd"),
+        (["clear", "--scenario", str(unknown_key)], "bogus_key"),
+        (["diagram", "--out", str(a_file / "sub")], "--out"),
     ]
 
 
 def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
     out = tmp_path / "out"
     for args, needle in _bad_cases(tmp_path):
-        if args[0] == "scene" and "--rrd" not in args:
-            args = [*args, "--rrd", str(out / "scene.rrd")]
+        if args[0] in ("scene", "clear") and "--rrd" not in args:
+            args = [*args, "--rrd", str(out / f"{args[0]}.rrd")]
         done = run_cli(*args)
         lines = [line for line in done.stderr.splitlines() if line.strip()]
         assert done.returncode == 2, (args, done.stderr)
@@ -77,10 +89,32 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
 
 
 def test_every_command_has_help() -> None:
-    for args in (["--help"], ["scene", "--help"], ["view", "--help"]):
+    for args in (
+        ["--help"],
+        ["clear", "--help"],
+        ["scene", "--help"],
+        ["diagram", "--help"],
+        ["view", "--help"],
+    ):
         done = run_cli(*args)
         assert done.returncode == 0, done.stderr
         assert "usage" in done.stdout
+
+
+def test_diagram_writes_the_episode_wiring(tmp_path: Path) -> None:
+    done = run_cli("diagram", "--out", str(tmp_path), "--json")
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    dot = Path(result["dot"]).read_text()
+    assert dot.startswith("digraph")
+    for name in (
+        "grasp_selector",
+        "grasp_executor",
+        "station",
+        "selection",
+        "right_wam.desired_state",
+    ):
+        assert name in dot, name
 
 
 @pytest.mark.slow
