@@ -165,7 +165,8 @@ def _add_selector_arguments(p) -> None:
         "--selector",
         choices=list(SELECTORS),
         default="ges",
-        help="how a grasp is chosen (ges: Greedy Entropy Search)",
+        help="how a grasp is chosen (ges: Greedy Entropy Search; facets: the planner on every "
+        "facet, no learning, no budget)",
     )
     budget = p.add_mutually_exclusive_group()
     budget.add_argument(
@@ -234,7 +235,7 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
     config = _selector_config(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_clear_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    detector = _detector(args.examples, None)
+    detector = None if config.selector == "facets" else _detector(args.examples, None)
     return run_episode(scenario, detector, config, max_actions=args.max_actions, rrd_path=rrd)
 
 
@@ -358,6 +359,7 @@ def _add_experiment(sub) -> None:
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
     t1.set_defaults(func=_cmd_table1)
     _add_fig5(which)
+    _add_clearing_experiments(which)
     kp = which.add_parser(
         "knn-params",
         help="choose the collision-surface cell size and k on held-out piles",
@@ -368,6 +370,139 @@ def _add_experiment(sub) -> None:
     kp.add_argument("--out", type=Path, required=True, help="output folder")
     kp.add_argument("--json", action="store_true", help="print one JSON object of results")
     kp.set_defaults(func=_cmd_knn_params)
+
+
+def _add_episode_options(p, piles: int, max_actions: int, examples: bool = True) -> None:
+    p.add_argument("--scenario", type=Path, default=None, help="scenario YAML")
+    p.add_argument("--piles", type=_positive_int, default=piles, help=f"piles ({piles})")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    p.add_argument(
+        "--max-actions",
+        type=_positive_int,
+        default=max_actions,
+        help=f"actions per episode at most ({max_actions})",
+    )
+    p.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel (1)")
+    if examples:
+        p.add_argument(
+            "--examples",
+            type=Path,
+            default=None,
+            help="k-NN examples .npz (default: the built-in set)",
+        )
+    p.add_argument("--no-record", action="store_true", help="write no episode recordings")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--json", action="store_true", help="print one JSON object of results")
+
+
+def _add_clearing_experiments(which) -> None:
+    f4 = which.add_parser(
+        "fig4",
+        help="the planner alone on facet grasps, piles of regular objects (Figure 4)",
+        description="Clear piles of 10 regular objects with the geometric planner on facet "
+        "grasps (no learning): objects, actions, failures and success per pile and in total, "
+        "the paper's beside. Episodes resume when rerun.",
+    )
+    _add_episode_options(f4, piles=5, max_actions=20, examples=False)
+    f4.set_defaults(func=_cmd_fig4)
+    f6 = which.add_parser(
+        "fig6",
+        help="rock clearing, Grid vs Greedy ES, short and long budgets (Figure 6)",
+        description="Clear rock piles with Grid search and Greedy ES under a short and a long "
+        "budget: success mean +- std over piles, the paper's beside, a bar plot. Budgets "
+        "as matched planner evaluations (8 / 40, default) or the paper's 1 s / 5 s.",
+    )
+    _add_episode_options(f6, piles=5, max_actions=40)
+    f6.add_argument(
+        "--budget-mode",
+        choices=["evals", "time"],
+        default="evals",
+        help="evals: 8 / 40 planner evaluations (deterministic); time: 1 s / 5 s",
+    )
+    f6.set_defaults(func=_cmd_fig6)
+    sweep = which.add_parser(
+        "budget-sweep",
+        help="success rate vs evaluation budget for every selector, with 95%% intervals",
+        description="Episodes on seeded rock piles for ges, grid, mces, random (each at every "
+        "--budgets value) and knn: success rate over the first --max-actions actions, 95%% "
+        "Wilson intervals, a plot.",
+    )
+    _add_episode_options(sweep, piles=2, max_actions=8)
+    sweep.add_argument(
+        "--budgets",
+        type=_positive_int,
+        nargs="+",
+        default=[2, 8, 32],
+        help="evaluation budgets (2 8 32)",
+    )
+    sweep.set_defaults(func=_cmd_budget_sweep)
+
+
+def _examples_path(examples: Path | None) -> Path:
+    from rockgrasp_drake.detector import ensure_default_examples
+
+    path = examples or ensure_default_examples()
+    if not path.is_file():
+        raise InputError(f"--examples {path}", "an existing .npz written by rockgrasp collect")
+    return path
+
+
+def _cmd_fig4(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake import DIAGRAMS_DIR
+    from rockgrasp_drake.experiments.clearing import run_fig4
+
+    check_writable_output(args.out / "fig4.md", "--out")
+    scenario = args.scenario or DIAGRAMS_DIR / "regular_objects.yaml"
+    _load_scenario_arg(scenario)  # refuse a bad file before any episode starts
+    return run_fig4(
+        args.out,
+        scenario_path=scenario,
+        piles=args.piles,
+        seed=args.seed,
+        max_actions=args.max_actions,
+        workers=args.workers,
+        record=not args.no_record,
+    )
+
+
+def _cmd_fig6(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.clearing import run_fig6
+    from rockgrasp_drake.scenario import default_scenario_path
+
+    check_writable_output(args.out / "fig6.md", "--out")
+    scenario = args.scenario or default_scenario_path()
+    _load_scenario_arg(scenario)
+    return run_fig6(
+        args.out,
+        _examples_path(args.examples),
+        scenario_path=scenario,
+        piles=args.piles,
+        seed=args.seed,
+        budget_mode=args.budget_mode,
+        max_actions=args.max_actions,
+        workers=args.workers,
+        record=not args.no_record,
+    )
+
+
+def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.clearing import run_budget_sweep
+    from rockgrasp_drake.scenario import default_scenario_path
+
+    check_writable_output(args.out / "budget_sweep.md", "--out")
+    scenario = args.scenario or default_scenario_path()
+    _load_scenario_arg(scenario)
+    return run_budget_sweep(
+        args.out,
+        _examples_path(args.examples),
+        scenario_path=scenario,
+        piles=args.piles,
+        seed=args.seed,
+        budgets=tuple(args.budgets),
+        max_actions=args.max_actions,
+        workers=args.workers,
+        record=not args.no_record,
+    )
 
 
 def _add_fig5(which) -> None:

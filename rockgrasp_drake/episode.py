@@ -39,7 +39,12 @@ from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
 from rockgrasp_drake.station.models import HAND_DISTAL_JOINTS
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
-from rockgrasp_drake.systems.grasp_executor import GraspExecutor, PileArea, in_bin
+from rockgrasp_drake.systems.grasp_executor import (
+    AT_PILE_SEGMENTS,
+    GraspExecutor,
+    PileArea,
+    in_bin,
+)
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
@@ -258,17 +263,20 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
             station.object_radii(),
             fixed_world_bodies(station.plant),
         )
-    action_started = None
+    woken_for = None  # the script whose grasp neighbourhood is awake
     while executor.state(executor_context).mode != "done":
         st = executor.state(executor_context)
         locks.apply(plant_context, executor.hand_holds(executor_context))
         if resting is not None:
-            started = None if st.script is None else st.script.start_time
-            if started != action_started:
-                action_started = started
+            # Objects near the grasp are simulated while the hand is at the pile; afterwards
+            # they are locked again as soon as they rest.
+            at_pile = executor.current_segment(executor_context) in AT_PILE_SEGMENTS
+            if at_pile and woken_for is not st.script:
+                woken_for = st.script
+                resting.wake_near(context, st.script.X_WP_grasp.translation())
+            elif not at_pile and woken_for is not None:
+                woken_for = None
                 resting.release_all()
-                if st.script is not None:
-                    resting.wake_near(context, st.script.X_WP_grasp.translation())
             resting.update(context, in_hand=set(st.lifted))
         t_next = context.get_time() + CHECK_PERIOD_S
         boundary = executor.next_boundary(executor_context)

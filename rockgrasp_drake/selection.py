@@ -21,7 +21,13 @@ import numpy as np
 
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
+from rockgrasp_drake.grasp import (
+    Grasp,
+    GraspBatch,
+    reference_axes,
+    rotations_about,
+    sample_grasps,
+)
 from rockgrasp_drake.optimization.budget import Budget, RunResult, run_optimizer
 from rockgrasp_drake.optimization.gp import grasp_kernel
 from rockgrasp_drake.optimization.optimizers import (
@@ -31,12 +37,15 @@ from rockgrasp_drake.optimization.optimizers import (
     MonteCarloEntropySearch,
     RandomSearch,
 )
+from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 
 #: The selectors a user can name (CLI ``--selector``).
-SELECTORS = ("ges", "mces", "grid", "random", "knn")
+SELECTORS = ("ges", "mces", "grid", "random", "knn", "facets")
+#: Selectors that need no budget: the k-NN's best alone, and the facet planner (every facet).
+UNBUDGETED = ("knn", "facets")
 #: Contacts are not sampled this near [m] a point to avoid.
 AVOID_RADIUS = 0.03
 #: Fewer graspable points than this in a frame: nothing to grasp.
@@ -63,7 +72,7 @@ class SelectorConfig:
     def __post_init__(self) -> None:
         if self.selector not in SELECTORS:
             raise InputError(f"selector {self.selector!r}", f"one of {', '.join(SELECTORS)}")
-        if self.budget_s is None and self.budget_evals is None and self.selector != "knn":
+        if self.budget_s is None and self.budget_evals is None and self.selector not in UNBUDGETED:
             raise InputError("budget", "a time (seconds) or an evaluation count")
         if self.budget_s is not None and not self.budget_s > 0:
             raise InputError(f"budget {self.budget_s} s", "a positive number of seconds")
@@ -162,15 +171,15 @@ def select_grasp(
     way, would be chosen again).
     """
     started = time.perf_counter() if started is None else started
+    if config.selector == "facets":
+        return select_facet_grasp(perception, rng, started=started, avoid_W=avoid_W)
     budget = None
     if config.selector != "knn":
         budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
         budget.start(at=started)
     points, normals = perception.graspable_points()
-    if avoid_W is not None and len(avoid_W):
-        gap = np.linalg.norm(points[:, None, :] - np.asarray(avoid_W)[None, :, :], axis=2)
-        keep = np.all(gap > AVOID_RADIUS, axis=1)
-        points, normals = points[keep], normals[keep]
+    keep = _keep_away(points, avoid_W)
+    points, normals = points[keep], normals[keep]
     if len(points) < MIN_GRASPABLE_POINTS:
         raise InputError(
             "perception",
@@ -232,4 +241,70 @@ def select_grasp(
         candidates=candidates,
         run=run,
         steps=steps,
+    )
+
+
+def _keep_away(points: np.ndarray, avoid_W: np.ndarray | None) -> np.ndarray:
+    """Which points are farther than :data:`AVOID_RADIUS` from every point of ``avoid_W``."""
+    if avoid_W is None or len(avoid_W) == 0:
+        return np.ones(len(points), dtype=bool)
+    gap = np.linalg.norm(points[:, None, :] - np.asarray(avoid_W)[None, :, :], axis=2)
+    return np.all(gap > AVOID_RADIUS, axis=1)
+
+
+def select_facet_grasp(
+    perception: Perception,
+    rng: np.random.Generator,
+    *,
+    started: float | None = None,
+    avoid_W: np.ndarray | None = None,
+) -> Selection:
+    """The geometric planner alone (seed, *Planning* and Figure 4): segment the cloud into
+    facets, try every facet grasp (thumb along either axis, each opening from the facet's extent
+    to 20 cm) with the planner, and keep the best. No learning, no budget.
+
+    Facets whose centre is outside the graspable part of the workspace (the tray) or near a
+    point to avoid are skipped.
+    """
+    started = time.perf_counter() if started is None else started
+    facets = segment_facets(
+        perception.points_W,
+        perception.normals_W,
+        p_W_camera=perception.p_W_camera,
+        seed=int(rng.integers(0, 2**31 - 1)),
+    )
+    graspable_points, _ = perception.graspable_points()
+    lower, upper = graspable_points.min(axis=0), graspable_points.max(axis=0)
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    grasps, plans = [], []
+    for candidate in facet_grasp_candidates(facets):
+        c = candidate.contact
+        inside = bool(np.all(c >= lower - 1e-9) and np.all(c <= upper + 1e-9))
+        if not len(candidate.openings) or not inside or not _keep_away(c[None], avoid_W)[0]:
+            continue
+        a = candidate.approach
+        r = reference_axes(a)[0]
+        t = candidate.thumb_axis
+        theta = float(np.arctan2(np.dot(np.cross(a, r), t), np.dot(r, t)))
+        grasp = Grasp(tuple(a), theta, float(candidate.openings[0]), tuple(c))
+        plan = planner.plan(grasp, openings=candidate.openings)
+        grasps.append(Grasp(grasp.approach, theta, plan.opening, grasp.contact))
+        plans.append(plan)
+    if not grasps:
+        raise InputError("perception", "at least one facet grasp inside the workspace")
+    qualities = np.array([p.quality for p in plans])
+    best = int(np.argmax(qualities))
+    batch = GraspBatch.from_grasps(grasps)
+    return Selection(
+        grasp=grasps[best],
+        plan=plans[best],
+        predicted_quality=float(qualities[best]),
+        planned_quality=float(qualities[best]),
+        evaluations=len(plans),
+        seconds=time.perf_counter() - started,
+        stop_reason="all facets",
+        random_grasps=batch,
+        random_predictions=qualities,
+        candidates=batch,
+        run=None,
     )

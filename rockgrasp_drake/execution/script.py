@@ -33,7 +33,7 @@ from rockgrasp_drake.planning.hand_closing import GraspPlan, preshape_angle
 from rockgrasp_drake.station.models import HAND_CLOSED_Q, HAND_OPEN_Q
 
 #: Pre-grasp stand-off along ``-a`` from the grasp's palm pose [m].
-PREGRASP_DISTANCE = 0.12
+PREGRASP_DISTANCE = 0.10
 #: Height of the lift above the grasp pose [m] (clear of an 11-rock pile).
 LIFT_HEIGHT = 0.20
 #: Palm height above a bin's floor when releasing [m].
@@ -132,7 +132,8 @@ def _transit(
     t0: float,
     speed: float = TRANSIT_SPEED,
 ) -> JointPath:
-    """A collision-free joint move, direct or through a via-point at :data:`SAFE_HEIGHT`."""
+    """A collision-free joint move: direct, or through the first via-point that makes it free
+    (palm down, any yaw): between the ends at :data:`SAFE_HEIGHT`, or 10 cm above either end."""
     direct = spline_through([q_from, q_to], None, t0, speed=speed)
     if motion.path_is_free(arm, direct, arms_q, hand):
         return direct
@@ -140,13 +141,18 @@ def _transit(
     p_to = motion.X_WP(arm, q_to).translation()
     mid = (p_from + p_to) / 2
     mid[2] = max(SAFE_HEIGHT, p_from[2], p_to[2])
-    q_via = motion.solve_ik(
-        arm, RigidTransform(_DOWN, mid), [q_from, q_to], arms_q, hand, yaw_free=True
-    )
-    via = spline_through([q_from, q_via, q_to], None, t0, speed=speed)
-    if motion.path_is_free(arm, via, arms_q, hand):
-        return via
-    raise MotionError("collision", "no collision-free transit (direct or via a safe height)")
+    lift = np.array([0.0, 0.0, 0.10])
+    for p_via in (mid, p_to + lift, p_from + lift):
+        try:
+            q_via = motion.solve_ik(
+                arm, RigidTransform(_DOWN, p_via), [q_from, q_to], arms_q, hand, yaw_free=True
+            )
+        except MotionError:
+            continue
+        via = spline_through([q_from, q_via, q_to], None, t0, speed=speed)
+        if motion.path_is_free(arm, via, arms_q, hand):
+            return via
+    raise MotionError("collision", "no collision-free transit (direct or through a via-point)")
 
 
 def _line(  # the hand may touch the fixed world along it (the grasp is at its end or start)

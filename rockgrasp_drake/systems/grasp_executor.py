@@ -55,6 +55,8 @@ SETTLE_S = 0.3
 OUTCOME_ENTITY = "episode/outcomes"
 #: Failures among this many last actions are avoided by the next choices.
 AVOID_LAST = 3
+#: Segments during which the hand is at the pile (the objects near the grasp are simulated).
+AT_PILE_SEGMENTS = ("approach", "close", "lift", "hold")
 #: Segments over which a hand holds what it grasped (its distal joints are locked).
 HOLD_SEGMENTS = ("lift", "hold", "to_bin")
 #: The keys of an action record.
@@ -214,6 +216,13 @@ class GraspExecutor(LeafSystem):
             name = st.script.segments[st.script.index_at(context.get_time())].name
             holds[st.script.arm] = name in HOLD_SEGMENTS
         return holds
+
+    def current_segment(self, context) -> str | None:
+        """The name of the script segment running now (None when idle)."""
+        st = self.state(context)
+        if st.script is None:
+            return None
+        return st.script.segments[st.script.index_at(context.get_time())].name
 
     def next_boundary(self, context) -> float | None:
         """The next segment boundary of the running script (None when idle)."""

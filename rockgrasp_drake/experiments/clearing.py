@@ -1,0 +1,301 @@
+"""The paper's clearing experiments, in physics: Figure 4, Figure 6 and a budget sweep.
+
+* **Figure 4** (seed, *Planning* experiments): the geometric planner alone on facet grasps, five
+  piles of ten regular objects: objects, actions, failures and success per pile and in total.
+* **Figure 6** (seed, *Autonomous clearing of rock clutters*): five rock piles cleared with Grid
+  search and Greedy ES under a short and a long budget, success mean ± std over the piles.
+  Budgets are given as planner evaluations matched to the paper's regime by default (its planner
+  took ≈ 0.1 s a call, so 1 s ≈ 8 and 5 s ≈ 40 evaluations after perception and the k-NN), or as
+  the paper's wall-clock seconds (``budget_mode="time"``, machine-dependent).
+* **Budget sweep**: success rate against the evaluation budget for every selector over seeded
+  piles, with 95 % Wilson intervals — the curve the paper sampled at two points.
+
+Every episode is a cell of :mod:`.episodes`: it runs in a worker process and its JSON is kept,
+so an interrupted experiment resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
+from rockgrasp_drake.experiments.report import write_table
+from rockgrasp_drake.paper_results import read as read_paper
+
+#: Matched budgets: the paper's seconds and the planner evaluations they bought it.
+BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
+SWEEP_SELECTORS = ("ges", "grid", "mces", "random", "knn")
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _pile_row(summary: dict) -> dict:
+    actions = summary["actions"]
+    return {
+        "objects": summary["objects"],
+        "cleared": summary["cleared"],
+        "actions": actions,
+        "failures": summary["failures"],
+        "success": round(summary["successes"] / actions, 3) if actions else float("nan"),
+    }
+
+
+def _plot(path: Path, draw) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    draw(ax)
+    fig.tight_layout()
+    partial = path.with_name(f".{path.name}.partial.png")
+    fig.savefig(partial, dpi=110)
+    plt.close(fig)
+    partial.replace(path)
+
+
+def run_fig4(
+    out_dir: Path,
+    *,
+    scenario_path: Path | None = None,
+    piles: int = 5,
+    seed: int = 0,
+    max_actions: int = 20,
+    workers: int = 1,
+    record: bool = True,
+) -> dict:
+    """Figure 4: the facet planner on ``piles`` piles of regular objects."""
+    scenario_path = scenario_path or DIAGRAMS_DIR / "regular_objects.yaml"
+    cells = [
+        EpisodeCell(
+            key=f"fig4_pile{i + 1}",
+            scenario_path=str(scenario_path),
+            seed=pile_seed(seed, "fig4", i),
+            selector="facets",
+            budget_s=None,
+            budget_evals=None,
+            max_actions=max_actions,
+            examples_path=None,
+            record=record,
+        )
+        for i in range(piles)
+    ]
+    results = run_cells(cells, out_dir, workers=workers)
+    rows = [{"pile": i + 1, **_pile_row(results[c.key])} for i, c in enumerate(cells)]
+    total = {
+        "pile": "total",
+        "objects": sum(r["objects"] for r in rows),
+        "cleared": sum(r["cleared"] for r in rows),
+        "actions": sum(r["actions"] for r in rows),
+        "failures": sum(r["failures"] for r in rows),
+    }
+    total["success"] = round(1 - total["failures"] / total["actions"], 3) if total["actions"] else 0
+    rows.append(total)
+    write_table(
+        out_dir,
+        "fig4",
+        rows,
+        title="Figure 4: the geometric planner alone on facet grasps, piles of regular objects",
+        notes=f"{piles} piles of the scenario {Path(scenario_path).name}, at most "
+        f"{max_actions} actions each. Success = actions that lifted an object / actions.",
+        paper_rows=read_paper("figure4_planner_regular_objects"),
+    )
+    return {"rows": rows, "success": total["success"], "out": str(out_dir)}
+
+
+def run_fig6(
+    out_dir: Path,
+    examples_path: Path,
+    *,
+    scenario_path: Path | None = None,
+    piles: int = 5,
+    seed: int = 0,
+    budget_mode: str = "evals",
+    max_actions: int = 40,
+    workers: int = 1,
+    record: bool = True,
+) -> dict:
+    """Figure 6: Grid vs Greedy ES, short and long budgets, on ``piles`` rock piles."""
+    scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
+    cells = []
+    for method in ("grid", "ges"):
+        for budget, (seconds, evals) in BUDGETS.items():
+            for i in range(piles):
+                cells.append(
+                    EpisodeCell(
+                        key=f"fig6_{method}_{budget}_{budget_mode}_pile{i + 1}",
+                        scenario_path=str(scenario_path),
+                        seed=pile_seed(seed, "fig6", i),
+                        selector=method,
+                        budget_s=seconds if budget_mode == "time" else None,
+                        budget_evals=evals if budget_mode == "evals" else None,
+                        max_actions=max_actions,
+                        examples_path=str(examples_path),
+                        record=record,
+                    )
+                )
+    results = run_cells(cells, out_dir, workers=workers)
+    rows, summary_rows = [], []
+    for method in ("grid", "ges"):
+        for budget, (seconds, evals) in BUDGETS.items():
+            label = f"{seconds:g} s" if budget_mode == "time" else f"{evals} evaluations"
+            mine = [c for c in cells if c.selector == method and f"_{budget}_" in c.key]
+            pile_rows = [_pile_row(results[c.key]) for c in mine]
+            for i, row in enumerate(pile_rows):
+                rows.append({"method": method, "budget": label, "pile": i + 1, **row})
+            success = np.array([r["success"] for r in pile_rows], dtype=float)
+            summary_rows.append(
+                {
+                    "method": method,
+                    "budget": label,
+                    "paper_budget_s": seconds,
+                    "success_mean": round(float(np.nanmean(success)), 3),
+                    "success_std": round(float(np.nanstd(success)), 3),
+                    "actions_mean": round(float(np.mean([r["actions"] for r in pile_rows])), 1),
+                    "cleared": sum(r["cleared"] for r in pile_rows),
+                    "objects": sum(r["objects"] for r in pile_rows),
+                }
+            )
+    write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
+    paper = [r for r in read_paper("figure6_rock_clearing") if r["pile"] == "avg"]
+    write_table(
+        out_dir,
+        "fig6",
+        summary_rows,
+        title="Figure 6: clearing rock piles, Grid vs Greedy ES, short and long budget",
+        notes=f"{piles} piles of 11 rocks, at most {max_actions} actions each; success = "
+        "actions that lifted a rock / actions, mean ± std over the piles. Budgets as "
+        + (
+            "the paper's wall-clock seconds (machine-dependent)."
+            if budget_mode == "time"
+            else "planner evaluations matched to the paper's regime (its planner took about "
+            "0.1 s a call: 1 s ≈ 8 evaluations, 5 s ≈ 40)."
+        ),
+        paper_rows=paper,
+        paper_title="The paper's averages (Figure 6)",
+    )
+
+    def draw(ax) -> None:
+        x = np.arange(len(summary_rows))
+        ax.bar(
+            x - 0.2,
+            [r["success_mean"] for r in summary_rows],
+            0.4,
+            yerr=[r["success_std"] for r in summary_rows],
+            label="this product",
+            color="tab:blue",
+            capsize=4,
+        )
+        ax.bar(x + 0.2, [float(r["success"]) for r in paper], 0.4, label="paper", color="0.6")
+        ax.set_xticks(x, [f"{r['method']}\n{r['budget']}" for r in summary_rows])
+        ax.set_ylabel("success rate")
+        ax.set_ylim(0, 1)
+        ax.set_title("Figure 6: rock clearing, mean ± std over piles")
+        ax.legend()
+
+    _plot(Path(out_dir) / "fig6.png", draw)
+    return {"rows": summary_rows, "out": str(out_dir)}
+
+
+def run_budget_sweep(
+    out_dir: Path,
+    examples_path: Path,
+    *,
+    scenario_path: Path | None = None,
+    piles: int = 2,
+    seed: int = 0,
+    budgets: tuple[int, ...] = (2, 8, 32),
+    selectors: tuple[str, ...] = SWEEP_SELECTORS,
+    max_actions: int = 8,
+    workers: int = 1,
+    record: bool = False,
+) -> dict:
+    """Success rate vs evaluation budget for each selector (``knn`` needs none: one level)."""
+    scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
+    cells = []
+    for selector in selectors:
+        for budget in (None,) if selector == "knn" else budgets:
+            for i in range(piles):
+                cells.append(
+                    EpisodeCell(
+                        key=f"sweep_{selector}_{budget or 0}_pile{i + 1}",
+                        scenario_path=str(scenario_path),
+                        seed=pile_seed(seed, "sweep", i),
+                        selector=selector,
+                        budget_s=None,
+                        budget_evals=budget,
+                        max_actions=max_actions,
+                        examples_path=str(examples_path),
+                        record=record,
+                    )
+                )
+    results = run_cells(cells, out_dir, workers=workers)
+    rows = []
+    for selector in selectors:
+        for budget in (None,) if selector == "knn" else budgets:
+            mine = [c for c in cells if c.selector == selector and c.budget_evals == budget]
+            successes = sum(results[c.key]["successes"] for c in mine)
+            actions = sum(results[c.key]["actions"] for c in mine)
+            lo, hi = wilson_interval(successes, actions)
+            rows.append(
+                {
+                    "selector": selector,
+                    "budget_evals": budget or 0,
+                    "actions": actions,
+                    "successes": successes,
+                    "success": round(successes / actions, 3) if actions else float("nan"),
+                    "ci95_low": round(lo, 3),
+                    "ci95_high": round(hi, 3),
+                }
+            )
+    write_table(
+        out_dir,
+        "budget_sweep",
+        rows,
+        title="Success rate vs planner-evaluation budget",
+        notes=f"{piles} rock piles per point, the first {max_actions} actions of each; 95 % "
+        "Wilson intervals over the pooled actions. knn executes the k-NN's best grasp (no "
+        "planner call).",
+    )
+
+    def draw(ax) -> None:
+        for selector in selectors:
+            mine = [r for r in rows if r["selector"] == selector]
+            if selector == "knn":
+                r = mine[0]
+                ax.axhspan(r["ci95_low"], r["ci95_high"], color="0.85", label="knn (95 % CI)")
+                ax.axhline(r["success"], color="0.4")
+                continue
+            x = np.array([r["budget_evals"] for r in mine], dtype=float)
+            y = np.array([r["success"] for r in mine])
+            err = np.array(
+                [
+                    [r["success"] - r["ci95_low"] for r in mine],
+                    [r["ci95_high"] - r["success"] for r in mine],
+                ]
+            )
+            ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=selector)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("planner evaluations per choice")
+        ax.set_ylabel("success rate")
+        ax.set_ylim(0, 1)
+        ax.set_title("Success rate vs budget")
+        ax.legend()
+
+    _plot(Path(out_dir) / "budget_sweep.png", draw)
+    return {"rows": rows, "out": str(out_dir)}

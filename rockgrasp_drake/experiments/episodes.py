@@ -1,0 +1,128 @@
+"""Many clearing episodes for an experiment: run in parallel, each result written as it ends.
+
+Each episode is a :class:`EpisodeCell` keyed by a name. Its summary is written atomically to
+``<out>/episodes/<key>.json`` when it finishes, so a rerun of the same command skips the cells
+already done (an interrupted experiment resumes) and an experiment's tables can always be
+rebuilt from those files. Cells run in worker processes (``workers``), each with its own Drake
+diagram; the results do not depend on how many workers ran them (every random draw comes from
+the cell's seed).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from rockgrasp_drake.experiments.report import atomic_write_text
+
+
+@dataclass(frozen=True)
+class EpisodeCell:
+    """One clearing episode of an experiment."""
+
+    key: str
+    scenario_path: str
+    seed: int
+    selector: str
+    budget_s: float | None
+    budget_evals: int | None
+    max_actions: int
+    examples_path: str | None
+    record: bool = False
+
+
+def _print(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+_detectors: dict = {}
+
+
+def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
+    """Run one cell's episode (in this process) and write its summary; returns it."""
+    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.episode import run_episode
+    from rockgrasp_drake.scenario import load_scenario
+    from rockgrasp_drake.selection import SelectorConfig
+
+    scenario = load_scenario(cell.scenario_path)
+    scenario.seed = cell.seed
+    detector = None
+    if cell.selector != "facets":
+        if cell.examples_path not in _detectors:
+            _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
+        detector = _detectors[cell.examples_path]
+    config = SelectorConfig(
+        selector=cell.selector, budget_s=cell.budget_s, budget_evals=cell.budget_evals
+    )
+    rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
+    if rrd is not None:
+        rrd.parent.mkdir(parents=True, exist_ok=True)
+    summary = run_episode(
+        scenario,
+        detector,
+        config,
+        max_actions=cell.max_actions,
+        rrd_path=rrd,
+        progress=lambda _: None,
+    )
+    summary["cell"] = asdict(cell)
+    path = result_path(out_dir, cell)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(summary, indent=1))
+    return summary
+
+
+def result_path(out_dir: Path, cell: EpisodeCell) -> Path:
+    return Path(out_dir) / "episodes" / f"{cell.key}.json"
+
+
+def run_cells(
+    cells: list[EpisodeCell],
+    out_dir: Path,
+    *,
+    workers: int = 1,
+    progress: Callable[[str], None] = _print,
+) -> dict[str, dict]:
+    """Every cell's summary by key: read from ``out_dir`` when done before, else run (on
+    ``workers`` processes). Progress: one line per finished cell."""
+    out_dir = Path(out_dir)
+    results: dict[str, dict] = {}
+    todo = []
+    for cell in cells:
+        path = result_path(out_dir, cell)
+        if path.is_file():
+            stored = json.loads(path.read_text())
+            if stored.get("cell") == asdict(cell):
+                results[cell.key] = stored
+                continue
+        todo.append(cell)
+    if len(results):
+        progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
+
+    def report(cell: EpisodeCell, summary: dict) -> None:
+        done = len(results)
+        progress(
+            f"  [{done}/{len(cells)}] {cell.key}: {summary['successes']}/{summary['actions']} "
+            f"successful actions, {summary['cleared']}/{summary['objects']} cleared "
+            f"({summary['end_reason']}), {summary['total_wall_s']:.0f} s"
+        )
+
+    if workers <= 1 or len(todo) <= 1:
+        for cell in todo:
+            results[cell.key] = run_cell(cell, out_dir)
+            report(cell, results[cell.key])
+    else:
+        context = multiprocessing.get_context("spawn")  # a fresh interpreter per worker
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = {pool.submit(run_cell, cell, out_dir): cell for cell in todo}
+            for future in as_completed(futures):
+                cell = futures[future]
+                results[cell.key] = future.result()
+                report(cell, results[cell.key])
+    return {cell.key: results[cell.key] for cell in cells}
