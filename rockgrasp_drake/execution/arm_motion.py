@@ -20,7 +20,9 @@ clutters*). Here the analogue is built from Drake's own pieces:
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,6 +119,18 @@ def spline_through(
     return JointPath(PiecewisePolynomial.CubicWithContinuousSecondDerivatives(times, Q, zero, zero))
 
 
+@contextlib.contextmanager
+def _quiet_drake():
+    """Drake's log messages below warnings are dropped inside the block."""
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        drake_log.setLevel(level)
+
+
 class ArmMotionPlanner:
     """IK and collision-checked paths for the scenario's arms (see the module docstring)."""
 
@@ -136,13 +150,14 @@ class ArmMotionPlanner:
         for arm in self._arms:
             robot += [plant.GetModelInstanceByName(arm.wam), plant.GetModelInstanceByName(arm.hand)]
         diagram = builder.Build()
-        self._checker = SceneGraphCollisionChecker(
-            model=diagram,
-            robot_model_instances=robot,
-            edge_step_size=CHECK_STEP,
-            env_collision_padding=0.0,
-            implicit_context_parallelism=False,
-        )
+        with _quiet_drake():  # the checker announces its context allocation at info level
+            self._checker = SceneGraphCollisionChecker(
+                model=diagram,
+                robot_model_instances=robot,
+                edge_step_size=CHECK_STEP,
+                env_collision_padding=0.0,
+                implicit_context_parallelism=False,
+            )
         plant = self._checker.plant()
         self._plant = plant
         for i in range(0, len(robot), 2):  # an arm and its own hand never collide (the station)
@@ -156,7 +171,8 @@ class ArmMotionPlanner:
         # approach's last millimetres, the start of the lift): the hand is meant to touch there,
         # and a few millimetres of ToF noise in the perceived table must not veto a grasp. The
         # arm's links are still checked against everything.
-        self._touching_checker = self._checker.Clone()
+        with _quiet_drake():
+            self._touching_checker = self._checker.Clone()
         fixed = [
             b
             for b in range(plant.num_bodies())
