@@ -283,7 +283,11 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         if boundary is not None and boundary < t_next:
             # Stop on a segment boundary (plus one executor period, for the switch to happen).
             t_next = boundary + executor.period + 1e-6
-        simulator.AdvanceTo(t_next)
+        try:
+            advance(simulator, t_next)
+        except RuntimeError as err:  # a diverging or failing step (e.g. SAP not converging)
+            detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            executor.abort(executor_context, "physics_fault", detail)
         st = executor.state(executor_context)
         for record in st.records[reported:]:
             progress(_describe(record))
@@ -352,6 +356,11 @@ class HandLocks:
             for joint in self._joints[i]:
                 joint.Lock(plant_context) if want else joint.Unlock(plant_context)
             self._locked[i] = want
+
+
+def advance(simulator: Simulator, t: float) -> None:
+    """One step of the episode loop (a seam where tests inject faults into the physics)."""
+    simulator.AdvanceTo(t)
 
 
 def _describe(record: dict) -> str:

@@ -172,3 +172,36 @@ def test_same_seed_gives_the_same_episode(three_rocks, small_examples):
     second = strip(_episode(three_rocks, small_examples, max_actions=2))
     assert first == second
     assert first["actions"] == 2
+
+
+def test_a_fault_in_the_physics_fails_the_action_and_ends_the_episode_cleanly(
+    monkeypatch, tmp_path
+):
+    import rockgrasp_drake.episode as episode_module
+
+    real_advance = episode_module.advance
+
+    def faulty(simulator, t):  # the injected fault: the solver fails 4 s into the episode
+        if t > 6.0:
+            raise RuntimeError("injected: the SAP solver failed to converge")
+        real_advance(simulator, t)
+
+    monkeypatch.setattr(episode_module, "advance", faulty)
+    scenario = _one_rock_scenario()
+    rrd = tmp_path / "fault.rrd"
+    summary = run_episode(
+        scenario,
+        None,
+        SelectorConfig(budget_s=None, budget_evals=1),
+        max_actions=3,
+        rrd_path=rrd,
+        progress=lambda _: None,
+        selector=ScriptedSelector([_top_down_grasp(scenario)]),
+    )
+    assert summary["end_reason"] == "physics_fault"
+    assert summary["actions"] == 1
+    (record,) = summary["actions_detail"]
+    assert record["outcome"] == "failure" and record["reason"] == "physics_fault"
+    assert "injected" in record["detail"]
+    verify_recording(rrd)
+    assert len(read_text_log(rrd, OUTCOME_ENTITY)) == 1

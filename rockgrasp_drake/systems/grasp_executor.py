@@ -241,6 +241,26 @@ class GraspExecutor(LeafSystem):
                 self._state, dataclasses.replace(st, mode="request", ready_at=context.get_time())
             )
 
+    def abort(self, context, reason: str, detail: str) -> None:
+        """The simulation failed: record the action in progress (if any) as a failure with
+        ``reason`` and ``detail``, and end the episode with ``reason``. The records so far are
+        kept; the physics after the fault is not trusted, so nothing is judged from it."""
+        st = self.state(context)
+        records = st.records
+        if st.action is not None:
+            record = dict(st.action)
+            record.update(outcome="failure", reason=reason, detail=detail, t_end=context.get_time())
+            self._log_outcome(
+                record, f"action {record['action']}: {reason} ({detail})", record["t_end"]
+            )
+            records = (*records, record)
+        context.SetAbstractState(
+            self._state,
+            dataclasses.replace(
+                st, mode="done", end_reason=reason, records=records, action=None, script=None
+            ),
+        )
+
     def stop(self, context, reason: str) -> None:
         """End the episode now with ``reason`` (e.g. a stuck action); records so far are kept."""
         st = self.state(context)
