@@ -119,6 +119,14 @@ def load_scenario(path: str | Path) -> Scenario:
     if not path.is_file():
         raise InputError(f"scenario {path}", "an existing YAML file (e.g. diagrams/rock_pile.yaml)")
     try:
+        raw = yaml.load(path.read_text(errors="replace"), Loader=_TagKeepingLoader)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise InputError(f"scenario {path}", f"valid YAML{where}") from None
+    if not isinstance(raw, dict):
+        raise InputError(f"scenario {path}", "a YAML mapping of scenario keys (name, pile, ...)")
+    try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except (RuntimeError, ValueError, TypeError, KeyError) as err:
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
@@ -127,7 +135,7 @@ def load_scenario(path: str | Path) -> Scenario:
             raise InputError(
                 f"scenario {path}", f"only known keys; unknown key(s) {match.group(1)}"
             ) from None
-        key = _first_bad_key(Scenario, yaml.safe_load(path.read_text()))
+        key = _first_bad_key(Scenario, raw)
         where = f"scenario {path}: {key}" if key else f"scenario {path}"
         raise InputError(where, f"a value of the right type ({message})") from None
     if scenario.pile.mesh_dir and not Path(scenario.pile.mesh_dir).is_absolute():
@@ -135,6 +143,44 @@ def load_scenario(path: str | Path) -> Scenario:
         scenario.pile.mesh_dir = str((path.parent / scenario.pile.mesh_dir).resolve())
     check_scenario(scenario, str(path))
     return scenario
+
+
+@dataclass
+class _Tagged:
+    """A YAML node with a local tag (Drake's ``!Rpy``, ``!FovDegrees`` ...), kept as it was."""
+
+    tag: str
+    value: object
+
+
+class _TagKeepingLoader(yaml.SafeLoader):
+    """A safe loader that keeps ``!Tag`` nodes as :class:`_Tagged` instead of refusing them."""
+
+
+class _TagKeepingDumper(yaml.SafeDumper):
+    """Writes :class:`_Tagged` nodes back with their tags."""
+
+
+def _construct_tagged(loader, suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return _Tagged("!" + suffix, value)
+
+
+def _represent_tagged(dumper, data: _Tagged):
+    if isinstance(data.value, dict):
+        return dumper.represent_mapping(data.tag, data.value)
+    if isinstance(data.value, list):
+        return dumper.represent_sequence(data.tag, data.value)
+    return dumper.represent_scalar(data.tag, str(data.value))
+
+
+_TagKeepingLoader.add_multi_constructor("!", _construct_tagged)
+_TagKeepingDumper.add_representer(_Tagged, _represent_tagged)
 
 
 def _first_bad_key(schema: type, raw: object, prefix: str = "") -> str:
@@ -148,7 +194,7 @@ def _first_bad_key(schema: type, raw: object, prefix: str = "") -> str:
     )
     for key, value in raw.items():
         try:
-            yaml_load_typed(schema=schema, data=yaml.safe_dump({key: value}))
+            yaml_load_typed(schema=schema, data=yaml.dump({key: value}, Dumper=_TagKeepingDumper))
         except Exception:
             field_type = fields.get(key)
             if dataclasses.is_dataclass(field_type) and isinstance(value, dict):

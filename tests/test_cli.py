@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 import pytest
+from test_dataset import _dataset, _rewrite
 
 from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.learning.dataset import save_dataset
 from rockgrasp_drake.recording import entity_paths, verify_recording
 
 
@@ -46,6 +48,29 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
     unknown_key.write_text((DIAGRAMS_DIR / "rock_pile.yaml").read_text() + "\nbogus_key: 1\n")
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
+    out = tmp_path / "out"
+    # Scenario files that load as YAML but are wrong.
+    wrong_type = tmp_path / "wrong_type.yaml"
+    wrong_type.write_text(
+        (DIAGRAMS_DIR / "rock_pile.yaml").read_text().replace("count: 11", "count: many")
+    )
+    text = (DIAGRAMS_DIR / "rock_pile.yaml").read_text()
+    include = "    file: package://rockgrasp_models/station/arm_s.dmd.yaml\n"
+    missing_model = tmp_path / "missing_model.yaml"
+    missing_model.write_text(
+        text.replace(
+            include,
+            include + "- add_model: {name: ghost, file: package://rockgrasp_models/ghost.sdf}\n",
+        )
+    )
+    malformed = tmp_path / "malformed.yaml"
+    malformed.write_text(text + "- add_model: {name: ghost\n")
+    # Example sets that are not what `collect` writes.
+    good = save_dataset(tmp_path / "good.npz", _dataset())
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[:200])
+    _rewrite(good, tmp_path / "version.npz", schema_version=np.array(7))
+    _rewrite(good, tmp_path / "nanlabels.npz", labels=np.full(30, np.nan))
     return [
         (["scene", "--seed", "-1"], "--seed"),
         (["scene", "--count", "0"], "--count"),
@@ -70,12 +95,27 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["clear", "--rrd", str(a_file / "out.rrd")], "out.rrd"),
         (["clear", "--scenario", str(unknown_key)], "bogus_key"),
         (["diagram", "--out", str(a_file / "sub")], "--out"),
+        (["clear", "--examples", str(truncated)], "truncated.npz"),
+        (["clear", "--examples", str(tmp_path / "version.npz")], "version.npz"),
+        (["clear", "--examples", str(tmp_path / "nanlabels.npz")], "nanlabels.npz"),
+        (["scene", "--scenario", str(wrong_type)], "pile"),
+        (["scene", "--scenario", str(missing_model)], "directives"),
+        (["scene", "--scenario", str(malformed)], "valid YAML"),
+        (["collect", "--piles", "0", "--out", str(out / "c.npz")], "--piles"),
+        (["collect", "--grasps", "-5", "--out", str(out / "c.npz")], "--grasps"),
+        (["experiment", "fig6", "--piles", "0", "--out", str(out)], "--piles"),
+        (["experiment", "fig6", "--budget-mode", "never", "--out", str(out)], "--budget-mode"),
+        (["experiment", "budget-sweep", "--budgets", "0", "--out", str(out)], "--budgets"),
+        (["experiment", "fig4", "--workers", "0", "--out", str(out)], "--workers"),
+        (["bench", "everything"], "which"),
     ]
 
 
 def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    for args, needle in _bad_cases(tmp_path):
+    cases = _bad_cases(tmp_path)
+    assert len(cases) >= 30
+    for args, needle in cases:
         if args[0] in ("scene", "clear") and "--rrd" not in args:
             args = [*args, "--rrd", str(out / f"{args[0]}.rrd")]
         done = run_cli(*args)
@@ -86,6 +126,8 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
         assert "Traceback" not in done.stderr
     leftovers = list(tmp_path.rglob("*.rrd*"))
     assert leftovers == [], "a failed run left a recording behind"
+    written = [p for p in out.rglob("*") if p.is_file()] if out.exists() else []
+    assert written == [], f"a refused run wrote {written}"
 
 
 def test_every_command_has_help() -> None:
