@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 
 from rockgrasp_drake import LOGS_DIR
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.errors import IncompleteWorkError, InputError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -310,6 +310,7 @@ def _add_collect(sub) -> None:
     p.add_argument("--grasps", type=_positive_int, default=2000, help="grasps per pile (2000)")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
     p.add_argument("--out", type=Path, required=True, help="the .npz to write")
+    _add_executor_options(p, "piles")
     p.add_argument("--json", action="store_true", help="print one JSON object of results")
     p.set_defaults(func=_cmd_collect)
 
@@ -326,6 +327,7 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
         piles=args.piles,
         grasps=args.grasps,
         seed=args.seed,
+        executor=_executor(args),
     )
 
 
@@ -372,6 +374,26 @@ def _add_experiment(sub) -> None:
     kp.set_defaults(func=_cmd_knn_params)
 
 
+def _add_executor_options(p, what: str) -> None:
+    p.add_argument("--workers", type=_positive_int, default=1, help=f"{what} run in parallel (1)")
+    p.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local: --workers processes here; ray: a Ray cluster (pip install "
+        "'rockgrasp-drake[ray]')",
+    )
+    p.add_argument(
+        "--address", default=None, help="with --executor ray: the cluster (default: start one)"
+    )
+
+
+def _executor(args: argparse.Namespace):
+    from rockgrasp_drake.executors import make_executor
+
+    return make_executor(args.executor, workers=args.workers, address=args.address)
+
+
 def _add_episode_options(p, piles: int, max_actions: int, examples: bool = True) -> None:
     p.add_argument("--scenario", type=Path, default=None, help="scenario YAML")
     p.add_argument("--piles", type=_positive_int, default=piles, help=f"piles ({piles})")
@@ -382,7 +404,7 @@ def _add_episode_options(p, piles: int, max_actions: int, examples: bool = True)
         default=max_actions,
         help=f"actions per episode at most ({max_actions})",
     )
-    p.add_argument("--workers", type=_positive_int, default=1, help="episodes run in parallel (1)")
+    _add_executor_options(p, "episodes")
     if examples:
         p.add_argument(
             "--examples",
@@ -460,7 +482,7 @@ def _cmd_fig4(args: argparse.Namespace) -> dict:
         piles=args.piles,
         seed=args.seed,
         max_actions=args.max_actions,
-        workers=args.workers,
+        executor=_executor(args),
         record=not args.no_record,
     )
 
@@ -480,7 +502,7 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
         seed=args.seed,
         budget_mode=args.budget_mode,
         max_actions=args.max_actions,
-        workers=args.workers,
+        executor=_executor(args),
         record=not args.no_record,
     )
 
@@ -500,7 +522,7 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
         seed=args.seed,
         budgets=tuple(args.budgets),
         max_actions=args.max_actions,
-        workers=args.workers,
+        executor=_executor(args),
         record=not args.no_record,
     )
 
@@ -635,6 +657,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rockgrasp {args.command}: interrupted", file=sys.stderr)
         return 130
+    except IncompleteWorkError as err:
+        print(f"rockgrasp {args.command}: {err}", file=sys.stderr)
+        return 1
     if result is not None:
         if getattr(args, "json", False):
             print(json.dumps(result))

@@ -21,8 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.grasp import GraspBatch, sample_grasps
 from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
@@ -138,6 +140,24 @@ def load_clouds(path: Path) -> dict[int, np.ndarray]:
         raise InputError(f"clouds {path}", f"a clouds file written by collect ({err})") from None
 
 
+def _collect_part(
+    scenario_yaml: str, seed: int, index: int, grasps: int, spec: GridSpec, parts: str
+) -> dict:
+    """One work item, run where the executor puts it: pile ``index`` into ``parts``. The
+    scenario travels as YAML (Drake's config structs do not pickle)."""
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+    t0 = time.perf_counter()
+    examples, points = collect_pile(scenario, seed, index, grasps, spec)
+    part, cloud = _part_paths(Path(parts), index)
+    _save_npz_atomic(cloud, points=points)
+    save_dataset(part, examples)  # last: its presence marks the pile done
+    return {"index": index, "seconds": time.perf_counter() - t0}
+
+
+def _part_paths(parts: Path, index: int) -> tuple[Path, Path]:
+    return parts / f"pile_{index:04d}.npz", parts / f"pile_{index:04d}.cloud.npz"
+
+
 def collect(
     scenario: Scenario,
     out: Path,
@@ -146,30 +166,43 @@ def collect(
     grasps: int = 2000,
     seed: int = 0,
     spec: GridSpec | None = None,
+    executor=None,
 ) -> dict:
-    """Collect ``piles`` × ``grasps`` examples into ``out`` (resuming from its parts folder)."""
+    """Collect ``piles`` × ``grasps`` examples into ``out``: each pile is a work item of the
+    ``executor`` (default: this process) whose files land in ``out``'s parts folder as it
+    finishes, so an interrupted collection resumes; the same seed gives the same examples
+    whatever ran the piles."""
     if piles < 1 or grasps < 1:
         raise InputError("--piles/--grasps", "positive counts")
     spec = spec or GridSpec()
     out = Path(out)
     parts = parts_dir(out)
     parts.mkdir(parents=True, exist_ok=True)
+    executor = executor or LocalExecutor(1)
     start = time.perf_counter()
     resumed = 0
+    scenario_yaml = yaml_dump_typed(scenario)
     with Progress(piles, "collect") as bar:
+        todo = []
         for index in range(piles):
-            part = parts / f"pile_{index:04d}.npz"
-            cloud = parts / f"pile_{index:04d}.cloud.npz"
+            part, cloud = _part_paths(parts, index)
             if part.exists() and cloud.exists():
                 load_dataset(part, expected_spec=spec)  # a torn or foreign part is refused
                 resumed += 1
                 bar.update(1, f"pile {index}: already collected")
-                continue
-            t0 = time.perf_counter()
-            examples, points = collect_pile(scenario, seed, index, grasps, spec)
-            _save_npz_atomic(cloud, points=points)
-            save_dataset(part, examples)  # last: its presence marks the pile done
-            bar.update(1, f"pile {index}: {grasps} grasps in {time.perf_counter() - t0:.1f} s")
+            else:
+                todo.append(
+                    (f"pile {index}", (scenario_yaml, seed, index, grasps, spec, str(parts)))
+                )
+        failures = []
+        for key, result in executor.run(_collect_part, todo):
+            if isinstance(result, ItemFailure):
+                failures.append(result)
+                bar.update(1, f"{key}: failed ({result.error})")
+            else:
+                bar.update(1, f"{key}: {grasps} grasps in {result['seconds']:.1f} s")
+    if failures:
+        raise incomplete(failures, "pile")
     dataset = Dataset.concat(
         [load_dataset(parts / f"pile_{i:04d}.npz", expected_spec=spec) for i in range(piles)]
     )

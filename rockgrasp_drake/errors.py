@@ -13,3 +13,8 @@ class InputError(ValueError):
         self.what = what
         self.expected = expected
         super().__init__(f"{what}: {expected}")
+
+
+class IncompleteWorkError(RuntimeError):
+    """Some work items of a job kept failing after retries; the others finished and are kept,
+    so rerunning the same command retries only the failed ones. ``str(err)`` is one line."""

@@ -76,7 +76,7 @@ def run_fig4(
     piles: int = 5,
     seed: int = 0,
     max_actions: int = 20,
-    workers: int = 1,
+    executor=None,
     record: bool = True,
 ) -> dict:
     """Figure 4: the facet planner on ``piles`` piles of regular objects."""
@@ -95,7 +95,7 @@ def run_fig4(
         )
         for i in range(piles)
     ]
-    results = run_cells(cells, out_dir, workers=workers)
+    results = run_cells(cells, out_dir, executor=executor)
     rows = [{"pile": i + 1, **_pile_row(results[c.key])} for i, c in enumerate(cells)]
     total = {
         "pile": "total",
@@ -127,7 +127,7 @@ def run_fig6(
     seed: int = 0,
     budget_mode: str = "evals",
     max_actions: int = 40,
-    workers: int = 1,
+    executor=None,
     record: bool = True,
 ) -> dict:
     """Figure 6: Grid vs Greedy ES, short and long budgets, on ``piles`` rock piles."""
@@ -149,7 +149,7 @@ def run_fig6(
                         record=record,
                     )
                 )
-    results = run_cells(cells, out_dir, workers=workers)
+    results = run_cells(cells, out_dir, executor=executor)
     rows, summary_rows = [], []
     for method in ("grid", "ges"):
         for budget, (seconds, evals) in BUDGETS.items():
@@ -222,7 +222,7 @@ def run_budget_sweep(
     budgets: tuple[int, ...] = (2, 8, 32),
     selectors: tuple[str, ...] = SWEEP_SELECTORS,
     max_actions: int = 8,
-    workers: int = 1,
+    executor=None,
     record: bool = False,
 ) -> dict:
     """Success rate vs evaluation budget for each selector (``knn`` needs none: one level)."""
@@ -244,7 +244,7 @@ def run_budget_sweep(
                         record=record,
                     )
                 )
-    results = run_cells(cells, out_dir, workers=workers)
+    results = run_cells(cells, out_dir, executor=executor)
     rows = []
     for selector in selectors:
         for budget in (None,) if selector == "knn" else budgets:

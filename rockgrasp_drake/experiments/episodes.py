@@ -3,21 +3,20 @@
 Each episode is a :class:`EpisodeCell` keyed by a name. Its summary is written atomically to
 ``<out>/episodes/<key>.json`` when it finishes, so a rerun of the same command skips the cells
 already done (an interrupted experiment resumes) and an experiment's tables can always be
-rebuilt from those files. Cells run in worker processes (``workers``), each with its own Drake
-diagram; the results do not depend on how many workers ran them (every random draw comes from
-the cell's seed).
+rebuilt from those files. Cells run on an :mod:`~rockgrasp_drake.executors` executor (local
+processes or Ray), each with its own Drake diagram; the results do not depend on what ran them
+(every random draw comes from the cell's seed).
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
 import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.experiments.report import atomic_write_text
 
 
@@ -86,12 +85,15 @@ def run_cells(
     cells: list[EpisodeCell],
     out_dir: Path,
     *,
-    workers: int = 1,
+    executor=None,
     progress: Callable[[str], None] = _print,
 ) -> dict[str, dict]:
-    """Every cell's summary by key: read from ``out_dir`` when done before, else run (on
-    ``workers`` processes). Progress: one line per finished cell."""
+    """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
+    ``executor`` (default: this process). Progress: one line per finished cell. Raises
+    :class:`~rockgrasp_drake.errors.IncompleteWorkError` after the rest finished if some cells
+    kept failing."""
     out_dir = Path(out_dir)
+    executor = executor or LocalExecutor(1)
     results: dict[str, dict] = {}
     todo = []
     for cell in cells:
@@ -104,25 +106,18 @@ def run_cells(
         todo.append(cell)
     if len(results):
         progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
-
-    def report(cell: EpisodeCell, summary: dict) -> None:
-        done = len(results)
+    failures = []
+    for key, summary in executor.run(run_cell, [(c.key, (c, out_dir)) for c in todo]):
+        if isinstance(summary, ItemFailure):
+            failures.append(summary)
+            progress(f"  {key}: failed ({summary.error})")
+            continue
+        results[key] = summary
         progress(
-            f"  [{done}/{len(cells)}] {cell.key}: {summary['successes']}/{summary['actions']} "
+            f"  [{len(results)}/{len(cells)}] {key}: {summary['successes']}/{summary['actions']} "
             f"successful actions, {summary['cleared']}/{summary['objects']} cleared "
             f"({summary['end_reason']}), {summary['total_wall_s']:.0f} s"
         )
-
-    if workers <= 1 or len(todo) <= 1:
-        for cell in todo:
-            results[cell.key] = run_cell(cell, out_dir)
-            report(cell, results[cell.key])
-    else:
-        context = multiprocessing.get_context("spawn")  # a fresh interpreter per worker
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = {pool.submit(run_cell, cell, out_dir): cell for cell in todo}
-            for future in as_completed(futures):
-                cell = futures[future]
-                results[cell.key] = future.result()
-                report(cell, results[cell.key])
+    if failures:
+        raise incomplete(failures, "episode")
     return {cell.key: results[cell.key] for cell in cells}

@@ -1,0 +1,160 @@
+"""Running independent work items — a pile to collect, an episode, an experiment cell — on this
+machine's cores or on a Ray cluster, with bounded retries.
+
+An item is ``(key, args)``; ``fn(*args)`` must be a module-level function (it is sent to another
+process) that writes its own result atomically and returns a small summary. The executor yields
+``(key, summary)`` as items finish, or ``(key, ItemFailure)`` for an item that failed ``retries
++ 1`` times (the others still run). Whatever ran an item, its result is the same: every random
+draw comes from the item's seed and key.
+
+* :class:`LocalExecutor` — ``workers`` processes (fresh interpreters, ``spawn``); a worker that
+  dies (killed, out of memory) only costs its item an attempt.
+* :class:`RayExecutor` — the same items as Ray tasks on ``address`` (a running cluster) or on a
+  local one started for the job (``pip install 'rockgrasp-drake[ray]'``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import traceback
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+from rockgrasp_drake.errors import IncompleteWorkError, InputError
+
+EXECUTORS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class ItemFailure:
+    """An item that kept failing: its last error (one line) and how often it was tried."""
+
+    key: str
+    error: str
+    attempts: int
+
+
+def _one_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def _call(fn: Callable, args: tuple):
+    try:
+        return fn(*args)
+    except Exception as err:  # sent back as text: exceptions of Drake objects do not pickle
+        raise RuntimeError(_one_line(err) + "\n" + traceback.format_exc(limit=3)) from None
+
+
+class LocalExecutor:
+    """Items on ``workers`` local processes (inline when ``workers`` is 1)."""
+
+    def __init__(self, workers: int = 1, retries: int = 1) -> None:
+        if workers < 1:
+            raise InputError(f"workers {workers}", "at least 1")
+        self.workers = workers
+        self.retries = retries
+
+    def run(self, fn: Callable, items: list[tuple[str, tuple]]) -> Iterator[tuple[str, object]]:
+        if self.workers == 1:
+            for key, args in items:
+                for attempt in range(1, self.retries + 2):
+                    try:
+                        yield key, fn(*args)
+                        break
+                    except Exception as err:
+                        if attempt == self.retries + 1:
+                            yield key, ItemFailure(key, _one_line(err), attempt)
+            return
+        yield from self._run_pool(fn, items)
+
+    def _run_pool(self, fn, items):
+        attempts = {key: 0 for key, _ in items}
+        args_of = dict(items)
+        pending = [key for key, _ in items]
+        context = multiprocessing.get_context("spawn")
+        while pending:
+            broken = False
+            with ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+                futures = {}
+                for key in pending:
+                    attempts[key] += 1
+                    futures[pool.submit(_call, fn, args_of[key])] = key
+                pending = []
+                remaining = set(futures)
+                while remaining:
+                    done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        key = futures[future]
+                        try:
+                            yield key, future.result()
+                        except BrokenProcessPool:  # a worker died: the pool is gone
+                            broken = True
+                            pending.append(key)
+                        except Exception as err:
+                            if attempts[key] <= self.retries:
+                                pending.append(key)
+                            else:
+                                yield key, ItemFailure(key, str(err).splitlines()[0], attempts[key])
+                    if broken:
+                        pending += [futures[f] for f in remaining]
+                        break
+            for key in list(pending):
+                if attempts[key] > self.retries:
+                    pending.remove(key)
+                    yield key, ItemFailure(key, "a worker process died", attempts[key])
+
+
+class RayExecutor:
+    """Items as Ray tasks: on the cluster at ``address``, or a local one of ``workers`` CPUs."""
+
+    def __init__(self, address: str | None = None, workers: int = 1, retries: int = 1) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise InputError(
+                "--executor ray", "Ray installed (pip install 'rockgrasp-drake[ray]')"
+            ) from None
+        self._ray = ray
+        self.retries = retries
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+
+    def run(self, fn: Callable, items: list[tuple[str, tuple]]) -> Iterator[tuple[str, object]]:
+        ray = self._ray
+        remote = ray.remote(max_retries=self.retries, retry_exceptions=True)(_call)
+        refs = {remote.remote(fn, args): key for key, args in items}
+        remaining = list(refs)
+        while remaining:
+            done, remaining = ray.wait(remaining, num_returns=1)
+            key = refs[done[0]]
+            try:
+                yield key, ray.get(done[0])
+            except Exception as err:
+                cause = getattr(err, "cause", None) or err
+                yield key, ItemFailure(key, str(cause).splitlines()[0], self.retries + 1)
+
+
+def incomplete(failures: list[ItemFailure], what: str) -> IncompleteWorkError:
+    """The error for a job whose ``failures`` kept failing (the rest are kept)."""
+    first = failures[0]
+    return IncompleteWorkError(
+        f"{len(failures)} {what}(s) failed after retries, e.g. {first.key}: {first.error} "
+        "(the others are kept; rerun the same command to retry only these)"
+    )
+
+
+def make_executor(
+    name: str = "local", *, workers: int = 1, address: str | None = None, retries: int = 1
+):
+    """The executor called ``name`` (:data:`EXECUTORS`)."""
+    if name == "local":
+        return LocalExecutor(workers, retries)
+    if name == "ray":
+        return RayExecutor(address, workers, retries)
+    raise InputError(f"--executor {name!r}", f"one of {', '.join(EXECUTORS)}")

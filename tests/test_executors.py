@@ -1,0 +1,134 @@
+"""Executors: retries, dying workers, Ray against local, and a collection killed and resumed."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.collect import collect, parts_dir
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, RayExecutor
+from rockgrasp_drake.learning.dataset import load_dataset
+
+
+def square(x: int) -> int:
+    return x * x
+
+
+def fail_once(marker: str, x: int) -> int:
+    """Fails the first time it is called for ``marker``, then works (a transient fault)."""
+    path = Path(marker)
+    if not path.exists():
+        path.write_text("failed once")
+        raise RuntimeError("transient")
+    return x + 100
+
+
+def always_fail(x: int) -> int:
+    raise ValueError(f"bad item {x}")
+
+
+def die_once(marker: str, x: int) -> int:
+    """Kills its own worker process the first time (as SIGKILL or the OOM killer would)."""
+    path = Path(marker)
+    if not path.exists():
+        path.write_text("died once")
+        os._exit(9)
+    return -x
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_local_executor_retries_and_reports_failures_while_the_rest_finish(tmp_path, workers):
+    executor = LocalExecutor(workers, retries=1)
+    items = [
+        ("a", (square, 3)),
+        ("b", (fail_once, str(tmp_path / f"b{workers}"), 5)),
+        ("c", (always_fail, 7)),
+        ("d", (square, 4)),
+    ]
+    out = dict(executor.run(_apply, [(k, args) for k, args in items]))
+    assert out["a"] == 9 and out["d"] == 16
+    assert out["b"] == 105  # retried once
+    assert isinstance(out["c"], ItemFailure)
+    assert out["c"].attempts == 2 and "bad item 7" in out["c"].error
+
+
+def _apply(fn, *args):
+    return fn(*args)
+
+
+def test_a_dying_worker_costs_its_item_one_attempt(tmp_path):
+    executor = LocalExecutor(2, retries=1)
+    items = [("x", (die_once, str(tmp_path / "x"), 3)), ("y", (square, 5))]
+    out = dict(executor.run(_apply, items))
+    assert out == {"x": -3, "y": 25}
+
+
+def test_ray_collect_equals_local_collect(small_scenario, tmp_path):
+    local = collect(small_scenario, tmp_path / "local.npz", piles=2, grasps=12, seed=5)
+    ray_executor = RayExecutor(workers=2)
+    try:
+        remote = collect(
+            small_scenario, tmp_path / "ray.npz", piles=2, grasps=12, seed=5, executor=ray_executor
+        )
+    finally:
+        import ray
+
+        ray.shutdown()
+    a, b = load_dataset(Path(local["out"])), load_dataset(Path(remote["out"]))
+    np.testing.assert_array_equal(a.features, b.features)
+    np.testing.assert_array_equal(a.labels, b.labels)
+    np.testing.assert_array_equal(a.pile_id, b.pile_id)
+    np.testing.assert_array_equal(a.grasps.contact, b.grasps.contact)
+
+
+def test_collect_killed_midway_resumes_with_every_pile_exactly_once(tmp_path):
+    out = tmp_path / "examples.npz"
+    cmd = [
+        sys.executable,
+        "-m",
+        "rockgrasp_drake.cli",
+        "collect",
+        "--out",
+        str(out),
+        "--piles",
+        "3",
+        "--grasps",
+        "8",
+        "--seed",
+        "2",
+        "--scenario",
+        str(_small_scenario_file(tmp_path)),
+    ]
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    first_part = parts_dir(out) / "pile_0000.npz"
+    deadline = time.monotonic() + 300
+    while not first_part.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert first_part.exists(), "the first pile never finished"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not out.exists()
+    done = subprocess.run([*cmd, "--json"], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "already collected" in done.stderr
+    dataset = load_dataset(out)
+    piles, counts = np.unique(dataset.pile_id, return_counts=True)
+    assert piles.tolist() == [0, 1, 2] and counts.tolist() == [8, 8, 8]
+    assert not parts_dir(out).exists()
+
+
+def _small_scenario_file(tmp_path: Path) -> Path:
+    from rockgrasp_drake.scenario import default_scenario_path
+
+    text = default_scenario_path().read_text().replace("count: 11", "count: 4")
+    path = tmp_path / "small.yaml"
+    path.write_text(text)
+    return path
