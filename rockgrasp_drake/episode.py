@@ -4,14 +4,16 @@ clearing of rock clutters*).
 ::
 
     station ── tof.depth_image, tof.X_WC ──► GraspSelector ── selection, served ──► GraspExecutor
-       ▲                                        ▲  request ◄─────────────────────────┘   │
+       ▲                                        ▲  request, avoid ◄───────────────────┘   │
        │  <wam>.desired_state, <hand>.desired_state ◄───────────────────────────────────┘
        └── body_poses ──► GraspExecutor (outcome from the physics), RerunLogger
 
 The pile is dropped and settled first (the executor waits); then the executor asks for a grasp,
 the selector perceives and chooses within its budget, the executor plans and runs the action
 in physics and judges it, and so on until no object is left in the pile area, ``max_actions``
-actions were made, or the selector finds no candidate.
+actions were made, or the selector finds no candidate. Between simulator steps the runner locks
+the holding hand's distal joints and the resting objects away from the grasp (changes of the
+plant's context that a LeafSystem cannot make), and turns a failing step into a failed action.
 """
 
 from __future__ import annotations
@@ -203,6 +205,13 @@ def run_episode(
         summary = _run(
             scenario, detector, config, max_actions, rec, progress, rest_objects, selector
         )
+    except KeyboardInterrupt:
+        # Stopped by the user: what happened so far is worth seeing, so the recording is closed
+        # (valid) and published with an "interrupted" event.
+        if rec is not None:
+            rec.log("log/executor", rr.TextLog("episode interrupted (Ctrl-C)", level="WARN"))
+            close_recording(rec, rrd_path)
+        raise
     except BaseException:
         if rec is not None:  # nothing is published for a failed run
             partial = abandon_recording(rec)

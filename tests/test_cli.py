@@ -193,3 +193,40 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
     assert result["settled"] is True
     assert np.isfinite(result["max_speed_end_mps"])
     verify_recording(rrd)
+
+
+@pytest.mark.slow
+def test_clear_interrupted_keeps_a_valid_recording(tmp_path: Path, small_examples) -> None:
+    import signal
+
+    rrd = tmp_path / "interrupted.rrd"
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "rockgrasp_drake.cli",
+            "clear",
+            "--count",
+            "3",
+            "--examples",
+            str(small_examples),
+            "--max-actions",
+            "5",
+            "--rrd",
+            str(rrd),
+        ],
+        env=env,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+    for line in proc.stderr:  # wait for the first action's line, then press Ctrl-C
+        if "action  1" in line:
+            proc.send_signal(signal.SIGINT)
+            break
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=120) == 130, rest[-2000:]
+    assert "interrupted" in rest
+    verify_recording(rrd)
+    assert not list(tmp_path.glob("*.partial"))
