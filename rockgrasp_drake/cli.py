@@ -604,7 +604,9 @@ def _add_bench(sub) -> None:
         help="measure the speed of a component (medians, with its reference beside it)",
         description="Benchmarks on fixed seeds; with --json the last stdout line is the JSON.",
     )
-    p.add_argument("which", choices=["planner", "knn", "optimizer"], help="what to measure")
+    p.add_argument(
+        "which", choices=["planner", "knn", "optimizer", "executors"], help="what to measure"
+    )
     p.add_argument(
         "--grasps", type=_positive_int, default=None, help="grasps (planner: 200, knn: 2000)"
     )
@@ -624,6 +626,8 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
 
         return bench_optimizer(seed=args.seed)
     scenario = _load_scenario_arg(None)
+    if args.which == "executors":
+        return bench.bench_executors(scenario, grasps=args.grasps or 200, seed=args.seed)
     if args.which == "planner":
         return bench.bench_planner(scenario, grasps=args.grasps or 200, seed=args.seed)
     return bench.bench_knn(
