@@ -357,6 +357,7 @@ def _add_experiment(sub) -> None:
         help="k-NN examples .npz (default: the built-in set, built on first use)",
     )
     t1.add_argument("--k", type=_positive_int, default=None, help="neighbours (default 10)")
+    _add_executor_options(t1, "piles")
     t1.add_argument("--out", type=Path, required=True, help="output folder")
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
     t1.set_defaults(func=_cmd_table1)
@@ -543,6 +544,7 @@ def _add_fig5(which) -> None:
     f5.add_argument(
         "--examples", type=Path, default=None, help="k-NN examples .npz (default: the built-in set)"
     )
+    _add_executor_options(f5, "piles")
     f5.add_argument("--out", type=Path, required=True, help="output folder")
     f5.add_argument("--json", action="store_true", help="print one JSON object of results")
     f5.set_defaults(func=_cmd_fig5)
@@ -562,6 +564,7 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
         starts=args.starts,
         rotations=args.rotations,
         seed=args.seed,
+        executor=_executor(args),
     )
 
 
@@ -595,6 +598,7 @@ def _cmd_table1(args: argparse.Namespace) -> dict:
         piles=args.piles,
         grasps=args.grasps,
         seed=args.seed,
+        executor=_executor(args),
     )
 
 

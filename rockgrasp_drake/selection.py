@@ -168,7 +168,7 @@ def select_grasp(
     ``started`` is the ``time.perf_counter()`` at which the depth image arrived (default: now);
     a wall-clock budget runs from it. No contact is sampled within :data:`AVOID_RADIUS` of the
     points ``avoid_W`` (K, 3) (e.g. where the last grasps failed: the same spot, seen the same
-    way, would be chosen again).
+    way, would be chosen again), unless that leaves nothing to grasp.
     """
     started = time.perf_counter() if started is None else started
     if config.selector == "facets":
@@ -179,7 +179,8 @@ def select_grasp(
         budget.start(at=started)
     points, normals = perception.graspable_points()
     keep = _keep_away(points, avoid_W)
-    points, normals = points[keep], normals[keep]
+    if np.count_nonzero(keep) >= MIN_GRASPABLE_POINTS:  # else the last object would be lost
+        points, normals = points[keep], normals[keep]
     if len(points) < MIN_GRASPABLE_POINTS:
         raise InputError(
             "perception",
@@ -276,12 +277,17 @@ def select_facet_grasp(
     graspable_points, _ = perception.graspable_points()
     lower, upper = graspable_points.min(axis=0), graspable_points.max(axis=0)
     planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    usable = [
+        candidate
+        for candidate in facet_grasp_candidates(facets)
+        if len(candidate.openings)
+        and np.all(candidate.contact >= lower - 1e-9)
+        and np.all(candidate.contact <= upper + 1e-9)
+    ]
+    away = [c for c in usable if _keep_away(c.contact[None], avoid_W)[0]]
     grasps, plans = [], []
-    for candidate in facet_grasp_candidates(facets):
+    for candidate in away or usable:  # avoiding every facet would lose the last object
         c = candidate.contact
-        inside = bool(np.all(c >= lower - 1e-9) and np.all(c <= upper + 1e-9))
-        if not len(candidate.openings) or not inside or not _keep_away(c[None], avoid_W)[0]:
-            continue
         a = candidate.approach
         r = reference_axes(a)[0]
         t = candidate.thumb_axis

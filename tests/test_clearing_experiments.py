@@ -5,6 +5,7 @@ from dataclasses import asdict
 
 import pytest
 
+from rockgrasp_drake.executors import LocalExecutor
 from rockgrasp_drake.experiments.clearing import wilson_interval
 from rockgrasp_drake.experiments.episodes import EpisodeCell, result_path, run_cells
 
@@ -53,7 +54,7 @@ def test_finished_cells_are_read_back_not_rerun(tmp_path):
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({"successes": i, "actions": 3, "cell": asdict(cell)}))
     lines = []
-    results = run_cells(cells, tmp_path, workers=2, progress=lines.append)
+    results = run_cells(cells, tmp_path, executor=LocalExecutor(2), progress=lines.append)
     assert list(results) == ["a", "b"]
     assert [r["successes"] for r in results.values()] == [0, 1]
     assert "2 of 2 episodes already done" in lines[0]

@@ -71,6 +71,8 @@ def test_selector_system_answers_within_an_evaluation_budget(
     assert 0 < selection.grasp.opening <= 0.20 + 1e-9
     if name == "knn":
         assert selection.evaluations == 0 and selection.plan is None
+    elif name == "facets":  # no budget: every facet grasp is planned
+        assert selection.evaluations == len(selection.candidates) and selection.plan is not None
     else:
         assert selection.evaluations == 3
         values = [s.value for s in selection.run.trace]
@@ -159,3 +161,39 @@ def test_selector_recording(tmp_path, small_examples, small_scenario, settled_fr
         "log/selection",
     ):
         assert expected in paths, sorted(paths)
+
+
+def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(
+    small_examples, small_scenario, settled_frame
+):
+    from rockgrasp_drake.perception.perceive import perceive
+    from rockgrasp_drake.seeding import rng_for
+    from rockgrasp_drake.selection import AVOID_RADIUS, select_grasp
+
+    depth, X_WC, camera_info = settled_frame
+    perception = perceive(depth.data, camera_info, X_WC, workspace_of(small_scenario))
+    detector = GraspDetector.from_file(small_examples, k=3)
+    config = SelectorConfig(budget_s=None, budget_evals=2, n_random=300)
+    points, _ = perception.graspable_points()
+    top = points[np.argmax(points[:, 2])]
+    chosen = select_grasp(perception, detector, config, rng_for(1, "t"), avoid_W=top[None])
+    gaps = np.linalg.norm(chosen.random_grasps.contact - top, axis=1)
+    assert gaps.min() > AVOID_RADIUS
+    assert np.any(np.linalg.norm(points - top, axis=1) <= AVOID_RADIUS)  # there was some
+    # Avoiding every graspable point would leave nothing: the avoidance is dropped instead.
+    everything = select_grasp(perception, detector, config, rng_for(1, "t"), avoid_W=points[::7])
+    assert len(everything.random_grasps) == 300
+
+
+def test_facets_selector_plans_every_facet_and_keeps_the_best(small_scenario, settled_frame):
+    from rockgrasp_drake.perception.perceive import perceive
+    from rockgrasp_drake.seeding import rng_for
+    from rockgrasp_drake.selection import select_grasp
+
+    depth, X_WC, camera_info = settled_frame
+    perception = perceive(depth.data, camera_info, X_WC, workspace_of(small_scenario))
+    config = SelectorConfig(selector="facets", budget_s=None)
+    chosen = select_grasp(perception, None, config, rng_for(2, "facets"))
+    assert chosen.evaluations == len(chosen.candidates) >= 1
+    assert chosen.planned_quality == pytest.approx(float(np.max(chosen.random_predictions)))
+    assert chosen.plan is not None and chosen.grasp.opening == chosen.plan.opening

@@ -15,9 +15,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.experiments.report import atomic_write_text, write_table
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
@@ -74,6 +76,52 @@ def _regret_at(times: np.ndarray, regret: np.ndarray, grid: np.ndarray, initial:
     return np.where(idx >= 0, regret[np.clip(idx, 0, None)], initial)
 
 
+def fig5_pile(
+    scenario_yaml: str,
+    detector: GraspDetector,
+    seed: int,
+    pile: int,
+    starts: int,
+    rotations: int,
+    n_random: int,
+    methods: tuple[str, ...],
+) -> dict:
+    """One work item: on pile ``pile``, the planner's value at every rotation around each of the
+    k-NN's ``starts`` best grasps (timed per call), and every method's curves on them."""
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+    perception = settle_and_perceive(
+        dataclasses.replace(scenario, seed=pile_seed(seed, "fig5", pile))
+    )
+    rng = rng_for(seed, "fig5", "grasps", pile)
+    random = sample_grasps(perception.points_W, perception.normals_W, n_random, rng)
+    prediction = detector.predict(perception.points_W, random)
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    curves = {m: {"regret": [], "entropy": [], "time": []} for m in methods}
+    best = []
+    for rank, i in enumerate(np.argsort(-prediction.quality, kind="stable")[:starts]):
+        g = random[int(i)]
+        start = Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
+        candidates = rotations_about(start, rotations)
+        values, seconds = np.empty(rotations), np.empty(rotations)
+        for j in range(rotations):
+            t0 = time.perf_counter()
+            values[j] = planner.plan(candidates[j]).quality
+            seconds[j] = time.perf_counter() - t0
+        best.append(float(values.max()))
+        for method in methods:
+            regret, entropy, times = run_start(
+                values,
+                seconds,
+                float(prediction.quality[i]),
+                method,
+                rng_for(seed, "fig5", method, pile, rank),
+            )
+            curves[method]["regret"].append(regret)
+            curves[method]["entropy"].append(entropy)
+            curves[method]["time"].append(times)
+    return {"curves": curves, "best": best}
+
+
 def run_fig5(
     scenario: Scenario,
     detector: GraspDetector,
@@ -85,42 +133,39 @@ def run_fig5(
     n_random: int = 2000,
     seed: int = 0,
     methods: tuple[str, ...] = METHODS,
+    executor=None,
 ) -> dict:
-    """Regenerate Figure 5(d, e, f) on ``piles`` unseen piles × ``starts`` k-NN starting points."""
+    """Regenerate Figure 5(d, e, f) on ``piles`` unseen piles × ``starts`` k-NN starting points.
+
+    Each pile is a work item of ``executor`` (default: this process, one pile at a time: the
+    time axis of 5(f) is measured planner time)."""
     import rerun as rr
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    executor = executor or LocalExecutor(1)
+    scenario_yaml = yaml_dump_typed(scenario)
+    items = [
+        (f"pile {p}", (scenario_yaml, detector, seed, p, starts, rotations, n_random, methods))
+        for p in range(piles)
+    ]
+    done: dict[int, dict] = {}
+    failures = []
+    with Progress(piles, "fig5") as bar:
+        for key, result in executor.run(fig5_pile, items):
+            if isinstance(result, ItemFailure):
+                failures.append(result)
+                bar.update(1, f"{key}: failed ({result.error})")
+                continue
+            done[int(key.split()[1])] = result
+            bar.update(1, f"{key}: f* = {max(result['best']):.3f} over {starts} starts")
+    if failures:
+        raise incomplete(failures, "pile")
     curves = {m: {"regret": [], "entropy": [], "time": []} for m in methods}
-    with Progress(piles * starts, "fig5") as bar:
-        for p in range(piles):
-            pile = dataclasses.replace(scenario, seed=pile_seed(seed, "fig5", p))
-            perception = settle_and_perceive(pile)
-            rng = rng_for(seed, "fig5", "grasps", p)
-            random = sample_grasps(perception.points_W, perception.normals_W, n_random, rng)
-            prediction = detector.predict(perception.points_W, random)
-            planner = HandClosingPlanner(PerceivedScene(perception.points_W))
-            for rank, i in enumerate(np.argsort(-prediction.quality, kind="stable")[:starts]):
-                g = random[int(i)]
-                start = Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
-                candidates = rotations_about(start, rotations)
-                values, seconds = np.empty(rotations), np.empty(rotations)
-                for j in range(rotations):
-                    t0 = time.perf_counter()
-                    values[j] = planner.plan(candidates[j]).quality
-                    seconds[j] = time.perf_counter() - t0
-                for method in methods:
-                    regret, entropy, times = run_start(
-                        values,
-                        seconds,
-                        float(prediction.quality[i]),
-                        method,
-                        rng_for(seed, "fig5", method, p, rank),
-                    )
-                    curves[method]["regret"].append(regret)
-                    curves[method]["entropy"].append(entropy)
-                    curves[method]["time"].append(times)
-                bar.update(1, f"pile {p} start {rank}: f* = {values.max():.3f}")
+    for p in range(piles):  # in pile order, whatever finished first
+        for method in methods:
+            for name in ("regret", "entropy", "time"):
+                curves[method][name] += done[p]["curves"][method][name]
     return _write_outputs(out_dir, curves, rotations, piles * starts, seed, rr)
 
 

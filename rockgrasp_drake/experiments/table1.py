@@ -13,9 +13,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
@@ -83,6 +85,40 @@ def _colors(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (rgba[:, :3] * 255).astype(np.uint8)
 
 
+def table1_pile(
+    scenario_yaml: str, detector: GraspDetector, seed: int, index: int, grasps: int
+) -> dict:
+    """One work item: pile ``index`` settled and perceived, its map grasps predicted by the
+    k-NN and evaluated by the planner (both timed). The scenario travels as YAML."""
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+    pile_scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "table1", index))
+    perception = settle_and_perceive(pile_scenario)
+    batch = map_grasps(perception.points_W, grasps, rng_for(seed, "table1", index))
+    prediction = detector.predict(perception.points_W, batch)
+    t0 = time.perf_counter()
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    true = np.array([planner.plan(batch[i]).quality for i in range(len(batch))])
+    planner_s = time.perf_counter() - t0
+    rmse = float(np.sqrt(np.mean((prediction.quality - true) ** 2)))
+    row = {
+        "pile": chr(ord("a") + index) if index < 26 else str(index),
+        "seed": pile_scenario.seed,
+        "grasps": grasps,
+        "planner_s": round(planner_s, 2),
+        "knn_s": round(prediction.seconds, 3),
+        "data_std": float(np.std(true)),
+        "rmse": rmse,
+        "rate_of_overlap": rate_of_overlap(prediction.quality, true),
+    }
+    return {
+        "row": row,
+        "points": perception.points_W,
+        "contacts": batch.contact,
+        "predicted": prediction.quality,
+        "true": true,
+    }
+
+
 def run_table1(
     scenario: Scenario,
     detector: GraspDetector,
@@ -91,61 +127,63 @@ def run_table1(
     piles: int = 5,
     grasps: int = 2000,
     seed: int = 0,
+    executor=None,
 ) -> dict:
-    """Evaluate the detector on ``piles`` unseen piles: table1.md/.csv, maps, a recording."""
+    """Evaluate the detector on ``piles`` unseen piles: table1.md/.csv, maps, a recording.
+
+    Each pile is a work item of ``executor`` (default: this process, one pile at a time, which
+    keeps the timings comparable with the paper's single CPU)."""
     import rerun as rr
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    executor = executor or LocalExecutor(1)
+    scenario_yaml = yaml_dump_typed(scenario)
+    items = [(f"pile {i}", (scenario_yaml, detector, seed, i, grasps)) for i in range(piles)]
+    done: dict[int, dict] = {}
+    failures = []
+    with Progress(piles, "table1") as bar:
+        for key, result in executor.run(table1_pile, items):
+            if isinstance(result, ItemFailure):
+                failures.append(result)
+                bar.update(1, f"{key}: failed ({result.error})")
+                continue
+            done[int(key.split()[1])] = result
+            bar.update(1, f"{key}: r.o. {result['row']['rate_of_overlap']:.0%}")
+    if failures:
+        raise incomplete(failures, "pile")
     rrd = out_dir / "table1.rrd"
     rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
     rows = []
     try:
-        with Progress(piles, "table1") as bar:
-            for index in range(piles):
-                pile_scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "table1", index))
-                perception = settle_and_perceive(pile_scenario)
-                batch = map_grasps(perception.points_W, grasps, rng_for(seed, "table1", index))
-                prediction = detector.predict(perception.points_W, batch)
-                t0 = time.perf_counter()
-                planner = HandClosingPlanner(PerceivedScene(perception.points_W))
-                true = np.array([planner.plan(batch[i]).quality for i in range(len(batch))])
-                planner_s = time.perf_counter() - t0
-                rmse = float(np.sqrt(np.mean((prediction.quality - true) ** 2)))
-                row = {
-                    "pile": chr(ord("a") + index) if index < 26 else str(index),
-                    "seed": pile_scenario.seed,
-                    "grasps": grasps,
-                    "planner_s": round(planner_s, 2),
-                    "knn_s": round(prediction.seconds, 3),
-                    "data_std": float(np.std(true)),
-                    "rmse": rmse,
-                    "rate_of_overlap": rate_of_overlap(prediction.quality, true),
-                }
-                rows.append(row)
-                _plot_maps(
-                    out_dir / f"table1_pile_{row['pile']}.png",
-                    perception.points_W,
-                    batch.contact,
-                    prediction.quality,
-                    true,
-                    f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
-                    f"RMSE {rmse:.3f}, std {row['data_std']:.3f}",
-                )
-                lo, hi = np.percentile(true, [2, 98])
-                base = f"table1/pile_{row['pile']}"
+        for index in range(piles):
+            result = done[index]
+            row = result["row"]
+            rows.append(row)
+            _plot_maps(
+                out_dir / f"table1_pile_{row['pile']}.png",
+                result["points"],
+                result["contacts"],
+                result["predicted"],
+                result["true"],
+                f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
+                f"RMSE {row['rmse']:.3f}, std {row['data_std']:.3f}",
+            )
+            lo, hi = np.percentile(result["true"], [2, 98])
+            base = f"table1/pile_{row['pile']}"
+            rec.log(
+                f"{base}/cloud",
+                rr.Points3D(result["points"], radii=0.002, colors=[180, 180, 180]),
+                static=True,
+            )
+            for name in ("predicted", "true"):
                 rec.log(
-                    f"{base}/cloud",
-                    rr.Points3D(perception.points_W, radii=0.002, colors=[180, 180, 180]),
+                    f"{base}/{'knn' if name == 'predicted' else 'planner'}",
+                    rr.Points3D(
+                        result["contacts"], radii=0.003, colors=_colors(result[name], lo, hi)
+                    ),
                     static=True,
                 )
-                for name, values in (("knn", prediction.quality), ("planner", true)):
-                    rec.log(
-                        f"{base}/{name}",
-                        rr.Points3D(batch.contact, radii=0.003, colors=_colors(values, lo, hi)),
-                        static=True,
-                    )
-                bar.update(1, f"pile {row['pile']}: r.o. {row['rate_of_overlap']:.0%}")
     finally:
         close_recording(rec, rrd)
     mean = {
