@@ -370,6 +370,7 @@ def _add_experiment(sub) -> None:
         "clouds) and score k by leave-one-pile-out: RMSE and rate of overlap of the top 5 %%.",
     )
     kp.add_argument("--examples", type=Path, required=True, help="a collection (.npz)")
+    _add_executor_options(kp, "cell sizes")
     kp.add_argument("--out", type=Path, required=True, help="output folder")
     kp.add_argument("--json", action="store_true", help="print one JSON object of results")
     kp.set_defaults(func=_cmd_knn_params)
@@ -574,7 +575,7 @@ def _cmd_knn_params(args: argparse.Namespace) -> dict:
     if not args.examples.is_file():
         raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
     check_writable_output(args.out / "knn_params.md", "--out")
-    return run_knn_params(args.examples, args.out)
+    return run_knn_params(args.examples, args.out, executor=_executor(args))
 
 
 def _detector(examples: Path | None, k: int | None):

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
+from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import load_dataset
@@ -40,8 +41,32 @@ def leave_one_pile_out(features, labels, pile_id, ks) -> dict[int, tuple[float, 
     return {k: (float(np.mean(r)), float(np.mean(o))) for k, (r, o) in scores.items()}
 
 
-def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS) -> dict:
-    """Score every (cell, k) on a collection; write knn_params.md/.csv and a plot."""
+def knn_params_cell(examples_path: str, cell: float, ks: tuple[int, ...]) -> list[dict]:
+    """One work item: the collection's features on a grid of ``cell`` and every k scored."""
+    examples = load_dataset(examples_path)
+    clouds = load_clouds(clouds_path(Path(examples_path)))
+    spec = dataclasses.replace(examples.spec, cell=cell)
+    features = features_on_grid(examples, clouds, spec)
+    return [
+        {
+            "cell_m": cell,
+            "features": spec.n_features,
+            "k": k,
+            "rmse": rmse,
+            "rate_of_overlap": overlap,
+            "data_std": float(np.std(examples.labels)),
+        }
+        for k, (rmse, overlap) in leave_one_pile_out(
+            features, examples.labels, examples.pile_id, ks
+        ).items()
+    ]
+
+
+def run_knn_params(
+    examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, executor=None
+) -> dict:
+    """Score every (cell, k) on a collection (each cell size a work item of ``executor``);
+    write knn_params.md/.csv and a plot."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,28 +74,23 @@ def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS) 
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    examples = load_dataset(examples_path)
-    clouds = load_clouds(clouds_path(Path(examples_path)))
+    examples = load_dataset(examples_path)  # refused here, before any work, if bad
     labels = examples.labels
-    rows = []
+    executor = executor or LocalExecutor(1)
+    items = [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells]
+    by_cell: dict[float, list[dict]] = {}
+    failures = []
     with Progress(len(cells), "knn-params") as bar:
-        for cell in cells:
-            spec = dataclasses.replace(examples.spec, cell=cell)
-            features = features_on_grid(examples, clouds, spec)
-            for k, (rmse, overlap) in leave_one_pile_out(
-                features, labels, examples.pile_id, ks
-            ).items():
-                rows.append(
-                    {
-                        "cell_m": cell,
-                        "features": spec.n_features,
-                        "k": k,
-                        "rmse": rmse,
-                        "rate_of_overlap": overlap,
-                        "data_std": float(np.std(labels)),
-                    }
-                )
-            bar.update(1, f"cell {cell * 100:g} cm")
+        for key, result in executor.run(knn_params_cell, items):
+            if isinstance(result, ItemFailure):
+                failures.append(result)
+                bar.update(1, f"{key}: failed ({result.error})")
+                continue
+            by_cell[result[0]["cell_m"]] = result
+            bar.update(1, f"cell {result[0]['cell_m'] * 100:g} cm")
+    if failures:
+        raise incomplete(failures, "cell")
+    rows = [row for cell in cells for row in by_cell[cell]]
     best = max(rows, key=lambda r: (r["rate_of_overlap"], -r["rmse"]))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for cell in cells:
