@@ -16,7 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.grasp import GraspBatch
-from rockgrasp_drake.learning.dataset import SCHEMA_VERSION, Dataset, load_dataset
+from rockgrasp_drake.learning.dataset import (
+    SCHEMA_VERSION,
+    Dataset,
+    dataset_fingerprint,
+    load_dataset,
+)
 from rockgrasp_drake.learning.knn import KnnRegressor
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
 
@@ -115,6 +120,11 @@ class GraspDetector:
     @staticmethod
     def default(k: int = DEFAULT_K) -> "GraspDetector":
         return GraspDetector.from_file(ensure_default_examples(), k=k)
+
+    def fingerprint(self) -> str:
+        """A short digest of the examples and k: results computed with this detector can be
+        recognised (e.g. by a resumed experiment)."""
+        return f"{dataset_fingerprint(self.examples)}-k{self.k}"
 
     def predict(self, points_W: np.ndarray, grasps: GraspBatch) -> Prediction:
         """Features of ``grasps`` on the cloud, then their k-NN quality."""

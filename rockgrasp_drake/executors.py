@@ -15,12 +15,16 @@ draw comes from the item's seed and key.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
 
 from rockgrasp_drake.errors import IncompleteWorkError, InputError
 
@@ -158,3 +162,64 @@ def make_executor(
     if name == "ray":
         return RayExecutor(address, workers, retries)
     raise InputError(f"--executor {name!r}", f"one of {', '.join(EXECUTORS)}")
+
+
+def _encode(value):
+    if isinstance(value, np.ndarray):
+        return {"__array__": value.tolist(), "dtype": str(value.dtype), "shape": value.shape}
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__}")
+
+
+def _decode(obj: dict):
+    if "__array__" in obj:
+        return np.array(obj["__array__"], dtype=obj["dtype"]).reshape(obj["shape"])
+    return obj
+
+
+class ResultStore:
+    """Item results as JSON files in ``directory`` (numpy arrays exactly: float64 reprs round
+    trip), written atomically; what is there is not computed again."""
+
+    def __init__(self, directory: Path, fingerprint: dict) -> None:
+        self.directory = Path(directory)
+        self.fingerprint = fingerprint
+
+    def _path(self, key: str) -> Path:
+        return self.directory / (key.replace(" ", "_").replace("/", "_") + ".json")
+
+    def load(self, key: str):
+        path = self._path(key)
+        if not path.is_file():
+            return None
+        try:
+            stored = json.loads(path.read_text(), object_hook=_decode)
+        except ValueError:
+            return None  # torn or foreign: computed again
+        if stored.get("fingerprint") != self.fingerprint:
+            return None
+        return stored["result"]
+
+    def save(self, key: str, result) -> None:
+        from rockgrasp_drake.experiments.report import atomic_write_text
+
+        self.directory.mkdir(parents=True, exist_ok=True)
+        text = json.dumps({"fingerprint": self.fingerprint, "result": result}, default=_encode)
+        atomic_write_text(self._path(key), text)
+
+
+def run_stored(executor, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
+    """Like ``executor.run``, but items already in ``store`` are read back, and each new result
+    is stored as it arrives, so an interrupted job resumes."""
+    todo = []
+    for key, args in items:
+        stored = store.load(key)
+        if stored is None:
+            todo.append((key, args))
+        else:
+            yield key, stored
+    for key, result in executor.run(fn, todo):
+        if not isinstance(result, ItemFailure):
+            store.save(key, result)
+        yield key, result

@@ -23,7 +23,7 @@ def test_rate_of_overlap_known_answers() -> None:
 
 
 @pytest.mark.slow
-def test_table1_small(tmp_path: Path) -> None:
+def test_table1_small(tmp_path: Path, monkeypatch) -> None:
     scenario = load_scenario(default_scenario_path())
     scenario.pile.count = 5
     examples = tmp_path / "examples.npz"
@@ -40,6 +40,16 @@ def test_table1_small(tmp_path: Path) -> None:
     assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
     verify_recording(Path(result["rrd"]))
     assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
+
+    # Rerun: the finished pile is read back, not computed again, and gives the same table.
+    import rockgrasp_drake.experiments.table1 as table1
+
+    def must_not_run(*args):
+        raise AssertionError("a finished pile was computed again")
+
+    monkeypatch.setattr(table1, "table1_pile", must_not_run)
+    again = run_table1(scenario, detector, tmp_path / "t1", piles=1, grasps=40, seed=2)
+    assert again["rows"] == result["rows"]
 
 
 @pytest.mark.slow

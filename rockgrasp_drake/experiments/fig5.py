@@ -10,6 +10,7 @@ step costs its decision overhead plus the planner time of the candidate it evalu
 """
 
 import dataclasses
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -19,7 +20,13 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
+from rockgrasp_drake.executors import (
+    ItemFailure,
+    LocalExecutor,
+    ResultStore,
+    incomplete,
+    run_stored,
+)
 from rockgrasp_drake.experiments.report import atomic_write_text, write_table
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
@@ -151,8 +158,21 @@ def run_fig5(
     ]
     done: dict[int, dict] = {}
     failures = []
+    store = ResultStore(
+        out_dir / "items",
+        {
+            "experiment": "fig5",
+            "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
+            "detector": detector.fingerprint(),
+            "seed": seed,
+            "starts": starts,
+            "rotations": rotations,
+            "n_random": n_random,
+            "methods": list(methods),
+        },
+    )
     with Progress(piles, "fig5") as bar:
-        for key, result in executor.run(fig5_pile, items):
+        for key, result in run_stored(executor, fig5_pile, items, store):
             if isinstance(result, ItemFailure):
                 failures.append(result)
                 bar.update(1, f"{key}: failed ({result.error})")

@@ -13,10 +13,16 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
+from rockgrasp_drake.executors import (
+    ItemFailure,
+    LocalExecutor,
+    ResultStore,
+    incomplete,
+    run_stored,
+)
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
-from rockgrasp_drake.learning.dataset import load_dataset
+from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
 from rockgrasp_drake.learning.knn import KnnRegressor
 from rockgrasp_drake.progress import Progress
 
@@ -80,8 +86,16 @@ def run_knn_params(
     items = [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells]
     by_cell: dict[float, list[dict]] = {}
     failures = []
+    store = ResultStore(
+        out_dir / "items",
+        {
+            "experiment": "knn-params",
+            "examples": dataset_fingerprint(examples),
+            "ks": list(ks),
+        },
+    )
     with Progress(len(cells), "knn-params") as bar:
-        for key, result in executor.run(knn_params_cell, items):
+        for key, result in run_stored(executor, knn_params_cell, items, store):
             if isinstance(result, ItemFailure):
                 failures.append(result)
                 bar.update(1, f"{key}: failed ({result.error})")

@@ -9,6 +9,7 @@ the rate of overlap (r.o.): the fraction of the k-NN's top 5 % that is in the pl
 """
 
 import dataclasses
+import hashlib
 import time
 from pathlib import Path
 
@@ -17,7 +18,13 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
+from rockgrasp_drake.executors import (
+    ItemFailure,
+    LocalExecutor,
+    ResultStore,
+    incomplete,
+    run_stored,
+)
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
@@ -142,8 +149,18 @@ def run_table1(
     items = [(f"pile {i}", (scenario_yaml, detector, seed, i, grasps)) for i in range(piles)]
     done: dict[int, dict] = {}
     failures = []
+    store = ResultStore(
+        out_dir / "items",
+        {
+            "experiment": "table1",
+            "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
+            "detector": detector.fingerprint(),
+            "seed": seed,
+            "grasps": grasps,
+        },
+    )
     with Progress(piles, "table1") as bar:
-        for key, result in executor.run(table1_pile, items):
+        for key, result in run_stored(executor, table1_pile, items, store):
             if isinstance(result, ItemFailure):
                 failures.append(result)
                 bar.update(1, f"{key}: failed ({result.error})")

@@ -16,6 +16,7 @@ appends the examples of one more pile when a collection resumes.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import zipfile
@@ -196,3 +197,12 @@ def load_dataset(path: str | os.PathLike, expected_spec: GridSpec | None = None)
         return Dataset(spec, arrays["features"], arrays["labels"], grasps, arrays["pile_id"])
     except InputError as err:
         raise InputError(what, f"consistent dataset arrays ({err})") from err
+
+
+def dataset_fingerprint(ds: Dataset) -> str:
+    """A short digest of a dataset's grid, features, labels and piles (recognises results
+    computed from it)."""
+    digest = hashlib.sha256(str(ds.spec).encode())
+    for array in (ds.features, ds.labels, ds.pile_id):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()[:16]
