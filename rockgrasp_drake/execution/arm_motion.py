@@ -37,7 +37,12 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.seeding import rng_for
-from rockgrasp_drake.station.models import HAND_PALM_FRAME, WAM_JOINTS
+from rockgrasp_drake.station.models import (
+    HAND_PALM_FRAME,
+    MODELS_PACKAGE_NAME,
+    MODELS_PACKAGE_XML,
+    WAM_JOINTS,
+)
 
 #: IK tolerances on the palm-surface frame: position [m] and orientation [rad].
 POSITION_TOL = 0.002
@@ -139,8 +144,6 @@ class ArmMotionPlanner:
         plant = builder.plant()
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         parser = builder.parser()
-        from rockgrasp_drake.station.models import MODELS_PACKAGE_NAME, MODELS_PACKAGE_XML
-
         if not parser.package_map().Contains(MODELS_PACKAGE_NAME):
             parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
         ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant, parser)

@@ -67,9 +67,6 @@ class RestingObjects:
         """The action is over: every object may be locked again once it rests."""
         self._awake[:] = False
 
-    def keep_awake(self, index: int) -> None:
-        self._awake[index] = True
-
     def update(self, root_context, in_hand: set[int] | None = None) -> None:
         """Lock the objects that rest and are not awake; unlock any that is awake or held."""
         plant_context = self._plant.GetMyContextFromRoot(root_context)

@@ -431,8 +431,6 @@ class GraspExecutor(LeafSystem):
             near = np.linalg.norm(p - script.X_WP_release.translation(), axis=1) < NEAR_PALM
             if not np.any(near[list(st.lifted)]):
                 record.update(reason="dropped")
-        elif name == "release":
-            pass
         elif name == "home" and st.checkpoint == len(script.segments) - 1:
             p = self._object_positions(context)
             bin_W = self._bins[self._arm_bin[script.arm]]
