@@ -140,3 +140,87 @@ def bench_executors(
         f"speedup_ray_{workers}": round(runs["local_1"][0] / runs[f"ray_{workers}"][0], 2),
         "identical_results": bool(same),
     }
+
+
+def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int = 0) -> dict:
+    """Real-time factor of a clearing episode's first ``actions`` actions (selection, planning,
+    physics and the judging included), with resting objects locked, beside the reference that
+    simulates every object throughout; both must make the same choices."""
+    from rockgrasp_drake.episode import run_episode
+    from rockgrasp_drake.selection import SelectorConfig
+
+    config = SelectorConfig(selector="ges", budget_s=None, budget_evals=8)
+    runs = {}
+    for name, rest in (("resting_locked", True), ("all_simulated", False)):
+        runs[name] = run_episode(
+            dataclasses.replace(scenario, seed=seed),
+            detector,
+            config,
+            max_actions=actions,
+            progress=lambda _: None,
+            rest_objects=rest,
+        )
+    fast, reference = runs["resting_locked"], runs["all_simulated"]
+    first = [r["grasp"] for r in fast["actions_detail"]][:1]
+    return {
+        "benchmark": "episode",
+        "actions": fast["actions"],
+        "objects": fast["objects"],
+        "sim_s": fast["sim_s"],
+        "real_time_factor": fast["real_time_factor"],
+        "reference": "every object simulated throughout (rest_objects=False)",
+        "reference_real_time_factor": reference["real_time_factor"],
+        "speedup": round(fast["real_time_factor"] / reference["real_time_factor"], 2),
+        "same_first_choice": first == [r["grasp"] for r in reference["actions_detail"]][:1],
+        "successes": fast["successes"],
+        "reference_successes": reference["successes"],
+        "paper": "the real robot: 1x",
+    }
+
+
+def bench_all(scenario: Scenario, detector, *, seed: int = 0) -> dict:
+    """Every benchmark on fixed seeds, one after the other (``rockgrasp bench all``)."""
+    from rockgrasp_drake.optimization.benchmark import bench_optimizer
+
+    results = {
+        "planner": bench_planner(scenario, seed=seed),
+        "knn": bench_knn(scenario, detector, seed=seed),
+        "optimizer": bench_optimizer(seed=seed),
+        "episode": bench_episode(scenario, detector, seed=seed),
+        "executors": bench_executors(scenario, seed=seed),
+    }
+    return {"benchmark": "all", "seed": seed, "results": results}
+
+
+def markdown_summary(all_results: dict) -> str:
+    """The headline figures of ``bench_all`` as a Markdown table."""
+    r = all_results["results"]
+    rows = [
+        (
+            "planner, one grasp with the opening sweep",
+            f"{r['planner']['median_ms_per_grasp']} ms",
+            f"{r['planner']['reference_median_ms_per_grasp']} ms (time-stepped)",
+            "80-145 ms",
+        ),
+        (
+            "k-NN map, 2,000 grasps, features included",
+            f"{r['knn']['median_s']} s ({r['knn']['examples']} examples)",
+            f"{r['knn']['reference_s']} s (exact, features excluded)",
+            "2.32-3.57 s",
+        ),
+        (
+            "clearing episode, real-time factor",
+            f"{r['episode']['real_time_factor']}",
+            f"{r['episode']['reference_real_time_factor']} (every object simulated)",
+            "1x",
+        ),
+        (
+            "collect sweep, 1 process / 2 processes / 2 Ray workers",
+            " / ".join(f"{v} s" for k, v in r["executors"].items() if k.endswith("_s")),
+            f"identical results: {r['executors']['identical_results']}",
+            "-",
+        ),
+    ]
+    lines = ["| figure | this machine | reference, same run | paper |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    return "\n".join(lines) + "\n"

@@ -610,8 +610,11 @@ def _add_bench(sub) -> None:
         description="Benchmarks on fixed seeds; with --json the last stdout line is the JSON.",
     )
     p.add_argument(
-        "which", choices=["planner", "knn", "optimizer", "executors"], help="what to measure"
+        "which",
+        choices=["all", "planner", "knn", "optimizer", "episode", "executors"],
+        help="what to measure (all: every benchmark, also written as Markdown with --out)",
     )
+    p.add_argument("--out", type=Path, default=None, help="all: write bench.json and bench.md here")
     p.add_argument(
         "--grasps", type=_positive_int, default=None, help="grasps (planner: 200, knn: 2000)"
     )
@@ -631,6 +634,18 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
 
         return bench_optimizer(seed=args.seed)
     scenario = _load_scenario_arg(None)
+    if args.which == "all":
+        if args.out is not None:
+            check_writable_output(args.out / "bench.md", "--out")
+        result = bench.bench_all(scenario, _detector(args.examples, None), seed=args.seed)
+        if args.out is not None:
+            from rockgrasp_drake.experiments.report import atomic_write_text
+
+            atomic_write_text(args.out / "bench.json", json.dumps(result, indent=1))
+            atomic_write_text(args.out / "bench.md", bench.markdown_summary(result))
+        return result
+    if args.which == "episode":
+        return bench.bench_episode(scenario, _detector(args.examples, None), seed=args.seed)
     if args.which == "executors":
         return bench.bench_executors(scenario, grasps=args.grasps or 200, seed=args.seed)
     if args.which == "planner":
