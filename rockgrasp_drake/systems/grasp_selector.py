@@ -51,7 +51,7 @@ def log_perception(rec: rr.RecordingStream, perception: Perception, t: float) ->
     """Log what the selector saw: the depth frame and the cropped cloud."""
     rec.set_time("sim_time", duration=t)
     rec.log(
-        "world/selection/depth",
+        "selection/depth",
         rr.DepthImage(np.nan_to_num(perception.depth, posinf=0.0), meter=1.0),
     )
     rec.log(
