@@ -145,7 +145,9 @@ def bench_executors(
 def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int = 0) -> dict:
     """Real-time factor of a clearing episode's first ``actions`` actions (selection, planning,
     physics and the judging included), with resting objects locked, beside the reference that
-    simulates every object throughout; both must make the same choices."""
+    simulates every object throughout. Locking is an approximation of the physics (a locked rock
+    does not creep by its last fractions of a millimetre), so the two episodes' frames, and hence
+    their choices, diverge; their success counts are reported side by side."""
     from rockgrasp_drake.episode import run_episode
     from rockgrasp_drake.selection import SelectorConfig
 
@@ -161,7 +163,6 @@ def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int =
             rest_objects=rest,
         )
     fast, reference = runs["resting_locked"], runs["all_simulated"]
-    first = [r["grasp"] for r in fast["actions_detail"]][:1]
     return {
         "benchmark": "episode",
         "actions": fast["actions"],
@@ -171,7 +172,6 @@ def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int =
         "reference": "every object simulated throughout (rest_objects=False)",
         "reference_real_time_factor": reference["real_time_factor"],
         "speedup": round(fast["real_time_factor"] / reference["real_time_factor"], 2),
-        "same_first_choice": first == [r["grasp"] for r in reference["actions_detail"]][:1],
         "successes": fast["successes"],
         "reference_successes": reference["successes"],
         "paper": "the real robot: 1x",
@@ -207,6 +207,12 @@ def markdown_summary(all_results: dict) -> str:
             f"{r['knn']['median_s']} s ({r['knn']['examples']} examples)",
             f"{r['knn']['reference_s']} s (exact, features excluded)",
             "2.32-3.57 s",
+        ),
+        (
+            "Greedy ES decision step, m = 100 / 1,000, 1,000 samples",
+            " / ".join(f"{float(v):.3f} ms" for v in r["optimizer"]["greedy_es_ms"].values()),
+            " / ".join(f"{float(v):.1f} ms (MC ES)" for v in r["optimizer"]["mc_es_ms"].values()),
+            "-",
         ),
         (
             "clearing episode, real-time factor",
