@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
+from rockgrasp_drake.executors import LocalExecutor, gather
 from rockgrasp_drake.grasp import GraspBatch, sample_grasps
 from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
@@ -194,15 +194,12 @@ def collect(
                 todo.append(
                     (f"pile {index}", (scenario_yaml, seed, index, grasps, spec, str(parts)))
                 )
-        failures = []
-        for key, result in executor.run(_collect_part, todo):
-            if isinstance(result, ItemFailure):
-                failures.append(result)
-                bar.update(1, f"{key}: failed ({result.error})")
-            else:
-                bar.update(1, f"{key}: {grasps} grasps in {result['seconds']:.1f} s")
-    if failures:
-        raise incomplete(failures, "pile")
+        gather(
+            executor.run(_collect_part, todo),
+            bar,
+            "pile",
+            lambda key, r: f"{key}: {grasps} grasps in {r['seconds']:.1f} s",
+        )
     dataset = Dataset.concat(
         [load_dataset(parts / f"pile_{i:04d}.npz", expected_spec=spec) for i in range(piles)]
     )

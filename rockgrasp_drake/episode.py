@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from rockgrasp_drake.collect import workspace_of
@@ -37,10 +37,11 @@ from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
 from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
 from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
-from rockgrasp_drake.station.build import Station, build_station, set_object_poses
+from rockgrasp_drake.station.build import Station, build_station
 from rockgrasp_drake.station.models import HAND_DISTAL_JOINTS
-from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
+from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.systems.grasp_executor import (
     AT_PILE_SEGMENTS,
     GraspExecutor,
@@ -230,17 +231,9 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         scenario, detector, config, max_actions=max_actions, rec=rec, selector=selector
     )
     station = episode.station
-    simulator = Simulator(episode.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator = initialize_scene(episode.diagram, station, scenario)
     context = simulator.get_mutable_context()
     plant_context = station.plant.GetMyMutableContextFromRoot(context)
-    for arm in scenario.arms:
-        wam = station.plant.GetModelInstanceByName(arm.wam)
-        station.plant.SetPositions(plant_context, wam, np.asarray(arm.home, dtype=float))
-    set_object_poses(
-        station, plant_context, drop_poses(station.objects, scenario.pile, scenario.seed)
-    )
-    simulator.Initialize()
     progress(
         f"clear {scenario.name}: seed {scenario.seed}, "
         f"{len(station.objects)} {scenario.pile.kind}, "

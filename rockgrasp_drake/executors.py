@@ -153,6 +153,22 @@ def incomplete(failures: list[ItemFailure], what: str) -> IncompleteWorkError:
     )
 
 
+def gather(results, bar, what: str, describe: Callable[[str, object], str]) -> dict:
+    """Results by key from ``(key, result)`` pairs, each reported on the progress ``bar``
+    (``describe(key, result)``); raises :func:`incomplete` after the rest if some failed."""
+    done, failures = {}, []
+    for key, result in results:
+        if isinstance(result, ItemFailure):
+            failures.append(result)
+            bar.update(1, f"{key}: failed ({result.error})")
+        else:
+            done[key] = result
+            bar.update(1, describe(key, result))
+    if failures:
+        raise incomplete(failures, what)
+    return done
+
+
 def make_executor(
     name: str = "local", *, workers: int = 1, address: str | None = None, retries: int = 1
 ):

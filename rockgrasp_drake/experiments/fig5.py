@@ -20,13 +20,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import (
-    ItemFailure,
-    LocalExecutor,
-    ResultStore,
-    incomplete,
-    run_stored,
-)
+from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import atomic_write_text, write_table
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
@@ -156,8 +150,6 @@ def run_fig5(
         (f"pile {p}", (scenario_yaml, detector, seed, p, starts, rotations, n_random, methods))
         for p in range(piles)
     ]
-    done: dict[int, dict] = {}
-    failures = []
     store = ResultStore(
         out_dir / "items",
         {
@@ -172,20 +164,17 @@ def run_fig5(
         },
     )
     with Progress(piles, "fig5") as bar:
-        for key, result in run_stored(executor, fig5_pile, items, store):
-            if isinstance(result, ItemFailure):
-                failures.append(result)
-                bar.update(1, f"{key}: failed ({result.error})")
-                continue
-            done[int(key.split()[1])] = result
-            bar.update(1, f"{key}: f* = {max(result['best']):.3f} over {starts} starts")
-    if failures:
-        raise incomplete(failures, "pile")
+        done = gather(
+            run_stored(executor, fig5_pile, items, store),
+            bar,
+            "pile",
+            lambda key, r: f"{key}: f* = {max(r['best']):.3f} over {starts} starts",
+        )
     curves = {m: {"regret": [], "entropy": [], "time": []} for m in methods}
     for p in range(piles):  # in pile order, whatever finished first
         for method in methods:
             for name in ("regret", "entropy", "time"):
-                curves[method][name] += done[p]["curves"][method][name]
+                curves[method][name] += done[f"pile {p}"]["curves"][method][name]
     return _write_outputs(out_dir, curves, rotations, piles * starts, seed, rr)
 
 

@@ -13,13 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
-from rockgrasp_drake.executors import (
-    ItemFailure,
-    LocalExecutor,
-    ResultStore,
-    incomplete,
-    run_stored,
-)
+from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
@@ -84,8 +78,6 @@ def run_knn_params(
     labels = examples.labels
     executor = executor or LocalExecutor(1)
     items = [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells]
-    by_cell: dict[float, list[dict]] = {}
-    failures = []
     store = ResultStore(
         out_dir / "items",
         {
@@ -95,16 +87,13 @@ def run_knn_params(
         },
     )
     with Progress(len(cells), "knn-params") as bar:
-        for key, result in run_stored(executor, knn_params_cell, items, store):
-            if isinstance(result, ItemFailure):
-                failures.append(result)
-                bar.update(1, f"{key}: failed ({result.error})")
-                continue
-            by_cell[result[0]["cell_m"]] = result
-            bar.update(1, f"cell {result[0]['cell_m'] * 100:g} cm")
-    if failures:
-        raise incomplete(failures, "cell")
-    rows = [row for cell in cells for row in by_cell[cell]]
+        done = gather(
+            run_stored(executor, knn_params_cell, items, store),
+            bar,
+            "cell",
+            lambda key, r: f"cell {r[0]['cell_m'] * 100:g} cm",
+        )
+    rows = [row for cell in cells for row in done[f"cell {cell}"]]
     best = max(rows, key=lambda r: (r["rate_of_overlap"], -r["rmse"]))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for cell in cells:

@@ -18,13 +18,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import (
-    ItemFailure,
-    LocalExecutor,
-    ResultStore,
-    incomplete,
-    run_stored,
-)
+from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
@@ -147,8 +141,6 @@ def run_table1(
     executor = executor or LocalExecutor(1)
     scenario_yaml = yaml_dump_typed(scenario)
     items = [(f"pile {i}", (scenario_yaml, detector, seed, i, grasps)) for i in range(piles)]
-    done: dict[int, dict] = {}
-    failures = []
     store = ResultStore(
         out_dir / "items",
         {
@@ -160,21 +152,18 @@ def run_table1(
         },
     )
     with Progress(piles, "table1") as bar:
-        for key, result in run_stored(executor, table1_pile, items, store):
-            if isinstance(result, ItemFailure):
-                failures.append(result)
-                bar.update(1, f"{key}: failed ({result.error})")
-                continue
-            done[int(key.split()[1])] = result
-            bar.update(1, f"{key}: r.o. {result['row']['rate_of_overlap']:.0%}")
-    if failures:
-        raise incomplete(failures, "pile")
+        done = gather(
+            run_stored(executor, table1_pile, items, store),
+            bar,
+            "pile",
+            lambda key, r: f"{key}: r.o. {r['row']['rate_of_overlap']:.0%}",
+        )
     rrd = out_dir / "table1.rrd"
     rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
     rows = []
     try:
         for index in range(piles):
-            result = done[index]
+            result = done[f"pile {index}"]
             row = result["row"]
             rows.append(row)
             _plot_maps(
