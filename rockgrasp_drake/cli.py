@@ -471,61 +471,44 @@ def _examples_path(examples: Path | None) -> Path:
     return path
 
 
+def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: Path) -> dict:
+    """The options every clearing experiment shares, checked before any episode starts."""
+    check_writable_output(args.out / f"{name}.md", "--out")
+    scenario = args.scenario or default_scenario
+    _load_scenario_arg(scenario)  # refuse a bad file now, not in a worker
+    return {
+        "scenario_path": scenario,
+        "piles": args.piles,
+        "seed": args.seed,
+        "max_actions": args.max_actions,
+        "executor": _executor(args),
+        "record": not args.no_record,
+    }
+
+
 def _cmd_fig4(args: argparse.Namespace) -> dict:
     from rockgrasp_drake import DIAGRAMS_DIR
     from rockgrasp_drake.experiments.clearing import run_fig4
 
-    check_writable_output(args.out / "fig4.md", "--out")
-    scenario = args.scenario or DIAGRAMS_DIR / "regular_objects.yaml"
-    _load_scenario_arg(scenario)  # refuse a bad file before any episode starts
-    return run_fig4(
-        args.out,
-        scenario_path=scenario,
-        piles=args.piles,
-        seed=args.seed,
-        max_actions=args.max_actions,
-        executor=_executor(args),
-        record=not args.no_record,
-    )
+    common = _episode_experiment(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
+    return run_fig4(args.out, **common)
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.clearing import run_fig6
     from rockgrasp_drake.scenario import default_scenario_path
 
-    check_writable_output(args.out / "fig6.md", "--out")
-    scenario = args.scenario or default_scenario_path()
-    _load_scenario_arg(scenario)
-    return run_fig6(
-        args.out,
-        _examples_path(args.examples),
-        scenario_path=scenario,
-        piles=args.piles,
-        seed=args.seed,
-        budget_mode=args.budget_mode,
-        max_actions=args.max_actions,
-        executor=_executor(args),
-        record=not args.no_record,
-    )
+    common = _episode_experiment(args, "fig6", default_scenario_path())
+    return run_fig6(args.out, _examples_path(args.examples), budget_mode=args.budget_mode, **common)
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.clearing import run_budget_sweep
     from rockgrasp_drake.scenario import default_scenario_path
 
-    check_writable_output(args.out / "budget_sweep.md", "--out")
-    scenario = args.scenario or default_scenario_path()
-    _load_scenario_arg(scenario)
+    common = _episode_experiment(args, "budget_sweep", default_scenario_path())
     return run_budget_sweep(
-        args.out,
-        _examples_path(args.examples),
-        scenario_path=scenario,
-        piles=args.piles,
-        seed=args.seed,
-        budgets=tuple(args.budgets),
-        max_actions=args.max_actions,
-        executor=_executor(args),
-        record=not args.no_record,
+        args.out, _examples_path(args.examples), budgets=tuple(args.budgets), **common
     )
 
 
