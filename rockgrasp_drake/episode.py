@@ -12,8 +12,10 @@ The pile is dropped and settled first (the executor waits); then the executor as
 the selector perceives and chooses within its budget, the executor plans and runs the action
 in physics and judges it, and so on until no object is left in the pile area, ``max_actions``
 actions were made, or the selector finds no candidate. Between simulator steps the runner locks
-the holding hand's distal joints and the resting objects away from the grasp (changes of the
-plant's context that a LeafSystem cannot make), and turns a failing step into a failed action.
+the resting objects away from the grasp (a change of the plant's context that a LeafSystem cannot
+make), and turns a failing step into a failed action. The hands hold what they grasp with their
+torque-limited actuators: every finger joint is SAP PD-actuated (TorqueSwitch), and Drake cannot
+lock a PD-actuated joint.
 """
 
 from __future__ import annotations
@@ -40,7 +42,6 @@ from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
-from rockgrasp_drake.station.models import HAND_DISTAL_JOINTS
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.systems.grasp_executor import (
     AT_PILE_SEGMENTS,
@@ -255,7 +256,6 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     wall_start = time.perf_counter()
     reported = 0
     last_action_t = t_start
-    locks = HandLocks(station, scenario)
     resting = None
     if rest_objects:
         resting = RestingObjects(
@@ -268,7 +268,6 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     woken_for = None  # the script whose grasp neighbourhood is awake
     while executor.state(executor_context).mode != "done":
         st = executor.state(executor_context)
-        locks.apply(plant_context, executor.hand_holds(executor_context))
         if resting is not None:
             # Objects near the grasp are simulated while the hand is at the pile; afterwards
             # they are locked again as soon as they rest.
@@ -333,31 +332,6 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         f"(real-time factor {summary['real_time_factor']:.2f})"
     )
     return summary
-
-
-class HandLocks:
-    """Locks each hand's distal joints while it holds a grasp (non-backdrivable worm drives;
-    drake_notes: slip during a lift falls from up to 31 mm to 0.3 mm). The couplers then hold
-    the proximal joints too. Only unactuated joints may be locked (SAP PD joints abort)."""
-
-    def __init__(self, station: Station, scenario: Scenario) -> None:
-        plant = station.plant
-        self._joints = [
-            [
-                plant.GetJointByName(name, plant.GetModelInstanceByName(arm.hand))
-                for name in HAND_DISTAL_JOINTS
-            ]
-            for arm in scenario.arms
-        ]
-        self._locked = [False] * len(self._joints)
-
-    def apply(self, plant_context, wanted: list[bool]) -> None:
-        for i, want in enumerate(wanted):
-            if want == self._locked[i]:
-                continue
-            for joint in self._joints[i]:
-                joint.Lock(plant_context) if want else joint.Unlock(plant_context)
-            self._locked[i] = want
 
 
 def advance(simulator: Simulator, t: float) -> None:

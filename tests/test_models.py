@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 from pydrake.geometry import (
@@ -22,6 +24,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from rockgrasp_drake.station import models
+from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 # Standard DH table written out again from robot_facts §1.1 (independent of models.WAM_DH).
 DH_TABLE = [
@@ -240,13 +243,44 @@ def test_hand_joints_limits_and_actuators():
     np.testing.assert_allclose(
         [efforts[n] for n in models.HAND_PROXIMAL_JOINTS], models.HAND_PROXIMAL_EFFORT_LIMITS
     )
-    # Four couplers: three distal joints and F2's spread.
-    assert plant.num_constraints() == 4
+    np.testing.assert_allclose(
+        [efforts[n] for n in models.HAND_DISTAL_JOINTS], models.HAND_DISTAL_EFFORT_LIMITS
+    )
+    # One coupler: F2's spread (the distal joints are actuated, driven by the TorqueSwitch).
+    assert plant.num_constraints() == 1
     total = sum(
         plant.GetBodyByName(b.name(), hand).default_mass()
         for b in (plant.get_body(i) for i in plant.GetBodyIndices(hand))
     )
     assert total == pytest.approx(0.58875 + 3 * 0.179)
+
+
+@dataclass
+class HandSim:
+    """A hand welded to the world, driven through its TorqueSwitch like the station's."""
+
+    plant: MultibodyPlant
+    hand: object
+    box_body: object
+    switch: TorqueSwitch
+    simulator: Simulator
+    ctx: object  # the plant's context
+
+    def command(self, q_desired: np.ndarray) -> None:
+        """Fix the hand's motor command (``HAND_COMMANDED`` positions, zero velocities)."""
+        switch_ctx = self.switch.GetMyMutableContextFromRoot(self.simulator.get_mutable_context())
+        self.switch.GetInputPort("command").FixValue(
+            switch_ctx, np.concatenate([q_desired, np.zeros(len(q_desired))])
+        )
+        nu = self.plant.num_actuators(self.hand)
+        self.plant.get_actuation_input_port(self.hand).FixValue(self.ctx, np.zeros(nu))
+
+    def breakaway(self) -> np.ndarray:
+        root = self.simulator.get_context()
+        return self.switch.GetOutputPort("breakaway").Eval(self.switch.GetMyContextFromRoot(root))
+
+    def q(self, name: str) -> float:
+        return self.plant.GetJointByName(name, self.hand).get_angle(self.ctx)
 
 
 def build_hand_sim(time_step: float, box: tuple[np.ndarray, np.ndarray, bool] | None = None):
@@ -280,83 +314,81 @@ def build_hand_sim(time_step: float, box: tuple[np.ndarray, np.ndarray, bool] | 
         plant.WeldFrames(plant.world_frame(), box_body.body_frame(), RigidTransform(center))
     plant.Finalize()
     models.exclude_arm_self_collisions(plant, scene_graph, hand)
+    switch = builder.AddSystem(TorqueSwitch(plant, hand, time_step))
+    builder.Connect(plant.get_state_output_port(hand), switch.GetInputPort("hand_state"))
+    builder.Connect(switch.GetOutputPort("desired_state"), plant.get_desired_state_input_port(hand))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    return diagram, plant, hand, box_body, simulator, plant_context
-
-
-def command(plant, hand, plant_context, q_desired: np.ndarray) -> None:
-    nu = plant.num_actuators(hand)
-    plant.get_desired_state_input_port(hand).FixValue(
-        plant_context, np.concatenate([q_desired, np.zeros(nu)])
-    )
-    plant.get_actuation_input_port(hand).FixValue(plant_context, np.zeros(nu))
-
-
-def joint_q(plant, hand, plant_context, name: str) -> float:
-    return plant.GetJointByName(name, hand).get_angle(plant_context)
+    return HandSim(plant, hand, box_body, switch, simulator, plant_context)
 
 
 def test_hand_distal_follows_one_third_of_proximal_in_free_space():
-    _, plant, hand, _, simulator, ctx = build_hand_sim(2e-3)
+    sim = build_hand_sim(2e-3)
     targets = np.array([0.0, 1.2, 0.9, 1.5])
-    command(plant, hand, ctx, targets)
+    sim.command(targets)
     for t in (0.1, 0.3, 1.0):  # Check during the motion and at the end.
-        simulator.AdvanceTo(t)
+        sim.simulator.AdvanceTo(t)
+        # Moving at up to 2.5 rad/s the distal PD lags by damping·v/kp ≈ 0.013 rad.
+        tol = 2e-3 if t == 1.0 else 0.02
         for prox, dist in zip(models.HAND_PROXIMAL_JOINTS, models.HAND_DISTAL_JOINTS, strict=True):
-            qp = joint_q(plant, hand, ctx, prox)
-            qd = joint_q(plant, hand, ctx, dist)
-            assert qd == pytest.approx(qp / 3.0, abs=1e-3), (t, prox, qp, qd)
-    final = [joint_q(plant, hand, ctx, n) for n in models.HAND_PROXIMAL_JOINTS]
+            assert sim.q(dist) == pytest.approx(sim.q(prox) / 3.0, abs=tol), (t, prox)
+    final = [sim.q(n) for n in models.HAND_PROXIMAL_JOINTS]
     np.testing.assert_allclose(final, targets[1:], atol=0.02)
+    np.testing.assert_array_equal(sim.breakaway(), [0, 0, 0])
     # F2's spread mirrors F1's and both stay at 0.
-    s1, s2 = (joint_q(plant, hand, ctx, n) for n in models.HAND_SPREAD_JOINTS)
+    s1, s2 = (sim.q(n) for n in models.HAND_SPREAD_JOINTS)
     assert s1 == pytest.approx(0.0, abs=1e-3)
     assert s2 == pytest.approx(s1, abs=1e-4)
 
 
 def test_spread_coupler_mirrors_f1():
-    _, plant, hand, _, simulator, ctx = build_hand_sim(2e-3)
-    command(plant, hand, ctx, np.array([1.0, 0.0, 0.0, 0.0]))
-    simulator.AdvanceTo(0.5)
-    s1, s2 = (joint_q(plant, hand, ctx, n) for n in models.HAND_SPREAD_JOINTS)
+    sim = build_hand_sim(2e-3)
+    sim.command(np.array([1.0, 0.0, 0.0, 0.0]))
+    sim.simulator.AdvanceTo(0.5)
+    s1, s2 = (sim.q(n) for n in models.HAND_SPREAD_JOINTS)
     assert s1 == pytest.approx(1.0, abs=0.02)
     assert s2 == pytest.approx(s1, abs=1e-3)
     # F1 spreads toward +y and F2 toward -y, symmetrically about the x-z plane.
-    p1 = plant.GetFrameByName("bh_f1_proximal", hand).CalcPoseInWorld(ctx).translation()
-    p2 = plant.GetFrameByName("bh_f2_proximal", hand).CalcPoseInWorld(ctx).translation()
+    p1 = sim.plant.GetFrameByName("bh_f1_proximal", sim.hand).CalcPoseInWorld(sim.ctx)
+    p2 = sim.plant.GetFrameByName("bh_f2_proximal", sim.hand).CalcPoseInWorld(sim.ctx)
+    p1, p2 = p1.translation(), p2.translation()
     assert p1[1] > 0.025 + 0.03 and p2[1] < -0.025 - 0.03
     np.testing.assert_allclose(p1 * [1, -1, 1], p2, atol=1e-3)
 
 
 @pytest.mark.parametrize("compliant", [False, True], ids=["point", "hydroelastic"])
-def test_thumb_closing_on_fixed_box_stops_at_contact(compliant: bool):
+def test_thumb_blocked_at_its_proximal_link_breaks_away_and_curls(compliant: bool):
     # The open thumb F3 lies flat along +x; closing swings its proximal link up through the
     # vertical (q = pi/2) and over the palm. This box sits over the palm just inside F3's
     # flexion axis (x = 0.05), where the proximal link's pad face meets its corner at ~95°.
     size = np.array([0.04, 0.06, 0.04])
     center = np.array([0.015, 0.0, 0.11])
-    _, plant, hand, box_body, simulator, ctx = build_hand_sim(1e-3, box=(size, center, compliant))
+    sim = build_hand_sim(1e-3, box=(size, center, compliant))
     q_cmd = models.HAND_OPEN_Q.copy()
     q_cmd[3] = models.HAND_CLOSED_Q[3]  # Thumb only, aimed at its closed limit.
-    command(plant, hand, ctx, q_cmd)
-    simulator.AdvanceTo(1.5)
+    sim.command(q_cmd)
+    sim.simulator.AdvanceTo(1.5)
 
-    q3 = joint_q(plant, hand, ctx, "bh_f3_proximal_joint")
-    v3 = plant.GetJointByName("bh_f3_proximal_joint", hand).get_angular_rate(ctx)
+    q3 = sim.q("bh_f3_proximal_joint")
+    v3 = sim.plant.GetJointByName("bh_f3_proximal_joint", sim.hand).get_angular_rate(sim.ctx)
     assert 1.4 < q3 < 2.44 - 0.5, q3  # Well short of where it goes in free space.
     assert abs(v3) < 5e-3, v3
-    qd = joint_q(plant, hand, ctx, "bh_f3_distal_joint")
-    assert qd == pytest.approx(q3 / 3.0, abs=1e-3)
+    # TorqueSwitch breakaway: the stopped proximal link holds and the distal one closes on alone,
+    # past the coupled third, as the planner assumes.
+    np.testing.assert_array_equal(sim.breakaway(), [0, 0, 1])
+    assert sim.q("bh_f3_distal_joint") > q3 / 3.0 + 0.2
+    # F1 and F2 were not commanded: still open and engaged.
+    assert sim.q("bh_f1_distal_joint") == pytest.approx(0.0, abs=1e-3)
     # Pressing with the saturated thumb torque.
-    tau = plant.get_net_actuation_output_port(hand).Eval(ctx)
-    assert tau[3] == pytest.approx(models.HAND_PROXIMAL_EFFORT_LIMITS[2], rel=1e-6)
+    tau = sim.plant.get_net_actuation_output_port(sim.hand).Eval(sim.ctx)
+    prox3 = models.HAND_ACTUATORS.index("bh_f3_proximal_joint")
+    assert tau[prox3] == pytest.approx(models.HAND_PROXIMAL_EFFORT_LIMITS[2], rel=1e-6)
 
     # The finger touches the box and penetration is small.
-    query = plant.get_geometry_query_input_port().Eval(ctx)
-    box_geometries = set(plant.GetCollisionGeometriesForBody(box_body))
+    query = sim.plant.get_geometry_query_input_port().Eval(sim.ctx)
+    box_geometries = set(sim.plant.GetCollisionGeometriesForBody(sim.box_body))
     distances = [
         pair.distance
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(0.01)
@@ -364,22 +396,33 @@ def test_thumb_closing_on_fixed_box_stops_at_contact(compliant: bool):
     ]
     assert distances, "the thumb did not reach the box"
     assert -2e-3 <= min(distances) <= 1e-4
-    contacts = plant.get_contact_results_output_port().Eval(ctx)
+    contacts = sim.plant.get_contact_results_output_port().Eval(sim.ctx)
     n_contacts = contacts.num_point_pair_contacts() + contacts.num_hydroelastic_contacts()
     assert n_contacts >= 1
 
+    # Opening resets the clutch: the finger opens coupled again.
+    sim.command(models.HAND_OPEN_Q)
+    sim.simulator.AdvanceTo(2.5)
+    np.testing.assert_array_equal(sim.breakaway(), [0, 0, 0])
+    assert sim.q("bh_f3_proximal_joint") < 0.05
+    assert sim.q("bh_f3_distal_joint") == pytest.approx(sim.q("bh_f3_proximal_joint") / 3, abs=2e-3)
+
 
 def test_thumb_closes_to_its_limit_in_free_space():
-    _, plant, hand, _, simulator, ctx = build_hand_sim(1e-3)
+    sim = build_hand_sim(1e-3)
     q_cmd = models.HAND_OPEN_Q.copy()
     q_cmd[3] = models.HAND_CLOSED_Q[3]
-    command(plant, hand, ctx, q_cmd)
-    simulator.AdvanceTo(0.3)
-    # Saturated closing runs at effort / damping = 2.5 rad/s.
-    v3 = plant.GetJointByName("bh_f3_proximal_joint", hand).get_angular_rate(ctx)
+    sim.command(q_cmd)
+    sim.simulator.AdvanceTo(0.3)
+    # Saturated closing runs at effort / damping = 2.5 rad/s, coupled.
+    v3 = sim.plant.GetJointByName("bh_f3_proximal_joint", sim.hand).get_angular_rate(sim.ctx)
     assert v3 == pytest.approx(2.5, rel=0.05)
-    simulator.AdvanceTo(1.5)
-    assert joint_q(plant, hand, ctx, "bh_f3_proximal_joint") > 2.4
+    np.testing.assert_array_equal(sim.breakaway(), [0, 0, 0])
+    sim.simulator.AdvanceTo(1.5)
+    assert sim.q("bh_f3_proximal_joint") > 2.4
+    # At the proximal limit the distal joint closes on alone, to its own limit.
+    np.testing.assert_array_equal(sim.breakaway(), [0, 0, 1])
+    assert sim.q("bh_f3_distal_joint") > models.HAND_DISTAL_LIMITS[1] - 0.02
 
 
 def test_wam_effort_limits_hold_arm_and_hand_against_gravity():

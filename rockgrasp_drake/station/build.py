@@ -4,7 +4,10 @@ The station is a Drake ``Diagram`` with named ports (DESIGN.md, "The diagram"):
 
 inputs
   ``<wam>.desired_state``   14-vector (q, v) the arm's inverse-dynamics driver tracks
-  ``<hand>.desired_state``  the hand's PD-actuated joints' desired (q, v) (SAP implicit PD)
+  ``<hand>.desired_state``  the hand's motor command: desired (q, v) of the spread and the three
+                            proximal joints (``HAND_COMMANDED``); the hand's TorqueSwitch
+                            (:mod:`.torque_switch`) adds the distal joints' targets for the plant's
+                            SAP implicit PD actuators
 outputs
   ``<wam>.state``, ``<hand>.state``   joint states
   ``tof.depth_image``       the noisy SR4000 depth image (``ImageDepth32F``)
@@ -42,6 +45,7 @@ from rockgrasp_drake.scenario import ArmConfig, Scenario
 from rockgrasp_drake.station.camera import ToFNoise, backprojection_camera_info
 from rockgrasp_drake.station.models import WAM_URL, exclude_collisions_between, make_parser
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
+from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 
 @dataclass
@@ -185,7 +189,14 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         builder.Connect(plant.get_state_output_port(wam), driver.get_input_port_estimated_state())
         builder.Connect(driver.get_output_port_control(), plant.get_actuation_input_port(wam))
         builder.ExportInput(driver.get_input_port_desired_state(), f"{arm.wam}.desired_state")
-        builder.ExportInput(plant.get_desired_state_input_port(hand), f"{arm.hand}.desired_state")
+        switch = builder.AddNamedSystem(
+            f"{arm.hand}.torque_switch", TorqueSwitch(plant, hand, plant.time_step())
+        )
+        builder.Connect(plant.get_state_output_port(hand), switch.GetInputPort("hand_state"))
+        builder.Connect(
+            switch.GetOutputPort("desired_state"), plant.get_desired_state_input_port(hand)
+        )
+        builder.ExportInput(switch.GetInputPort("command"), f"{arm.hand}.desired_state")
         builder.ExportOutput(plant.get_state_output_port(wam), f"{arm.wam}.state")
         builder.ExportOutput(plant.get_state_output_port(hand), f"{arm.hand}.state")
 

@@ -12,9 +12,12 @@ The SDFormat files live in ``models/`` (package ``rockgrasp_models``):
   palm, +x toward the thumb F3; ``bh_palm_surface`` is the palm-surface centre 0.08 m up.
 
 Every joint with a non-zero effort limit gets an actuator named like the joint; the WAM has one
-per joint, the hand four (``HAND_ACTUATORS``). The hand's distal joints follow their proximal
-joints (ratio 1/3, §2.3) and F2's spread mirrors F1's through ``drake:mimic`` coupler
-constraints, which need a discrete plant with ``discrete_contact_approximation="sap"``.
+per joint, the hand seven (``HAND_ACTUATORS``: spread, proximal and distal joints). The hand is
+commanded like the real one, by spread and proximal angles (``HAND_COMMANDED``); the station's
+:class:`~rockgrasp_drake.station.torque_switch.TorqueSwitch` derives the distal joints' targets
+(ratio 1/3 until breakaway, §2.3). F2's spread mirrors F1's through a ``drake:mimic`` coupler
+constraint; it and the SAP PD actuators need a discrete plant with
+``discrete_contact_approximation="sap"``.
 """
 
 from __future__ import annotations
@@ -99,9 +102,20 @@ HAND_DISTAL_JOINTS: tuple[str, ...] = (
 )
 #: All movable hand joints (F3's knuckle is welded to the palm).
 HAND_FINGER_JOINTS: tuple[str, ...] = HAND_SPREAD_JOINTS + HAND_PROXIMAL_JOINTS + HAND_DISTAL_JOINTS
-#: The hand's actuators, in plant order (they are named like their joints). The F2 spread and
-#: the distal joints are driven through coupler constraints.
-HAND_ACTUATORS: tuple[str, ...] = ("bh_f1_spread", *HAND_PROXIMAL_JOINTS)
+#: The hand's actuators, in plant order (they are named like their joints). F2's spread follows
+#: F1's through a coupler constraint.
+HAND_ACTUATORS: tuple[str, ...] = (
+    "bh_f1_spread",
+    "bh_f1_proximal_joint",
+    "bh_f1_distal_joint",
+    "bh_f2_proximal_joint",
+    "bh_f2_distal_joint",
+    "bh_f3_proximal_joint",
+    "bh_f3_distal_joint",
+)
+#: What the hand is commanded with (the station's ``<hand>.desired_state`` port, positions then
+#: velocities): the spread and the three proximal joints. The TorqueSwitch drives the distal ones.
+HAND_COMMANDED: tuple[str, ...] = ("bh_f1_spread", *HAND_PROXIMAL_JOINTS)
 
 #: Distal / proximal angle ratio with the TorqueSwitch clutch engaged (§2.3: 125/93.75 - 1).
 HAND_COUPLER_RATIO = 1.0 / 3.0
@@ -117,8 +131,10 @@ HAND_DISTAL_LIMITS = (0.0, 0.84)
 #: Proximal-joint effort limits [N·m] for F1, F2, F3: F3 (thumb) gets twice the torque of each
 #: of F1/F2 (drake_notes, "Torque-limited closing"; §2.3 breakaway 0.5–1.5 N·m).
 HAND_PROXIMAL_EFFORT_LIMITS = np.array([1.0, 1.0, 2.0])
+#: Distal-joint effort limits [N·m]: the same motor through 93.75:1 instead of 125:1 (§2.3).
+HAND_DISTAL_EFFORT_LIMITS = HAND_PROXIMAL_EFFORT_LIMITS * 93.75 / 125.0
 
-#: Desired actuator positions (order ``HAND_ACTUATORS``): spread 0, fingers open flat.
+#: Commanded positions (order ``HAND_COMMANDED``): spread 0, fingers open flat.
 HAND_OPEN_Q = np.array([0.0, 0.0, 0.0, 0.0])
 #: Closing target: the proximal upper limit. Aimed past contact, the SAP PD actuators saturate
 #: and each finger presses with its effort limit.

@@ -57,8 +57,6 @@ OUTCOME_ENTITY = "episode/outcomes"
 AVOID_LAST = 3
 #: Segments during which the hand is at the pile (the objects near the grasp are simulated).
 AT_PILE_SEGMENTS = ("approach", "close", "lift", "hold")
-#: Segments over which a hand holds what it grasped (its distal joints are locked).
-HOLD_SEGMENTS = ("lift", "hold", "to_bin")
 #: The keys of an action record.
 RECORD_KEYS = (
     "action",
@@ -203,19 +201,6 @@ class GraspExecutor(LeafSystem):
             r["grasp"]["contact"] for r in st.records[-AVOID_LAST:] if r["outcome"] != "success"
         ]
         return np.array(failed, dtype=float).reshape(-1, 3)
-
-    def hand_holds(self, context) -> list[bool]:
-        """Per arm, whether its hand holds its grasp now: from the end of ``close`` to the start
-        of ``release`` (the BH8's worm drives are not backdrivable, seed robot_facts §2.3).
-
-        The episode runner locks the distal joints over these spans (``Joint.Lock`` is a change
-        of the plant's context that a LeafSystem cannot make)."""
-        st = self.state(context)
-        holds = [False] * len(self._arm_names)
-        if st.script is not None:
-            name = st.script.segments[st.script.index_at(context.get_time())].name
-            holds[st.script.arm] = name in HOLD_SEGMENTS
-        return holds
 
     def current_segment(self, context) -> str | None:
         """The name of the script segment running now (None when idle)."""

@@ -1,0 +1,154 @@
+"""The BarrettHand's TorqueSwitch: each finger's distal link follows its proximal link until the
+proximal one is stopped, then closes alone.
+
+Robot_facts §2.3: one motor drives each finger through a Belleville-spring friction clutch. With
+the clutch engaged the distal joint turns a third of the proximal angle (125/93.75 − 1); when the
+proximal link meets enough resistance its gear free-wheels, the proximal link stops and the distal
+link keeps closing ("breakaway"). Opening against the stop resets the clutch. The seed's planner
+assumes exactly this (*Planning*: a collision stops "the parts of the fingers involved"), and so
+does :mod:`rockgrasp_drake.planning.hand_closing`.
+
+In the plant every finger joint has its own torque-limited SAP PD actuator (``models/bh8``); this
+system turns the hand's motor command (spread and the three proximal joints, as
+``HAND_COMMANDED``) into the desired state of all of them:
+
+* spread and proximal joints: the command as given;
+* a distal joint with the clutch engaged: a third of its proximal joint's *measured* angle and
+  velocity (the coupled motion);
+* a distal joint after breakaway: its upper limit, so it closes with its own torque limit.
+
+A finger breaks away when its proximal joint has been *stalled* for ``stall_time`` seconds (short
+of its commanded angle by more than ``stall_gap`` while turning slower than ``stall_speed``), or
+has reached its upper limit (the planner's distal phase also starts at the limit). It re-engages
+when the command opens it (a commanded angle ``reset_gap`` below the measured one). The latch and
+the stall timers are discrete state, updated every ``period`` seconds (the plant's step).
+
+Ports::
+
+    command     (input)   [q; v] of HAND_COMMANDED (4 + 4)
+    hand_state  (input)   the hand model instance's plant state
+    desired_state (output) [q; v] of the hand's actuators in plant order, for the plant's
+                           desired-state input port
+    breakaway   (output)  per finger (F1, F2, F3) 1.0 after breakaway, else 0.0
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from rockgrasp_drake.station.models import (
+    HAND_COMMANDED,
+    HAND_COUPLER_RATIO,
+    HAND_DISTAL_JOINTS,
+    HAND_DISTAL_LIMITS,
+    HAND_PROXIMAL_JOINTS,
+    HAND_PROXIMAL_LIMITS,
+)
+
+_N_FINGERS = len(HAND_PROXIMAL_JOINTS)
+
+
+def _instance_indices(plant: MultibodyPlant, hand: ModelInstanceIndex) -> tuple[dict, dict]:
+    """Each hand joint's index in the instance's position and velocity vectors."""
+    q_global = plant.GetPositionsFromArray(hand, np.arange(plant.num_positions(), dtype=float))
+    v_global = plant.GetVelocitiesFromArray(hand, np.arange(plant.num_velocities(), dtype=float))
+    q_index, v_index = {}, {}
+    for j in plant.GetJointIndices(hand):
+        joint = plant.get_joint(j)
+        if joint.num_positions() == 1:
+            q_index[joint.name()] = int(np.flatnonzero(q_global == joint.position_start())[0])
+            v_index[joint.name()] = int(np.flatnonzero(v_global == joint.velocity_start())[0])
+    return q_index, v_index
+
+
+class TorqueSwitch(LeafSystem):
+    """Coupled, then independent, distal closing of the BH8's three fingers (module docstring)."""
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        hand: ModelInstanceIndex,
+        period: float,
+        *,
+        stall_speed: float = 0.05,
+        stall_gap: float = 0.1,
+        stall_time: float = 0.04,
+        reset_gap: float = 0.05,
+    ) -> None:
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"TorqueSwitch period {period!r}: expected a positive step [s]")
+        q_index, v_index = _instance_indices(plant, hand)
+        actuated = [
+            plant.get_joint_actuator(a).joint().name() for a in plant.GetJointActuatorIndices(hand)
+        ]
+        missing = [n for n in (*HAND_COMMANDED, *HAND_DISTAL_JOINTS) if n not in actuated]
+        if missing:
+            raise ValueError(
+                f"TorqueSwitch: hand model {plant.GetModelInstanceName(hand)!r} has no actuators "
+                f"on {missing}; expected the BH8 of models/bh8 with actuated distal joints"
+            )
+        self._period = period
+        self._stall_speed = stall_speed
+        self._stall_gap = stall_gap
+        self._stall_time = stall_time
+        self._reset_gap = reset_gap
+        self._n_act = len(actuated)
+        # Where each actuator's desired value comes from: a command entry or a finger's coupling.
+        self._from_command = np.array(
+            [[i, HAND_COMMANDED.index(n)] for i, n in enumerate(actuated) if n in HAND_COMMANDED]
+        )
+        self._distal_slot = np.array([actuated.index(n) for n in HAND_DISTAL_JOINTS])
+        self._prox_command = np.array([HAND_COMMANDED.index(n) for n in HAND_PROXIMAL_JOINTS])
+        self._prox_q = np.array([q_index[n] for n in HAND_PROXIMAL_JOINTS])
+        self._prox_v = len(q_index) + np.array([v_index[n] for n in HAND_PROXIMAL_JOINTS])
+        n_state = plant.num_positions(hand) + plant.num_velocities(hand)
+        n_cmd = len(HAND_COMMANDED)
+
+        self._command = self.DeclareVectorInputPort("command", 2 * n_cmd)
+        self._hand_state = self.DeclareVectorInputPort("hand_state", n_state)
+        # State: [breakaway latch (0/1) × 3, stall timer [s] × 3].
+        self._state = self.DeclareDiscreteState(2 * _N_FINGERS)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort("desired_state", 2 * self._n_act, self._calc_desired)
+        self.DeclareVectorOutputPort(
+            "breakaway",
+            _N_FINGERS,
+            self._calc_breakaway,
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+        )
+
+    def _proximal(self, context: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Commanded angle, measured angle and measured speed of each proximal joint."""
+        command = self._command.Eval(context)
+        x = self._hand_state.Eval(context)
+        return command[self._prox_command], x[self._prox_q], x[self._prox_v]
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        broken, timer = x[:_N_FINGERS] > 0.5, x[_N_FINGERS:].copy()
+        q_cmd, q, v = self._proximal(context)
+        stalled = (q_cmd - q > self._stall_gap) & (np.abs(v) < self._stall_speed)
+        timer = np.where(stalled, timer + self._period, 0.0)
+        at_limit = q >= HAND_PROXIMAL_LIMITS[1] - 0.02
+        broken = (broken | (timer >= self._stall_time) | at_limit) & ~(q_cmd < q - self._reset_gap)
+        discrete_state.set_value(self._state, np.concatenate([broken.astype(float), timer]))
+
+    def _calc_desired(self, context: Context, output: BasicVector) -> None:
+        command = self._command.Eval(context)
+        n_cmd = len(command) // 2
+        broken = context.get_discrete_state(self._state).get_value()[:_N_FINGERS] > 0.5
+        _, q, v = self._proximal(context)
+        xd = np.zeros(2 * self._n_act)
+        slot, entry = self._from_command.T
+        xd[slot] = command[entry]
+        xd[self._n_act + slot] = command[n_cmd + entry]
+        xd[self._distal_slot] = np.where(broken, HAND_DISTAL_LIMITS[1], HAND_COUPLER_RATIO * q)
+        xd[self._n_act + self._distal_slot] = np.where(broken, 0.0, HAND_COUPLER_RATIO * v)
+        output.SetFromVector(xd)
+
+    def _calc_breakaway(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(context.get_discrete_state(self._state).get_value()[:_N_FINGERS])
