@@ -97,6 +97,69 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
     }
 
 
+def bench_knn_scaled(
+    scenario: Scenario,
+    detector,
+    *,
+    examples: int = 320_000,
+    grasps: int = 2000,
+    seed: int = 0,
+    repeats: int = 3,
+) -> dict:
+    """Seconds for the exact k-NN search of a 2,000-grasp map at ``examples`` training examples,
+    beside SciPy's ``cKDTree`` (a second exact method; the neighbours must agree).
+
+    There is no 320,000-example collection (it would take ~3 h of planning here), so the index is
+    the detector's own set tiled to ``examples`` rows, each copy moved by a seeded jitter of 1 %
+    of each feature's spread: the same distribution of collision surfaces, no exact duplicates.
+    Feature extraction does not depend on the index size; its time is ``bench knn``'s
+    ``features_median_s``, added here for the whole map."""
+    from scipy.spatial import cKDTree
+
+    perception = _settled_cloud(scenario, seed)
+    batch = sample_grasps(
+        perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "knn")
+    )
+    t = time.perf_counter()
+    queries = collision_surfaces(perception.points_W, batch, detector.spec)
+    features_s = time.perf_counter() - t
+    base_x = detector.examples.features.astype(np.float32)
+    base_y = detector.examples.labels
+    copies = -(-examples // len(base_y))
+    rng = rng_for(seed, "bench", "knn-scaled")
+    jitter = 0.01 * base_x.std(axis=0)
+    x = np.concatenate([base_x + rng.normal(0, 1, base_x.shape) * jitter for _ in range(copies)])
+    x, y = x[:examples].astype(np.float32), np.tile(base_y, copies)[:examples]
+    index = KnnRegressor().fit(x, y)
+    search_times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        _, idx = index.kneighbors(queries, detector.k)
+        search_times.append(time.perf_counter() - t)
+    t = time.perf_counter()
+    tree = cKDTree(x.astype(np.float64))
+    tree_build_s = time.perf_counter() - t
+    t = time.perf_counter()
+    _, tree_idx = tree.query(queries.astype(np.float64), detector.k)
+    tree_query_s = time.perf_counter() - t
+    same = np.mean([set(a) == set(b) for a, b in zip(idx.tolist(), tree_idx.tolist(), strict=True)])
+    search_s = float(np.median(search_times))
+    return {
+        "benchmark": "knn_scaled",
+        "grasps": grasps,
+        "examples": examples,
+        "k": detector.k,
+        "features": int(x.shape[1]),
+        "search_median_s": round(search_s, 4),
+        "features_s": round(features_s, 4),
+        "map_s": round(search_s + features_s, 4),
+        "reference": "scipy cKDTree, exact (build excluded)",
+        "reference_query_s": round(tree_query_s, 4),
+        "reference_build_s": round(tree_build_s, 4),
+        "same_neighbour_sets": round(float(same), 4),
+    }
+
+
 def bench_executors(
     scenario: Scenario, *, piles: int = 4, grasps: int = 200, seed: int = 0, workers: int = 2
 ) -> dict:
@@ -185,6 +248,7 @@ def bench_all(scenario: Scenario, detector, *, seed: int = 0) -> dict:
     results = {
         "planner": bench_planner(scenario, seed=seed),
         "knn": bench_knn(scenario, detector, seed=seed),
+        "knn_scaled": bench_knn_scaled(scenario, detector, seed=seed),
         "optimizer": bench_optimizer(seed=seed),
         "episode": bench_episode(scenario, detector, seed=seed),
         "executors": bench_executors(scenario, seed=seed),
@@ -207,6 +271,12 @@ def markdown_summary(all_results: dict) -> str:
             f"{r['knn']['median_s']} s ({r['knn']['examples']} examples)",
             f"{r['knn']['reference_s']} s (exact, features excluded)",
             "2.32-3.57 s",
+        ),
+        (
+            "k-NN map, 2,000 grasps, features included",
+            f"{r['knn_scaled']['map_s']} s ({r['knn_scaled']['examples']} examples, tiled)",
+            f"{r['knn_scaled']['reference_query_s']} s (cKDTree query, features excluded)",
+            "-",
         ),
         (
             "Greedy ES decision step, m = 100 / 1,000, 1,000 samples",

@@ -594,7 +594,7 @@ def _add_bench(sub) -> None:
     )
     p.add_argument(
         "which",
-        choices=["all", "planner", "knn", "optimizer", "episode", "executors"],
+        choices=["all", "planner", "knn", "knn-scaled", "optimizer", "episode", "executors"],
         help="what to measure (all: every benchmark, also written as Markdown with --out)",
     )
     p.add_argument("--out", type=Path, default=None, help="all: write bench.json and bench.md here")
@@ -633,6 +633,10 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         return bench.bench_executors(scenario, grasps=args.grasps or 200, seed=args.seed)
     if args.which == "planner":
         return bench.bench_planner(scenario, grasps=args.grasps or 200, seed=args.seed)
+    if args.which == "knn-scaled":
+        return bench.bench_knn_scaled(
+            scenario, _detector(args.examples, None), grasps=args.grasps or 2000, seed=args.seed
+        )
     return bench.bench_knn(
         scenario, _detector(args.examples, None), grasps=args.grasps or 2000, seed=args.seed
     )
