@@ -721,23 +721,30 @@ class HandClosingPlanner:
             )
         return int(np.argmin(np.abs(branch - opening)))
 
-    def _start_travels(self, corners_H: np.ndarray, centers_H: np.ndarray, k0s) -> np.ndarray:
+    def _start_travels(self, scene_H: tuple, k0s) -> np.ndarray:
         """``s0`` per start index: the palm offset along ``a`` at which the hand clears every
-        nearby box (``corners_H``/``centers_H``: the scene's box corners and centres in H)."""
+        nearby box (``scene_H``: :meth:`_scene_in_H`).
+
+        Only the columns near the approach line for the widest start index are posed in H
+        (``fl(r + r_m)`` grows with ``r``, so they hold every start index's near columns), each
+        by the same stacked product as the whole scene would be, row by row: the same floats."""
+        c, centers_H, R = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
+        radius = self._radius[k0]
         lateral = np.linalg.norm(centers_H[:, :2], axis=1)
-        near = lateral[None, :] <= self._radius[k0][:, None] + self._scene_radius[None, :]
+        cand = np.flatnonzero(lateral <= radius.max() + self._scene_radius)
+        near = lateral[cand] <= radius[:, None] + self._scene_radius[cand]
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
-        z = corners_H[:, :, 2]
-        low = np.where(near, np.minimum.reduce(z.T, axis=0)[None, :], np.inf).min(axis=1)
+        z = ((self._scene_corners[cand] - c) @ R)[:, :, 2].min(axis=1)
+        low = np.where(near, z, np.inf).min(axis=1, initial=np.inf)
         top = np.where(np.isfinite(low), -low, 0.0)
         return -top - self._reach[k0] - self.config.start_clearance
 
     def _scene_in_H(self, X_WH: RigidTransform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The scene's box corners (M, 8, 3), centres (M, 3) and W's axes (rows) in H."""
+        """H's origin in W, the scene's box centres in H (M, 3) and W's axes (rows) in H."""
         R = X_WH.rotation().matrix()
         c = X_WH.translation()
-        return (self._scene_corners - c) @ R, (self.scene.box_centers - c) @ R, R
+        return c, (self.scene.box_centers - c) @ R, R
 
     def _palm_step_collides(
         self, graph: _HandGraph, X_WH: RigidTransform, s0: float, k: int, k0: int
@@ -756,8 +763,7 @@ class HandClosingPlanner:
     def _approach(self, X_WH: RigidTransform, k0: int, stride: int) -> tuple[float, bool]:
         """First colliding palm step (stepped grid ``s0 + k·palm_step``); returns (s, blocked)."""
         cfg = self.config
-        corners_H, centers_H, _ = self._scene_in_H(X_WH)
-        s0 = float(self._start_travels(corners_H, centers_H, [k0])[0])
+        s0 = float(self._start_travels(self._scene_in_H(X_WH), [k0])[0])
         kmax = max(math.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0)
         graph = self._full_graph()
 
@@ -899,10 +905,10 @@ class HandClosingPlanner:
         whose bound starts before the cap (a pair starting later cannot change the answer).
         """
         cfg = self.config
-        corners_H, centers_H, W = scene_H
+        _, centers_H, W = scene_H
         n_open = len(k0s)
         kk = np.asarray(k0s, dtype=np.int64)
-        s0 = self._start_travels(corners_H, centers_H, kk)
+        s0 = self._start_travels(scene_H, kk)
         kmax = np.maximum(np.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0.0)
         s_end = np.minimum(s0 + kmax * cfg.palm_step, cfg.travel_past)
         center, axis, half, owner, group, part_lo, part_hi, g_lo, g_hi, n_links = (
