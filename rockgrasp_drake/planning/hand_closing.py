@@ -521,6 +521,7 @@ class HandClosingPlanner:
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
         self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
+        self._distal_cache: dict = {}  # (finger, held proximal index) -> distal series
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -1240,6 +1241,52 @@ class HandClosingPlanner:
             self._last_coupled = (k_lo, (boxes, self._chunks(boxes)))
         return self._last_coupled[1]
 
+    def _distal_series(self, f: int, k: int) -> tuple:
+        """The distal phase's boxes of finger ``f`` about held proximal index ``k`` (held
+        proximal boxes, one run each, at the first distal index ``j_start[k] + 1``; then the
+        distal boxes at ``j_start[k] + 1 … n_dist`` in P, one run per link box), as (centres,
+        axes, half-sizes, indices, runs) and their :meth:`_chunks` (start, end, middle, axes,
+        half-sizes). They depend on the hand alone, so each series is built once per planner."""
+        key = (f, k)
+        if key not in self._distal_cache:
+            n_dist = self._q_dist.size - 1
+            kc, ac, hc = self._coupled_arrays
+            dc, da, dh = self._distal_arrays
+            n_d = dh.shape[1]
+            n_p = hc.shape[1] - n_d
+            js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
+            X_PL = self._X_PL_stack[f, k]
+            R, t = X_PL[:3, :3], X_PL[:3, 3]
+            d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
+            d_axis = R @ da[f, js]
+            center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
+            axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
+            half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
+            index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
+            run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
+            chunks = self._chunks((center, axis, half, None, None, None, run))
+            self._distal_cache[key] = (center, axis, half, index, run, *chunks)
+        return self._distal_cache[key]
+
+    def _distal_boxes(self, u_f: np.ndarray, u_k: np.ndarray) -> tuple:
+        """The distal phase's boxes (as :meth:`_contact_steps` takes them) and :meth:`_chunks`
+        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the cached
+        :meth:`_distal_series` laid end to end."""
+        pairs = zip(u_f.tolist(), u_k.tolist(), strict=True)
+        entries = [self._distal_series(f, k) for f, k in pairs]
+
+        def cat(i: int) -> np.ndarray:
+            return np.concatenate([e[i] for e in entries])
+
+        n_box = np.array([e[0].shape[0] for e in entries])
+        n_chunk = np.array([e[5].size for e in entries])
+        series = np.repeat(np.arange(len(entries)), n_box)
+        n_run = self._coupled_arrays[2].shape[1]  # runs per series: one per link box
+        box_off = np.repeat(np.cumsum(n_box) - n_box, n_chunk)
+        boxes = (cat(0), cat(1), cat(2), u_f[series], series, cat(3), cat(4) + n_run * series)
+        chunks = (cat(5) + box_off, cat(6) + box_off, cat(7) + box_off, cat(8), cat(9))
+        return boxes, chunks
+
     def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
         """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
         per opening and finger, (final proximal index, distal free index, distal start index,
@@ -1263,7 +1310,6 @@ class HandClosingPlanner:
             return X_WH @ RigidTransform([0.0, 0.0, float(stops[i])])
 
         # Coupled phase: query q = 3·i + f.
-        kc, ac, hc = self._coupled_arrays
         boxes, chunks = self._coupled_boxes(int(k0.min()) + 1)
         q_f = np.tile(fingers, n_open)
         q_i = np.repeat(np.arange(n_open), _N_FINGERS)
@@ -1289,41 +1335,7 @@ class HandClosingPlanner:
         if active.any():
             keys, q_series = np.unique((k_prox * _N_FINGERS + fingers)[active], return_inverse=True)
             u_f, u_k = keys % _N_FINGERS, keys // _N_FINGERS
-            u_j = self._j_start[u_k]
-            n_j = n_dist - u_j
-            dc, da, dh = self._distal_arrays
-            n_d = dh.shape[1]
-            # Distal boxes at j = u_j + 1 … n_dist for each series, posed by its proximal link.
-            s_of = np.repeat(np.arange(keys.size), n_j)
-            js = np.arange(s_of.size) - np.repeat(np.cumsum(n_j) - n_j, n_j) + u_j[s_of] + 1
-            X_PL = self._X_PL_stack[u_f[s_of], u_k[s_of]]  # (nj, 4, 4)
-            R, t = X_PL[:, None, :3, :3], X_PL[:, None, :3, 3]
-            d_center = np.einsum("nbij,nbj->nbi", R, dc[u_f[s_of], js]) + t
-            d_axis = R @ da[u_f[s_of], js]
-            n_p = hc.shape[1] - n_d
-            p_center = kc[u_f, u_k, :n_p]
-            p_axis = ac[u_f, u_k, :n_p]
-            # Held proximal boxes (one run each), then the distal boxes by link box, series, j.
-            n_runs = n_d * keys.size
-            boxes = (
-                np.concatenate([p_center.reshape(-1, 3), d_center.swapaxes(0, 1).reshape(-1, 3)]),
-                np.concatenate([p_axis.reshape(-1, 3, 3), d_axis.swapaxes(0, 1).reshape(-1, 3, 3)]),
-                np.concatenate(
-                    [
-                        np.broadcast_to(hc[u_f, :n_p], p_center.shape).reshape(-1, 3),
-                        dh[u_f[s_of]].swapaxes(0, 1).reshape(-1, 3),
-                    ]
-                ),
-                np.concatenate([np.repeat(u_f, n_p), np.tile(u_f[s_of], n_d)]),
-                np.concatenate([np.repeat(np.arange(keys.size), n_p), np.tile(s_of, n_d)]),
-                np.concatenate([np.repeat(u_j + 1, n_p), np.tile(js, n_d)]),
-                np.concatenate(
-                    [
-                        n_runs + np.arange(keys.size * n_p),
-                        np.repeat(np.arange(n_d), s_of.size) * keys.size + np.tile(s_of, n_d),
-                    ]
-                ),
-            )
+            boxes, chunks = self._distal_boxes(u_f, u_k)
             a_i, a_f = np.nonzero(active)
 
             def collides1(q: int, j: int, columns: np.ndarray) -> bool:
@@ -1338,9 +1350,7 @@ class HandClosingPlanner:
                 return f in self._colliding_fingers(graph)
 
             queries = (q_series, stops[a_i], j_start[active] + 1)
-            hit_d = self._contact_steps(
-                scene_H, near, boxes, self._chunks(boxes), queries, collides1
-            )
+            hit_d = self._contact_steps(scene_H, near, boxes, chunks, queries, collides1)
             free[active] = np.where(hit_d < _NONE, hit_d - 1, n_dist)
             contact[active] |= hit_d < _NONE
         return k_prox, free, j_start, contact
