@@ -663,16 +663,19 @@ class HandClosingPlanner:
             return np.einsum("kij,nj->kni", X[:, :3, :3], local) + X[:, None, :3, 3]
 
         # Surface samples for the quality: proximal and coupled distal links in P per proximal
-        # index, and the distal link in the proximal link's frame per distal index.
-        self._samples_PL = np.stack(
-            [posed(self._X_PL_np[f], hand.proximal_samples[f]) for f in range(_N_FINGERS)]
-        )
-        self._samples_PDc = np.stack(
-            [posed(self._X_PDc_np[f], hand.distal_samples[f]) for f in range(_N_FINGERS)]
-        )
-        self._samples_LD = np.stack(
+        # index, kept as x² + y² and z (by finger, index, point: what h needs, the same floats
+        # as from the points), and the distal link in the proximal link's frame per distal index.
+        for name, poses, samples in (
+            ("PL", self._X_PL_np, hand.proximal_samples),
+            ("PDc", self._X_PDc_np, hand.distal_samples),
+        ):
+            pts = np.stack([posed(poses[f], samples[f]) for f in range(_N_FINGERS)])
+            x, y = pts[..., 0], pts[..., 1]
+            setattr(self, f"_xy2_{name}", x * x + y * y)
+            setattr(self, f"_z_{name}", np.ascontiguousarray(pts[..., 2]))
+        self._samples_LD = np.stack(  # by finger, index, coordinate, point
             [
-                posed(hand.distal[f].poses(self._q_dist), hand.distal_samples[f])
+                posed(hand.distal[f].poses(self._q_dist), hand.distal_samples[f]).swapaxes(1, 2)
                 for f in range(_N_FINGERS)
             ]
         )
@@ -1388,22 +1391,26 @@ class HandClosingPlanner:
         prox = self._q_prox[k_prox]
         coupled = free == j_start
         dist = np.where(coupled, prox / 3.0, self._q_dist[free])
-        pts_d = self._samples_PDc[f_idx, k_prox]  # (n, 3, N_d, 3)
+        xy2_d = self._xy2_PDc[f_idx, k_prox]  # (n, 3, N_d)
+        z_d = self._z_PDc[f_idx, k_prox]
         if not coupled.all():
-            X = self._X_PL_stack[f_idx, k_prox][~coupled]  # (m, 4, 4)
-            p = self._samples_LD[f_idx, free][~coupled]  # (m, N_d, 3)
-            R, t = X[:, None, :3, :3], X[:, None, :3, 3]
-            pts_d[~coupled] = (
-                R[..., 0] * p[..., 0, None]
-                + R[..., 1] * p[..., 1, None]
-                + R[..., 2] * p[..., 2, None]
-                + t
+            i, f = np.nonzero(~coupled)
+            X = self._X_PL_stack[f, k_prox[i, f]]  # (m, 4, 4)
+            p = self._samples_LD[f, free[i, f]]  # (m, 3, N_d)
+            x, y, z = (
+                X[:, c, 0, None] * p[:, 0]
+                + X[:, c, 1, None] * p[:, 1]
+                + X[:, c, 2, None] * p[:, 2]
+                + X[:, c, 3, None]
+                for c in range(3)
             )
-        pts = np.concatenate([self._samples_PL[f_idx, k_prox], pts_d], axis=2)
-        x, y = pts[..., 0], pts[..., 1]
-        z = pts[..., 2] + s[:, None, None]
-        norm = np.sqrt(x * x + y * y + z * z)
-        h = np.max(z / np.maximum(norm, 1e-12), axis=2)
+            xy2_d[i, f] = x * x + y * y
+            z_d[i, f] = z
+        s3 = s[:, None, None]
+        h = np.maximum(
+            self._h_max(self._xy2_PL[f_idx, k_prox], self._z_PL[f_idx, k_prox], s3),
+            self._h_max(xy2_d, z_d, s3),
+        )
         return _Sweep(
             X_WH=X_WH,
             openings=self._open[k0],
@@ -1417,6 +1424,18 @@ class HandClosingPlanner:
             contact=contact,
             queries=queries,
         )
+
+    @staticmethod
+    def _h_max(xy2: np.ndarray, z_P: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``max h`` over the last axis of points with ``x² + y²`` and ``z`` in P, the palm at
+        offset ``s``: ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``
+        (the maximum of two point sets' maxima is the maximum of their union)."""
+        z = z_P + s
+        norm = z * z
+        np.add(xy2, norm, out=norm)
+        np.sqrt(norm, out=norm)
+        np.maximum(norm, 1e-12, out=norm)
+        return np.divide(z, norm, out=z).max(axis=-1)
 
     def simulate(
         self, grasp, opening: float | None = None, method: str = "vectorized"
