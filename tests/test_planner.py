@@ -255,35 +255,129 @@ def _assert_same_intervals(got, ref) -> None:
     np.testing.assert_allclose(hi[~empty], ref_hi[~empty], rtol=1e-12, atol=1e-12)
 
 
-def _interval_data(rng, n_axes: int, tol: float) -> tuple:
-    """Offsets, rates (a fifth of them 0) and radii, some offsets at rest within tol of contact."""
-    proj = rng.normal(0.0, 0.1, (n_axes, 4000))
-    rate = rng.normal(0.0, 1.0, (n_axes, 4000))
-    rate[rng.random(rate.shape) < 0.2] = 0.0
-    radius = rng.uniform(0.05, 0.15, (n_axes, 4000))
-    edge = rng.random(proj.shape) < 0.05
-    proj[edge] = radius[edge] + rng.uniform(-tol, tol, int(edge.sum()))
-    return proj, rate, radius
+def _rotation(rng, vertical: bool) -> np.ndarray:
+    """A random rotation, or one about z only (W's x and y then do not change along z)."""
+    if vertical:
+        t = rng.uniform(0, 2 * np.pi)
+        return np.array([[np.cos(t), -np.sin(t), 0.0], [np.sin(t), np.cos(t), 0.0], [0, 0, 1]])
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q * np.sign(np.diag(r))
 
 
-def test_line_bands_are_the_intervals_at_both_radii():
-    """The one-pass bands equal the intervals at ``radius ± tol`` (to rounding), including axes
-    the motion does not change (rate 0: all or nothing) and offsets within ``tol`` of contact."""
+def _sat_axes(G: np.ndarray) -> np.ndarray:
+    """Reference: the 15 unit SAT axes (rows, in the boxes' frame) of a part with axes G
+    (columns, in the boxes' frame) against axis-aligned boxes; near-parallel pairs dropped."""
+    e = np.eye(3)
+    cross = [np.cross(e[i], G[:, j]) for i in range(3) for j in range(3)]
+    cross = [c / np.linalg.norm(c) for c in cross if np.linalg.norm(c) > sat.AXIS_EPS]
+    return np.array([*e, *G.T, *cross])
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_box_bands_are_the_intervals_at_both_radii(vertical):
+    """The one-pass bands equal the intervals at ``radius ± tol`` on the 15 axes (to rounding),
+    including axes the motion does not change (a vertical motion: all or nothing) and offsets
+    within ``tol`` of contact on them."""
+    rng = np.random.default_rng(4)
     tol = 1e-3
-    proj, rate, radius = _interval_data(np.random.default_rng(4), 15, tol)
-    may, sure = sat.line_bands(proj, rate, radius, tol)
-    _assert_same_intervals(may, _intervals(proj, rate, radius + tol))
-    _assert_same_intervals(sure, _intervals(proj, rate, radius - tol))
+    W = _rotation(rng, vertical)  # the boxes' axes (rows) in the part frame F
+    n, M, pairs = 12, 40, 3000
+    center = rng.normal(0, 0.05, (n, 3))
+    axis = np.stack([_rotation(rng, bool(k % 3 == 0)) for k in range(n)])  # some parallel edges
+    half = rng.uniform(0.005, 0.05, (n, 3))
+    centers_W = rng.normal(0, 0.05, (M, 3))
+    half_B = rng.uniform(0.005, 0.05, (M, 3))
+    part, box = rng.integers(0, n, pairs), rng.integers(0, M, pairs)
+    if vertical:  # boxes whose offset along W's x (still) is within tol of contact
+        edge = np.flatnonzero(rng.random(pairs) < 0.2)
+        extra = []
+        for q in edge:
+            p, m = part[q], box[q]
+            radius = np.abs((W @ axis[p])[0]) @ half[p] + half_B[m, 0]
+            x = (W @ center[p])[0] + (radius + rng.uniform(-tol, tol)) * rng.choice([-1, 1])
+            extra.append([x, *centers_W[m, 1:]])
+        centers_W = np.vstack([centers_W, extra])
+        half_B = np.vstack([half_B, half_B[box[edge]]])
+        box[edge] = M + np.arange(edge.size)
+    got = sat.box_bands(center, axis, half, part, box, centers_W, half_B, W, tol)
+    ref = {1: np.empty((2, pairs)), -1: np.empty((2, pairs))}
+    for q in range(pairs):
+        p, m = part[q], box[q]
+        g = W @ axis[p]
+        L = _sat_axes(g)
+        proj = L @ (centers_W[m] - W @ center[p])
+        rate = L @ W[:, 2]
+        radius = np.abs(L @ g) @ half[p] + np.abs(L) @ half_B[m]
+        for sign in (1, -1):
+            lo, hi = _intervals(proj[:, None], rate[:, None], radius[:, None] + sign * tol)
+            ref[sign][:, q] = lo[0], hi[0]
+    _assert_same_intervals((got[0], got[1]), (ref[1][0], ref[1][1]))
+    _assert_same_intervals((got[2], got[3]), (ref[-1][0], ref[-1][1]))
 
 
-@pytest.mark.parametrize("rate", [(0.3, -0.5, 0.81), (0.0, 0.0, 1.0), (0.0, -0.6, -0.8)])
-def test_axis_intervals_with_shared_rates(rate):
-    """Rates shared by all pairs (the columns' axes), vertical approaches included."""
-    proj, _, radius = _interval_data(np.random.default_rng(6), 3, 1e-3)
-    r = np.array(rate)
-    _assert_same_intervals(
-        sat.axis_intervals(proj, r, radius), _intervals(proj, r[:, None], radius)
+def _w_axis_reference(W, center, axis, half, centers_W, half_B, margin) -> tuple:
+    """Reference: (parts, boxes) intervals of ``s`` on the boxes' 3 axes, radii + margin."""
+    proj = centers_W.T[:, None, :] - (W @ center.T)[:, :, None]  # (3, n, M)
+    rad = np.einsum("nij,nj->in", np.abs(W @ axis), half)
+    radius = rad[:, :, None] + half_B.T[:, None, :] + margin
+    lo, hi = _intervals(
+        proj.reshape(3, -1), np.repeat(W[:, 2:3], proj[0].size, axis=1), radius.reshape(3, -1)
     )
+    return lo.reshape(proj.shape[1:]), hi.reshape(proj.shape[1:])
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_broad_phase_pairs_are_the_w_axis_intervals(vertical):
+    """The approach's and the closing's pair searches keep exactly the (part, column) pairs
+    whose interval on the columns' own axes is non-empty and meets the part's offsets, with
+    that interval; the closing's also drops the boxes of a chunk that misses a column."""
+    rng = np.random.default_rng(6)
+    W = _rotation(rng, vertical)
+    n, M, margin = 30, 60, 1e-3
+    center = rng.normal(0, 0.08, (n, 3))
+    axis = np.stack([_rotation(rng, False) for _ in range(n)])
+    half = rng.uniform(0.005, 0.03, (n, 3))
+    centers_W = rng.normal(0, 0.08, (M, 3))
+    half_B = rng.uniform(0.005, 0.03, (M, 3))
+    s_lo, s_hi = rng.uniform(-0.2, 0.0, n), rng.uniform(0.0, 0.2, n)
+    lo, hi = _w_axis_reference(W, center, axis, half, centers_W, half_B, margin)
+    ok = (lo <= hi) & (lo <= s_hi[:, None]) & (hi >= s_lo[:, None])
+    # The approach: one group holding every column, footprints that always overlap.
+    wide = np.full((n, 2), np.inf)
+    ids, spans = sat.approach_pairs(
+        (center, axis, half, np.zeros(n, np.int64), -wide, wide, s_lo, s_hi),
+        np.array([0, M]),
+        np.arange(M),
+        np.zeros((M, 2)),
+        np.zeros((M, 2)),
+        centers_W,
+        half_B,
+        W,
+        margin,
+    )
+    np.testing.assert_array_equal(ids, np.nonzero(ok))
+    np.testing.assert_allclose(spans, [lo[ok], hi[ok]], rtol=1e-12, atol=1e-12)
+    # The closing: a chunk around all boxes (near the even columns), and one far away.
+    big = (np.zeros((1, 3)), np.eye(3)[None], np.full((1, 3), 1.0))
+    far = (np.full((1, 3), 100.0), np.eye(3)[None], np.full((1, 3), 1.0))
+    chunks = tuple(np.concatenate(v) for v in zip(big, far, strict=True))
+    chunks += (np.array([0, 0]), np.array([n, n]), np.array([0, 0]))
+    chunks += (np.full(2, -np.inf), np.full(2, np.inf))
+    even = np.arange(0, M, 2)
+    ids, spans = sat.chunk_pairs(
+        chunks,
+        (center, axis, half, s_lo, s_hi),
+        np.array([0, even.size]),
+        even,
+        centers_W,
+        half_B,
+        W,
+        margin,
+    )
+    ok[:, 1::2] = False
+    order = np.lexsort((np.nonzero(ok)[0], np.nonzero(ok)[1]))  # by column, then box
+    np.testing.assert_array_equal(ids, np.array(np.nonzero(ok))[:, order])
+    np.testing.assert_allclose(spans, [lo[ok][order], hi[ok][order]], rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("cloud", [np.full((10, 3), np.nan), np.zeros((0, 3)), np.zeros((5, 2))])

@@ -732,7 +732,7 @@ class HandClosingPlanner:
         Only the columns near the approach line for the widest start index are posed in H
         (``fl(r + r_m)`` grows with ``r``, so they hold every start index's near columns), each
         by the same stacked product as the whole scene would be, row by row: the same floats."""
-        c, centers_H, R = scene_H
+        c, centers_H, R, _ = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
         radius = self._radius[k0]
         lateral = np.linalg.norm(centers_H[:, :2], axis=1)
@@ -744,11 +744,13 @@ class HandClosingPlanner:
         top = np.where(np.isfinite(low), -low, 0.0)
         return -top - self._reach[k0] - self.config.start_clearance
 
-    def _scene_in_H(self, X_WH: RigidTransform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """H's origin in W, the scene's box centres in H (M, 3) and W's axes (rows) in H."""
+    def _scene_in_H(self, X_WH: RigidTransform) -> tuple:
+        """H's origin in W, the scene's box centres in H (M, 3), W's axes (rows) in H, and the
+        box centres relative to H's origin in W (M, 3)."""
         R = X_WH.rotation().matrix()
         c = X_WH.translation()
-        return c, (self.scene.box_centers - c) @ R, R
+        rel = self.scene.box_centers - c
+        return c, rel @ R, R, rel
 
     def _palm_step_collides(
         self, graph: _HandGraph, X_WH: RigidTransform, s0: float, k: int, k0: int
@@ -909,7 +911,7 @@ class HandClosingPlanner:
         whose bound starts before the cap (a pair starting later cannot change the answer).
         """
         cfg = self.config
-        _, centers_H, W = scene_H
+        _, centers_H, W, centers_W = scene_H
         n_open = len(k0s)
         kk = np.asarray(k0s, dtype=np.int64)
         s0 = self._start_travels(scene_H, kk)
@@ -921,43 +923,39 @@ class HandClosingPlanner:
         # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
         margin = 1e-6
         extent = self._scene_half @ np.abs(W)
-        box_lo = (centers_H[:, :2] - extent[:, :2] - margin).T
-        box_hi = (centers_H[:, :2] + extent[:, :2] + margin).T
-        over = (box_hi[0] >= g_lo[:, 0, None]) & (box_lo[0] <= g_hi[:, 0, None])
-        over &= (box_hi[1] >= g_lo[:, 1, None]) & (box_lo[1] <= g_hi[:, 1, None])
+        box_lo = centers_H[:, :2] - extent[:, :2] - margin
+        box_hi = centers_H[:, :2] + extent[:, :2] + margin
+        over = (box_hi[:, 0] >= g_lo[:, 0, None]) & (box_lo[:, 0] <= g_hi[:, 0, None])
+        over &= (box_hi[:, 1] >= g_lo[:, 1, None]) & (box_lo[:, 1] <= g_hi[:, 1, None])
         g_of, m_of = np.nonzero(over)
-        count = np.bincount(g_of, minlength=g_lo.shape[0])
-        first = np.cumsum(count) - count
-        n_per = count[group]
-        part = np.repeat(np.arange(center.shape[0]), n_per)
-        col = m_of[
-            np.repeat(first[group] - (np.cumsum(n_per) - n_per), n_per) + np.arange(part.size)
-        ]
-        keep = (box_hi[0, col] >= part_lo[part, 0]) & (box_lo[0, col] <= part_hi[part, 0])
-        keep &= (box_hi[1, col] >= part_lo[part, 1]) & (box_lo[1, col] <= part_hi[part, 1])
-        part, col = part[keep], col[keep]
+        g_ptr = np.r_[0, np.cumsum(np.bincount(g_of, minlength=g_lo.shape[0]))]
         # The bound: W's axes only (boxes); the column's z range in H (housings: part −1 − h).
-        centers_W = (centers_H @ W.T).T
-        rad_w = np.einsum("nij,nj->in", np.abs(W @ axis), half)
-        lo, hi = sat.axis_intervals(
-            centers_W[:, col] - (W @ center.T)[:, part],
-            W[:, 2],
-            rad_w[:, part] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
+        # Pairs live while it meets the offsets their openings travel (the palm's: all).
+        s_a = np.where(owner < 0, s0.min(), s0[owner]) - 1e-12
+        s_b = np.where(owner < 0, s_end.max(), s_end[owner]) + 1e-12
+        ids, spans = sat.approach_pairs(
+            (center, axis, half, group, part_lo, part_hi, s_a, s_b),
+            g_ptr,
+            m_of,
+            box_lo,
+            box_hi,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
         )
-        parts, cols, los, his = [part], [col], [lo], [hi]
+        parts, cols, los = [ids[0]], [ids[1]], [spans[0]]
         for h, (c, _, half_len) in enumerate(self._housing):
-            m = m_of[g_of == n_links + 1 + h]
-            parts.append(np.full(m.size, -1 - h))
-            cols.append(m)
-            los.append(centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL)
-            his.append(centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL)
-        part, col, lo, hi = (np.concatenate(v) for v in (parts, cols, los, his))
+            m = m_of[g_ptr[n_links + 1 + h] : g_ptr[n_links + 2 + h]]
+            lo = centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL
+            hi = centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL
+            live = (lo <= hi) & (lo <= s_end.max() + 1e-12) & (hi >= s0.min() - 1e-12)
+            parts.append(np.full(int(live.sum()), -1 - h))
+            cols.append(m[live])
+            los.append(lo[live])
+        part, col, lo = (np.concatenate(v) for v in (parts, cols, los))
         own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
         shared = own < 0
-        s_a = np.where(shared, s0.min(), s0[own])
-        s_b = np.where(shared, s_end.max(), s_end[own])
-        live = (lo <= hi) & (lo <= s_b + 1e-12) & (hi >= s_a - 1e-12)
-        part, col, lo, own, shared = part[live], col[live], lo[live], own[live], shared[live]
 
         def cap_of(bound: np.ndarray) -> np.ndarray:
             """A bound per pair from one per opening (shared pairs: the largest)."""
@@ -967,7 +965,6 @@ class HandClosingPlanner:
         np.minimum.at(lowest, own[~shared], lo[~shared])
         lowest = np.maximum(np.minimum(lowest, lo[shared].min(initial=np.inf)), s0)
         round1 = lo <= cap_of(lowest) + _ROUND1
-        axes = sat.axes_and_radii(axis, half, W) if part.size else None
         k_may = np.full(n_open, _NONE)
         k_sure = np.full(n_open, _NONE)
         bands = []
@@ -982,7 +979,7 @@ class HandClosingPlanner:
             idx = np.flatnonzero(sel)
             if idx.size == 0:
                 continue
-            maybe, sure = self._approach_bands(axes, centers_H, W, center, part[idx], col[idx])
+            maybe, sure = self._approach_bands(scene_H, center, axis, half, part[idx], col[idx])
             bands.append((*maybe, own[idx], col[idx]))
             for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
                 np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
@@ -1023,18 +1020,16 @@ class HandClosingPlanner:
         np.minimum.at(out, mine, self._first_steps(lo[~shared], hi[~shared], s0[mine], kmax[mine]))
         return out
 
-    def _approach_bands(self, axes, centers_H, W, center, part, col) -> tuple:
+    def _approach_bands(self, scene_H, center, axis, half, part, col) -> tuple:
         """The exact contact intervals of palm offsets of (part, column) pairs, widened and
         narrowed by the tie tolerance: ``((lo, hi) may, (lo, hi) sure)``; ``part`` indexes the
         hand boxes, or is ``−1 − h`` for housing h."""
+        _, centers_H, W, centers_W = scene_H
         box = part >= 0
-        may_lo, may_hi, sure_lo, sure_hi = (np.empty(part.size) for _ in range(4))
+        may_lo, may_hi, sure_lo, sure_hi = np.empty((4, part.size))
         if box.any():
-            p, m = part[box], col[box]
-            d = (centers_H[m] - center[p]) @ W.T  # in the columns' frame
-            terms = sat.pair_terms(axes, p, m, d, self._scene_half)
-            (may_lo[box], may_hi[box]), (sure_lo[box], sure_hi[box]) = sat.line_bands(
-                *terms, _BOX_TOL
+            may_lo[box], may_hi[box], sure_lo[box], sure_hi[box] = sat.box_bands(
+                center, axis, half, part[box], col[box], centers_W, self._scene_half, W, _BOX_TOL
             )
         for h, (c, r, half_len) in enumerate(self._housing):
             here = part == -1 - h
@@ -1083,7 +1078,7 @@ class HandClosingPlanner:
         )
         return start, end, mid, A, np.maximum.reduceat(ext, start, axis=0)
 
-    def _broad_phase(self, centers_H, W, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
+    def _broad_phase(self, scene_H, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
         """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
 
         The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
@@ -1095,27 +1090,20 @@ class HandClosingPlanner:
         center, axis, half, finger, series, _, _ = boxes
         start, end, mid, A, c_half = chunks
         c_series = series[start]  # a run, hence a chunk, lies in one series
-        c_lo, c_hi = s_lo[c_series], s_hi[c_series]
-
-        centers_W = (centers_H @ W.T).T
-
-        def prune(item, col, c, R, h, lo_s, hi_s):
-            rad_w = np.einsum("nij,nj->in", np.abs(W @ R), h)
-            lo, hi = sat.axis_intervals(
-                centers_W[:, col] - (W @ c.T)[:, item],
-                W[:, 2],
-                rad_w[:, item] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
-            )
-            keep = (lo <= hi) & (lo <= hi_s[item]) & (hi >= lo_s[item])
-            return item[keep], col[keep], lo[keep], hi[keep]
-
-        cols = np.flatnonzero(near.any(axis=0))
-        item, col = np.nonzero(near[:, cols][finger[mid]])
-        item, col, _, _ = prune(item, cols[col], center[mid], A, c_half, c_lo, c_hi)
-        length = end[item] - start[item]
-        first = np.cumsum(length) - length
-        box = np.repeat(start[item] - first, length) + np.arange(int(length.sum()))
-        return prune(box, np.repeat(col, length), center, axis, half, s_lo[series], s_hi[series])
+        _, _, W, centers_W = scene_H
+        f_of, near_col = np.nonzero(near)
+        near_ptr = np.r_[0, np.cumsum(np.bincount(f_of, minlength=near.shape[0]))]
+        ids, spans = sat.chunk_pairs(
+            (center[mid], A, c_half, start, end, finger[mid], s_lo[c_series], s_hi[c_series]),
+            (center, axis, half, s_lo[series], s_hi[series]),
+            near_ptr,
+            near_col,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
+        )
+        return ids[0], ids[1], spans[0], spans[1]
 
     def _contact_steps(
         self, scene_H, near, boxes: tuple, chunks: tuple, queries: tuple, collides
@@ -1138,7 +1126,7 @@ class HandClosingPlanner:
         graph with ``columns``: those of the query's tie pairs at that index), asked in index
         order.
         """
-        _, centers_H, W = scene_H
+        _, _, W, centers_W = scene_H
         center, axis, half, _, series, index, _ = boxes
         q_series, q_s, q_start = queries
         out = np.full(q_series.size, _NONE)
@@ -1149,7 +1137,7 @@ class HandClosingPlanner:
         s_hi = np.full(n_series, -np.inf)
         np.minimum.at(s_lo, q_series, q_s)
         np.maximum.at(s_hi, q_series, q_s)
-        box, col, w_lo, w_hi = self._broad_phase(centers_H, W, near, boxes, chunks, s_lo, s_hi)
+        box, col, w_lo, w_hi = self._broad_phase(scene_H, near, boxes, chunks, s_lo, s_hi)
         if box.size == 0:
             return out
         # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
@@ -1200,13 +1188,8 @@ class HandClosingPlanner:
             if idx.size == 0:
                 continue
             tested[idx] = True
-            used, part = np.unique(box[idx], return_inverse=True)
-            axes = sat.axes_and_radii(axis[used], half[used], W)
-            m = col[idx]
-            d = (centers_H[m] - center[box[idx]]) @ W.T  # in the columns' frame
-            terms = sat.pair_terms(axes, part, m, d, self._scene_half)
-            (bands[0, idx], bands[1, idx]), (bands[2, idx], bands[3, idx]) = sat.line_bands(
-                *terms, _BOX_TOL
+            bands[:, idx] = sat.box_bands(
+                center, axis, half, box[idx], col[idx], centers_W, self._scene_half, W, _BOX_TOL
             )
         k_may, hit_may = first_hits(bands[0], bands[1])
         k_sure, _ = first_hits(bands[2], bands[3])
@@ -1305,7 +1288,7 @@ class HandClosingPlanner:
         n_open = stops.size
         n_prox = self._q_prox.size - 1
         n_dist = self._q_dist.size - 1
-        _, centers_H, W = scene_H
+        _, centers_H, W, _ = scene_H
         near = self._near_columns(centers_H, W, float(stops.min()), float(stops.max()))
         fingers = np.arange(_N_FINGERS)
 

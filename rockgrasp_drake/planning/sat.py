@@ -1,4 +1,4 @@
-"""Vectorised exact overlap tests between hand parts and the perceived scene's column boxes.
+"""Exact overlap tests between hand parts and the perceived scene's column boxes, compiled.
 
 Used by the planner's ``method="vectorized"`` (:mod:`.hand_closing`) to reproduce the answers of
 its time-stepped QueryObject reference without a query per step.
@@ -8,9 +8,10 @@ its time-stepped QueryObject reference without a query per step.
   projections. All boxes of one set share their axes here (the columns are axis-aligned in W), so
   the axes are built per hand part. Along a straight-line motion ``x(s) = x0 + s·a`` each axis
   gives the interval of ``s`` on which the projections overlap, and the 15 intersected give the
-  exact interval of travel over which the two boxes touch (:func:`line_bands`, widened and
-  narrowed by a tolerance in one pass; :func:`axis_intervals` for a few axes shared by all
-  pairs, the planner's prefilter on the columns' own axes).
+  exact interval of travel over which the two boxes touch (:func:`box_bands`, widened and
+  narrowed by a tolerance in one pass). The columns' own 3 axes alone give an interval that
+  holds the exact one: the broad phase's test (:func:`approach_pairs`, :func:`chunk_pairs`),
+  which also forms the pairs.
 * **The palm's motor housing** (a cylinder whose axis is the approach direction) against a box:
   the box meets the cylinder iff the part of the box above the housing's disk, ``B ∩ (D × ℝ)``,
   overlaps it in height, so :func:`disk_column_z_range` gives the lowest and highest points of
@@ -21,134 +22,266 @@ its time-stepped QueryObject reference without a query per step.
 Near exact contact the reference's floating-point arithmetic (FCL's box–box routine, libccd for
 the cylinder) decides, so every test also reports a band: "surely" colliding or free beyond
 ``tol`` of contact, else ambiguous, and the planner asks the QueryObject about ambiguous steps.
+Rounding in these tests is far below ``tol`` (and the broad phase's margin), so it cannot turn a
+grid step from one side of a band edge to the other in a way that changes an answer.
+
+The box tests are numba kernels (plain loops, no fast-math, compiled on first use and cached on
+disk by ``cache=True``): a planner query meets a few thousand pairs, where numpy's per-call cost
+over many small arrays dominated. The housing test, rarely needed, stays in numpy.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 __all__ = [
-    "axes_and_radii",
-    "axis_intervals",
+    "approach_pairs",
+    "box_bands",
+    "chunk_pairs",
     "disk_column_z_range",
-    "line_bands",
-    "pair_terms",
 ]
 
 #: Cross-product axes shorter than this (near-parallel edges) are dropped: for exactly parallel
 #: edges the face normals already decide, and a normalised near-zero axis is numerically noise.
 AXIS_EPS = 1e-6
+#: An axis whose component along the motion is below this does not change with ``s``.
+_STILL = 1e-12
 
 
-def axes_and_radii(G: np.ndarray, half_G: np.ndarray, W: np.ndarray) -> tuple:
-    """The 15 SAT axes of parts with axes ``G`` against boxes with the shared axes ``W``.
-
-    ``G`` (n, 3, 3): each part's axes as columns; ``half_G`` (n, 3) its half-sizes; ``W`` (3, 3):
-    the boxes' axes as rows, all in one frame F whose z is the direction of motion. The axes are
-    built in the boxes' frame (coordinates along ``W``'s rows), where the boxes' axes are the
-    unit vectors and the cross products mere permutations of the parts' axes. Returned
-    axis-major (the per-pair arrays built from them are (15, pairs), so reductions over the axes
-    run along contiguous rows, ~20× faster than along a short last axis): ``L`` (3, 15, n) the
-    unit axes' components in the boxes' frame (zero for dropped axes), ``rate`` (15, n) their
-    components along F's z, ``rad_G`` (15, n) the parts' projection radii (``inf`` on dropped
-    axes, so they never separate); the boxes' radii are ``Σ_j |L[j]|·half_j``.
-    """
-    n = G.shape[0]
-    g = W @ G  # (n, 3, 3): component i of part axis j, in the boxes' frame
-    L = np.zeros((3, 15, n))
+@numba.njit(cache=True)
+def _part_axes(G, half_G, W, L, inv_rate, rad) -> None:  # pragma: no cover - compiled
+    """One part's 15 SAT axes against boxes with the shared axes ``W`` (rows), in the boxes'
+    frame: unit axes ``L`` (15, 3), the reciprocals ``inv_rate`` of their components along F's
+    z (0: below 1e-12, the offset does not change; NaN: dropped, never separates) and the
+    part's projection radii ``rad``. ``G``: the part's axes as columns."""
+    g = np.empty((3, 3))  # g[i, j]: component i of part axis j, in the boxes' frame
+    for i in range(3):
+        for j in range(3):
+            g[i, j] = W[i, 0] * G[0, j] + W[i, 1] * G[1, j] + W[i, 2] * G[2, j]
+    L[:] = 0.0
     for i in range(3):
         L[i, i] = 1.0
-        L[:, 3 + i] = g[:, :, i].T
+        for c in range(3):
+            L[3 + i, c] = g[c, i]
     for i in range(3):  # e_i × g_j: components (i+1, i+2) = (−g_{i+2}, g_{i+1}) cyclically
         i1, i2 = (i + 1) % 3, (i + 2) % 3
         for j in range(3):
-            L[i1, 6 + 3 * i + j] = -g[:, i2, j]
-            L[i2, 6 + 3 * i + j] = g[:, i1, j]
-    cross = L[:, 6:]
-    norm = np.sqrt(cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2)
-    keep = norm > AXIS_EPS
-    cross *= np.where(keep, 1.0 / np.where(keep, norm, 1.0), 0.0)
-    rad_G = np.zeros((15, n))
-    for j in range(3):
-        rad_G += np.abs(L[0] * g[:, 0, j] + L[1] * g[:, 1, j] + L[2] * g[:, 2, j]) * half_G[:, j]
-    rad_G[6:][~keep] = np.inf
-    rate = L[0] * W[0, 2] + L[1] * W[1, 2] + L[2] * W[2, 2]
-    return L, rate, rad_G
+            L[6 + 3 * i + j, i1] = -g[i2, j]
+            L[6 + 3 * i + j, i2] = g[i1, j]
+    for a in range(15):
+        if a >= 6:
+            norm = math.sqrt(L[a, 0] * L[a, 0] + L[a, 1] * L[a, 1] + L[a, 2] * L[a, 2])
+            if not norm > AXIS_EPS:
+                inv_rate[a] = np.nan
+                continue
+            for c in range(3):
+                L[a, c] /= norm
+        r = 0.0
+        for j in range(3):
+            r += abs(L[a, 0] * g[0, j] + L[a, 1] * g[1, j] + L[a, 2] * g[2, j]) * half_G[j]
+        rad[a] = r
+        rate = L[a, 0] * W[0, 2] + L[a, 1] * W[1, 2] + L[a, 2] * W[2, 2]
+        inv_rate[a] = 0.0 if abs(rate) < _STILL else 1.0 / rate
 
 
-def pair_terms(axes: tuple, part, box, d: np.ndarray, half_B: np.ndarray) -> tuple:
-    """Per axis and pair (15, pairs): the projection of the centre offset ``d`` (pairs, 3) (box
-    centre minus part centre, in the boxes' frame), the axis' rate (the projection shrinks by
-    ``s·rate`` as the part moves by ``s`` along F's z) and the sum of both radii; ``axes`` is
-    :func:`axes_and_radii`'s, ``part``/``box`` index the pairs' parts and boxes."""
-    L, rate, rad_G = axes
-    Lx, Ly, Lz = L[0][:, part], L[1][:, part], L[2][:, part]
-    proj = Lx * d[:, 0]
-    proj += Ly * d[:, 1]
-    proj += Lz * d[:, 2]
-    hb = half_B[box]
-    radius = rad_G[:, part]
-    radius += np.abs(Lx) * hb[:, 0]
-    radius += np.abs(Ly) * hb[:, 1]
-    radius += np.abs(Lz) * hb[:, 2]
-    return proj, rate[:, part], radius
+@numba.njit(cache=True)
+def box_bands(center, axis, half, part, box, centers_W, half_B, W, tol):  # pragma: no cover
+    """Exact intervals of travel ``s`` over which parts touch boxes, widened and narrowed by
+    ``tol``: (4, pairs) rows ``may_lo, may_hi, sure_lo, sure_hi`` (empty: ``lo > hi``).
 
-
-def axis_intervals(proj: np.ndarray, rate: np.ndarray, radius: np.ndarray) -> tuple:
-    """Interval of ``s`` with ``|proj − s·rate| ≤ radius`` on every axis: (lo, hi) per pair.
-
-    Arrays are axis-major, (axes, pairs); ``rate`` (axes,) is shared by all pairs (the columns'
-    own axes): the axis' component of the part's direction of motion (the offset shrinks by
-    ``s·rate``). An axis with ``|rate| < 1e-12`` does not change: it only rules out the pairs
-    apart on it. Empty intervals have ``lo > hi``. One axis at a time, so the few axes cost a
-    few 1-D operations each (the planner's prefilter, padded by a margin far above rounding).
+    Parts: centres ``center`` (n, 3), axes ``axis`` (n, 3, 3) (as columns) and half-sizes
+    ``half`` (n, 3) in a frame F whose z is the direction of motion, at ``s = 0``; the boxes
+    share the axes ``W`` (rows, in F), with centres ``centers_W`` relative to F's origin in
+    their own frame and half-sizes ``half_B``; pair ``q`` is (``part[q]``, ``box[q]``). Along
+    each of the 15 axes the projections overlap for ``|proj − s·rate| ≤ radius ± tol``, i.e.
+    ``s ∈ proj/rate ∓ (radius ± tol)/|rate|``; an axis with ``|rate| < 1e-12`` is all or
+    nothing, by the offset at rest. The axes are built once per part that a pair uses.
     """
-    lo = np.full(proj.shape[1], -np.inf)
-    hi = np.full(proj.shape[1], np.inf)
-    for a, r in enumerate(rate):
-        if abs(r) < 1e-12:
-            out = np.abs(proj[a]) > radius[a]
-            lo[out] = np.inf
-            hi[out] = -np.inf
-            continue
-        p = proj[a] if r > 0 else -proj[a]
-        np.maximum(lo, (p - radius[a]) * (1.0 / abs(r)), out=lo)
-        np.minimum(hi, (p + radius[a]) * (1.0 / abs(r)), out=hi)
+    n_pairs = part.size
+    out = np.empty((4, n_pairs))
+    n = center.shape[0]
+    done = np.zeros(n, dtype=np.bool_)
+    L = np.empty((n, 15, 3))
+    inv_rate = np.empty((n, 15))
+    rad = np.empty((n, 15))
+    d = np.empty(3)  # box centre minus part centre, in the boxes' frame
+    for q in range(n_pairs):
+        p, m = part[q], box[q]
+        if not done[p]:
+            _part_axes(axis[p], half[p], W, L[p], inv_rate[p], rad[p])
+            done[p] = True
+        for i in range(3):
+            d[i] = centers_W[m, i] - (
+                W[i, 0] * center[p, 0] + W[i, 1] * center[p, 1] + W[i, 2] * center[p, 2]
+            )
+        may_lo, may_hi, sure_lo, sure_hi = -np.inf, np.inf, -np.inf, np.inf
+        for a in range(15):
+            inv = inv_rate[p, a]
+            if math.isnan(inv):
+                continue
+            lx, ly, lz = L[p, a, 0], L[p, a, 1], L[p, a, 2]
+            proj = lx * d[0] + ly * d[1] + lz * d[2]
+            radius = rad[p, a] + (
+                abs(lx) * half_B[m, 0] + abs(ly) * half_B[m, 1] + abs(lz) * half_B[m, 2]
+            )
+            if inv == 0.0:
+                gap = abs(proj) - radius
+                if gap > tol:
+                    may_lo, may_hi = np.inf, -np.inf
+                if gap > -tol:
+                    sure_lo, sure_hi = np.inf, -np.inf
+                continue
+            ainv = abs(inv)
+            c = proj * inv
+            w = radius * ainv
+            t = tol * ainv
+            may_lo = max(may_lo, c - w - t)
+            sure_lo = max(sure_lo, c - w + t)
+            may_hi = min(may_hi, c + w + t)
+            sure_hi = min(sure_hi, c + w - t)
+        out[0, q], out[1, q], out[2, q], out[3, q] = may_lo, may_hi, sure_lo, sure_hi
+    return out
+
+
+@numba.njit(cache=True)
+def _w_pose(center, axis, half, W, wc, rw) -> None:  # pragma: no cover - compiled
+    """A part's centre ``wc`` and projection radii ``rw`` on the boxes' axes ``W``."""
+    for i in range(3):
+        wc[i] = W[i, 0] * center[0] + W[i, 1] * center[1] + W[i, 2] * center[2]
+        r = 0.0
+        for j in range(3):
+            r += abs(W[i, 0] * axis[0, j] + W[i, 1] * axis[1, j] + W[i, 2] * axis[2, j]) * half[j]
+        rw[i] = r
+
+
+@numba.njit(cache=True)
+def _w_interval(wc, rw, c_W, h_B, inv, margin):  # pragma: no cover - compiled
+    """The interval of ``s`` over which a part (``_w_pose``) overlaps a box (centre ``c_W``,
+    half-sizes ``h_B``) on the box's own axes, each radius grown by ``margin``; ``inv``: the
+    reciprocals of the motion's components along those axes (:func:`_inverse_rates`)."""
+    lo, hi = -np.inf, np.inf
+    for i in range(3):
+        proj = c_W[i] - wc[i]
+        radius = rw[i] + h_B[i] + margin
+        if inv[i] == 0.0:  # the offset on this axis does not change
+            if abs(proj) > radius:
+                return np.inf, -np.inf
+        elif inv[i] > 0.0:
+            lo = max(lo, (proj - radius) * inv[i])
+            hi = min(hi, (proj + radius) * inv[i])
+        else:
+            lo = max(lo, (proj + radius) * inv[i])
+            hi = min(hi, (proj - radius) * inv[i])
     return lo, hi
 
 
-def line_bands(proj: np.ndarray, rate: np.ndarray, radius: np.ndarray, tol: float) -> tuple:
-    """Intervals of ``s`` with ``|proj − s·rate| ≤ radius ± tol`` on every axis, in one pass.
+@numba.njit(cache=True)
+def _inverse_rates(W):  # pragma: no cover - compiled
+    """``1 / W[i, 2]`` per axis i (0 where ``|W[i, 2]| < 1e-12``: the motion does not change
+    the offset on it)."""
+    inv = np.zeros(3)
+    for i in range(3):
+        if abs(W[i, 2]) >= _STILL:
+            inv[i] = 1.0 / W[i, 2]
+    return inv
 
-    Arrays (axes, pairs), any rates (an axis with ``|rate| < 1e-12`` is all or nothing, by the
-    offset at rest). Returns ``((lo, hi) may, (lo, hi) sure)`` per pair, for ``radius + tol`` and
-    ``radius − tol``; empty intervals have ``lo > hi``. Computed as ``proj/rate ± (radius ±
-    tol)/|rate|``, whose rounding differs from other forms far below ``tol``: the planner only
-    uses the bands to tell surely colliding or free grid steps from ambiguous ones.
+
+@numba.njit(cache=True)
+def chunk_pairs(
+    chunks, boxes, near_ptr, near_col, centers_W, half_B, W, margin
+):  # pragma: no cover - compiled
+    """(box, column) pairs that may touch: (2, pairs) box and column indices, and (2, pairs)
+    the pair's interval of ``s`` on the columns' own axes (each radius grown by ``margin``),
+    which holds the exact one.
+
+    ``chunks`` = (centres, axes, half-sizes, first box, end, group, s_lo, s_hi): bounding boxes
+    of consecutive boxes; ``boxes`` = (centres, axes, half-sizes, s_lo, s_hi). A chunk is
+    tested against the columns ``near_col[near_ptr[g]:near_ptr[g + 1]]`` of its group ``g``,
+    and where its interval meets its ``[s_lo, s_hi]`` so are its boxes, each within its own.
+    Pairs come by chunk, column, box.
     """
-    still = np.abs(rate) < 1e-12
-    inv = 1.0 / np.where(still, 1.0, rate)
-    ainv = np.abs(inv)
-    c = proj * inv
-    w = radius * ainv
-    t = ainv * tol
-    lo = c - w
-    hi = np.add(c, w, out=c)
-    any_still = bool(still.any())
-    if any_still:  # no constraint from axes the motion does not change (unless apart, below)
-        np.copyto(lo, -np.inf, where=still)
-        np.copyto(hi, np.inf, where=still)
-    may_lo = np.subtract(lo, t, out=w).max(axis=0)
-    sure_lo = np.add(lo, t, out=lo).max(axis=0)
-    may_hi = (hi + t).min(axis=0)
-    sure_hi = np.subtract(hi, t, out=hi).min(axis=0)
-    if any_still:  # apart at rest on such an axis: never in contact
-        gap = np.abs(proj) - radius
-        for band, g in (((may_lo, may_hi), gap - tol), ((sure_lo, sure_hi), gap + tol)):
-            out = np.any(still & (g > 0), axis=0)
-            band[0][out] = np.inf
-            band[1][out] = -np.inf
-    return (may_lo, may_hi), (sure_lo, sure_hi)
+    c_center, c_axis, c_half, c_start, c_end, c_group, c_lo, c_hi = chunks
+    center, axis, half, lo_s, hi_s = boxes
+    wc, rw = np.empty(3), np.empty(3)
+    inv = _inverse_rates(W)
+    n_chunk = c_center.shape[0]
+    cap = 0
+    for k in range(n_chunk):
+        cap += near_ptr[c_group[k] + 1] - near_ptr[c_group[k]]
+    chunk_ids = np.empty((2, cap), dtype=np.int64)
+    n = 0
+    cap = 0
+    for k in range(n_chunk):
+        _w_pose(c_center[k], c_axis[k], c_half[k], W, wc, rw)
+        g = c_group[k]
+        for t in range(near_ptr[g], near_ptr[g + 1]):
+            m = near_col[t]
+            lo, hi = _w_interval(wc, rw, centers_W[m], half_B[m], inv, margin)
+            if lo <= hi and lo <= c_hi[k] and hi >= c_lo[k]:
+                chunk_ids[0, n], chunk_ids[1, n] = k, m
+                n += 1
+                cap += c_end[k] - c_start[k]
+    n_box = center.shape[0]
+    w_c = np.empty((n_box, 3))
+    r_w = np.empty((n_box, 3))
+    done = np.zeros(n_box, dtype=np.bool_)
+    ids = np.empty((2, cap), dtype=np.int64)
+    spans = np.empty((2, cap))
+    n_out = 0
+    for t in range(n):
+        k, m = chunk_ids[0, t], chunk_ids[1, t]
+        for b in range(c_start[k], c_end[k]):
+            if not done[b]:
+                _w_pose(center[b], axis[b], half[b], W, w_c[b], r_w[b])
+                done[b] = True
+            lo, hi = _w_interval(w_c[b], r_w[b], centers_W[m], half_B[m], inv, margin)
+            if lo <= hi and lo <= hi_s[b] and hi >= lo_s[b]:
+                ids[0, n_out], ids[1, n_out], spans[0, n_out], spans[1, n_out] = b, m, lo, hi
+                n_out += 1
+    return ids[:, :n_out], spans[:, :n_out]
+
+
+@numba.njit(cache=True)
+def approach_pairs(
+    parts, group_ptr, group_col, box_lo, box_hi, centers_W, half_B, W, margin
+):  # pragma: no cover - compiled
+    """(part, column) pairs of the approach: (2, pairs) part and column indices and (2, pairs)
+    their intervals of ``s`` on the columns' own axes (as :func:`chunk_pairs`).
+
+    ``parts`` = (centres, axes, half-sizes, group, footprint lo (n, 2), hi, s_lo, s_hi): part
+    ``p`` is paired with the columns ``group_col[group_ptr[g]:group_ptr[g + 1]]`` of its group
+    whose footprints across the motion (``box_lo``/``box_hi`` (M, 2)) overlap its own, if the
+    interval meets its ``[s_lo, s_hi]``. Pairs come by part, column.
+    """
+    center, axis, half, group, p_lo, p_hi, lo_s, hi_s = parts
+    wc, rw = np.empty(3), np.empty(3)
+    inv = _inverse_rates(W)
+    cap = 0
+    for p in range(center.shape[0]):
+        cap += group_ptr[group[p] + 1] - group_ptr[group[p]]
+    ids = np.empty((2, cap), dtype=np.int64)
+    spans = np.empty((2, cap))
+    n = 0
+    for p in range(center.shape[0]):
+        _w_pose(center[p], axis[p], half[p], W, wc, rw)
+        g = group[p]
+        for t in range(group_ptr[g], group_ptr[g + 1]):
+            m = group_col[t]
+            if not (
+                box_hi[m, 0] >= p_lo[p, 0]
+                and box_lo[m, 0] <= p_hi[p, 0]
+                and box_hi[m, 1] >= p_lo[p, 1]
+                and box_lo[m, 1] <= p_hi[p, 1]
+            ):
+                continue
+            lo, hi = _w_interval(wc, rw, centers_W[m], half_B[m], inv, margin)
+            if lo <= hi and lo <= hi_s[p] and hi >= lo_s[p]:
+                ids[0, n], ids[1, n], spans[0, n], spans[1, n] = p, m, lo, hi
+                n += 1
+    return ids[:, :n], spans[:, :n]
 
 
 _SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
