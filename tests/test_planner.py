@@ -315,6 +315,53 @@ def test_box_bands_are_the_intervals_at_both_radii(vertical):
     _assert_same_intervals((got[2], got[3]), (ref[-1][0], ref[-1][1]))
 
 
+def test_first_contacts_walks_each_query_to_its_first_sure_contact():
+    """Per query: the first index (pairs in index order) whose sure band holds the offset, and
+    as ties the pairs before it whose may band does (and whose W-axis bound holds it), as by
+    testing every pair of the query."""
+    rng = np.random.default_rng(8)
+    tol = 0.01
+    W = _rotation(rng, False)
+    n, M, pairs, n_q = 10, 30, 600, 40
+    center = rng.normal(0, 0.04, (n, 3))
+    axis = np.stack([_rotation(rng, False) for _ in range(n)])
+    half = rng.uniform(0.005, 0.03, (n, 3))
+    centers_W = rng.normal(0, 0.04, (M, 3))
+    half_B = rng.uniform(0.005, 0.03, (M, 3))
+    part, box = rng.integers(0, n, pairs), rng.integers(0, M, pairs)
+    index = np.sort(rng.integers(0, 50, pairs))
+    bands = sat.box_bands(center, axis, half, part, box, centers_W, half_B, W, tol)
+    w_lo = np.where(rng.random(pairs) < 0.9, bands[0] - 0.01, np.inf)  # some never candidates
+    w_hi = bands[1] + 0.01
+    first = rng.integers(0, pairs, n_q)
+    end = np.minimum(first + rng.integers(0, 200, n_q), pairs)
+    q_s = rng.normal(0, 0.05, n_q)
+    none = 10**9
+    k_sure, tie_q, tie_k, tie_t = sat.first_contacts(
+        (center, axis, half),
+        (part, box, index, w_lo, w_hi),
+        (first, end),
+        q_s,
+        centers_W,
+        half_B,
+        W,
+        tol,
+        none,
+    )
+    ref_ties = []
+    for q in range(n_q):
+        t = np.arange(first[q], end[q])
+        s = q_s[q]
+        t = t[(w_lo[t] <= s) & (s <= w_hi[t])]
+        sure = t[(bands[2, t] <= s) & (s <= bands[3, t])]
+        k = index[sure].min() if sure.size else none
+        assert k_sure[q] == k
+        may = (bands[0, t] <= s) & (s <= bands[1, t]) & (index[t] < k)
+        ref_ties += [(q, index[u], u) for u in t[may]]
+    np.testing.assert_array_equal(np.array([tie_q, tie_k, tie_t]).T.reshape(-1, 3), ref_ties)
+    assert len(ref_ties) > 10 and 10 < (k_sure < none).sum() < n_q
+
+
 def _w_axis_reference(W, center, axis, half, centers_W, half_B, margin) -> tuple:
     """Reference: (parts, boxes) intervals of ``s`` on the boxes' 3 axes, radii + margin."""
     proj = centers_W.T[:, None, :] - (W @ center.T)[:, :, None]  # (3, n, M)

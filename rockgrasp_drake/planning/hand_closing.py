@@ -41,7 +41,8 @@ Simulation (one opening)
 
 Methods. ``method="stepped"`` is the reference: one ``QueryObject`` call per time step.
 ``method="vectorized"`` (the default) gives the same answers on the same grids from exact
-box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
+box geometry (the pair searches and separating-axis tests compiled by numba in :mod:`.sat`, the
+rest in numpy), for all openings of a sweep at once:
 
 * *Approach.* Along the line ``s ↦ X_WH·T(0, 0, s)`` every (hand box, nearby column) pair
   overlaps on an exact interval of ``s`` (separating axes, each linear in ``s``); the motor
@@ -59,10 +60,11 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   its palm stop, as in the stepped search. The distal phase does the same about each distinct
   held proximal index. A broad phase (W-axis intervals of bounding boxes of consecutive grid
   poses, then of the boxes; the coupled phase's bounding boxes, like the approach's hand parts,
-  depend only on the sweep's start indices and are kept from the last grasp) leaves few pairs,
-  and of those the 15-axis test sees only the ones within a few indices of a query's first
-  W-axis hit, then the ones before the first sure hit so found. Matching sorts the pairs by
-  (series, index): a query's candidates are a contiguous suffix of its series' block.
+  depend only on the sweep's start indices and are kept from the last grasp; a distal series'
+  boxes and bounds, on the hand alone, are built once per planner) leaves few pairs. Matching
+  sorts them by (series, index): a query's candidates are a contiguous suffix of its series'
+  block, walked in index order up to its first sure contact; the 15-axis test runs on a pair
+  when a query whose offset lies in its W-axis bound first reaches it.
 * *Quality.* ``h`` is evaluated in H on tabulated sample points with element-wise operations, by
   one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
@@ -145,9 +147,6 @@ _CHUNK = 16
 #: The approach's first exact round tests, per opening, the pairs whose W-axis bound starts within
 #: this palm offset [m] of the opening's lowest bound (a few palm steps: the bound is near tight).
 _ROUND1 = 0.003
-#: The finger closing's first exact round tests the pairs within this many grid indices of a
-#: query's first W-axis hit (a finger that touches usually does so within a few steps of it).
-_ROUND1_STEPS = 6
 #: "No colliding step": larger than any grid index.
 _NONE = np.iinfo(np.int64).max // 4
 
@@ -1121,10 +1120,12 @@ class HandClosingPlanner:
         its finger (``_NONE`` if none), with the palm at ``s``.
 
         Each (box, column) pair's exact interval of palm offsets in contact is shared by every
-        query of the series; :meth:`_broad_phase` prunes pairs first. Within the tie tolerance
-        the answer is ``collides(q, index, columns)`` (the stepped method's query, in the tie
-        graph with ``columns``: those of the query's tie pairs at that index), asked in index
-        order.
+        query of the series; :meth:`_broad_phase` prunes pairs first, and
+        :func:`.sat.first_contacts` walks each query's pairs in index order up to its first
+        sure contact, computing a pair's exact interval when a query whose offset lies in its
+        W-axis bound first meets it. Within the tie tolerance the answer is ``collides(q,
+        index, columns)`` (the stepped method's query, in the tie graph with ``columns``: those
+        of the query's tie pairs at that index), asked in index order.
         """
         _, _, W, centers_W = scene_H
         center, axis, half, _, series, index, _ = boxes
@@ -1146,59 +1147,23 @@ class HandClosingPlanner:
         key = series[box] * stride + index[box]
         order = np.argsort(key, kind="stable")
         key, box, col, w_lo, w_hi = key[order], box[order], col[order], w_lo[order], w_hi[order]
-        p_index = index[box]
         first = np.searchsorted(key, q_series * stride + q_start)
-        count = np.searchsorted(key, (q_series + 1) * stride) - first
-        seg = np.cumsum(count) - count
-        p = np.repeat(first - seg, count) + np.arange(int(count.sum()))
-        s, k_p = np.repeat(q_s, count), p_index[p]
-        q_of = np.repeat(np.arange(q_series.size), count)
-        # Only (query, pair) with the offset in the W-axis interval can hit (it holds the exact
-        # one); the entries stay grouped by query, each group in index order.
-        hit = (w_lo[p] <= s) & (s <= w_hi[p])
-        p, s, k_p, q_of = p[hit], s[hit], k_p[hit], q_of[hit]
-        count = np.bincount(q_of, minlength=q_series.size)
-        seg = np.cumsum(count) - count
-        nonempty = count > 0
-
-        def first_hits(lo: np.ndarray, hi: np.ndarray) -> tuple:
-            """Per query, the first index whose pair holds its offset; and which entries do."""
-            hits = (lo[p] <= s) & (s <= hi[p])
-            k = np.full(q_series.size, _NONE)
-            if nonempty.any():
-                k[nonempty] = np.minimum.reduceat(np.where(hits, k_p, _NONE), seg[nonempty])
-            return k, hits
-
-        # Exact bands in two rounds: the pairs within _ROUND1_STEPS of a query's first W-axis
-        # hit, then those before the first sure hit found (later ones cannot change the answer).
-        bands = np.empty((4, box.size))
-        bands[0::2], bands[1::2] = np.inf, -np.inf  # not tested: never in contact
-        k_w = np.full(q_series.size, _NONE)
-        k_w[nonempty] = k_p[seg[nonempty]]
-        tested = np.zeros(box.size, dtype=bool)
-        sel = np.zeros(box.size, dtype=bool)
-        sel[p[k_p < k_w[q_of] + _ROUND1_STEPS]] = True
-        for round_ in (1, 2):
-            if round_ == 2:
-                k_sure, _ = first_hits(bands[2], bands[3])
-                sel[:] = False
-                sel[p[k_p < k_sure[q_of]]] = True
-                sel &= ~tested
-            idx = np.flatnonzero(sel)
-            if idx.size == 0:
-                continue
-            tested[idx] = True
-            bands[:, idx] = sat.box_bands(
-                center, axis, half, box[idx], col[idx], centers_W, self._scene_half, W, _BOX_TOL
-            )
-        k_may, hit_may = first_hits(bands[0], bands[1])
-        k_sure, _ = first_hits(bands[2], bands[3])
-        out = k_sure.copy()
-        for q in np.flatnonzero(k_may < k_sure):
-            mine = slice(seg[q], seg[q] + count[q])
-            may = hit_may[mine]
-            ks, cols = k_p[mine][may], col[p[mine][may]]
-            for k in np.unique(ks[ks < k_sure[q]]):
+        end = np.searchsorted(key, (q_series + 1) * stride)
+        out, tie_q, tie_k, tie_t = sat.first_contacts(
+            (center, axis, half),
+            (box, col, index[box], w_lo, w_hi),
+            (first, end),
+            q_s,
+            centers_W,
+            self._scene_half,
+            W,
+            _BOX_TOL,
+            _NONE,
+        )
+        for q in np.unique(tie_q):  # near-contact steps: ask the QueryObject, in order
+            mine = tie_q == q
+            ks, cols = tie_k[mine], col[tie_t[mine]]
+            for k in np.unique(ks):
                 if collides(int(q), int(k), cols[ks == k]):
                     out[q] = k
                     break

@@ -42,6 +42,7 @@ __all__ = [
     "box_bands",
     "chunk_pairs",
     "disk_column_z_range",
+    "first_contacts",
 ]
 
 #: Cross-product axes shorter than this (near-parallel edges) are dropped: for exactly parallel
@@ -88,6 +89,54 @@ def _part_axes(G, half_G, W, L, inv_rate, rad) -> None:  # pragma: no cover - co
 
 
 @numba.njit(cache=True)
+def _axes_table(n: int) -> tuple:  # pragma: no cover - compiled
+    """Room for :func:`_part_axes` of ``n`` parts, none built yet."""
+    return np.empty((n, 15, 3)), np.empty((n, 15)), np.empty((n, 15)), np.zeros(n, np.bool_)
+
+
+@numba.njit(cache=True)
+def _pair_bands(p, m, parts, centers_W, half_B, W, tol, table, out) -> None:  # pragma: no cover
+    """:func:`box_bands` of part ``p`` and box ``m`` into ``out`` (4,); ``table``:
+    :func:`_axes_table`, filled for ``p`` on first use."""
+    center, axis, half = parts
+    L, inv_rate, rad, done = table
+    if not done[p]:
+        _part_axes(axis[p], half[p], W, L[p], inv_rate[p], rad[p])
+        done[p] = True
+    # The box centre minus the part centre, in the boxes' frame.
+    c0, c1, c2 = center[p, 0], center[p, 1], center[p, 2]
+    d0 = centers_W[m, 0] - (W[0, 0] * c0 + W[0, 1] * c1 + W[0, 2] * c2)
+    d1 = centers_W[m, 1] - (W[1, 0] * c0 + W[1, 1] * c1 + W[1, 2] * c2)
+    d2 = centers_W[m, 2] - (W[2, 0] * c0 + W[2, 1] * c1 + W[2, 2] * c2)
+    may_lo, may_hi, sure_lo, sure_hi = -np.inf, np.inf, -np.inf, np.inf
+    for a in range(15):
+        inv = inv_rate[p, a]
+        if math.isnan(inv):
+            continue
+        lx, ly, lz = L[p, a, 0], L[p, a, 1], L[p, a, 2]
+        proj = lx * d0 + ly * d1 + lz * d2
+        radius = rad[p, a] + (
+            abs(lx) * half_B[m, 0] + abs(ly) * half_B[m, 1] + abs(lz) * half_B[m, 2]
+        )
+        if inv == 0.0:
+            gap = abs(proj) - radius
+            if gap > tol:
+                may_lo, may_hi = np.inf, -np.inf
+            if gap > -tol:
+                sure_lo, sure_hi = np.inf, -np.inf
+            continue
+        ainv = abs(inv)
+        c = proj * inv
+        w = radius * ainv
+        t = tol * ainv
+        may_lo = max(may_lo, c - w - t)
+        sure_lo = max(sure_lo, c - w + t)
+        may_hi = min(may_hi, c + w + t)
+        sure_hi = min(sure_hi, c + w - t)
+    out[0], out[1], out[2], out[3] = may_lo, may_hi, sure_lo, sure_hi
+
+
+@numba.njit(cache=True)
 def box_bands(center, axis, half, part, box, centers_W, half_B, W, tol):  # pragma: no cover
     """Exact intervals of travel ``s`` over which parts touch boxes, widened and narrowed by
     ``tol``: (4, pairs) rows ``may_lo, may_hi, sure_lo, sure_hi`` (empty: ``lo > hi``).
@@ -100,50 +149,71 @@ def box_bands(center, axis, half, part, box, centers_W, half_B, W, tol):  # prag
     ``s ∈ proj/rate ∓ (radius ± tol)/|rate|``; an axis with ``|rate| < 1e-12`` is all or
     nothing, by the offset at rest. The axes are built once per part that a pair uses.
     """
-    n_pairs = part.size
-    out = np.empty((4, n_pairs))
-    n = center.shape[0]
-    done = np.zeros(n, dtype=np.bool_)
-    L = np.empty((n, 15, 3))
-    inv_rate = np.empty((n, 15))
-    rad = np.empty((n, 15))
-    d = np.empty(3)  # box centre minus part centre, in the boxes' frame
-    for q in range(n_pairs):
-        p, m = part[q], box[q]
-        if not done[p]:
-            _part_axes(axis[p], half[p], W, L[p], inv_rate[p], rad[p])
-            done[p] = True
-        for i in range(3):
-            d[i] = centers_W[m, i] - (
-                W[i, 0] * center[p, 0] + W[i, 1] * center[p, 1] + W[i, 2] * center[p, 2]
-            )
-        may_lo, may_hi, sure_lo, sure_hi = -np.inf, np.inf, -np.inf, np.inf
-        for a in range(15):
-            inv = inv_rate[p, a]
-            if math.isnan(inv):
-                continue
-            lx, ly, lz = L[p, a, 0], L[p, a, 1], L[p, a, 2]
-            proj = lx * d[0] + ly * d[1] + lz * d[2]
-            radius = rad[p, a] + (
-                abs(lx) * half_B[m, 0] + abs(ly) * half_B[m, 1] + abs(lz) * half_B[m, 2]
-            )
-            if inv == 0.0:
-                gap = abs(proj) - radius
-                if gap > tol:
-                    may_lo, may_hi = np.inf, -np.inf
-                if gap > -tol:
-                    sure_lo, sure_hi = np.inf, -np.inf
-                continue
-            ainv = abs(inv)
-            c = proj * inv
-            w = radius * ainv
-            t = tol * ainv
-            may_lo = max(may_lo, c - w - t)
-            sure_lo = max(sure_lo, c - w + t)
-            may_hi = min(may_hi, c + w + t)
-            sure_hi = min(sure_hi, c + w - t)
-        out[0, q], out[1, q], out[2, q], out[3, q] = may_lo, may_hi, sure_lo, sure_hi
+    out = np.empty((4, part.size))
+    table = _axes_table(center.shape[0])
+    for q in range(part.size):
+        _pair_bands(
+            part[q], box[q], (center, axis, half), centers_W, half_B, W, tol, table, out[:, q]
+        )
     return out
+
+
+@numba.njit(cache=True)
+def first_contacts(
+    parts, pairs, blocks, q_s, centers_W, half_B, W, tol, none
+):  # pragma: no cover - compiled
+    """Per query, the first grid index at which one of its pairs surely touches, and the pairs
+    that may touch before it (the ties the caller decides).
+
+    ``parts`` = (centres, axes, half-sizes) as :func:`box_bands` takes them; ``pairs`` = (part,
+    box, grid index, W-axis lo, hi) per pair, ``blocks`` = (first, end) per query: the query's
+    pairs ``first … end − 1``, in grid index order; ``q_s`` its offset. Only a pair whose
+    W-axis interval (which holds the exact one) holds ``q_s`` can touch, and its exact bands
+    (:func:`box_bands`) are computed once, when a query first meets it. Returns the first sure
+    index per query (``none`` if no pair touches), and the ties (query, index, pair) in query
+    then pair order: the pairs whose may band holds the offset at an index before that.
+    """
+    part, box, index, w_lo, w_hi = pairs
+    first, end = blocks
+    n_q = q_s.size
+    k_sure = np.full(n_q, none)
+    table = _axes_table(parts[0].shape[0])
+    bands = np.empty((4, part.size))
+    known = np.zeros(part.size, np.bool_)
+    tie_q = np.empty(0, np.int64)
+    tie_k = np.empty(0, np.int64)
+    tie_t = np.empty(0, np.int64)
+    n_tie = 0
+    for q in range(n_q):
+        s = q_s[q]
+        n_before = n_tie
+        for t in range(first[q], end[q]):
+            if index[t] >= k_sure[q]:
+                break
+            if not (w_lo[t] <= s <= w_hi[t]):
+                continue
+            if not known[t]:
+                _pair_bands(part[t], box[t], parts, centers_W, half_B, W, tol, table, bands[:, t])
+                known[t] = True
+            if bands[2, t] <= s <= bands[3, t]:
+                k_sure[q] = index[t]
+            elif bands[0, t] <= s <= bands[1, t]:
+                if n_tie == tie_q.size:
+                    tie_q, tie_k, tie_t = _grown(tie_q), _grown(tie_k), _grown(tie_t)
+                tie_q[n_tie], tie_k[n_tie], tie_t[n_tie] = q, index[t], t
+                n_tie += 1
+        # Ties at the sure hit's index or later cannot change the answer.
+        while n_tie > n_before and tie_k[n_tie - 1] >= k_sure[q]:
+            n_tie -= 1
+    return k_sure, tie_q[:n_tie], tie_k[:n_tie], tie_t[:n_tie]
+
+
+@numba.njit(cache=True)
+def _grown(buf):  # pragma: no cover - compiled
+    """A copy of the 1-D ``buf`` with twice (at least 16) its room."""
+    grown = np.empty(max(16, 2 * buf.size), dtype=buf.dtype)
+    grown[: buf.size] = buf
+    return grown
 
 
 @numba.njit(cache=True)
