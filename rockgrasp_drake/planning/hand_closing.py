@@ -83,11 +83,16 @@ Both methods start the approach at ``s0``, just clear of the tops of the columns
 approach line, so no empty travel is simulated.
 
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
-sweep takes ≈ 9 ms median per grasp (mean of the parts: approach ≈ 2.5 ms, closing ≈ 5.5 ms,
-of which the broad phase ≈ 1 ms and the exact test ≈ 1.5 ms; ``_finish`` ≈ 0.7 ms), the stepped
-one ≈ 140 ms. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is built once
-per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms, so a grasp
-with ties takes 9–30 ms (the full SceneGraph would first cost ≈ 2.2 s to build).
+sweep takes ≈ 3.3 ms median per grasp (was ≈ 9 ms in numpy alone; mean of the parts: approach
+≈ 1.5 ms, of which ``s0`` ≈ 0.3 ms and the exact bands, housing included, ≈ 0.5 ms; closing
+≈ 1.5 ms, of which the near columns ≈ 0.25 ms, the broad phase ≈ 0.3 ms and the walk to the
+first contacts ≈ 0.6 ms; ``_finish`` ≈ 0.45 ms), the stepped one ≈ 130 ms. What remains is
+mostly numpy's per-call cost over a few hundred small calls. The kernels of :mod:`.sat` compile
+once per machine (≈ 3 s, cached on disk beside the module); loading them costs a process
+≈ 0.3 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is
+built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms,
+so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all, the tie
+graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
 """
 
 from __future__ import annotations
