@@ -41,7 +41,8 @@ Simulation (one opening)
 
 Methods. ``method="stepped"`` is the reference: one ``QueryObject`` call per time step.
 ``method="vectorized"`` (the default) gives the same answers on the same grids from exact
-box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
+box geometry (the pair searches and separating-axis tests compiled by numba in :mod:`.sat`, the
+rest in numpy), for all openings of a sweep at once:
 
 * *Approach.* Along the line ``s ↦ X_WH·T(0, 0, s)`` every (hand box, nearby column) pair
   overlaps on an exact interval of ``s`` (separating axes, each linear in ``s``); the motor
@@ -59,10 +60,11 @@ box geometry in numpy (:mod:`.sat`), for all openings of a sweep at once:
   its palm stop, as in the stepped search. The distal phase does the same about each distinct
   held proximal index. A broad phase (W-axis intervals of bounding boxes of consecutive grid
   poses, then of the boxes; the coupled phase's bounding boxes, like the approach's hand parts,
-  depend only on the sweep's start indices and are kept from the last grasp) leaves few pairs,
-  and of those the 15-axis test sees only the ones within a few indices of a query's first
-  W-axis hit, then the ones before the first sure hit so found. Matching sorts the pairs by
-  (series, index): a query's candidates are a contiguous suffix of its series' block.
+  depend only on the sweep's start indices and are kept from the last grasp; a distal series'
+  boxes and bounds, on the hand alone, are built once per planner) leaves few pairs. Matching
+  sorts them by (series, index): a query's candidates are a contiguous suffix of its series'
+  block, walked in index order up to its first sure contact; the 15-axis test runs on a pair
+  when a query whose offset lies in its W-axis bound first reaches it.
 * *Quality.* ``h`` is evaluated in H on tabulated sample points with element-wise operations, by
   one routine for both methods and all openings at once, so the floats agree exactly.
 * *Ties.* The reference decides exact contact in its own floating point (FCL counts touching
@@ -81,11 +83,16 @@ Both methods start the approach at ``s0``, just clear of the tops of the columns
 approach line, so no empty travel is simulated.
 
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
-sweep takes ≈ 9 ms median per grasp (mean of the parts: approach ≈ 2.5 ms, closing ≈ 5.5 ms,
-of which the broad phase ≈ 1 ms and the exact test ≈ 1.5 ms; ``_finish`` ≈ 0.7 ms), the stepped
-one ≈ 140 ms. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is built once
-per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms, so a grasp
-with ties takes 9–30 ms (the full SceneGraph would first cost ≈ 2.2 s to build).
+sweep takes ≈ 3.3 ms median per grasp (was ≈ 9 ms in numpy alone; mean of the parts: approach
+≈ 1.5 ms, of which ``s0`` ≈ 0.3 ms and the exact bands, housing included, ≈ 0.5 ms; closing
+≈ 1.5 ms, of which the near columns ≈ 0.25 ms, the broad phase ≈ 0.3 ms and the walk to the
+first contacts ≈ 0.6 ms; ``_finish`` ≈ 0.45 ms), the stepped one ≈ 130 ms. What remains is
+mostly numpy's per-call cost over a few hundred small calls. The kernels of :mod:`.sat` compile
+once per machine (≈ 3 s, cached on disk beside the module); loading them costs a process
+≈ 0.3 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is
+built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms,
+so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all, the tie
+graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
 """
 
 from __future__ import annotations
@@ -145,9 +152,6 @@ _CHUNK = 16
 #: The approach's first exact round tests, per opening, the pairs whose W-axis bound starts within
 #: this palm offset [m] of the opening's lowest bound (a few palm steps: the bound is near tight).
 _ROUND1 = 0.003
-#: The finger closing's first exact round tests the pairs within this many grid indices of a
-#: query's first W-axis hit (a finger that touches usually does so within a few steps of it).
-_ROUND1_STEPS = 6
 #: "No colliding step": larger than any grid index.
 _NONE = np.iinfo(np.int64).max // 4
 
@@ -521,6 +525,7 @@ class HandClosingPlanner:
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
         self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
+        self._distal_cache: dict = {}  # (finger, held proximal index) -> distal series
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -662,16 +667,19 @@ class HandClosingPlanner:
             return np.einsum("kij,nj->kni", X[:, :3, :3], local) + X[:, None, :3, 3]
 
         # Surface samples for the quality: proximal and coupled distal links in P per proximal
-        # index, and the distal link in the proximal link's frame per distal index.
-        self._samples_PL = np.stack(
-            [posed(self._X_PL_np[f], hand.proximal_samples[f]) for f in range(_N_FINGERS)]
-        )
-        self._samples_PDc = np.stack(
-            [posed(self._X_PDc_np[f], hand.distal_samples[f]) for f in range(_N_FINGERS)]
-        )
-        self._samples_LD = np.stack(
+        # index, kept as x² + y² and z (by finger, index, point: what h needs, the same floats
+        # as from the points), and the distal link in the proximal link's frame per distal index.
+        for name, poses, samples in (
+            ("PL", self._X_PL_np, hand.proximal_samples),
+            ("PDc", self._X_PDc_np, hand.distal_samples),
+        ):
+            pts = np.stack([posed(poses[f], samples[f]) for f in range(_N_FINGERS)])
+            x, y = pts[..., 0], pts[..., 1]
+            setattr(self, f"_xy2_{name}", x * x + y * y)
+            setattr(self, f"_z_{name}", np.ascontiguousarray(pts[..., 2]))
+        self._samples_LD = np.stack(  # by finger, index, coordinate, point
             [
-                posed(hand.distal[f].poses(self._q_dist), hand.distal_samples[f])
+                posed(hand.distal[f].poses(self._q_dist), hand.distal_samples[f]).swapaxes(1, 2)
                 for f in range(_N_FINGERS)
             ]
         )
@@ -721,23 +729,32 @@ class HandClosingPlanner:
             )
         return int(np.argmin(np.abs(branch - opening)))
 
-    def _start_travels(self, corners_H: np.ndarray, centers_H: np.ndarray, k0s) -> np.ndarray:
+    def _start_travels(self, scene_H: tuple, k0s) -> np.ndarray:
         """``s0`` per start index: the palm offset along ``a`` at which the hand clears every
-        nearby box (``corners_H``/``centers_H``: the scene's box corners and centres in H)."""
+        nearby box (``scene_H``: :meth:`_scene_in_H`).
+
+        Only the columns near the approach line for the widest start index are posed in H
+        (``fl(r + r_m)`` grows with ``r``, so they hold every start index's near columns), each
+        by the same stacked product as the whole scene would be, row by row: the same floats."""
+        c, centers_H, R, _ = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
+        radius = self._radius[k0]
         lateral = np.linalg.norm(centers_H[:, :2], axis=1)
-        near = lateral[None, :] <= self._radius[k0][:, None] + self._scene_radius[None, :]
+        cand = np.flatnonzero(lateral <= radius.max() + self._scene_radius)
+        near = lateral[cand] <= radius[:, None] + self._scene_radius[cand]
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
-        z = corners_H[:, :, 2]
-        low = np.where(near, np.minimum.reduce(z.T, axis=0)[None, :], np.inf).min(axis=1)
+        z = ((self._scene_corners[cand] - c) @ R)[:, :, 2].min(axis=1)
+        low = np.where(near, z, np.inf).min(axis=1, initial=np.inf)
         top = np.where(np.isfinite(low), -low, 0.0)
         return -top - self._reach[k0] - self.config.start_clearance
 
-    def _scene_in_H(self, X_WH: RigidTransform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The scene's box corners (M, 8, 3), centres (M, 3) and W's axes (rows) in H."""
+    def _scene_in_H(self, X_WH: RigidTransform) -> tuple:
+        """H's origin in W, the scene's box centres in H (M, 3), W's axes (rows) in H, and the
+        box centres relative to H's origin in W (M, 3)."""
         R = X_WH.rotation().matrix()
         c = X_WH.translation()
-        return (self._scene_corners - c) @ R, (self.scene.box_centers - c) @ R, R
+        rel = self.scene.box_centers - c
+        return c, rel @ R, R, rel
 
     def _palm_step_collides(
         self, graph: _HandGraph, X_WH: RigidTransform, s0: float, k: int, k0: int
@@ -756,8 +773,7 @@ class HandClosingPlanner:
     def _approach(self, X_WH: RigidTransform, k0: int, stride: int) -> tuple[float, bool]:
         """First colliding palm step (stepped grid ``s0 + k·palm_step``); returns (s, blocked)."""
         cfg = self.config
-        corners_H, centers_H, _ = self._scene_in_H(X_WH)
-        s0 = float(self._start_travels(corners_H, centers_H, [k0])[0])
+        s0 = float(self._start_travels(self._scene_in_H(X_WH), [k0])[0])
         kmax = max(math.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0)
         graph = self._full_graph()
 
@@ -899,10 +915,10 @@ class HandClosingPlanner:
         whose bound starts before the cap (a pair starting later cannot change the answer).
         """
         cfg = self.config
-        corners_H, centers_H, W = scene_H
+        _, centers_H, W, centers_W = scene_H
         n_open = len(k0s)
         kk = np.asarray(k0s, dtype=np.int64)
-        s0 = self._start_travels(corners_H, centers_H, kk)
+        s0 = self._start_travels(scene_H, kk)
         kmax = np.maximum(np.ceil((cfg.travel_past - s0) / cfg.palm_step - 1e-9), 0.0)
         s_end = np.minimum(s0 + kmax * cfg.palm_step, cfg.travel_past)
         center, axis, half, owner, group, part_lo, part_hi, g_lo, g_hi, n_links = (
@@ -911,43 +927,39 @@ class HandClosingPlanner:
         # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
         margin = 1e-6
         extent = self._scene_half @ np.abs(W)
-        box_lo = (centers_H[:, :2] - extent[:, :2] - margin).T
-        box_hi = (centers_H[:, :2] + extent[:, :2] + margin).T
-        over = (box_hi[0] >= g_lo[:, 0, None]) & (box_lo[0] <= g_hi[:, 0, None])
-        over &= (box_hi[1] >= g_lo[:, 1, None]) & (box_lo[1] <= g_hi[:, 1, None])
+        box_lo = centers_H[:, :2] - extent[:, :2] - margin
+        box_hi = centers_H[:, :2] + extent[:, :2] + margin
+        over = (box_hi[:, 0] >= g_lo[:, 0, None]) & (box_lo[:, 0] <= g_hi[:, 0, None])
+        over &= (box_hi[:, 1] >= g_lo[:, 1, None]) & (box_lo[:, 1] <= g_hi[:, 1, None])
         g_of, m_of = np.nonzero(over)
-        count = np.bincount(g_of, minlength=g_lo.shape[0])
-        first = np.cumsum(count) - count
-        n_per = count[group]
-        part = np.repeat(np.arange(center.shape[0]), n_per)
-        col = m_of[
-            np.repeat(first[group] - (np.cumsum(n_per) - n_per), n_per) + np.arange(part.size)
-        ]
-        keep = (box_hi[0, col] >= part_lo[part, 0]) & (box_lo[0, col] <= part_hi[part, 0])
-        keep &= (box_hi[1, col] >= part_lo[part, 1]) & (box_lo[1, col] <= part_hi[part, 1])
-        part, col = part[keep], col[keep]
+        g_ptr = np.r_[0, np.cumsum(np.bincount(g_of, minlength=g_lo.shape[0]))]
         # The bound: W's axes only (boxes); the column's z range in H (housings: part −1 − h).
-        centers_W = (centers_H @ W.T).T
-        rad_w = np.einsum("nij,nj->in", np.abs(W @ axis), half)
-        lo, hi = sat.axis_intervals(
-            centers_W[:, col] - (W @ center.T)[:, part],
-            W[:, 2],
-            rad_w[:, part] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
+        # Pairs live while it meets the offsets their openings travel (the palm's: all).
+        s_a = np.where(owner < 0, s0.min(), s0[owner]) - 1e-12
+        s_b = np.where(owner < 0, s_end.max(), s_end[owner]) + 1e-12
+        ids, spans = sat.approach_pairs(
+            (center, axis, half, group, part_lo, part_hi, s_a, s_b),
+            g_ptr,
+            m_of,
+            box_lo,
+            box_hi,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
         )
-        parts, cols, los, his = [part], [col], [lo], [hi]
+        parts, cols, los = [ids[0]], [ids[1]], [spans[0]]
         for h, (c, _, half_len) in enumerate(self._housing):
-            m = m_of[g_of == n_links + 1 + h]
-            parts.append(np.full(m.size, -1 - h))
-            cols.append(m)
-            los.append(centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL)
-            his.append(centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL)
-        part, col, lo, hi = (np.concatenate(v) for v in (parts, cols, los, his))
+            m = m_of[g_ptr[n_links + 1 + h] : g_ptr[n_links + 2 + h]]
+            lo = centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL
+            hi = centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL
+            live = (lo <= hi) & (lo <= s_end.max() + 1e-12) & (hi >= s0.min() - 1e-12)
+            parts.append(np.full(int(live.sum()), -1 - h))
+            cols.append(m[live])
+            los.append(lo[live])
+        part, col, lo = (np.concatenate(v) for v in (parts, cols, los))
         own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
         shared = own < 0
-        s_a = np.where(shared, s0.min(), s0[own])
-        s_b = np.where(shared, s_end.max(), s_end[own])
-        live = (lo <= hi) & (lo <= s_b + 1e-12) & (hi >= s_a - 1e-12)
-        part, col, lo, own, shared = part[live], col[live], lo[live], own[live], shared[live]
 
         def cap_of(bound: np.ndarray) -> np.ndarray:
             """A bound per pair from one per opening (shared pairs: the largest)."""
@@ -957,7 +969,6 @@ class HandClosingPlanner:
         np.minimum.at(lowest, own[~shared], lo[~shared])
         lowest = np.maximum(np.minimum(lowest, lo[shared].min(initial=np.inf)), s0)
         round1 = lo <= cap_of(lowest) + _ROUND1
-        axes = sat.axes_and_radii(axis, half, W) if part.size else None
         k_may = np.full(n_open, _NONE)
         k_sure = np.full(n_open, _NONE)
         bands = []
@@ -972,7 +983,7 @@ class HandClosingPlanner:
             idx = np.flatnonzero(sel)
             if idx.size == 0:
                 continue
-            maybe, sure = self._approach_bands(axes, centers_H, W, center, part[idx], col[idx])
+            maybe, sure = self._approach_bands(scene_H, center, axis, half, part[idx], col[idx])
             bands.append((*maybe, own[idx], col[idx]))
             for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
                 np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
@@ -1013,18 +1024,16 @@ class HandClosingPlanner:
         np.minimum.at(out, mine, self._first_steps(lo[~shared], hi[~shared], s0[mine], kmax[mine]))
         return out
 
-    def _approach_bands(self, axes, centers_H, W, center, part, col) -> tuple:
+    def _approach_bands(self, scene_H, center, axis, half, part, col) -> tuple:
         """The exact contact intervals of palm offsets of (part, column) pairs, widened and
         narrowed by the tie tolerance: ``((lo, hi) may, (lo, hi) sure)``; ``part`` indexes the
         hand boxes, or is ``−1 − h`` for housing h."""
+        _, centers_H, W, centers_W = scene_H
         box = part >= 0
-        may_lo, may_hi, sure_lo, sure_hi = (np.empty(part.size) for _ in range(4))
+        may_lo, may_hi, sure_lo, sure_hi = np.empty((4, part.size))
         if box.any():
-            p, m = part[box], col[box]
-            d = (centers_H[m] - center[p]) @ W.T  # in the columns' frame
-            terms = sat.pair_terms(axes, p, m, d, self._scene_half)
-            (may_lo[box], may_hi[box]), (sure_lo[box], sure_hi[box]) = sat.line_bands(
-                *terms, _BOX_TOL
+            may_lo[box], may_hi[box], sure_lo[box], sure_hi[box] = sat.box_bands(
+                center, axis, half, part[box], col[box], centers_W, self._scene_half, W, _BOX_TOL
             )
         for h, (c, r, half_len) in enumerate(self._housing):
             here = part == -1 - h
@@ -1073,7 +1082,7 @@ class HandClosingPlanner:
         )
         return start, end, mid, A, np.maximum.reduceat(ext, start, axis=0)
 
-    def _broad_phase(self, centers_H, W, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
+    def _broad_phase(self, scene_H, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
         """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
 
         The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
@@ -1085,27 +1094,20 @@ class HandClosingPlanner:
         center, axis, half, finger, series, _, _ = boxes
         start, end, mid, A, c_half = chunks
         c_series = series[start]  # a run, hence a chunk, lies in one series
-        c_lo, c_hi = s_lo[c_series], s_hi[c_series]
-
-        centers_W = (centers_H @ W.T).T
-
-        def prune(item, col, c, R, h, lo_s, hi_s):
-            rad_w = np.einsum("nij,nj->in", np.abs(W @ R), h)
-            lo, hi = sat.axis_intervals(
-                centers_W[:, col] - (W @ c.T)[:, item],
-                W[:, 2],
-                rad_w[:, item] + self._scene_half_T[:, col] + 2 * _BOX_TOL,
-            )
-            keep = (lo <= hi) & (lo <= hi_s[item]) & (hi >= lo_s[item])
-            return item[keep], col[keep], lo[keep], hi[keep]
-
-        cols = np.flatnonzero(near.any(axis=0))
-        item, col = np.nonzero(near[:, cols][finger[mid]])
-        item, col, _, _ = prune(item, cols[col], center[mid], A, c_half, c_lo, c_hi)
-        length = end[item] - start[item]
-        first = np.cumsum(length) - length
-        box = np.repeat(start[item] - first, length) + np.arange(int(length.sum()))
-        return prune(box, np.repeat(col, length), center, axis, half, s_lo[series], s_hi[series])
+        _, _, W, centers_W = scene_H
+        f_of, near_col = np.nonzero(near)
+        near_ptr = np.r_[0, np.cumsum(np.bincount(f_of, minlength=near.shape[0]))]
+        ids, spans = sat.chunk_pairs(
+            (center[mid], A, c_half, start, end, finger[mid], s_lo[c_series], s_hi[c_series]),
+            (center, axis, half, s_lo[series], s_hi[series]),
+            near_ptr,
+            near_col,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
+        )
+        return ids[0], ids[1], spans[0], spans[1]
 
     def _contact_steps(
         self, scene_H, near, boxes: tuple, chunks: tuple, queries: tuple, collides
@@ -1123,12 +1125,14 @@ class HandClosingPlanner:
         its finger (``_NONE`` if none), with the palm at ``s``.
 
         Each (box, column) pair's exact interval of palm offsets in contact is shared by every
-        query of the series; :meth:`_broad_phase` prunes pairs first. Within the tie tolerance
-        the answer is ``collides(q, index, columns)`` (the stepped method's query, in the tie
-        graph with ``columns``: those of the query's tie pairs at that index), asked in index
-        order.
+        query of the series; :meth:`_broad_phase` prunes pairs first, and
+        :func:`.sat.first_contacts` walks each query's pairs in index order up to its first
+        sure contact, computing a pair's exact interval when a query whose offset lies in its
+        W-axis bound first meets it. Within the tie tolerance the answer is ``collides(q,
+        index, columns)`` (the stepped method's query, in the tie graph with ``columns``: those
+        of the query's tie pairs at that index), asked in index order.
         """
-        _, centers_H, W = scene_H
+        _, _, W, centers_W = scene_H
         center, axis, half, _, series, index, _ = boxes
         q_series, q_s, q_start = queries
         out = np.full(q_series.size, _NONE)
@@ -1139,7 +1143,7 @@ class HandClosingPlanner:
         s_hi = np.full(n_series, -np.inf)
         np.minimum.at(s_lo, q_series, q_s)
         np.maximum.at(s_hi, q_series, q_s)
-        box, col, w_lo, w_hi = self._broad_phase(centers_H, W, near, boxes, chunks, s_lo, s_hi)
+        box, col, w_lo, w_hi = self._broad_phase(scene_H, near, boxes, chunks, s_lo, s_hi)
         if box.size == 0:
             return out
         # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
@@ -1148,64 +1152,23 @@ class HandClosingPlanner:
         key = series[box] * stride + index[box]
         order = np.argsort(key, kind="stable")
         key, box, col, w_lo, w_hi = key[order], box[order], col[order], w_lo[order], w_hi[order]
-        p_index = index[box]
         first = np.searchsorted(key, q_series * stride + q_start)
-        count = np.searchsorted(key, (q_series + 1) * stride) - first
-        seg = np.cumsum(count) - count
-        p = np.repeat(first - seg, count) + np.arange(int(count.sum()))
-        s, k_p = np.repeat(q_s, count), p_index[p]
-        q_of = np.repeat(np.arange(q_series.size), count)
-        # Only (query, pair) with the offset in the W-axis interval can hit (it holds the exact
-        # one); the entries stay grouped by query, each group in index order.
-        hit = (w_lo[p] <= s) & (s <= w_hi[p])
-        p, s, k_p, q_of = p[hit], s[hit], k_p[hit], q_of[hit]
-        count = np.bincount(q_of, minlength=q_series.size)
-        seg = np.cumsum(count) - count
-        nonempty = count > 0
-
-        def first_hits(lo: np.ndarray, hi: np.ndarray) -> tuple:
-            """Per query, the first index whose pair holds its offset; and which entries do."""
-            hits = (lo[p] <= s) & (s <= hi[p])
-            k = np.full(q_series.size, _NONE)
-            if nonempty.any():
-                k[nonempty] = np.minimum.reduceat(np.where(hits, k_p, _NONE), seg[nonempty])
-            return k, hits
-
-        # Exact bands in two rounds: the pairs within _ROUND1_STEPS of a query's first W-axis
-        # hit, then those before the first sure hit found (later ones cannot change the answer).
-        bands = np.empty((4, box.size))
-        bands[0::2], bands[1::2] = np.inf, -np.inf  # not tested: never in contact
-        k_w = np.full(q_series.size, _NONE)
-        k_w[nonempty] = k_p[seg[nonempty]]
-        tested = np.zeros(box.size, dtype=bool)
-        sel = np.zeros(box.size, dtype=bool)
-        sel[p[k_p < k_w[q_of] + _ROUND1_STEPS]] = True
-        for round_ in (1, 2):
-            if round_ == 2:
-                k_sure, _ = first_hits(bands[2], bands[3])
-                sel[:] = False
-                sel[p[k_p < k_sure[q_of]]] = True
-                sel &= ~tested
-            idx = np.flatnonzero(sel)
-            if idx.size == 0:
-                continue
-            tested[idx] = True
-            used, part = np.unique(box[idx], return_inverse=True)
-            axes = sat.axes_and_radii(axis[used], half[used], W)
-            m = col[idx]
-            d = (centers_H[m] - center[box[idx]]) @ W.T  # in the columns' frame
-            terms = sat.pair_terms(axes, part, m, d, self._scene_half)
-            (bands[0, idx], bands[1, idx]), (bands[2, idx], bands[3, idx]) = sat.line_bands(
-                *terms, _BOX_TOL
-            )
-        k_may, hit_may = first_hits(bands[0], bands[1])
-        k_sure, _ = first_hits(bands[2], bands[3])
-        out = k_sure.copy()
-        for q in np.flatnonzero(k_may < k_sure):
-            mine = slice(seg[q], seg[q] + count[q])
-            may = hit_may[mine]
-            ks, cols = k_p[mine][may], col[p[mine][may]]
-            for k in np.unique(ks[ks < k_sure[q]]):
+        end = np.searchsorted(key, (q_series + 1) * stride)
+        out, tie_q, tie_k, tie_t = sat.first_contacts(
+            (center, axis, half),
+            (box, col, index[box], w_lo, w_hi),
+            (first, end),
+            q_s,
+            centers_W,
+            self._scene_half,
+            W,
+            _BOX_TOL,
+            _NONE,
+        )
+        for q in np.unique(tie_q):  # near-contact steps: ask the QueryObject, in order
+            mine = tie_q == q
+            ks, cols = tie_k[mine], col[tie_t[mine]]
+            for k in np.unique(ks):
                 if collides(int(q), int(k), cols[ks == k]):
                     out[q] = k
                     break
@@ -1234,6 +1197,52 @@ class HandClosingPlanner:
             self._last_coupled = (k_lo, (boxes, self._chunks(boxes)))
         return self._last_coupled[1]
 
+    def _distal_series(self, f: int, k: int) -> tuple:
+        """The distal phase's boxes of finger ``f`` about held proximal index ``k`` (held
+        proximal boxes, one run each, at the first distal index ``j_start[k] + 1``; then the
+        distal boxes at ``j_start[k] + 1 … n_dist`` in P, one run per link box), as (centres,
+        axes, half-sizes, indices, runs) and their :meth:`_chunks` (start, end, middle, axes,
+        half-sizes). They depend on the hand alone, so each series is built once per planner."""
+        key = (f, k)
+        if key not in self._distal_cache:
+            n_dist = self._q_dist.size - 1
+            kc, ac, hc = self._coupled_arrays
+            dc, da, dh = self._distal_arrays
+            n_d = dh.shape[1]
+            n_p = hc.shape[1] - n_d
+            js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
+            X_PL = self._X_PL_stack[f, k]
+            R, t = X_PL[:3, :3], X_PL[:3, 3]
+            d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
+            d_axis = R @ da[f, js]
+            center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
+            axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
+            half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
+            index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
+            run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
+            chunks = self._chunks((center, axis, half, None, None, None, run))
+            self._distal_cache[key] = (center, axis, half, index, run, *chunks)
+        return self._distal_cache[key]
+
+    def _distal_boxes(self, u_f: np.ndarray, u_k: np.ndarray) -> tuple:
+        """The distal phase's boxes (as :meth:`_contact_steps` takes them) and :meth:`_chunks`
+        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the cached
+        :meth:`_distal_series` laid end to end."""
+        pairs = zip(u_f.tolist(), u_k.tolist(), strict=True)
+        entries = [self._distal_series(f, k) for f, k in pairs]
+
+        def cat(i: int) -> np.ndarray:
+            return np.concatenate([e[i] for e in entries])
+
+        n_box = np.array([e[0].shape[0] for e in entries])
+        n_chunk = np.array([e[5].size for e in entries])
+        series = np.repeat(np.arange(len(entries)), n_box)
+        n_run = self._coupled_arrays[2].shape[1]  # runs per series: one per link box
+        box_off = np.repeat(np.cumsum(n_box) - n_box, n_chunk)
+        boxes = (cat(0), cat(1), cat(2), u_f[series], series, cat(3), cat(4) + n_run * series)
+        chunks = (cat(5) + box_off, cat(6) + box_off, cat(7) + box_off, cat(8), cat(9))
+        return boxes, chunks
+
     def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
         """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
         per opening and finger, (final proximal index, distal free index, distal start index,
@@ -1249,7 +1258,7 @@ class HandClosingPlanner:
         n_open = stops.size
         n_prox = self._q_prox.size - 1
         n_dist = self._q_dist.size - 1
-        _, centers_H, W = scene_H
+        _, centers_H, W, _ = scene_H
         near = self._near_columns(centers_H, W, float(stops.min()), float(stops.max()))
         fingers = np.arange(_N_FINGERS)
 
@@ -1257,7 +1266,6 @@ class HandClosingPlanner:
             return X_WH @ RigidTransform([0.0, 0.0, float(stops[i])])
 
         # Coupled phase: query q = 3·i + f.
-        kc, ac, hc = self._coupled_arrays
         boxes, chunks = self._coupled_boxes(int(k0.min()) + 1)
         q_f = np.tile(fingers, n_open)
         q_i = np.repeat(np.arange(n_open), _N_FINGERS)
@@ -1283,41 +1291,7 @@ class HandClosingPlanner:
         if active.any():
             keys, q_series = np.unique((k_prox * _N_FINGERS + fingers)[active], return_inverse=True)
             u_f, u_k = keys % _N_FINGERS, keys // _N_FINGERS
-            u_j = self._j_start[u_k]
-            n_j = n_dist - u_j
-            dc, da, dh = self._distal_arrays
-            n_d = dh.shape[1]
-            # Distal boxes at j = u_j + 1 … n_dist for each series, posed by its proximal link.
-            s_of = np.repeat(np.arange(keys.size), n_j)
-            js = np.arange(s_of.size) - np.repeat(np.cumsum(n_j) - n_j, n_j) + u_j[s_of] + 1
-            X_PL = self._X_PL_stack[u_f[s_of], u_k[s_of]]  # (nj, 4, 4)
-            R, t = X_PL[:, None, :3, :3], X_PL[:, None, :3, 3]
-            d_center = np.einsum("nbij,nbj->nbi", R, dc[u_f[s_of], js]) + t
-            d_axis = R @ da[u_f[s_of], js]
-            n_p = hc.shape[1] - n_d
-            p_center = kc[u_f, u_k, :n_p]
-            p_axis = ac[u_f, u_k, :n_p]
-            # Held proximal boxes (one run each), then the distal boxes by link box, series, j.
-            n_runs = n_d * keys.size
-            boxes = (
-                np.concatenate([p_center.reshape(-1, 3), d_center.swapaxes(0, 1).reshape(-1, 3)]),
-                np.concatenate([p_axis.reshape(-1, 3, 3), d_axis.swapaxes(0, 1).reshape(-1, 3, 3)]),
-                np.concatenate(
-                    [
-                        np.broadcast_to(hc[u_f, :n_p], p_center.shape).reshape(-1, 3),
-                        dh[u_f[s_of]].swapaxes(0, 1).reshape(-1, 3),
-                    ]
-                ),
-                np.concatenate([np.repeat(u_f, n_p), np.tile(u_f[s_of], n_d)]),
-                np.concatenate([np.repeat(np.arange(keys.size), n_p), np.tile(s_of, n_d)]),
-                np.concatenate([np.repeat(u_j + 1, n_p), np.tile(js, n_d)]),
-                np.concatenate(
-                    [
-                        n_runs + np.arange(keys.size * n_p),
-                        np.repeat(np.arange(n_d), s_of.size) * keys.size + np.tile(s_of, n_d),
-                    ]
-                ),
-            )
+            boxes, chunks = self._distal_boxes(u_f, u_k)
             a_i, a_f = np.nonzero(active)
 
             def collides1(q: int, j: int, columns: np.ndarray) -> bool:
@@ -1332,9 +1306,7 @@ class HandClosingPlanner:
                 return f in self._colliding_fingers(graph)
 
             queries = (q_series, stops[a_i], j_start[active] + 1)
-            hit_d = self._contact_steps(
-                scene_H, near, boxes, self._chunks(boxes), queries, collides1
-            )
+            hit_d = self._contact_steps(scene_H, near, boxes, chunks, queries, collides1)
             free[active] = np.where(hit_d < _NONE, hit_d - 1, n_dist)
             contact[active] |= hit_d < _NONE
         return k_prox, free, j_start, contact
@@ -1372,22 +1344,26 @@ class HandClosingPlanner:
         prox = self._q_prox[k_prox]
         coupled = free == j_start
         dist = np.where(coupled, prox / 3.0, self._q_dist[free])
-        pts_d = self._samples_PDc[f_idx, k_prox]  # (n, 3, N_d, 3)
+        xy2_d = self._xy2_PDc[f_idx, k_prox]  # (n, 3, N_d)
+        z_d = self._z_PDc[f_idx, k_prox]
         if not coupled.all():
-            X = self._X_PL_stack[f_idx, k_prox][~coupled]  # (m, 4, 4)
-            p = self._samples_LD[f_idx, free][~coupled]  # (m, N_d, 3)
-            R, t = X[:, None, :3, :3], X[:, None, :3, 3]
-            pts_d[~coupled] = (
-                R[..., 0] * p[..., 0, None]
-                + R[..., 1] * p[..., 1, None]
-                + R[..., 2] * p[..., 2, None]
-                + t
+            i, f = np.nonzero(~coupled)
+            X = self._X_PL_stack[f, k_prox[i, f]]  # (m, 4, 4)
+            p = self._samples_LD[f, free[i, f]]  # (m, 3, N_d)
+            x, y, z = (
+                X[:, c, 0, None] * p[:, 0]
+                + X[:, c, 1, None] * p[:, 1]
+                + X[:, c, 2, None] * p[:, 2]
+                + X[:, c, 3, None]
+                for c in range(3)
             )
-        pts = np.concatenate([self._samples_PL[f_idx, k_prox], pts_d], axis=2)
-        x, y = pts[..., 0], pts[..., 1]
-        z = pts[..., 2] + s[:, None, None]
-        norm = np.sqrt(x * x + y * y + z * z)
-        h = np.max(z / np.maximum(norm, 1e-12), axis=2)
+            xy2_d[i, f] = x * x + y * y
+            z_d[i, f] = z
+        s3 = s[:, None, None]
+        h = np.maximum(
+            self._h_max(self._xy2_PL[f_idx, k_prox], self._z_PL[f_idx, k_prox], s3),
+            self._h_max(xy2_d, z_d, s3),
+        )
         return _Sweep(
             X_WH=X_WH,
             openings=self._open[k0],
@@ -1401,6 +1377,18 @@ class HandClosingPlanner:
             contact=contact,
             queries=queries,
         )
+
+    @staticmethod
+    def _h_max(xy2: np.ndarray, z_P: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``max h`` over the last axis of points with ``x² + y²`` and ``z`` in P, the palm at
+        offset ``s``: ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``
+        (the maximum of two point sets' maxima is the maximum of their union)."""
+        z = z_P + s
+        norm = z * z
+        np.add(xy2, norm, out=norm)
+        np.sqrt(norm, out=norm)
+        np.maximum(norm, 1e-12, out=norm)
+        return np.divide(z, norm, out=z).max(axis=-1)
 
     def simulate(
         self, grasp, opening: float | None = None, method: str = "vectorized"
