@@ -32,6 +32,10 @@ DEFAULT_K = 10
 #: The default example set: the paper's 16 piles × 2,000 grasps.
 DEFAULT_PILES = 16
 DEFAULT_GRASPS = 2000
+#: Version of the station the default set is collected in. The labels and collision surfaces
+#: depend on what the camera sees and on the planner, so a station change that alters them
+#: (2: 3 cm tray walls instead of 5 cm) names a new cache file and the set is collected again.
+DEFAULT_STATION_VERSION = 2
 
 
 def cache_dir() -> Path:
@@ -42,7 +46,7 @@ def cache_dir() -> Path:
 
 def default_examples_path(spec: GridSpec | None = None) -> Path:
     spec = spec or GridSpec()
-    tag = f"v{SCHEMA_VERSION}_cell{round(spec.cell * 1000)}mm"
+    tag = f"v{SCHEMA_VERSION}_station{DEFAULT_STATION_VERSION}_cell{round(spec.cell * 1000)}mm"
     return cache_dir() / f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_{tag}.npz"
 
 
@@ -50,7 +54,10 @@ def _same_collection_on_another_grid(path: Path) -> Path | None:
     """A cached default collection on another grid that still has its clouds, if any."""
     from rockgrasp_drake.collect import clouds_path
 
-    prefix = f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_v{SCHEMA_VERSION}_cell"
+    prefix = (
+        f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_v{SCHEMA_VERSION}"
+        f"_station{DEFAULT_STATION_VERSION}_cell"
+    )
     for candidate in sorted(path.parent.glob(f"{prefix}*mm.npz")):
         if candidate != path and clouds_path(candidate).exists():
             return candidate
@@ -60,6 +67,7 @@ def _same_collection_on_another_grid(path: Path) -> Path | None:
 def ensure_default_examples(spec: GridSpec | None = None) -> Path:
     """The default example set, collected now (with a progress bar) if it is not cached yet."""
     from rockgrasp_drake.collect import collect, refeaturize
+    from rockgrasp_drake.executors import LocalExecutor
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
     spec = spec or GridSpec()
@@ -84,6 +92,8 @@ def ensure_default_examples(spec: GridSpec | None = None) -> Path:
             grasps=DEFAULT_GRASPS,
             seed=0,
             spec=spec,
+            # Piles in parallel on every core: the same examples whatever runs them.
+            executor=LocalExecutor(min(os.cpu_count() or 1, DEFAULT_PILES)),
         )
     return path
 
