@@ -1,6 +1,7 @@
 """The Table 1 experiment end to end at a small size, and its rate-of-overlap measure."""
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from rockgrasp_drake.collect import collect
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.table1 import rate_of_overlap, run_table1
+from rockgrasp_drake.perception.perceive import Workspace
 from rockgrasp_drake.recording import entity_paths, verify_recording
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
@@ -40,6 +42,13 @@ def test_table1_small(tmp_path: Path, monkeypatch) -> None:
     assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
     verify_recording(Path(result["rrd"]))
     assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
+    # The map's grasp centres are on the pile, not on the tray's walls or the floor around it.
+    stored = json.loads((tmp_path / "t1" / "items" / "pile_0.json").read_text())["result"]
+    contacts = np.array(stored["contacts"]["__array__"])
+    graspable = Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
+    assert len(contacts) == 40
+    assert np.all(contacts >= np.array(graspable.grasp_lower) - 1e-12)
+    assert np.all(contacts <= np.array(graspable.grasp_upper) + 1e-12)
 
     # Rerun: the finished pile is read back, not computed again, and gives the same table.
     import rockgrasp_drake.experiments.table1 as table1

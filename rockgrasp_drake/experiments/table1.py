@@ -6,6 +6,12 @@ hand is set to the support surface normal, and the rotation is the top-bottom ax
 Per pile: 2,000 such grasps; the planner's time to evaluate them (opening optimised), the k-NN's
 time (features included), the std of the planner's values, the RMSE of the k-NN against them and
 the rate of overlap (r.o.): the fraction of the k-NN's top 5 % that is in the planner's top 5 %.
+
+The map's grasp centres are on the pile: the perceived points the selector may grasp, without
+the tray's walls and floor (:meth:`Perception.graspable_points`). On the whole cloud the
+planner's top 5 % were mostly grasps of the wall tops (58 % of them on one pile), which says
+little about the rocks; the walls and the floor stay in the planner's scene and in the k-NN's
+collision surfaces as obstacles.
 """
 
 import dataclasses
@@ -94,7 +100,8 @@ def table1_pile(
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     pile_scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "table1", index))
     perception = settle_and_perceive(pile_scenario)
-    batch = map_grasps(perception.points_W, grasps, rng_for(seed, "table1", index))
+    on_pile, _ = perception.graspable_points()
+    batch = map_grasps(on_pile, grasps, rng_for(seed, "table1", index))
     prediction = detector.predict(perception.points_W, batch)
     t0 = time.perf_counter()
     planner = HandClosingPlanner(PerceivedScene(perception.points_W))
@@ -149,6 +156,7 @@ def run_table1(
             "detector": detector.fingerprint(),
             "seed": seed,
             "grasps": grasps,
+            "centres": "graspable points",
         },
     )
     with Progress(piles, "table1") as bar:
