@@ -97,14 +97,18 @@ class TorqueSwitch(LeafSystem):
         self._stall_time = stall_time
         self._reset_gap = reset_gap
         self._n_act = len(actuated)
-        # Where each actuator's desired value comes from: a command entry or a finger's coupling.
-        self._from_command = np.array(
-            [[i, HAND_COMMANDED.index(n)] for i, n in enumerate(actuated) if n in HAND_COMMANDED]
+        # Evaluated every plant step for each hand, so the index maps are plain ints and the
+        # per-finger logic runs on Python floats (a few µs instead of ~70 µs of small numpy ops).
+        # Every desired value is first taken from its command entry (distal slots: any entry,
+        # overwritten), then each distal slot gets its finger's target.
+        self._take = np.array(
+            [HAND_COMMANDED.index(n) if n in HAND_COMMANDED else 0 for n in actuated]
         )
-        self._distal_slot = np.array([actuated.index(n) for n in HAND_DISTAL_JOINTS])
-        self._prox_command = np.array([HAND_COMMANDED.index(n) for n in HAND_PROXIMAL_JOINTS])
-        self._prox_q = np.array([q_index[n] for n in HAND_PROXIMAL_JOINTS])
-        self._prox_v = len(q_index) + np.array([v_index[n] for n in HAND_PROXIMAL_JOINTS])
+        self._take = np.concatenate([self._take, len(HAND_COMMANDED) + self._take])
+        self._distal_slot = [actuated.index(n) for n in HAND_DISTAL_JOINTS]
+        self._prox_command = [HAND_COMMANDED.index(n) for n in HAND_PROXIMAL_JOINTS]
+        self._prox_q = [q_index[n] for n in HAND_PROXIMAL_JOINTS]
+        self._prox_v = [len(q_index) + v_index[n] for n in HAND_PROXIMAL_JOINTS]
         n_state = plant.num_positions(hand) + plant.num_velocities(hand)
         n_cmd = len(HAND_COMMANDED)
 
@@ -121,33 +125,32 @@ class TorqueSwitch(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._state)},
         )
 
-    def _proximal(self, context: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Commanded angle, measured angle and measured speed of each proximal joint."""
-        command = self._command.Eval(context)
-        x = self._hand_state.Eval(context)
-        return command[self._prox_command], x[self._prox_q], x[self._prox_v]
-
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        broken, timer = x[:_N_FINGERS] > 0.5, x[_N_FINGERS:].copy()
-        q_cmd, q, v = self._proximal(context)
-        stalled = (q_cmd - q > self._stall_gap) & (np.abs(v) < self._stall_speed)
-        timer = np.where(stalled, timer + self._period, 0.0)
-        at_limit = q >= HAND_PROXIMAL_LIMITS[1] - 0.02
-        broken = (broken | (timer >= self._stall_time) | at_limit) & ~(q_cmd < q - self._reset_gap)
-        discrete_state.set_value(self._state, np.concatenate([broken.astype(float), timer]))
+        command = self._command.Eval(context)
+        hand = self._hand_state.Eval(context)
+        new = np.zeros(2 * _N_FINGERS)
+        for i in range(_N_FINGERS):
+            q_cmd = command[self._prox_command[i]]
+            q, v = hand[self._prox_q[i]], hand[self._prox_v[i]]
+            stalled = q_cmd - q > self._stall_gap and abs(v) < self._stall_speed
+            timer = x[_N_FINGERS + i] + self._period if stalled else 0.0
+            at_limit = q >= HAND_PROXIMAL_LIMITS[1] - 0.02
+            broken = x[i] > 0.5 or timer >= self._stall_time or at_limit
+            new[i] = 1.0 if broken and not q_cmd < q - self._reset_gap else 0.0
+            new[_N_FINGERS + i] = timer
+        discrete_state.set_value(self._state, new)
 
     def _calc_desired(self, context: Context, output: BasicVector) -> None:
-        command = self._command.Eval(context)
-        n_cmd = len(command) // 2
-        broken = context.get_discrete_state(self._state).get_value()[:_N_FINGERS] > 0.5
-        _, q, v = self._proximal(context)
-        xd = np.zeros(2 * self._n_act)
-        slot, entry = self._from_command.T
-        xd[slot] = command[entry]
-        xd[self._n_act + slot] = command[n_cmd + entry]
-        xd[self._distal_slot] = np.where(broken, HAND_DISTAL_LIMITS[1], HAND_COUPLER_RATIO * q)
-        xd[self._n_act + self._distal_slot] = np.where(broken, 0.0, HAND_COUPLER_RATIO * v)
+        broken = context.get_discrete_state(self._state).get_value()
+        hand = self._hand_state.Eval(context)
+        xd = self._command.Eval(context)[self._take]
+        for i, slot in enumerate(self._distal_slot):
+            if broken[i] > 0.5:
+                xd[slot], xd[self._n_act + slot] = HAND_DISTAL_LIMITS[1], 0.0
+            else:
+                xd[slot] = HAND_COUPLER_RATIO * hand[self._prox_q[i]]
+                xd[self._n_act + slot] = HAND_COUPLER_RATIO * hand[self._prox_v[i]]
         output.SetFromVector(xd)
 
     def _calc_breakaway(self, context: Context, output: BasicVector) -> None:
