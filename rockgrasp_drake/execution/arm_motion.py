@@ -23,7 +23,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -69,24 +69,25 @@ class MotionError(RuntimeError):
 
 @dataclass(frozen=True)
 class JointPath:
-    """A joint trajectory of one arm (7 joints) with zero velocity at both ends."""
+    """A joint trajectory of one arm (7 joints) with zero velocity at both ends.
+
+    The executor evaluates it (and finds the running segment by its end time) every plant step,
+    so the start and end times are kept as Python floats rather than asked of the trajectory."""
 
     trajectory: PiecewisePolynomial
+    start_time: float = field(init=False)
+    end_time: float = field(init=False)
 
-    @property
-    def start_time(self) -> float:
-        return self.trajectory.start_time()
-
-    @property
-    def end_time(self) -> float:
-        return self.trajectory.end_time()
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_time", float(self.trajectory.start_time()))
+        object.__setattr__(self, "end_time", float(self.trajectory.end_time()))
 
     @property
     def duration(self) -> float:
         return self.end_time - self.start_time
 
     def q(self, t: float) -> np.ndarray:
-        return self.trajectory.value(float(np.clip(t, self.start_time, self.end_time))).ravel()
+        return self.trajectory.value(min(max(float(t), self.start_time), self.end_time)).ravel()
 
     def v(self, t: float) -> np.ndarray:
         if t <= self.start_time or t >= self.end_time:
