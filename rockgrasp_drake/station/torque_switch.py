@@ -98,7 +98,8 @@ class TorqueSwitch(LeafSystem):
         self._reset_gap = reset_gap
         self._n_act = len(actuated)
         # Evaluated every plant step for each hand, so the index maps are plain ints and the
-        # per-finger logic runs on Python floats (a few µs instead of ~70 µs of small numpy ops).
+        # per-finger logic runs on Python floats (≈ 35 µs a call, against ≈ 70 µs with small
+        # numpy operations; cProfile of the robot alone).
         # Every desired value is first taken from its command entry (distal slots: any entry,
         # overwritten), then each distal slot gets its finger's target.
         self._take = np.array(
