@@ -102,10 +102,8 @@ class TorqueSwitch(LeafSystem):
         # numpy operations; cProfile of the robot alone).
         # Every desired value is first taken from its command entry (distal slots: any entry,
         # overwritten), then each distal slot gets its finger's target.
-        self._take = np.array(
-            [HAND_COMMANDED.index(n) if n in HAND_COMMANDED else 0 for n in actuated]
-        )
-        self._take = np.concatenate([self._take, len(HAND_COMMANDED) + self._take])
+        take_q = [HAND_COMMANDED.index(n) if n in HAND_COMMANDED else 0 for n in actuated]
+        self._take = np.array(take_q + [len(HAND_COMMANDED) + i for i in take_q])
         self._distal_slot = [actuated.index(n) for n in HAND_DISTAL_JOINTS]
         self._prox_command = [HAND_COMMANDED.index(n) for n in HAND_PROXIMAL_JOINTS]
         self._prox_q = [q_index[n] for n in HAND_PROXIMAL_JOINTS]
