@@ -111,3 +111,22 @@ def test_bad_inputs_raise_input_error(call, name):
     with pytest.raises(InputError) as err:
         call()
     assert err.value.what == name
+
+
+def test_workspace_regions_known_points() -> None:
+    """The pile square (0.2 m half side) at the origin, walls 2 cm in, floor clearance 1.5 cm:
+    a point on a wall top is neither graspable nor inside the walls; a point on the support
+    surface is inside the walls but not graspable; a point on a rock is both."""
+    from rockgrasp_drake.perception.perceive import Workspace
+
+    ws = Workspace.around_pile((0.0, 0.0, 0.0), 0.2)
+    points = np.array(
+        [
+            [0.19, 0.0, 0.03],  # wall top (outside the 0.18 m graspable square)
+            [0.0, 0.10, 0.002],  # support surface
+            [0.05, 0.05, 0.06],  # a rock
+            [0.0, 0.0, 0.50],  # above the workspace
+        ]
+    )
+    assert ws.inside_walls(points).tolist() == [False, True, True, False]
+    assert ws.graspable(points).tolist() == [False, False, True, False]

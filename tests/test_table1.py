@@ -42,13 +42,18 @@ def test_table1_small(tmp_path: Path, monkeypatch) -> None:
     assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
     verify_recording(Path(result["rrd"]))
     assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
-    # The map's grasp centres are on the pile, not on the tray's walls or the floor around it.
+    # The map's grasp centres are the pile and the support surface inside the tray's walls;
+    # the on-pile share and its own rate of overlap are reported.
     stored = json.loads((tmp_path / "t1" / "items" / "pile_0.json").read_text())["result"]
     contacts = np.array(stored["contacts"]["__array__"])
-    graspable = Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
+    workspace = Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
     assert len(contacts) == 40
-    assert np.all(contacts >= np.array(graspable.grasp_lower) - 1e-12)
-    assert np.all(contacts <= np.array(graspable.grasp_upper) + 1e-12)
+    assert np.all(contacts[:, :2] >= np.array(workspace.grasp_lower[:2]) - 1e-12)
+    assert np.all(contacts[:, :2] <= np.array(workspace.grasp_upper[:2]) + 1e-12)
+    on_pile = workspace.graspable(contacts)
+    assert 0 < on_pile.sum() < len(contacts)  # both the pile and its support surface
+    assert float(rows[0]["pile_share"]) == pytest.approx(on_pile.mean())
+    assert 0.0 <= float(rows[0]["rate_of_overlap_pile"]) <= 1.0
 
     # Rerun: the finished pile is read back, not computed again, and gives the same table.
     import rockgrasp_drake.experiments.table1 as table1

@@ -7,11 +7,14 @@ Per pile: 2,000 such grasps; the planner's time to evaluate them (opening optimi
 time (features included), the std of the planner's values, the RMSE of the k-NN against them and
 the rate of overlap (r.o.): the fraction of the k-NN's top 5 % that is in the planner's top 5 %.
 
-The map's grasp centres are on the pile: the perceived points the selector may grasp, without
-the tray's walls and floor (:meth:`Perception.graspable_points`). On the whole cloud the
-planner's top 5 % were mostly grasps of the wall tops (58 % of them on one pile), which says
-little about the rocks; the walls and the floor stay in the planner's scene and in the k-NN's
-collision surfaces as obstacles.
+The map's grasp centres are the paper's: every perceived point of the pile *and the support
+surface* around it (Figure 5: "blue indicates the worst centers, which are the support surface"),
+without the tray's walls, which the paper's scene did not have (on the whole cloud the
+planner's top 5 % were mostly grasps of the wall tops: 58 % of them on one pile). The walls stay
+in the planner's scene and in the k-NN's collision surfaces as obstacles. Each pile's row also
+gives the rate of overlap among the grasps centred on the pile alone (``rate_of_overlap_pile``,
+the points the selector may grasp, :meth:`Workspace.graspable`): a harder measure, because the
+top of that ranking is flat (60–125 of the ~700 pile grasps lie within 0.1 of its 5 % cut).
 """
 
 import dataclasses
@@ -22,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import write_table
@@ -100,8 +103,10 @@ def table1_pile(
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     pile_scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "table1", index))
     perception = settle_and_perceive(pile_scenario)
-    on_pile, _ = perception.graspable_points()
-    batch = map_grasps(on_pile, grasps, rng_for(seed, "table1", index))
+    workspace = workspace_of(pile_scenario)
+    centres = perception.points_W[workspace.inside_walls(perception.points_W)]
+    batch = map_grasps(centres, grasps, rng_for(seed, "table1", index))
+    on_pile = workspace.graspable(batch.contact)
     prediction = detector.predict(perception.points_W, batch)
     t0 = time.perf_counter()
     planner = HandClosingPlanner(PerceivedScene(perception.points_W))
@@ -117,6 +122,12 @@ def table1_pile(
         "data_std": float(np.std(true)),
         "rmse": rmse,
         "rate_of_overlap": rate_of_overlap(prediction.quality, true),
+        "pile_share": float(on_pile.mean()),
+        "rate_of_overlap_pile": (
+            rate_of_overlap(prediction.quality[on_pile], true[on_pile])
+            if on_pile.any()
+            else float("nan")
+        ),
     }
     return {
         "row": row,
@@ -156,7 +167,7 @@ def run_table1(
             "detector": detector.fingerprint(),
             "seed": seed,
             "grasps": grasps,
-            "centres": "graspable points",
+            "centres": "inside the walls, support surface included",
         },
     )
     with Progress(piles, "table1") as bar:
@@ -206,8 +217,9 @@ def run_table1(
         "grasps": grasps,
         **{
             key: float(np.mean([r[key] for r in rows]))
-            for key in ("planner_s", "knn_s", "data_std", "rmse", "rate_of_overlap")
+            for key in ("planner_s", "knn_s", "data_std", "rmse", "rate_of_overlap", "pile_share")
         },
+        "rate_of_overlap_pile": float(np.nanmean([r["rate_of_overlap_pile"] for r in rows])),
     }
     rows.append(mean)
     write_table(
@@ -217,8 +229,11 @@ def run_table1(
         title="Table 1: k-NN regression against the planner on unseen piles",
         notes=(
             f"{detector.n_examples} training examples, k = {detector.k}; {grasps} grasps a pile "
-            "from above with a fixed rotation (the paper's Figure 5 maps); planner with its "
-            "opening sweep. r.o. = fraction of the k-NN's top 5 % in the planner's top 5 %."
+            "from above with a fixed rotation, centred on the pile and the support surface "
+            "inside the tray's walls (the paper's Figure 5 maps); planner with its opening "
+            "sweep. r.o. = fraction of the k-NN's top 5 % in the planner's top 5 %; "
+            "pile_share = fraction of the grasps centred on the pile (not the support "
+            "surface); rate_of_overlap_pile = the r.o. among those grasps alone."
         ),
         paper_rows=read_paper("table1_knn_vs_planner"),
         paper_title="The paper's Table 1 (2014 single-core CPU; the quality scale differs)",

@@ -55,6 +55,14 @@ class Workspace:
     def contains(self, points_W: np.ndarray) -> np.ndarray:
         return np.all((points_W >= self.lower) & (points_W <= self.upper), axis=1)
 
+    def inside_walls(self, points_W: np.ndarray) -> np.ndarray:
+        """Which points lie over the graspable square, at any height: the pile and the support
+        surface around it, without the tray's walls (the scene of the paper's Figure 5 maps)."""
+        lower = self.lower if self.grasp_lower is None else self.grasp_lower
+        upper = self.upper if self.grasp_upper is None else self.grasp_upper
+        inside = (points_W[:, :2] >= lower[:2]) & (points_W[:, :2] <= upper[:2])
+        return np.all(inside, axis=1) & self.contains(points_W)
+
     def graspable(self, points_W: np.ndarray) -> np.ndarray:
         lower = self.lower if self.grasp_lower is None else self.grasp_lower
         upper = self.upper if self.grasp_upper is None else self.grasp_upper
