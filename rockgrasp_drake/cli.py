@@ -183,6 +183,7 @@ def _add_selector_arguments(p) -> None:
         metavar="N",
         help="planner evaluations per choice (default 8, the paper's 1 s regime; deterministic)",
     )
+    _add_starts_argument(p)
     p.add_argument(
         "--examples",
         type=Path,
@@ -191,13 +192,31 @@ def _add_selector_arguments(p) -> None:
     )
 
 
+def _add_starts_argument(p) -> None:
+    from rockgrasp_drake.selection import DEFAULT_STARTS
+
+    p.add_argument(
+        "--starts",
+        type=_positive_int,
+        default=DEFAULT_STARTS,
+        metavar="N",
+        help=f"the k-NN's N best grasps, 100 rotations each, are the optimizer's candidates "
+        f"({DEFAULT_STARTS}, the paper's ten best points; 1: rotations of the best alone)",
+    )
+
+
 def _selector_config(args: argparse.Namespace):
     from rockgrasp_drake.selection import SelectorConfig
 
     if args.budget is not None:
-        return SelectorConfig(selector=args.selector, budget_s=args.budget, budget_evals=None)
+        return SelectorConfig(
+            selector=args.selector, budget_s=args.budget, budget_evals=None, n_starts=args.starts
+        )
     return SelectorConfig(
-        selector=args.selector, budget_s=None, budget_evals=args.budget_evals or 8
+        selector=args.selector,
+        budget_s=None,
+        budget_evals=args.budget_evals or 8,
+        n_starts=args.starts,
     )
 
 
@@ -437,6 +456,7 @@ def _add_clearing_experiments(which) -> None:
         "as matched planner evaluations (8 / 40, default) or the paper's 1 s / 5 s.",
     )
     _add_episode_options(f6, piles=5, max_actions=40)
+    _add_starts_argument(f6)
     f6.add_argument(
         "--budget-mode",
         choices=["evals", "time"],
@@ -452,6 +472,7 @@ def _add_clearing_experiments(which) -> None:
         "Wilson intervals, a plot.",
     )
     _add_episode_options(sweep, piles=2, max_actions=8)
+    _add_starts_argument(sweep)
     sweep.add_argument(
         "--budgets",
         type=_positive_int,
@@ -499,7 +520,13 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "fig6", default_scenario_path())
-    return run_fig6(args.out, _examples_path(args.examples), budget_mode=args.budget_mode, **common)
+    return run_fig6(
+        args.out,
+        _examples_path(args.examples),
+        budget_mode=args.budget_mode,
+        starts=args.starts,
+        **common,
+    )
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
@@ -508,7 +535,11 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
 
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
     return run_budget_sweep(
-        args.out, _examples_path(args.examples), budgets=tuple(args.budgets), **common
+        args.out,
+        _examples_path(args.examples),
+        budgets=tuple(args.budgets),
+        starts=args.starts,
+        **common,
     )
 
 

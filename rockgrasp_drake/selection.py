@@ -3,8 +3,12 @@
 1. Random grasps on the perceived cloud, ranked by the k-NN detector [*Learning the grasp
    quality*].
 2. The best ``n_starts`` of them become starting points; the candidates are ``n_rotations`` hand
-   rotations around each [*Anytime optimization with Entropy Search*: "100 regular rotations from 0
-   to 2π"].
+   rotations around each [*Grasp optimization with Entropy Search*: "We keep only the ten best
+   points [...] and search for the actual optimal grasp in a list of candidates corresponding to
+   different hand rotations around each point. We consider 100 regular rotations from 0 to 2π"].
+   Candidate 0 is the k-NN's best grasp; Grid Search walks its rotations in order, the Entropy
+   Search methods may also spend evaluations on the other starting points (the GP correlates
+   candidates through the contact point as well as the rotation).
 3. An anytime optimizer (Greedy ES, MC ES, Grid, Random, or none) spends the budget on planner
    evaluations of candidates; the best evaluated grasp is executed [*Grasp optimization with
    Entropy Search*].
@@ -52,6 +56,8 @@ AVOID_RADIUS = 0.03
 MIN_GRASPABLE_POINTS = 10
 #: GP length scale over the contact point when candidates come from several starts [m].
 CONTACT_LENGTH_SCALE = 0.02
+#: Starting points of the candidate list: the paper's "ten best points".
+DEFAULT_STARTS = 10
 
 
 @dataclass(frozen=True)
@@ -64,7 +70,8 @@ class SelectorConfig:
     #: Planner-evaluation budget; None for no count limit.
     budget_evals: int | None = None
     n_random: int = 2000
-    n_starts: int = 1
+    #: The k-NN's best grasps whose rotations are the candidates (the paper's ten best points).
+    n_starts: int = DEFAULT_STARTS
     n_rotations: int = 100
     #: Monte Carlo samples of the GP for ``P_max`` (ES methods).
     n_samples: int = 1000

@@ -26,6 +26,7 @@ from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.paper_results import read as read_paper
+from rockgrasp_drake.selection import DEFAULT_STARTS
 
 #: Matched budgets: the paper's seconds and the planner evaluations they bought it.
 BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
@@ -127,10 +128,12 @@ def run_fig6(
     seed: int = 0,
     budget_mode: str = "evals",
     max_actions: int = 40,
+    starts: int = DEFAULT_STARTS,
     executor=None,
     record: bool = True,
 ) -> dict:
-    """Figure 6: Grid vs Greedy ES, short and long budgets, on ``piles`` rock piles."""
+    """Figure 6: Grid vs Greedy ES, short and long budgets, on ``piles`` rock piles, with
+    ``starts`` k-NN starting points in each choice's candidate list."""
     scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
     cells = []
     for method in ("grid", "ges"):
@@ -147,6 +150,7 @@ def run_fig6(
                         max_actions=max_actions,
                         examples_path=str(examples_path),
                         record=record,
+                        starts=starts,
                     )
                 )
     results = run_cells(cells, out_dir, executor=executor)
@@ -222,6 +226,7 @@ def run_budget_sweep(
     budgets: tuple[int, ...] = (2, 8, 32),
     selectors: tuple[str, ...] = SWEEP_SELECTORS,
     max_actions: int = 8,
+    starts: int = DEFAULT_STARTS,
     executor=None,
     record: bool = False,
 ) -> dict:
@@ -242,6 +247,7 @@ def run_budget_sweep(
                         max_actions=max_actions,
                         examples_path=str(examples_path),
                         record=record,
+                        starts=starts,
                     )
                 )
     results = run_cells(cells, out_dir, executor=executor)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.experiments.report import atomic_write_text
+from rockgrasp_drake.selection import DEFAULT_STARTS
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class EpisodeCell:
     max_actions: int
     examples_path: str | None
     record: bool = False
+    #: k-NN starting points of the candidate list (:attr:`SelectorConfig.n_starts`).
+    starts: int = DEFAULT_STARTS
 
 
 def _print(message: str) -> None:
@@ -57,7 +60,10 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
             _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
         detector = _detectors[cell.examples_path]
     config = SelectorConfig(
-        selector=cell.selector, budget_s=cell.budget_s, budget_evals=cell.budget_evals
+        selector=cell.selector,
+        budget_s=cell.budget_s,
+        budget_evals=cell.budget_evals,
+        n_starts=cell.starts,
     )
     rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
     if rrd is not None:
