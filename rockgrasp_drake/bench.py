@@ -62,14 +62,40 @@ def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, refer
     }
 
 
+def _distance_products_s(index: KnnRegressor, queries: np.ndarray, repeats: int) -> float:
+    """Median seconds of the query × example products alone, in the chunks the exact search
+    uses: the arithmetic floor of a brute-force search (selection and features excluded)."""
+    x = index._x
+    rows = index._rows_per_chunk(len(x))
+    q = np.ascontiguousarray(queries, dtype=np.float32)
+    buf = np.empty((min(rows, len(q)), len(x)), dtype=np.float32)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for q0 in range(0, len(q), rows):
+            chunk = q[q0 : q0 + rows]
+            np.matmul(chunk, x.T, out=buf[: len(chunk)])
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def _same_neighbour_sets(idx: np.ndarray, other: np.ndarray) -> float:
+    """Fraction of rows whose neighbour sets are equal (order aside)."""
+    pairs = zip(idx.tolist(), other.tolist(), strict=True)
+    return float(np.mean([set(a) == set(b) for a, b in pairs]))
+
+
 def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0, repeats: int = 5):
-    """Seconds for a 2,000-grasp quality map (features included) at the detector's index size,
-    beside exact brute force without dimension reduction, and their agreement."""
+    """Seconds for a 2,000-grasp quality map (features included) at the detector's index size;
+    its parts (features, search, the search's distance products alone); and SciPy's
+    ``cKDTree`` as a second exact method, whose neighbours must agree."""
+    from scipy.spatial import cKDTree
+
     perception = _settled_cloud(scenario, seed)
     batch = sample_grasps(
         perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "knn")
     )
-    times, feature_times = [], []
+    times, feature_times, search_times = [], [], []
     for _ in range(repeats):
         prediction = detector.predict(perception.points_W, batch)
         times.append(prediction.seconds)
@@ -77,9 +103,14 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
         t = time.perf_counter()
         collision_surfaces(perception.points_W, batch, detector.spec)
         feature_times.append(time.perf_counter() - t)
-    exact = KnnRegressor().fit(detector.examples.features, detector.examples.labels)
+    index = detector.regressor
+    for _ in range(repeats):
+        t = time.perf_counter()
+        _, idx = index.kneighbors(prediction.features, detector.k)
+        search_times.append(time.perf_counter() - t)
+    tree = cKDTree(detector.examples.features.astype(np.float64))
     t = time.perf_counter()
-    reference = exact.predict(prediction.features, detector.k)
+    _, tree_idx = tree.query(prediction.features.astype(np.float64), detector.k)
     reference_s = time.perf_counter() - t
     return {
         "benchmark": "knn",
@@ -88,11 +119,11 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
         "k": detector.k,
         "median_s": round(float(np.median(times)), 4),
         "features_median_s": round(float(np.median(feature_times)), 4),
-        "reference": "exact brute-force k-NN (no reduction), features excluded",
+        "search_median_s": round(float(np.median(search_times)), 4),
+        "distance_products_s": round(_distance_products_s(index, prediction.features, repeats), 4),
+        "reference": "scipy cKDTree, exact (build excluded), features excluded",
         "reference_s": round(reference_s, 4),
-        "max_prediction_difference_vs_reference": float(
-            np.max(np.abs(reference - prediction.quality))
-        ),
+        "same_neighbour_sets": round(_same_neighbour_sets(idx, tree_idx), 4),
         "paper_s": "2.32-3.57",
     }
 
@@ -142,7 +173,6 @@ def bench_knn_scaled(
     t = time.perf_counter()
     _, tree_idx = tree.query(queries.astype(np.float64), detector.k)
     tree_query_s = time.perf_counter() - t
-    same = np.mean([set(a) == set(b) for a, b in zip(idx.tolist(), tree_idx.tolist(), strict=True)])
     search_s = float(np.median(search_times))
     return {
         "benchmark": "knn_scaled",
@@ -153,10 +183,11 @@ def bench_knn_scaled(
         "search_median_s": round(search_s, 4),
         "features_s": round(features_s, 4),
         "map_s": round(search_s + features_s, 4),
+        "distance_products_s": round(_distance_products_s(index, queries, repeats), 4),
         "reference": "scipy cKDTree, exact (build excluded)",
         "reference_query_s": round(tree_query_s, 4),
         "reference_build_s": round(tree_build_s, 4),
-        "same_neighbour_sets": round(float(same), 4),
+        "same_neighbour_sets": round(_same_neighbour_sets(idx, tree_idx), 4),
     }
 
 
@@ -268,14 +299,19 @@ def markdown_summary(all_results: dict) -> str:
         ),
         (
             "k-NN map, 2,000 grasps, features included",
-            f"{r['knn']['median_s']} s ({r['knn']['examples']} examples)",
-            f"{r['knn']['reference_s']} s (exact, features excluded)",
+            f"{r['knn']['median_s']} s ({r['knn']['examples']} examples; features "
+            f"{r['knn']['features_median_s']} s, search {r['knn']['search_median_s']} s, of "
+            f"which distance products {r['knn']['distance_products_s']} s)",
+            f"{r['knn']['reference_s']} s (cKDTree query, features excluded; same neighbour "
+            f"sets {r['knn']['same_neighbour_sets']:.2%})",
             "2.32-3.57 s",
         ),
         (
             "k-NN map, 2,000 grasps, features included",
-            f"{r['knn_scaled']['map_s']} s ({r['knn_scaled']['examples']} examples, tiled)",
-            f"{r['knn_scaled']['reference_query_s']} s (cKDTree query, features excluded)",
+            f"{r['knn_scaled']['map_s']} s ({r['knn_scaled']['examples']} examples, tiled; "
+            f"distance products {r['knn_scaled']['distance_products_s']} s)",
+            f"{r['knn_scaled']['reference_query_s']} s (cKDTree query, features excluded; same "
+            f"neighbour sets {r['knn_scaled']['same_neighbour_sets']:.2%})",
             "-",
         ),
         (

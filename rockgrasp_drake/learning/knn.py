@@ -7,10 +7,9 @@ Euclidean distance on the feature vectors), answered in batches with a cover tre
 * **Exact brute force** (default): float32 BLAS, ``‖q − x‖² = ‖q‖² − 2 q·x + ‖x‖²`` on features
   centred by the training mean (centring leaves distances unchanged and shrinks the norms, so the
   float32 cancellation error is smaller). Queries go in chunks with one reused distance buffer.
-  The k smallest of each row are found exactly from the minima of interleaved column groups
-  (:func:`k_smallest`). Ties are resolved by the smaller training index. Measured (2 cores) on
-  32,000 real collision surfaces, 2,000 queries, k = 10: 0.29 s (BLAS 0.14 s, selection the
-  rest), was 0.73 s with a strided-sample threshold.
+  The k smallest of each row are found exactly by a compiled insertion scan
+  (:func:`k_smallest`). Ties are resolved by the smaller training index. The search's time is
+  the distance products (BLAS) plus the selection; ``rockgrasp bench knn`` reports both.
   The returned squared distances of the k neighbours are recomputed directly as ``Σ (q − x)²``.
 * **PCA + re-rank** (``reduce_dim=r``): features projected on the top ``r`` principal axes (the
   SVD of a seeded sample of the training rows, via ``eigh`` of its Gram matrix). For each query,
@@ -32,6 +31,7 @@ default; ``benchmarks/knn_indexes.py`` compares the indexes.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
@@ -46,38 +46,51 @@ DEFAULT_PCA_SAMPLE = 20_000
 _EPS32 = float(np.finfo(np.float32).eps)
 
 
-def k_smallest(d: np.ndarray, k: int, group: int = 8) -> tuple[np.ndarray, np.ndarray]:
+@numba.njit(parallel=True, cache=True)
+def _k_smallest_rows(d, k, vals, cols):  # pragma: no cover - compiled
+    """Fill ``vals``/``cols`` (q, k) with each row's k smallest values of ``d`` and their columns.
+
+    One pass per row over the columns in order: a value strictly below the current k-th is
+    inserted after every kept value ≤ it, so among equal values the lower column stays first.
+    Rows run in parallel (numba ``prange``)."""
+    q, n = d.shape
+    for r in numba.prange(q):
+        row = d[r]
+        v = vals[r]
+        c = cols[r]
+        for i in range(k):
+            v[i] = np.inf
+            c[i] = -1
+        worst = np.inf
+        for j in range(n):
+            x = row[j]
+            if x < worst:
+                i = k - 1
+                while i > 0 and v[i - 1] > x:
+                    v[i] = v[i - 1]
+                    c[i] = c[i - 1]
+                    i -= 1
+                v[i] = x
+                c[i] = j
+                worst = v[k - 1]
+
+
+def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact k smallest values per row of ``d`` (q, n) and their columns, ascending; ties → lower
     column first. Needs ``1 ≤ k ≤ n`` and finite values.
 
-    The columns are cut into ``m = ⌈n / group⌉`` interleaved groups ``{j, j + m, j + 2m, …}``,
-    whose minima take ``group − 1`` vectorised ``np.minimum`` passes over contiguous slices. Let
-    ``t`` be the k-th smallest group minimum: k groups hold an entry ≤ t, so the row's k-th
-    smallest value is ≤ t, and every group holding one of the k smallest has its minimum ≤ t.
-    Only the groups with minimum ≤ t (k of them, more at ties) are gathered and sorted. Measured
-    on real collision-surface distances, 512 × 32,000, k = 10: 25 ms, against 74 ms for a
-    threshold from a strided column sample (its ``np.nonzero`` over the whole row dominated) and
-    176 ms for ``np.argpartition``.
+    A compiled insertion scan (:func:`_k_smallest_rows`): after the first few columns almost
+    every value fails the one comparison with the current k-th, so a row costs about n
+    comparisons. Measured on real collision-surface distances, 512 × 32,000, k = 10, on a busy
+    2-core machine, side by side: 34 ms, against 60 ms for the grouped-minima selection it
+    replaced (same columns and values); ``np.argpartition`` took 176 ms.
     """
-    q, n = d.shape
-    m = -(-n // max(1, min(group, n // k)))
-    minima = d[:, :m].copy()
-    for start in range(m, n, m):
-        part = d[:, start : start + m]
-        np.minimum(minima[:, : part.shape[1]], part, out=minima[:, : part.shape[1]])
-    t = np.partition(minima, min(k, m) - 1, axis=1)[:, min(k, m) - 1]
-    rows, first = np.nonzero(minima <= t[:, None])
-    cols = (first[:, None] + m * np.arange(-(-n // m))[None, :]).ravel()
-    rows = np.repeat(rows, -(-n // m))
-    inside = cols < n
-    rows, cols = rows[inside], cols[inside]
-    vals = d[rows, cols]
-    order = np.lexsort((cols, vals, rows))
-    rows, cols, vals = rows[order], cols[order], vals[order]
-    counts = np.bincount(rows, minlength=q)
-    starts = np.cumsum(counts) - counts
-    take = (starts[:, None] + np.arange(k)[None, :]).ravel()
-    return vals[take].reshape(q, k), cols[take].reshape(q, k)
+    d = np.ascontiguousarray(d)
+    q = d.shape[0]
+    vals = np.empty((q, k), dtype=d.dtype)
+    cols = np.empty((q, k), dtype=np.int64)
+    _k_smallest_rows(d, k, vals, cols)
+    return vals, cols
 
 
 class KnnRegressor:
