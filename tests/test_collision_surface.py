@@ -40,7 +40,7 @@ def test_equals_reference(seed: int) -> None:
     pts = _bumpy_cloud(rng, 3000)
     spec = GridSpec() if seed % 2 == 0 else GridSpec(cell=0.02, subdiv=2, h_below=0.01)
     grasps = _random_grasps(rng, pts, 40)
-    fast = collision_surfaces(pts, grasps, spec, chunk=7)  # chunk boundaries mid-batch
+    fast = collision_surfaces(pts, grasps, spec)
     assert fast.shape == (40, spec.n_features) and fast.dtype == np.float32
     for i in range(len(grasps)):
         ref = collision_surface_reference(pts, grasps[i], spec)

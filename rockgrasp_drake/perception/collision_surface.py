@@ -30,9 +30,9 @@ see :mod:`rockgrasp_drake.grasp`) and reads them as a function ``S(x, y)`` on a 
   and 1.52 / 32 % at 5 mm: with the SR4000's millimetre noise, fine cells mostly measure noise.
   Feature ``ix * ny + iy`` is cell ``(ix, iy)``, ``ix`` along the thumb from ``−x_half``.
 
-:func:`collision_surfaces` is vectorised over a batch of grasps (no Python loop per grasp or per
-point); :func:`collision_surface_reference` is a slow per-point loop that defines the same result
-for tests.
+:func:`collision_surfaces` takes a whole batch of grasps in one compiled kernel (numba, no Python
+loop per grasp or per point); :func:`collision_surface_reference` is a slow per-point loop that
+defines the same result for tests.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
@@ -49,11 +50,8 @@ from rockgrasp_drake.validation import as_points, finite, positive, positive_int
 
 #: Points per block of the cloud's candidate index; affects speed only, never the result.
 #: Measured on a real 7,400-point ToF cloud, 2,000 grasps (2 cores): 8 → 0.15 s, 16 → 0.11 s,
-#: 32 → 0.10 s (fewer blocks to test outweighs the looser bounding boxes).
+#: 32 → 0.10 s (fewer blocks to test outweighs the looser bounding boxes; numpy version).
 DEFAULT_BLOCK = 32
-#: Grasps processed together. Small on purpose: temporaries stay below glibc's mmap threshold,
-#: so they are recycled instead of page-faulted in again for every chunk (32 vs 64: 0.10 vs 0.12 s).
-DEFAULT_CHUNK = 32
 
 
 @dataclass(frozen=True)
@@ -154,24 +152,55 @@ def _kd_blocks(points: np.ndarray, block: int) -> tuple[np.ndarray, np.ndarray, 
     return blocks, 0.5 * (lo + hi), 0.5 * (hi - lo)
 
 
-def _surfaces_from_subcells(submax: np.ndarray, spec: GridSpec) -> np.ndarray:
-    """(g · nxs · nys,) per-sub-cell maxima (−inf = empty) → (g, F) cell means, empties filled."""
-    nx, ny = spec.shape
-    s = spec.subdiv
-    nys = ny * s
-    n_features = nx * ny
-    g = submax.size // (nx * s * nys)
-    filled = np.flatnonzero(submax > -np.inf)
-    row = filled // nys  # = (grasp · nx + ix) · s + sub-row, as the sub-cell key is row · nys + iys
-    cell = (row // s) * ny + (filled - row * nys) // s
-    total = np.bincount(cell, weights=submax[filled], minlength=g * n_features)
-    count = np.bincount(cell, minlength=g * n_features)
-    total, count = total.reshape(g, n_features), count.reshape(g, n_features)
-    has = count > 0
-    cells = np.divide(total, count, out=np.zeros_like(total), where=has)
-    n_filled = has.sum(axis=1)
-    mean = np.divide(cells.sum(axis=1), n_filled, out=np.zeros(g), where=n_filled > 0)
-    return np.where(has, cells, mean[:, None])
+@numba.njit(parallel=True, cache=True)
+def _cell_sums(
+    blocks, centre, half, R_all, p_all, A_all, off_u, off_v, spec_box, nxs, nys, s, ny, total, count
+):  # pragma: no cover - compiled
+    """Per grasp (in parallel): the highest point of each sub-cell, then per cell the sum and
+    count of its filled sub-cells, added in sub-cell order (the order ``np.bincount`` used).
+
+    ``spec_box = (x_half, y_half, h_below, h_above, tol)``; ``A_all[g]`` maps a world offset
+    from ``p_WH`` to ``(u, v, h)`` before the offsets ``off_u``, ``off_v`` are added."""
+    x_half, y_half, h_below, h_above, tol = spec_box
+    n_blocks, _, block = blocks.shape
+    for g in numba.prange(R_all.shape[0]):
+        R = R_all[g]
+        p = p_all[g]
+        A = A_all[g]
+        submax = np.full(nxs * nys, -np.inf)
+        for b in range(n_blocks):
+            # The block's box in the hand frame: centre rotated, half extents through |R|.
+            d0, d1, d2 = centre[b, 0] - p[0], centre[b, 1] - p[1], centre[b, 2] - p[2]
+            e0, e1, e2 = half[b, 0], half[b, 1], half[b, 2]
+            cx = d0 * R[0, 0] + d1 * R[1, 0] + d2 * R[2, 0]
+            ex = e0 * abs(R[0, 0]) + e1 * abs(R[1, 0]) + e2 * abs(R[2, 0])
+            if abs(cx) - ex > x_half + tol:
+                continue
+            cy = d0 * R[0, 1] + d1 * R[1, 1] + d2 * R[2, 1]
+            ey = e0 * abs(R[0, 1]) + e1 * abs(R[1, 1]) + e2 * abs(R[2, 1])
+            if abs(cy) - ey > y_half + tol:
+                continue
+            cz = d0 * R[0, 2] + d1 * R[1, 2] + d2 * R[2, 2]
+            ez = e0 * abs(R[0, 2]) + e1 * abs(R[1, 2]) + e2 * abs(R[2, 2])
+            if cz - ez > h_below + tol or cz + ez < -h_above - tol:
+                continue
+            for j in range(block):  # NaN padding fails every comparison
+                r0 = blocks[b, 0, j] - p[0]
+                r1 = blocks[b, 1, j] - p[1]
+                r2 = blocks[b, 2, j] - p[2]
+                u = (A[0, 0] * r0 + A[0, 1] * r1 + A[0, 2] * r2) + off_u
+                v = (A[1, 0] * r0 + A[1, 1] * r1 + A[1, 2] * r2) + off_v
+                h = A[2, 0] * r0 + A[2, 1] * r1 + A[2, 2] * r2
+                if 0.0 <= u <= nxs and 0.0 <= v <= nys and -h_below <= h <= h_above:
+                    k = min(int(u), nxs - 1) * nys + min(int(v), nys - 1)  # u, v ≥ 0: floor
+                    if h > submax[k]:
+                        submax[k] = h
+        for k in range(nxs * nys):
+            if submax[k] > -np.inf:
+                row = k // nys
+                cell = (row // s) * ny + (k - row * nys) // s
+                total[g, cell] += submax[k]
+                count[g, cell] += 1
 
 
 def collision_surfaces(
@@ -180,28 +209,26 @@ def collision_surfaces(
     spec: GridSpec | None = None,
     *,
     block: int = DEFAULT_BLOCK,
-    chunk: int = DEFAULT_CHUNK,
 ) -> np.ndarray:
     """Collision surfaces (G, n_features) float32 of a batch of grasps on one cloud.
 
-    Vectorised: the cloud is split once into compact blocks of ``block`` points
-    (:func:`_kd_blocks`). For each chunk of grasps, every block's bounding box is moved to every
-    hand frame at once (centre rotated, half extents projected through ``|R_WH|``); blocks whose
-    box meets ``D × [−h_below, h_above]`` become (grasp, block) candidates. Their points are
-    mapped by one batched matmul straight to sub-cell units and height, ``(u, v, h) =
-    diag(1/dx, 1/dy, −1) R_WHᵀ (p_WQ − p_WH) + (x_half/dx, y_half/dy, 0)``, filtered exactly,
-    binned with ``np.maximum.at`` (highest point per sub-cell) and reduced to cells with
-    ``np.bincount``. The difference ``p_WQ − p_WH`` is taken first, as in
-    :func:`collision_surface_reference`: a grasp's contact point is a cloud point and lies exactly
-    on a sub-cell edge (x_H = y_H = 0), so it must come out as exactly 0, not as a rounding error
-    either side. The block stage only prunes, so the result equals the reference (float64
-    inside, float32 out; identical to the previous voxel-sphere version on real clouds).
+    The cloud is split once into compact blocks of ``block`` points (:func:`_kd_blocks`). A
+    compiled kernel (:func:`_cell_sums`, parallel over grasps) moves every block's bounding box
+    to the hand frame (centre rotated, half extents projected through ``|R_WH|``); the points of
+    the blocks whose box meets ``D × [−h_below, h_above]`` are mapped to sub-cell units and
+    height, ``(u, v, h) = diag(1/dx, 1/dy, −1) R_WHᵀ (p_WQ − p_WH) + (x_half/dx, y_half/dy, 0)``,
+    filtered exactly and binned (highest point per sub-cell), and the sub-cells are reduced to
+    cell sums; numpy then takes the means and fills the empty cells. The difference
+    ``p_WQ − p_WH`` is taken first, as in :func:`collision_surface_reference`: a grasp's contact
+    point is a cloud point and lies exactly on a sub-cell edge (x_H = y_H = 0), so it must come
+    out as exactly 0, not as a rounding error either side. The block stage only prunes, so the
+    result equals the reference (float64 inside, float32 out).
 
-    Measured (2 cores), 2,000 grasps on a real 7,400-point ToF cloud of an 11-rock pile:
-    ≈ 0.10 s (was 0.24 s with voxel blocks and sphere pruning, which padded half the block
-    slots). float64 stays: float32 rounding (≈ 10⁻⁸ m at these coordinates, an estimate, not
-    measured) could move a point across a sub-cell edge, and the arithmetic is no longer the
-    bottleneck.
+    Against the numpy version it replaced (one batched matmul per chunk of grasps,
+    ``np.maximum.at``, ``np.bincount``), on the 32,000 grasps of the default collection: 5 of
+    576,000 float32 values differ, by at most 1.2e-18 m (heights within rounding of 0, where
+    the products are summed in another order); 2.9× faster side by side (42 against 122 ms for
+    2,000 grasps on a busy 2-core machine).
     """
     spec = GridSpec() if spec is None else spec
     if not isinstance(spec, GridSpec):
@@ -209,65 +236,44 @@ def collision_surfaces(
     if not isinstance(grasps, GraspBatch):
         raise InputError("grasps", f"a GraspBatch, got {type(grasps).__name__}")
     block = positive_int(block, "block")
-    chunk = positive_int(chunk, "chunk")
     pts = as_points(points_W, "points_W")
     n_grasps = len(grasps)
-    out = np.zeros((n_grasps, spec.n_features), dtype=np.float32)
     if n_grasps == 0 or pts.shape[0] == 0:
-        return out
+        return np.zeros((n_grasps, spec.n_features), dtype=np.float32)
 
     nx, ny = spec.shape
     nxs, nys = nx * spec.subdiv, ny * spec.subdiv
     dxs, dys = spec.subcell_size
     blocks, centre, half = _kd_blocks(pts, block)
-    R_all = grasps.R_WH()
-    p_all = grasps.p_WH()
-    # Rows of A_Hᵀ map a hand-frame offset to (u, v, h); offset added after the rotation.
-    A_T_all = np.ascontiguousarray(
+    R_all = np.ascontiguousarray(grasps.R_WH())
+    A_all = np.ascontiguousarray(
         (R_all * np.array([1.0 / dxs, 1.0 / dys, -1.0])).transpose(0, 2, 1)
     )
-    offset = np.array([spec.x_half / dxs, spec.y_half / dys, 0.0])[None, :, None]
+    total = np.zeros((n_grasps, spec.n_features))
+    count = np.zeros((n_grasps, spec.n_features), dtype=np.int64)
     tol = 1e-9  # m, so that rounding in the box test can never drop a block that touches D
-    for g0 in range(0, n_grasps, chunk):
-        R = R_all[g0 : g0 + chunk]
-        p = p_all[g0 : g0 + chunk]
-        g = len(R)
-        # Block boxes in every hand frame of the chunk: centres (g, B, 3), half extents (g, B, 3).
-        c_H = np.matmul(centre[None, :, :] - p[:, None, :], R)
-        e_H = np.matmul(half[None, :, :], np.abs(R))
-        near = (
-            (np.abs(c_H[..., 0]) - e_H[..., 0] <= spec.x_half + tol)
-            & (np.abs(c_H[..., 1]) - e_H[..., 1] <= spec.y_half + tol)
-            & (c_H[..., 2] - e_H[..., 2] <= spec.h_below + tol)
-            & (c_H[..., 2] + e_H[..., 2] >= -spec.h_above - tol)
-        )
-        gi, bi = np.nonzero(near)
-        if gi.size == 0:
-            continue
-        # Every point of every candidate block as rows (u, v, h): (pairs, 3, block).
-        rel = blocks[bi]
-        rel -= p[gi][:, :, None]
-        uvh = np.matmul(A_T_all[g0 : g0 + chunk][gi], rel)
-        uvh += offset
-        u, v, h = uvh[:, 0], uvh[:, 1], uvh[:, 2]
-        keep = (  # NaN padding fails every comparison
-            (u >= 0.0)
-            & (u <= nxs)
-            & (v >= 0.0)
-            & (v <= nys)
-            & (h >= -spec.h_below)
-            & (h <= spec.h_above)
-        )
-        flat = np.flatnonzero(keep)  # pair · block + column
-        pair = flat // block
-        at = flat + pair * (2 * block)  # position of u in uvh.ravel(); v, h follow by block
-        flat_uvh = uvh.ravel()
-        ixs = np.minimum(flat_uvh[at].astype(np.int64), nxs - 1)  # u ≥ 0: truncation = floor
-        iys = np.minimum(flat_uvh[at + block].astype(np.int64), nys - 1)
-        submax = np.full(g * nxs * nys, -np.inf)
-        np.maximum.at(submax, (gi[pair] * nxs + ixs) * nys + iys, flat_uvh[at + 2 * block])
-        out[g0 : g0 + g] = _surfaces_from_subcells(submax, spec)
-    return out
+    _cell_sums(
+        blocks,
+        centre,
+        half,
+        R_all,
+        np.ascontiguousarray(grasps.p_WH()),
+        A_all,
+        spec.x_half / dxs,
+        spec.y_half / dys,
+        (spec.x_half, spec.y_half, spec.h_below, spec.h_above, tol),
+        nxs,
+        nys,
+        spec.subdiv,
+        ny,
+        total,
+        count,
+    )
+    has = count > 0
+    cells = np.divide(total, count, out=np.zeros_like(total), where=has)
+    n_filled = has.sum(axis=1)
+    mean = np.divide(cells.sum(axis=1), n_filled, out=np.zeros(n_grasps), where=n_filled > 0)
+    return np.where(has, cells, mean[:, None]).astype(np.float32)
 
 
 def collision_surface_reference(points_W, grasp: Grasp, spec: GridSpec | None = None) -> np.ndarray:
