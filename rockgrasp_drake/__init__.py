@@ -4,7 +4,13 @@ A reproduction and extension of Boularias, Bagnell and Stentz, "Efficient Optimi
 Autonomous Robotic Manipulation of Natural Objects" (AAAI 2014).
 """
 
+import os
 from pathlib import Path
+
+# The compiled kernels that run in parallel (k-NN selection, collision surfaces) use numba's
+# OpenMP layer. Without a preference numba probes TBB first and warns on every first launch
+# that this machine's TBB is too old. Set before numba is imported; the user's choice wins.
+os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
 __version__ = "0.1.0"
 
