@@ -244,6 +244,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
             if config.budget_s is not None
             else f"{config.budget_evals} evaluations"
         )
+        + f", candidates: {config.n_rotations} rotations about the k-NN's {config.n_starts} best"
     )
     settled = settle(
         simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile
@@ -318,6 +319,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         selector=config.selector,
         budget_s=config.budget_s,
         budget_evals=config.budget_evals,
+        starts=config.n_starts,
         settle_sim_s=round(settled.sim_s, 3),
         total_wall_s=round(time.perf_counter() - wall0, 2),
     )
