@@ -1041,12 +1041,15 @@ class HandClosingPlanner:
                 continue
             m = col[here]
             rel = centers_H[m] - [c[0], c[1], 0.0]
-            for sign, b_lo, b_hi in ((1.0, may_lo, may_hi), (-1.0, sure_lo, sure_hi)):
-                z_lo, z_hi = sat.disk_column_z_range(
-                    rel, self._scene_half[m], W, r + sign * _HOUSING_TOL
-                )
-                b_lo[here] = z_lo - c[2] - half_len - sign * _HOUSING_TOL
-                b_hi[here] = z_hi - c[2] + half_len + sign * _HOUSING_TOL
+            signs = (1.0, -1.0)  # may, sure
+            z_lo, z_hi = sat.disk_column_z_range(
+                rel, self._scene_half[m], W, [r + sign * _HOUSING_TOL for sign in signs]
+            )
+            for k, (sign, b_lo, b_hi) in enumerate(
+                zip(signs, (may_lo, sure_lo), (may_hi, sure_hi), strict=True)
+            ):
+                b_lo[here] = z_lo[k] - c[2] - half_len - sign * _HOUSING_TOL
+                b_hi[here] = z_hi[k] - c[2] + half_len + sign * _HOUSING_TOL
         return (may_lo, may_hi), (sure_lo, sure_hi)
 
     def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
