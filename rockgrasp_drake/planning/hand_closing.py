@@ -118,7 +118,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.planning import sat
+from rockgrasp_drake.planning import compiled, sat
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.station.models import (
     HAND_BASE_BODY,
@@ -1340,32 +1340,23 @@ class HandClosingPlanner:
 
         ``h(p) = a·(p − c)/‖p − c‖`` is evaluated in H (origin c, z = a), where a point p_P of
         the hand is at ``p_P + s·z``; every operation is element-wise on the tabulated sample
-        points, so an opening's floats do not depend on how many are evaluated together (both
-        methods call this).
+        points (:func:`.compiled.sweep_h`), so an opening's floats do not depend on how many are
+        evaluated together (both methods call this).
         """
-        f_idx = np.arange(_N_FINGERS)[None, :]
         prox = self._q_prox[k_prox]
         coupled = free == j_start
         dist = np.where(coupled, prox / 3.0, self._q_dist[free])
-        xy2_d = self._xy2_PDc[f_idx, k_prox]  # (n, 3, N_d)
-        z_d = self._z_PDc[f_idx, k_prox]
-        if not coupled.all():
-            i, f = np.nonzero(~coupled)
-            X = self._X_PL_stack[f, k_prox[i, f]]  # (m, 4, 4)
-            p = self._samples_LD[f, free[i, f]]  # (m, 3, N_d)
-            x, y, z = (
-                X[:, c, 0, None] * p[:, 0]
-                + X[:, c, 1, None] * p[:, 1]
-                + X[:, c, 2, None] * p[:, 2]
-                + X[:, c, 3, None]
-                for c in range(3)
-            )
-            xy2_d[i, f] = x * x + y * y
-            z_d[i, f] = z
-        s3 = s[:, None, None]
-        h = np.maximum(
-            self._h_max(self._xy2_PL[f_idx, k_prox], self._z_PL[f_idx, k_prox], s3),
-            self._h_max(xy2_d, z_d, s3),
+        h = compiled.sweep_h(
+            s,
+            k_prox,
+            free,
+            coupled,
+            self._xy2_PL,
+            self._z_PL,
+            self._xy2_PDc,
+            self._z_PDc,
+            self._X_PL_stack,
+            self._samples_LD,
         )
         return _Sweep(
             X_WH=X_WH,
@@ -1380,18 +1371,6 @@ class HandClosingPlanner:
             contact=contact,
             queries=queries,
         )
-
-    @staticmethod
-    def _h_max(xy2: np.ndarray, z_P: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """``max h`` over the last axis of points with ``x² + y²`` and ``z`` in P, the palm at
-        offset ``s``: ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``
-        (the maximum of two point sets' maxima is the maximum of their union)."""
-        z = z_P + s
-        norm = z * z
-        np.add(xy2, norm, out=norm)
-        np.sqrt(norm, out=norm)
-        np.maximum(norm, 1e-12, out=norm)
-        return np.divide(z, norm, out=z).max(axis=-1)
 
     def simulate(
         self, grasp, opening: float | None = None, method: str = "vectorized"
