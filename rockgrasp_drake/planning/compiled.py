@@ -64,3 +64,35 @@ def sweep_h(
                 h_d = _h_max(xy2, z_d, s[i])
             h[i, f] = max(h_p, h_d)
     return h
+
+
+@numba.njit(cache=True)
+def _first_step(lo, hi, s0, kmax, step, travel_past, none) -> int:  # pragma: no cover - compiled
+    """The first palm step ``k ∈ [0, kmax]`` whose offset ``min(s0 + k·step, travel_past)``
+    lies in ``[lo, hi]``, else ``none`` (``kmax`` a float)."""
+    k = np.ceil((lo - s0) / step)
+    k = float(none) if math.isnan(k) or k == np.inf else max(k, 0.0)
+    k = min(k, float(none))
+    kc = min(k, kmax)
+    s = min(s0 + kc * step, travel_past)
+    if k <= kmax and s <= hi and lo <= hi:
+        return int(kc)
+    return none
+
+
+@numba.njit(cache=True)
+def opening_first_steps(
+    lo, hi, own, s0, kmax, step, travel_past, none, out
+) -> None:  # pragma: no cover - compiled
+    """Lower ``out`` (per opening) to the first step inside any of the intervals ``[lo, hi]``
+    of its pairs (``own``: the pair's opening, −1 for the palm's pairs, shared by all); opening
+    ``i`` starts at ``s0[i]`` and has steps ``0 … kmax[i]`` (:func:`_first_step`)."""
+    for t in range(lo.size):
+        if own[t] < 0:
+            first, end = 0, s0.size
+        else:
+            first, end = own[t], own[t] + 1
+        for i in range(first, end):
+            k = _first_step(lo[t], hi[t], s0[i], kmax[i], step, travel_past, none)
+            if k < out[i]:
+                out[i] = k

@@ -850,19 +850,6 @@ class HandClosingPlanner:
 
     # ------------------------------------------------------------- vectorised method --
 
-    def _first_steps(self, lo, hi, s0, kmax) -> np.ndarray:
-        """The first palm step ``k ∈ [0, kmax]`` whose offset ``min(s0 + k·palm_step,
-        travel_past)`` lies in ``[lo, hi]`` (broadcast arrays), else ``_NONE``."""
-        cfg = self.config
-        with np.errstate(invalid="ignore", over="ignore"):
-            k = np.ceil((lo - s0) / cfg.palm_step)
-        k = np.where(np.isnan(k) | (k == np.inf), _NONE, np.maximum(k, 0.0))
-        k = np.minimum(k, _NONE)
-        kc = np.minimum(k, kmax)
-        s = np.minimum(s0 + kc * cfg.palm_step, cfg.travel_past)
-        ok = (k <= kmax) & (s <= hi) & (lo <= hi)
-        return np.where(ok, kc, _NONE).astype(np.int64)
-
     def _approach_parts(self, kk: np.ndarray) -> tuple:
         """The approach's hand parts for start indices ``kk``: box centres, axes and half-sizes
         in P (= H's orientation; the palm's, then by finger, link box, opening), each box's
@@ -986,7 +973,9 @@ class HandClosingPlanner:
             maybe, sure = self._approach_bands(scene_H, center, axis, half, part[idx], col[idx])
             bands.append((*maybe, own[idx], col[idx]))
             for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
-                np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
+                compiled.opening_first_steps(
+                    b_lo, b_hi, own[idx], s0, kmax, cfg.palm_step, cfg.travel_past, _NONE, out
+                )
         if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
             t_lo, t_hi, t_own, t_col = (np.concatenate(v) for v in zip(*bands, strict=True))
         results = []
@@ -1011,18 +1000,6 @@ class HandClosingPlanner:
             else:
                 results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
         return results
-
-    def _opening_first_steps(self, lo, hi, own, s0, kmax) -> np.ndarray:
-        """Per opening, the first step inside any of the intervals ``[lo, hi]`` of its pairs
-        (``own`` the opening, −1 for the palm's pairs, shared by all), else ``_NONE``."""
-        out = np.full(s0.size, _NONE)
-        shared = own < 0
-        if shared.any():
-            steps = self._first_steps(lo[shared, None], hi[shared, None], s0, kmax)
-            out = steps.min(axis=0)
-        mine = own[~shared]
-        np.minimum.at(out, mine, self._first_steps(lo[~shared], hi[~shared], s0[mine], kmax[mine]))
-        return out
 
     def _approach_bands(self, scene_H, center, axis, half, part, col) -> tuple:
         """The exact contact intervals of palm offsets of (part, column) pairs, widened and
