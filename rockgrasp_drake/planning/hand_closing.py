@@ -1062,33 +1062,6 @@ class HandClosingPlanner:
         )
         return start, end, mid, A, np.maximum.reduceat(ext, start, axis=0)
 
-    def _broad_phase(self, scene_H, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
-        """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
-
-        The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
-        interval of offsets over which its extent along each W axis overlaps the column's. It is
-        applied first to the bounding boxes ``chunks`` (:meth:`_chunks`) of consecutive boxes of
-        a run, then to the boxes of the chunks that pass; pairs are formed only with the columns
-        ``near`` the box's finger.
-        """
-        center, axis, half, finger, series, _, _ = boxes
-        start, end, mid, A, c_half = chunks
-        c_series = series[start]  # a run, hence a chunk, lies in one series
-        _, _, W, centers_W = scene_H
-        f_of, near_col = np.nonzero(near)
-        near_ptr = np.r_[0, np.cumsum(np.bincount(f_of, minlength=near.shape[0]))]
-        ids, spans = sat.chunk_pairs(
-            (center[mid], A, c_half, start, end, finger[mid], s_lo[c_series], s_hi[c_series]),
-            (center, axis, half, s_lo[series], s_hi[series]),
-            near_ptr,
-            near_col,
-            centers_W,
-            self._scene_half,
-            W,
-            2 * _BOX_TOL,
-        )
-        return ids[0], ids[1], spans[0], spans[1]
-
     def _contact_steps(
         self, scene_H, near, boxes: tuple, chunks: tuple, queries: tuple, collides
     ) -> np.ndarray:
@@ -1105,7 +1078,11 @@ class HandClosingPlanner:
         its finger (``_NONE`` if none), with the palm at ``s``.
 
         Each (box, column) pair's exact interval of palm offsets in contact is shared by every
-        query of the series; :meth:`_broad_phase` prunes pairs first, and
+        query of the series. :func:`.sat.closing_pairs` prunes pairs first, by a test exact on
+        W's axes (the columns' faces) for a box moving along ``a`` (the interval of offsets over
+        which its extent along each W axis overlaps the column's), applied to the bounding boxes
+        ``chunks`` of consecutive boxes of a run, then to the boxes of the chunks that pass, with
+        the columns ``near`` the box's finger; it sorts them by (series, index), and
         :func:`.sat.first_contacts` walks each query's pairs in index order up to its first
         sure contact, computing a pair's exact interval when a query whose offset lies in its
         W-axis bound first meets it. Within the tie tolerance the answer is ``collides(q,
@@ -1113,31 +1090,26 @@ class HandClosingPlanner:
         of the query's tie pairs at that index), asked in index order.
         """
         _, _, W, centers_W = scene_H
-        center, axis, half, _, series, index, _ = boxes
-        q_series, q_s, q_start = queries
+        center, axis, half, finger, series, index, _ = boxes
+        q_series, q_s, _ = queries
         out = np.full(q_series.size, _NONE)
         if center.shape[0] == 0 or q_series.size == 0:
             return out
-        n_series = int(max(series.max(), q_series.max())) + 1
-        s_lo = np.full(n_series, np.inf)
-        s_hi = np.full(n_series, -np.inf)
-        np.minimum.at(s_lo, q_series, q_s)
-        np.maximum.at(s_hi, q_series, q_s)
-        box, col, w_lo, w_hi = self._broad_phase(scene_H, near, boxes, chunks, s_lo, s_hi)
-        if box.size == 0:
-            return out
-        # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
-        # block from its first index on, and the first hit in it is the smallest index.
-        stride = int(max(index.max(), q_start.max())) + 1
-        key = series[box] * stride + index[box]
-        order = np.argsort(key, kind="stable")
-        key, box, col, w_lo, w_hi = key[order], box[order], col[order], w_lo[order], w_hi[order]
-        first = np.searchsorted(key, q_series * stride + q_start)
-        end = np.searchsorted(key, (q_series + 1) * stride)
+        pairs, blocks = sat.closing_pairs(
+            (center, axis, half, finger, series, index),
+            chunks,
+            near,
+            queries,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
+        )
+        col = pairs[1]
         out, tie_q, tie_k, tie_t = sat.first_contacts(
             (center, axis, half),
-            (box, col, index[box], w_lo, w_hi),
-            (first, end),
+            pairs,
+            blocks,
             q_s,
             centers_W,
             self._scene_half,

@@ -41,6 +41,7 @@ __all__ = [
     "approach_pairs",
     "box_bands",
     "chunk_pairs",
+    "closing_pairs",
     "disk_column_z_range",
     "first_contacts",
 ]
@@ -312,6 +313,93 @@ def chunk_pairs(
                 ids[0, n_out], ids[1, n_out], spans[0, n_out], spans[1, n_out] = b, m, lo, hi
                 n_out += 1
     return ids[:, :n_out], spans[:, :n_out]
+
+
+@numba.njit(cache=True)
+def closing_pairs(
+    boxes, chunks, near, queries, centers_W, half_B, W, margin
+):  # pragma: no cover - compiled
+    """The finger closing's (box, column) pairs that may touch, in :func:`first_contacts`'
+    order: ((box, column, grid index, W-axis lo, hi) per pair, (first, end) per query).
+
+    ``boxes`` = (centres, axes, half-sizes, finger, series, grid index) per box; ``chunks`` =
+    (first box, end, middle box, axes, half-sizes) per bounding box of consecutive boxes of one
+    series; ``near`` (fingers, M): the columns each finger may reach; ``queries`` = (series,
+    palm offset, first grid index). A series' boxes are paired by :func:`chunk_pairs` (the
+    middle box's centre and finger standing for its chunk's) for the offsets between the
+    smallest and largest of its queries', and the pairs sorted by (series, index), stably (a
+    counting sort): a query's pairs are then those from its series' first index on.
+    """
+    center, axis, half, finger, series, index = boxes
+    start, end, mid, A, c_half = chunks
+    q_series, q_s, q_start = queries
+    n_series = max(series.max(), q_series.max()) + 1
+    s_lo = np.full(n_series, np.inf)
+    s_hi = np.full(n_series, -np.inf)
+    for q in range(q_series.size):
+        g = q_series[q]
+        s_lo[g] = min(s_lo[g], q_s[q])
+        s_hi[g] = max(s_hi[g], q_s[q])
+    n_f, n_m = near.shape
+    near_ptr = np.zeros(n_f + 1, np.int64)
+    for f in range(n_f):
+        near_ptr[f + 1] = near_ptr[f] + np.count_nonzero(near[f])
+    near_col = np.empty(near_ptr[n_f], np.int64)
+    for f in range(n_f):
+        n = near_ptr[f]
+        for m in range(n_m):
+            if near[f, m]:
+                near_col[n] = m
+                n += 1
+    n_chunk = start.size
+    c_center = np.empty((n_chunk, 3))
+    c_group = np.empty(n_chunk, np.int64)
+    c_lo, c_hi = np.empty(n_chunk), np.empty(n_chunk)
+    for k in range(n_chunk):
+        c_center[k] = center[mid[k]]
+        c_group[k] = finger[mid[k]]
+        c_lo[k], c_hi[k] = s_lo[series[start[k]]], s_hi[series[start[k]]]
+    b_lo, b_hi = np.empty(series.size), np.empty(series.size)
+    for b in range(series.size):
+        b_lo[b], b_hi[b] = s_lo[series[b]], s_hi[series[b]]
+    ids, spans = chunk_pairs(
+        (c_center, A, c_half, start, end, c_group, c_lo, c_hi),
+        (center, axis, half, b_lo, b_hi),
+        near_ptr,
+        near_col,
+        centers_W,
+        half_B,
+        W,
+        margin,
+    )
+    stride = max(index.max(), q_start.max()) + 1
+    below = np.zeros(n_series * stride + 1, np.int64)  # below[key]: pairs with a smaller key
+    for t in range(ids.shape[1]):
+        b = ids[0, t]
+        below[series[b] * stride + index[b] + 1] += 1
+    for key in range(1, below.size):
+        below[key] += below[key - 1]
+    n_pair = ids.shape[1]
+    p_box, p_col, p_index = (
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+    )
+    p_lo, p_hi = np.empty(n_pair), np.empty(n_pair)
+    slot = below[:-1].copy()
+    for t in range(n_pair):
+        b = ids[0, t]
+        key = series[b] * stride + index[b]
+        p = slot[key]
+        slot[key] += 1
+        p_box[p], p_col[p], p_index[p] = b, ids[1, t], index[b]
+        p_lo[p], p_hi[p] = spans[0, t], spans[1, t]
+    first = np.empty(q_series.size, np.int64)
+    last = np.empty(q_series.size, np.int64)
+    for q in range(q_series.size):
+        first[q] = below[q_series[q] * stride + q_start[q]]
+        last[q] = below[(q_series[q] + 1) * stride]
+    return (p_box, p_col, p_index, p_lo, p_hi), (first, last)
 
 
 @numba.njit(cache=True)
