@@ -15,7 +15,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["sweep_h"]
+__all__ = ["footprint_groups", "near_line", "opening_first_steps", "start_offsets", "sweep_h"]
 
 
 @numba.njit(cache=True)
@@ -96,3 +96,67 @@ def opening_first_steps(
             k = _first_step(lo[t], hi[t], s0[i], kmax[i], step, travel_past, none)
             if k < out[i]:
                 out[i] = k
+
+
+@numba.njit(cache=True)
+def near_line(centers_H, scene_radius, r_max) -> tuple:  # pragma: no cover - compiled
+    """The columns whose centre lies within ``r_max`` plus their own radius of H's z axis (the
+    approach line): their indices and lateral distances ``‖(x, y)‖`` (as ``np.linalg.norm``:
+    ``sqrt(x² + y²)``)."""
+    n_m = centers_H.shape[0]
+    idx = np.empty(n_m, np.int64)
+    lateral = np.empty(n_m)
+    n = 0
+    for m in range(n_m):
+        x, y = centers_H[m, 0], centers_H[m, 1]
+        d = math.sqrt(x * x + y * y)
+        if d <= r_max + scene_radius[m]:
+            idx[n], lateral[n] = m, d
+            n += 1
+    return idx[:n], lateral[:n]
+
+
+@numba.njit(cache=True)
+def start_offsets(
+    idx, lateral, z, scene_radius, radius, reach, clearance
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``s0`` per start index ``i``: ``−top − reach[i] − clearance``, where ``top = −min z`` over
+    the columns ``idx`` (lateral distances ``lateral``, lowest corner ``z`` in H) within
+    ``radius[i]`` plus their own radius of the approach line (0 if there are none)."""
+    out = np.empty(radius.size)
+    for i in range(radius.size):
+        low = np.inf
+        for t in range(idx.size):
+            if lateral[t] <= radius[i] + scene_radius[idx[t]]:
+                low = min(low, z[t])
+        top = -low if math.isfinite(low) else 0.0
+        out[i] = -top - reach[i] - clearance
+    return out
+
+
+@numba.njit(cache=True)
+def footprint_groups(centers_H, extent, g_lo, g_hi, margin) -> tuple:  # pragma: no cover
+    """The columns' footprints across H's z (``box_lo``, ``box_hi`` (M, 2): centre ∓ extent,
+    ∓ ``margin``) and, per group ``g`` of hand parts with footprint ``g_lo[g]``…``g_hi[g]``, the
+    columns whose footprints overlap it: ``m_of[g_ptr[g]:g_ptr[g + 1]]``, in column order."""
+    n_m, n_g = centers_H.shape[0], g_lo.shape[0]
+    box_lo, box_hi = np.empty((n_m, 2)), np.empty((n_m, 2))
+    for m in range(n_m):
+        for c in range(2):
+            box_lo[m, c] = centers_H[m, c] - extent[m, c] - margin
+            box_hi[m, c] = centers_H[m, c] + extent[m, c] + margin
+    g_ptr = np.zeros(n_g + 1, np.int64)
+    m_of = np.empty(n_g * n_m, np.int64)
+    n = 0
+    for g in range(n_g):
+        for m in range(n_m):
+            if (
+                box_hi[m, 0] >= g_lo[g, 0]
+                and box_lo[m, 0] <= g_hi[g, 0]
+                and box_hi[m, 1] >= g_lo[g, 1]
+                and box_lo[m, 1] <= g_hi[g, 1]
+            ):
+                m_of[n] = m
+                n += 1
+        g_ptr[g + 1] = n
+    return box_lo, box_hi, g_ptr, m_of[:n]

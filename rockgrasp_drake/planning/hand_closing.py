@@ -739,14 +739,18 @@ class HandClosingPlanner:
         c, centers_H, R, _ = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
         radius = self._radius[k0]
-        lateral = np.linalg.norm(centers_H[:, :2], axis=1)
-        cand = np.flatnonzero(lateral <= radius.max() + self._scene_radius)
-        near = lateral[cand] <= radius[:, None] + self._scene_radius[cand]
+        cand, lateral = compiled.near_line(centers_H, self._scene_radius, radius.max())
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
         z = ((self._scene_corners[cand] - c) @ R)[:, :, 2].min(axis=1)
-        low = np.where(near, z, np.inf).min(axis=1, initial=np.inf)
-        top = np.where(np.isfinite(low), -low, 0.0)
-        return -top - self._reach[k0] - self.config.start_clearance
+        return compiled.start_offsets(
+            cand,
+            lateral,
+            z,
+            self._scene_radius,
+            radius,
+            self._reach[k0],
+            self.config.start_clearance,
+        )
 
     def _scene_in_H(self, X_WH: RigidTransform) -> tuple:
         """H's origin in W, the scene's box centres in H (M, 3), W's axes (rows) in H, and the
@@ -914,12 +918,9 @@ class HandClosingPlanner:
         # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
         margin = 1e-6
         extent = self._scene_half @ np.abs(W)
-        box_lo = centers_H[:, :2] - extent[:, :2] - margin
-        box_hi = centers_H[:, :2] + extent[:, :2] + margin
-        over = (box_hi[:, 0] >= g_lo[:, 0, None]) & (box_lo[:, 0] <= g_hi[:, 0, None])
-        over &= (box_hi[:, 1] >= g_lo[:, 1, None]) & (box_lo[:, 1] <= g_hi[:, 1, None])
-        g_of, m_of = np.nonzero(over)
-        g_ptr = np.r_[0, np.cumsum(np.bincount(g_of, minlength=g_lo.shape[0]))]
+        box_lo, box_hi, g_ptr, m_of = compiled.footprint_groups(
+            centers_H, extent, g_lo, g_hi, margin
+        )
         # The bound: W's axes only (boxes); the column's z range in H (housings: part −1 − h).
         # Pairs live while it meets the offsets their openings travel (the palm's: all).
         s_a = np.where(owner < 0, s0.min(), s0[owner]) - 1e-12
