@@ -5,7 +5,8 @@ where the per-call cost dominated. The kernels here are numba (plain loops, no f
 on disk by ``cache=True``) and perform the same element-wise operations in the same order, so
 their floats are the numpy code's, bit for bit. They use no matrix products: numpy hands those
 to BLAS, whose rounding (fused multiply-adds, summation order) a loop does not reproduce, so
-any product stays with the caller.
+any product stays with the caller. The one exception is :func:`near_columns`, a conservative
+filter with a 1e-6 m margin, whose rounding cannot change an answer (see there).
 """
 
 from __future__ import annotations
@@ -15,7 +16,14 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["footprint_groups", "near_line", "opening_first_steps", "start_offsets", "sweep_h"]
+__all__ = [
+    "footprint_groups",
+    "near_columns",
+    "near_line",
+    "opening_first_steps",
+    "start_offsets",
+    "sweep_h",
+]
 
 
 @numba.njit(cache=True)
@@ -160,3 +168,50 @@ def footprint_groups(centers_H, extent, g_lo, g_hi, margin) -> tuple:  # pragma:
                 n += 1
         g_ptr[g + 1] = n
     return box_lo, box_hi, g_ptr, m_of[:n]
+
+
+@numba.njit(cache=True)
+def near_columns(
+    centers_H, W, half_B, sweep, mid, grow
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(fingers, M) whether column m (centre ``centers_H[m]`` in H, axes ``W`` (rows),
+    half-sizes ``half_B[m]``) is within reach of finger f, at any joint angles, for a palm
+    offset within ``grow`` of ``mid``: inside the finger's sweep sphere (centre ``o[f]`` in P,
+    radius ``r[f]``) and its slab along the joint axis ``n[f]`` (half-width ``width[f]``), each
+    grown by ``grow`` and a margin of 1e-6 m; ``sweep`` = (o, r, n, width).
+
+    A conservative filter, not a decision: a column it keeps is only paired, and exactly tested,
+    later. Its sums are not numpy's (which pairs terms in its own order), so a column lying
+    within rounding (~1e-16 m) of the margin's edge may be kept by one and not the other; such
+    a column is 1e-6 m out of the finger's reach, its pairs surely free, and the answers
+    unchanged.
+    """
+    o, r, n, width = sweep
+    n_f, n_m = o.shape[0], centers_H.shape[0]
+    near = np.zeros((n_f, n_m), np.bool_)
+    nW = np.empty((n_f, 3))  # |n_f · W_j|: the slab's reach per unit column half-size
+    on = np.empty(n_f)
+    for f in range(n_f):
+        on[f] = o[f, 0] * n[f, 0] + o[f, 1] * n[f, 1] + o[f, 2] * n[f, 2]
+        for j in range(3):
+            nW[f, j] = abs(n[f, 0] * W[j, 0] + n[f, 1] * W[j, 1] + n[f, 2] * W[j, 2])
+    b = np.empty(3)
+    for m in range(n_m):
+        b[0], b[1], b[2] = centers_H[m, 0], centers_H[m, 1], centers_H[m, 2] - mid
+        for f in range(n_f):
+            slab = abs(b[0] * n[f, 0] + b[1] * n[f, 1] + b[2] * n[f, 2] - on[f])
+            reach = width[f]
+            for j in range(3):
+                reach += half_B[m, j] * nW[f, j]
+            if not slab <= reach + abs(n[f, 2]) * grow + 1e-6:
+                continue
+            excess2 = 0.0
+            for i in range(3):
+                d = 0.0
+                for k in range(3):
+                    d += (o[f, k] - b[k]) * W[i, k]
+                e = max(abs(d) - half_B[m, i], 0.0)
+                excess2 += e * e
+            bound = r[f] + grow + 1e-6
+            near[f, m] = excess2 <= bound * bound
+    return near

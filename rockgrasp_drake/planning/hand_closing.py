@@ -1033,15 +1033,10 @@ class HandClosingPlanner:
     def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
         """(3, M) whether column m is within reach of finger f, at any joint angles, for some
         palm offset in ``[s_lo, s_hi]``: the finger's sweep sphere about its proximal joint (and
-        its slab along the joint axis) at the middle offset, grown by half the range."""
+        its slab along the joint axis) at the middle offset, grown by half the range
+        (:func:`.compiled.near_columns`)."""
         mid, grow = (s_lo + s_hi) / 2, (s_hi - s_lo) / 2
-        o, r, n, width = self._sweep_arrays
-        b_center = centers_H - [0.0, 0.0, mid]
-        excess = np.maximum(np.abs((o[:, None, :] - b_center[None]) @ W.T) - self._scene_half, 0.0)
-        slab = np.abs(np.einsum("mk,fk->fm", b_center, n) - np.einsum("fk,fk->f", o, n)[:, None])
-        reach = width[:, None] + np.einsum("mj,fj->fm", self._scene_half, np.abs(n @ W.T))
-        slab = slab <= reach + np.abs(n[:, 2:3]) * grow + 1e-6
-        return slab & (np.einsum("fmj,fmj->fm", excess, excess) <= (r[:, None] + grow + 1e-6) ** 2)
+        return compiled.near_columns(centers_H, W, self._scene_half, self._sweep_arrays, mid, grow)
 
     @staticmethod
     def _chunks(boxes: tuple) -> tuple:
