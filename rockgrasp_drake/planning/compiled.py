@@ -18,6 +18,7 @@ import numpy as np
 
 __all__ = [
     "footprint_groups",
+    "gather_series",
     "near_columns",
     "near_line",
     "opening_first_steps",
@@ -215,3 +216,56 @@ def near_columns(
             bound = r[f] + grow + 1e-6
             near[f, m] = excess2 <= bound * bound
     return near
+
+
+@numba.njit(cache=True)
+def gather_series(boxes, chunks, slots, finger, n_run) -> tuple:  # pragma: no cover - compiled
+    """Box series stored end to end (``boxes`` = centres, axes, half-sizes, indices, runs;
+    ``chunks`` = first box, end, middle box, axes, half-sizes, box numbers within the series),
+    the ones at ``slots`` (first box, boxes, first chunk, chunks) laid end to end as series
+    ``0 … len(slots) − 1``: ((centres, axes, half-sizes, finger, series, index, run), (first
+    box, end, middle box, axes, half-sizes)), with series ``s`` of finger ``finger[s]``, its
+    runs numbered from ``n_run · s`` and its chunks' box numbers moved to its boxes."""
+    center, axis, half, index, run = boxes
+    start, end, mid, c_axis, c_half = chunks
+    n_b = 0
+    n_c = 0
+    for s in range(slots.shape[0]):
+        n_b += slots[s, 1]
+        n_c += slots[s, 3]
+    o_center, o_axis, o_half = np.empty((n_b, 3)), np.empty((n_b, 3, 3)), np.empty((n_b, 3))
+    o_finger, o_series = np.empty(n_b, np.int64), np.empty(n_b, np.int64)
+    o_index, o_run = np.empty(n_b, np.int64), np.empty(n_b, np.int64)
+    o_start, o_end, o_mid = (
+        np.empty(n_c, np.int64),
+        np.empty(n_c, np.int64),
+        np.empty(n_c, np.int64),
+    )
+    o_c_axis, o_c_half = np.empty((n_c, 3, 3)), np.empty((n_c, 3))
+    b = 0
+    c = 0
+    for s in range(slots.shape[0]):
+        b0, nb, c0, nc = slots[s, 0], slots[s, 1], slots[s, 2], slots[s, 3]
+        o_center[b : b + nb] = center[b0 : b0 + nb]
+        o_axis[b : b + nb] = axis[b0 : b0 + nb]
+        o_half[b : b + nb] = half[b0 : b0 + nb]
+        o_index[b : b + nb] = index[b0 : b0 + nb]
+        for t in range(nb):
+            o_finger[b + t] = finger[s]
+            o_series[b + t] = s
+            o_run[b + t] = run[b0 + t] + n_run * s
+        for t in range(nc):
+            o_start[c + t] = start[c0 + t] + b
+            o_end[c + t] = end[c0 + t] + b
+            o_mid[c + t] = mid[c0 + t] + b
+        o_c_axis[c : c + nc] = c_axis[c0 : c0 + nc]
+        o_c_half[c : c + nc] = c_half[c0 : c0 + nc]
+        b += nb
+        c += nc
+    return (o_center, o_axis, o_half, o_finger, o_series, o_index, o_run), (
+        o_start,
+        o_end,
+        o_mid,
+        o_c_axis,
+        o_c_half,
+    )

@@ -499,6 +499,49 @@ class _HandGraph:
         return self._query_port.Eval(self._context)
 
 
+class _SeriesTable:
+    """Box series laid end to end in growing arrays, for :func:`.compiled.gather_series`.
+
+    A series is (centres, axes, half-sizes, indices, runs) per box and (first box, end, middle
+    box, axes, half-sizes) per chunk (:meth:`HandClosingPlanner._chunks`, box numbers within the
+    series); :meth:`add` stores one and returns its slot (first box, boxes, first chunk,
+    chunks). Room doubles as needed, so storing is amortised constant time.
+    """
+
+    def __init__(self) -> None:
+        self.boxes: list | None = None  # centres, axes, half-sizes, indices, runs
+        self.chunks: list | None = None  # first box, end, middle box, axes, half-sizes
+        self.n_box = 0
+        self.n_chunk = 0
+
+    @staticmethod
+    def _put(arrays: list | None, values: tuple, at: int) -> list:
+        """``values`` written at row ``at`` of ``arrays`` (made, or grown, as needed)."""
+        n = at + values[0].shape[0]
+        if arrays is None:
+            arrays = [np.empty((max(n, 64), *v.shape[1:]), v.dtype) for v in values]
+        elif n > arrays[0].shape[0]:
+            grown = []
+            for a in arrays:
+                b = np.empty((max(n, 2 * a.shape[0]), *a.shape[1:]), a.dtype)
+                b[:at] = a[:at]
+                grown.append(b)
+            arrays = grown
+        for a, v in zip(arrays, values, strict=True):
+            a[at:n] = v
+        return arrays
+
+    def add(self, series: tuple) -> tuple:
+        """Store ``series`` (the five box arrays, then the five chunk arrays); its slot."""
+        boxes, chunks = series[:5], series[5:]
+        slot = (self.n_box, boxes[0].shape[0], self.n_chunk, chunks[0].shape[0])
+        self.boxes = self._put(self.boxes, boxes, self.n_box)
+        self.chunks = self._put(self.chunks, chunks, self.n_chunk)
+        self.n_box += slot[1]
+        self.n_chunk += slot[3]
+        return slot
+
+
 class HandClosingPlanner:
     """Simulates BarrettHand grasps against one :class:`PerceivedScene` through a QueryObject.
 
@@ -525,7 +568,8 @@ class HandClosingPlanner:
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
         self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
-        self._distal_cache: dict = {}  # (finger, held proximal index) -> distal series
+        self._distal_slots: dict = {}  # (finger, held proximal index) -> its slot in:
+        self._distal_table = _SeriesTable()  # the distal series built so far
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -1150,46 +1194,45 @@ class HandClosingPlanner:
         proximal boxes, one run each, at the first distal index ``j_start[k] + 1``; then the
         distal boxes at ``j_start[k] + 1 … n_dist`` in P, one run per link box), as (centres,
         axes, half-sizes, indices, runs) and their :meth:`_chunks` (start, end, middle, axes,
-        half-sizes). They depend on the hand alone, so each series is built once per planner."""
-        key = (f, k)
-        if key not in self._distal_cache:
-            n_dist = self._q_dist.size - 1
-            kc, ac, hc = self._coupled_arrays
-            dc, da, dh = self._distal_arrays
-            n_d = dh.shape[1]
-            n_p = hc.shape[1] - n_d
-            js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
-            X_PL = self._X_PL_stack[f, k]
-            R, t = X_PL[:3, :3], X_PL[:3, 3]
-            d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
-            d_axis = R @ da[f, js]
-            center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
-            axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
-            half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
-            index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
-            run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
-            chunks = self._chunks((center, axis, half, None, None, None, run))
-            self._distal_cache[key] = (center, axis, half, index, run, *chunks)
-        return self._distal_cache[key]
+        half-sizes). They depend on the hand alone: :meth:`_distal_boxes` builds each series
+        once per planner."""
+        n_dist = self._q_dist.size - 1
+        kc, ac, hc = self._coupled_arrays
+        dc, da, dh = self._distal_arrays
+        n_d = dh.shape[1]
+        n_p = hc.shape[1] - n_d
+        js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
+        X_PL = self._X_PL_stack[f, k]
+        R, t = X_PL[:3, :3], X_PL[:3, 3]
+        d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
+        d_axis = R @ da[f, js]
+        center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
+        axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
+        half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
+        index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
+        run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
+        chunks = self._chunks((center, axis, half, None, None, None, run))
+        return (center, axis, half, index, run, *chunks)
 
     def _distal_boxes(self, u_f: np.ndarray, u_k: np.ndarray) -> tuple:
         """The distal phase's boxes (as :meth:`_contact_steps` takes them) and :meth:`_chunks`
-        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the cached
-        :meth:`_distal_series` laid end to end."""
-        pairs = zip(u_f.tolist(), u_k.tolist(), strict=True)
-        entries = [self._distal_series(f, k) for f, k in pairs]
-
-        def cat(i: int) -> np.ndarray:
-            return np.concatenate([e[i] for e in entries])
-
-        n_box = np.array([e[0].shape[0] for e in entries])
-        n_chunk = np.array([e[5].size for e in entries])
-        series = np.repeat(np.arange(len(entries)), n_box)
-        n_run = self._coupled_arrays[2].shape[1]  # runs per series: one per link box
-        box_off = np.repeat(np.cumsum(n_box) - n_box, n_chunk)
-        boxes = (cat(0), cat(1), cat(2), u_f[series], series, cat(3), cat(4) + n_run * series)
-        chunks = (cat(5) + box_off, cat(6) + box_off, cat(7) + box_off, cat(8), cat(9))
-        return boxes, chunks
+        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the
+        :meth:`_distal_series`, each built on first use and kept in a :class:`_SeriesTable`,
+        laid end to end by :func:`.compiled.gather_series`."""
+        slots = []
+        for key in zip(u_f.tolist(), u_k.tolist(), strict=True):
+            slot = self._distal_slots.get(key)
+            if slot is None:
+                slot = self._distal_slots[key] = self._distal_table.add(self._distal_series(*key))
+            slots.append(slot)
+        table = self._distal_table
+        return compiled.gather_series(
+            tuple(table.boxes),
+            tuple(table.chunks),
+            np.array(slots, dtype=np.int64),
+            u_f,
+            self._coupled_arrays[2].shape[1],  # runs per series: one per link box
+        )
 
     def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
         """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
