@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 __all__ = [
+    "first_step",
     "footprint_groups",
     "gather_series",
     "near_columns",
@@ -76,7 +77,7 @@ def sweep_h(
 
 
 @numba.njit(cache=True)
-def _first_step(lo, hi, s0, kmax, step, travel_past, none) -> int:  # pragma: no cover - compiled
+def first_step(lo, hi, s0, kmax, step, travel_past, none) -> int:  # pragma: no cover - compiled
     """The first palm step ``k ∈ [0, kmax]`` whose offset ``min(s0 + k·step, travel_past)``
     lies in ``[lo, hi]``, else ``none`` (``kmax`` a float)."""
     k = np.ceil((lo - s0) / step)
@@ -95,14 +96,14 @@ def opening_first_steps(
 ) -> None:  # pragma: no cover - compiled
     """Lower ``out`` (per opening) to the first step inside any of the intervals ``[lo, hi]``
     of its pairs (``own``: the pair's opening, −1 for the palm's pairs, shared by all); opening
-    ``i`` starts at ``s0[i]`` and has steps ``0 … kmax[i]`` (:func:`_first_step`)."""
+    ``i`` starts at ``s0[i]`` and has steps ``0 … kmax[i]`` (:func:`first_step`)."""
     for t in range(lo.size):
         if own[t] < 0:
             first, end = 0, s0.size
         else:
             first, end = own[t], own[t] + 1
         for i in range(first, end):
-            k = _first_step(lo[t], hi[t], s0[i], kmax[i], step, travel_past, none)
+            k = first_step(lo[t], hi[t], s0[i], kmax[i], step, travel_past, none)
             if k < out[i]:
                 out[i] = k
 

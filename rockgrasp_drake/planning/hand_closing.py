@@ -991,38 +991,32 @@ class HandClosingPlanner:
             los.append(lo[live])
         part, col, lo = (np.concatenate(v) for v in (parts, cols, los))
         own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
-        shared = own < 0
-
-        def cap_of(bound: np.ndarray) -> np.ndarray:
-            """A bound per pair from one per opening (shared pairs: the largest)."""
-            return np.where(shared, bound.max(), bound[np.maximum(own, 0)])
-
-        lowest = np.full(n_open, np.inf)
-        np.minimum.at(lowest, own[~shared], lo[~shared])
-        lowest = np.maximum(np.minimum(lowest, lo[shared].min(initial=np.inf)), s0)
-        round1 = lo <= cap_of(lowest) + _ROUND1
+        bands = np.empty((4, part.size))  # may lo, hi, sure lo, hi
+        rounds = np.zeros(part.size, np.int8)  # the round that tested a pair (0: none)
         k_may = np.full(n_open, _NONE)
         k_sure = np.full(n_open, _NONE)
-        bands = []
-        for sel in (round1, None):
-            if sel is None:  # round 2: pairs that may start before the cap
-                s_cap = np.where(
-                    k_sure < _NONE,
-                    np.minimum(s0 + np.minimum(k_sure, kmax) * cfg.palm_step, cfg.travel_past),
-                    s_end,
-                )
-                sel = ~round1 & (lo <= cap_of(s_cap) + 1e-12)
-            idx = np.flatnonzero(sel)
-            if idx.size == 0:
-                continue
-            maybe, sure = self._approach_bands(scene_H, center, axis, half, part[idx], col[idx])
-            bands.append((*maybe, own[idx], col[idx]))
-            for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
-                compiled.opening_first_steps(
-                    b_lo, b_hi, own[idx], s0, kmax, cfg.palm_step, cfg.travel_past, _NONE, out
-                )
+        grid = (cfg.palm_step, cfg.travel_past)
+        for r in (1, 2):
+            sat.approach_select(
+                r, (lo, own), (s0, kmax, s_end), k_sure, grid, _ROUND1, _NONE, rounds
+            )
+            self._housing_bands(scene_H, part, col, rounds == r, bands)
+            sat.approach_round(
+                r,
+                (center, axis, half),
+                (part, col, own),
+                bands,
+                rounds,
+                (s0, kmax),
+                (centers_W, self._scene_half, W, _BOX_TOL),
+                grid,
+                _NONE,
+                k_may,
+                k_sure,
+            )
         if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
-            t_lo, t_hi, t_own, t_col = (np.concatenate(v) for v in zip(*bands, strict=True))
+            tested = np.concatenate([np.flatnonzero(rounds == 1), np.flatnonzero(rounds == 2)])
+            t_lo, t_hi, t_own, t_col = bands[0, tested], bands[1, tested], own[tested], col[tested]
         results = []
         for i in range(n_open):
             s0_i, kmax_i = float(s0[i]), int(kmax[i])
@@ -1046,20 +1040,14 @@ class HandClosingPlanner:
                 results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
         return results
 
-    def _approach_bands(self, scene_H, center, axis, half, part, col) -> tuple:
-        """The exact contact intervals of palm offsets of (part, column) pairs, widened and
-        narrowed by the tie tolerance: ``((lo, hi) may, (lo, hi) sure)``; ``part`` indexes the
-        hand boxes, or is ``−1 − h`` for housing h."""
-        _, centers_H, W, centers_W = scene_H
-        box = part >= 0
-        may_lo, may_hi, sure_lo, sure_hi = np.empty((4, part.size))
-        if box.any():
-            may_lo[box], may_hi[box], sure_lo[box], sure_hi[box] = sat.box_bands(
-                center, axis, half, part[box], col[box], centers_W, self._scene_half, W, _BOX_TOL
-            )
+    def _housing_bands(self, scene_H, part, col, sel, bands: np.ndarray) -> None:
+        """The exact contact intervals of palm offsets of the housing's (part ``−1 − h``,
+        column) pairs among those ``sel``, widened and narrowed by the tie tolerance, into their
+        columns of ``bands`` (rows may lo, hi, sure lo, hi)."""
+        _, centers_H, W, _ = scene_H
         for h, (c, r, half_len) in enumerate(self._housing):
-            here = part == -1 - h
-            if not here.any():
+            here = np.flatnonzero(sel & (part == -1 - h))
+            if here.size == 0:
                 continue
             m = col[here]
             rel = centers_H[m] - [c[0], c[1], 0.0]
@@ -1067,12 +1055,9 @@ class HandClosingPlanner:
             z_lo, z_hi = sat.disk_column_z_range(
                 rel, self._scene_half[m], W, [r + sign * _HOUSING_TOL for sign in signs]
             )
-            for k, (sign, b_lo, b_hi) in enumerate(
-                zip(signs, (may_lo, sure_lo), (may_hi, sure_hi), strict=True)
-            ):
-                b_lo[here] = z_lo[k] - c[2] - half_len - sign * _HOUSING_TOL
-                b_hi[here] = z_hi[k] - c[2] + half_len + sign * _HOUSING_TOL
-        return (may_lo, may_hi), (sure_lo, sure_hi)
+            for k, sign in enumerate(signs):
+                bands[2 * k, here] = z_lo[k] - c[2] - half_len - sign * _HOUSING_TOL
+                bands[2 * k + 1, here] = z_hi[k] - c[2] + half_len + sign * _HOUSING_TOL
 
     def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
         """(3, M) whether column m is within reach of finger f, at any joint angles, for some

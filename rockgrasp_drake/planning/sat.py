@@ -37,8 +37,12 @@ import math
 import numba
 import numpy as np
 
+from rockgrasp_drake.planning.compiled import first_step
+
 __all__ = [
     "approach_pairs",
+    "approach_round",
+    "approach_select",
     "box_bands",
     "chunk_pairs",
     "closing_pairs",
@@ -207,6 +211,80 @@ def first_contacts(
         while n_tie > n_before and tie_k[n_tie - 1] >= k_sure[q]:
             n_tie -= 1
     return k_sure, tie_q[:n_tie], tie_k[:n_tie], tie_t[:n_tie]
+
+
+@numba.njit(cache=True)
+def approach_select(
+    r, pairs, openings, k_sure, grid, round1, none, rounds
+) -> None:  # pragma: no cover - compiled
+    """Mark the (part, column) pairs of the approach's round ``r`` (``rounds[t] = r``).
+
+    ``pairs`` = (bound lo, opening) per pair (opening −1: shared by all; a pair's bound holds
+    its exact band); ``openings`` = (s0, kmax (floats), s_end); ``grid`` = (palm step,
+    travel_past). Round 1: the pairs whose bound starts within ``round1`` of their opening's
+    lowest bound (at least its ``s0``); round 2: the pairs not in round 1 that start before
+    their opening's cap, the offset of its first sure step ``k_sure`` so far (else of its last
+    step). A shared pair takes the largest over openings.
+    """  # pragma: no cover - compiled
+    lo, own = pairs
+    s0, kmax, s_end = openings
+    step, travel_past = grid
+    n_open, n = s0.size, lo.size
+    bound = np.empty(n_open)
+    if r == 1:
+        bound[:] = np.inf
+        shared_lo = np.inf
+        for t in range(n):
+            if own[t] < 0:
+                shared_lo = min(shared_lo, lo[t])
+            else:
+                bound[own[t]] = min(bound[own[t]], lo[t])
+        for i in range(n_open):
+            bound[i] = max(min(bound[i], shared_lo), s0[i]) + round1
+    else:
+        for i in range(n_open):
+            if k_sure[i] < none:
+                bound[i] = min(s0[i] + min(float(k_sure[i]), kmax[i]) * step, travel_past)
+            else:
+                bound[i] = s_end[i]
+            bound[i] += 1e-12
+    # (max(b) + w is max(b + w): rounding is monotonic.)
+    bound_shared = bound.max()
+    for t in range(n):
+        if rounds[t] == 0 and lo[t] <= (bound_shared if own[t] < 0 else bound[own[t]]):
+            rounds[t] = r
+
+
+@numba.njit(cache=True)
+def approach_round(
+    r, parts, pairs, bands, rounds, openings, scene, grid, none, k_may, k_sure
+):  # pragma: no cover - compiled
+    """Lower each opening's first steps that may (``k_may``) and surely (``k_sure``) collide
+    with the pairs of round ``r`` (:func:`approach_select`).
+
+    ``parts`` = (centres, axes, half-sizes) of the hand boxes as :func:`box_bands` takes them;
+    ``pairs`` = (part, column, opening) per pair (part ``< 0``: the housing; opening −1: shared
+    by all); ``bands`` (4, pairs) rows may lo, hi, sure lo, hi: filled in for the round's
+    housing pairs, and here for its box pairs (:func:`box_bands`); ``openings`` = (s0, kmax
+    (floats)); ``scene`` = (centres, half-sizes, axes of the columns, tie tolerance); ``grid``
+    = (palm step, travel_past). A step is :func:`.compiled.first_step`'s.
+    """
+    part, col, own = pairs
+    s0, kmax = openings
+    centers_W, half_B, W, tol = scene
+    step, travel_past = grid
+    table = _axes_table(parts[0].shape[0])
+    for t in range(part.size):
+        if rounds[t] != r:
+            continue
+        if part[t] >= 0:
+            _pair_bands(part[t], col[t], parts, centers_W, half_B, W, tol, table, bands[:, t])
+        first, end = (0, s0.size) if own[t] < 0 else (own[t], own[t] + 1)
+        for i in range(first, end):
+            k = first_step(bands[0, t], bands[1, t], s0[i], kmax[i], step, travel_past, none)
+            k_may[i] = min(k_may[i], k)
+            k = first_step(bands[2, t], bands[3, t], s0[i], kmax[i], step, travel_past, none)
+            k_sure[i] = min(k_sure[i], k)
 
 
 @numba.njit(cache=True)
