@@ -17,6 +17,8 @@ import numba
 import numpy as np
 
 __all__ = [
+    "approach_pair_list",
+    "approach_stops",
     "first_step",
     "footprint_groups",
     "gather_series",
@@ -270,3 +272,56 @@ def gather_series(boxes, chunks, slots, finger, n_run) -> tuple:  # pragma: no c
         o_c_axis,
         o_c_half,
     )
+
+
+@numba.njit(cache=True)
+def approach_pair_list(
+    ids, spans, owner, columns, housing, centers_H, extent, s_range
+) -> tuple:  # pragma: no cover - compiled
+    """The approach's pairs as (part, column, bound lo, opening) arrays: the box pairs ``ids``
+    (part, column) with their bounds ``spans[0]``, then per housing ``h`` (part ``−1 − h``) its
+    live columns.
+
+    ``owner[p]``: part p's opening (−1: the palm's, shared by all); ``columns`` = (g_ptr, m_of,
+    first group): housing h's columns are ``m_of[g_ptr[first + h]:g_ptr[first + h + 1]]``;
+    ``housing`` (n_h, 3) rows (centre z, half-length, margin) in P; a column's bound is the
+    range ``z ∓ extent`` of its centre's height in H, less the housing's, widened by the
+    margin, and it is live if that is not empty and meets ``s_range`` = (lo, hi).
+    """
+    g_ptr, m_of, first = columns
+    n_box = ids.shape[1]
+    n = n_box
+    for h in range(housing.shape[0]):
+        n += g_ptr[first + h + 1] - g_ptr[first + h]
+    part, col, own = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    lo = np.empty(n)
+    for t in range(n_box):
+        part[t], col[t], lo[t], own[t] = ids[0, t], ids[1, t], spans[0, t], owner[ids[0, t]]
+    n = n_box
+    for h in range(housing.shape[0]):
+        c, half_len, margin = housing[h, 0], housing[h, 1], housing[h, 2]
+        for t in range(g_ptr[first + h], g_ptr[first + h + 1]):
+            m = m_of[t]
+            b_lo = centers_H[m, 2] - extent[m, 2] - c - half_len - margin
+            b_hi = centers_H[m, 2] + extent[m, 2] - c + half_len + margin
+            if b_lo <= b_hi and b_lo <= s_range[1] and b_hi >= s_range[0]:
+                part[n], col[n], lo[n], own[n] = -1 - h, m, b_lo, -1
+                n += 1
+    return part[:n], col[:n], lo[:n], own[:n]
+
+
+@numba.njit(cache=True)
+def approach_stops(s0, kmax, k_hit, step, travel_past, none) -> tuple:  # pragma: no cover
+    """Per opening, the palm's stop and whether a collision stopped it, from its first
+    colliding step ``k_hit`` (``none``: none): the last free step's offset ``min(s0 + k·step,
+    travel_past)`` (``s0`` itself if the first step collides), else the last step's."""
+    s = np.empty(s0.size)
+    blocked = np.empty(s0.size, np.bool_)
+    for i in range(s0.size):
+        if k_hit[i] == 0:
+            s[i], blocked[i] = s0[i], True
+        elif k_hit[i] < none:
+            s[i], blocked[i] = min(s0[i] + float(k_hit[i] - 1) * step, travel_past), True
+        else:
+            s[i], blocked[i] = min(s0[i] + kmax[i] * step, travel_past), False
+    return s, blocked

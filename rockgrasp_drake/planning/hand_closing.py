@@ -651,6 +651,10 @@ class HandClosingPlanner:
             if not np.allclose(np.abs(X[:3, 2]), [0.0, 0.0, 1.0], atol=1e-12):
                 raise NotImplementedError("cylinders must be aligned with the approach")
             self._housing.append((X[:3, 3], shape.radius(), shape.length() / 2))
+        # Per housing: centre height, half-length and the margin of its height bound.
+        self._housing_z = np.array(
+            [(c[2], half_len, 2 * _HOUSING_TOL) for c, _, half_len in self._housing]
+        ).reshape(-1, 3)
         self._coupled, self._distal_L, self._sweep = [], [], []
         for f in range(_N_FINGERS):
             shapes_f = hand.proximal_shapes[f] + hand.distal_shapes[f]
@@ -931,8 +935,9 @@ class HandClosingPlanner:
             self._last_parts = (key, parts)
         return self._last_parts[1]
 
-    def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> list:
-        """The stepped approach's (s, blocked) for every start index in ``k0s`` at once.
+    def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> tuple:
+        """The stepped approach's (s, blocked) for every start index in ``k0s`` at once, as
+        arrays over openings.
 
         Parts: the palm's boxes and the motor housing (shared by all openings) and each finger
         link at every opening's start angles. A part is paired with the columns whose footprint
@@ -980,17 +985,16 @@ class HandClosingPlanner:
             W,
             2 * _BOX_TOL,
         )
-        parts, cols, los = [ids[0]], [ids[1]], [spans[0]]
-        for h, (c, _, half_len) in enumerate(self._housing):
-            m = m_of[g_ptr[n_links + 1 + h] : g_ptr[n_links + 2 + h]]
-            lo = centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL
-            hi = centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL
-            live = (lo <= hi) & (lo <= s_end.max() + 1e-12) & (hi >= s0.min() - 1e-12)
-            parts.append(np.full(int(live.sum()), -1 - h))
-            cols.append(m[live])
-            los.append(lo[live])
-        part, col, lo = (np.concatenate(v) for v in (parts, cols, los))
-        own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
+        part, col, lo, own = compiled.approach_pair_list(
+            ids,
+            spans,
+            owner,
+            (g_ptr, m_of, n_links + 1),
+            self._housing_z,
+            centers_H,
+            extent,
+            (s0.min() - 1e-12, s_end.max() + 1e-12),
+        )
         bands = np.empty((4, part.size))  # may lo, hi, sure lo, hi
         rounds = np.zeros(part.size, np.int8)  # the round that tested a pair (0: none)
         k_may = np.full(n_open, _NONE)
@@ -1017,28 +1021,20 @@ class HandClosingPlanner:
         if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
             tested = np.concatenate([np.flatnonzero(rounds == 1), np.flatnonzero(rounds == 2)])
             t_lo, t_hi, t_own, t_col = bands[0, tested], bands[1, tested], own[tested], col[tested]
-        results = []
-        for i in range(n_open):
+        k_hit = k_sure.copy()
+        for i in np.flatnonzero(k_may < k_sure):  # near-contact steps: ask the QueryObject
             s0_i, kmax_i = float(s0[i]), int(kmax[i])
-            k_hit = int(k_sure[i])
-            if k_may[i] < k_sure[i]:  # near-contact steps: ask the QueryObject, in order
-                ks = np.arange(k_may[i], min(k_hit, kmax_i + 1))
-                s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
-                mine = (t_own < 0) | (t_own == i)
-                ties = (s_k[:, None] >= t_lo[mine] - 1e-12) & (s_k[:, None] <= t_hi[mine] + 1e-12)
-                cols = t_col[mine]
-                for r in np.flatnonzero(ties.any(axis=1)):  # with the step's tie columns only
-                    graph = self._tie_graph_with(cols[ties[r]])
-                    if self._palm_step_collides(graph, X_WH, s0_i, int(ks[r]), k0s[i]):
-                        k_hit = int(ks[r])
-                        break
-            if k_hit == 0:
-                results.append((s0_i, True))
-            elif k_hit < _NONE:
-                results.append((min(s0_i + (k_hit - 1) * cfg.palm_step, cfg.travel_past), True))
-            else:
-                results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
-        return results
+            ks = np.arange(k_may[i], min(int(k_hit[i]), kmax_i + 1))
+            s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
+            mine = (t_own < 0) | (t_own == i)
+            ties = (s_k[:, None] >= t_lo[mine] - 1e-12) & (s_k[:, None] <= t_hi[mine] + 1e-12)
+            cols = t_col[mine]
+            for r in np.flatnonzero(ties.any(axis=1)):  # in order, with the step's tie columns
+                graph = self._tie_graph_with(cols[ties[r]])
+                if self._palm_step_collides(graph, X_WH, s0_i, int(ks[r]), k0s[i]):
+                    k_hit[i] = ks[r]
+                    break
+        return compiled.approach_stops(s0, kmax, k_hit, cfg.palm_step, cfg.travel_past, _NONE)
 
     def _housing_bands(self, scene_H, part, col, sel, bands: np.ndarray) -> None:
         """The exact contact intervals of palm offsets of the housing's (part ``−1 − h``,
@@ -1299,9 +1295,7 @@ class HandClosingPlanner:
         X_WH = grasp.X_WH()
         start = self._queries
         scene_H = self._scene_in_H(X_WH)
-        stops = self._approach_vectorized(X_WH, list(k0), scene_H)
-        s = np.array([st for st, _ in stops])
-        blocked = np.array([b for _, b in stops])
+        s, blocked = self._approach_vectorized(X_WH, list(k0), scene_H)
         k_prox, free, j_start, contact = self._close_vectorized(X_WH, s, k0, scene_H)
         return self._finish(
             X_WH, ds, s, blocked, k0, k_prox, free, j_start, contact, self._queries - start
