@@ -392,8 +392,9 @@ class _Sweep:
     contact: np.ndarray
     queries: int
 
-    def plan(self, i: int) -> GraspPlan:
-        """Opening ``i`` as a :class:`GraspPlan` (``queries``: the whole sweep's)."""
+    def plan(self, i: int, **sweep) -> GraspPlan:
+        """Opening ``i`` as a :class:`GraspPlan` (``queries``: the whole sweep's; ``sweep``:
+        its ``sweep_openings``/``sweep_qualities``, if given)."""
         return GraspPlan(
             quality=float(self.quality[i]),
             opening=float(self.openings[i]),
@@ -406,6 +407,7 @@ class _Sweep:
             finger_contact=self.contact[i].copy(),
             palm_blocked=bool(self.blocked[i]),
             queries=self.queries,
+            **sweep,
         )
 
 
@@ -1391,8 +1393,8 @@ class HandClosingPlanner:
         if len(ops) == 0:
             raise InputError("openings", "a non-empty sequence of openings")
         sweep = self._simulate_sweep(grasp, ops, method)
-        return _replace(
-            sweep.plan(int(np.argmax(sweep.quality))),
+        return sweep.plan(
+            int(np.argmax(sweep.quality)),
             sweep_openings=np.asarray(ops, dtype=np.float64),
             sweep_qualities=sweep.quality.copy(),
         )
@@ -1419,9 +1421,3 @@ def preshape_angle(opening: float) -> float:
     """The proximal angle [rad] from which the default planner closes a grasp of fingertip
     ``opening`` [m]: the executor preshapes the hand to it before the approach."""
     return _empty_scene_planner().start_proximal_angle(opening)
-
-
-def _replace(plan: GraspPlan, **changes) -> GraspPlan:
-    from dataclasses import replace
-
-    return replace(plan, **changes)
