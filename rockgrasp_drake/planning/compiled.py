@@ -19,6 +19,7 @@ import numpy as np
 __all__ = [
     "approach_pair_list",
     "approach_stops",
+    "distal_queries",
     "first_step",
     "footprint_groups",
     "gather_series",
@@ -325,3 +326,48 @@ def approach_stops(s0, kmax, k_hit, step, travel_past, none) -> tuple:  # pragma
         else:
             s[i], blocked[i] = min(s0[i] + kmax[i] * step, travel_past), False
     return s, blocked
+
+
+@numba.njit(cache=True)
+def distal_queries(hit, j_start_of, n_prox, n_dist, none) -> tuple:  # pragma: no cover - compiled
+    """The coupled phase's outcome and the distal phase's queries.
+
+    From the first colliding coupled index ``hit`` (3·n,: opening i, finger f at ``3·i + f``):
+    per opening and finger (n, 3) the held proximal index (the last free one, else ``n_prox``),
+    whether it was stopped by contact, and its distal start index ``j_start_of[k]``; the distal
+    series, one per distinct (finger, held index) of the fingers with ``j_start < n_dist``, in
+    the order of the key ``3·k + f`` (as np.unique), as (finger, held index) arrays; and per
+    such finger (in row-major order, as np.nonzero) its opening, finger and series.
+    """
+    n_f = 3
+    n = hit.size // n_f
+    k_prox = np.empty((n, n_f), np.int64)
+    contact = np.empty((n, n_f), np.bool_)
+    j_start = np.empty((n, n_f), np.int64)
+    used = np.zeros((n_prox + 1) * n_f, np.bool_)  # the keys 3·k + f of active fingers
+    n_active = 0
+    for i in range(n):
+        for f in range(n_f):
+            h = hit[n_f * i + f]
+            k_prox[i, f] = h - 1 if h < none else n_prox
+            contact[i, f] = h < none
+            j_start[i, f] = j_start_of[k_prox[i, f]]
+            if j_start[i, f] < n_dist:
+                used[k_prox[i, f] * n_f + f] = True
+                n_active += 1
+    series_of_key = np.cumsum(used) - 1
+    n_series = series_of_key[-1] + 1
+    u_f, u_k = np.empty(n_series, np.int64), np.empty(n_series, np.int64)
+    for key in range(used.size):
+        if used[key]:
+            u_f[series_of_key[key]], u_k[series_of_key[key]] = key % n_f, key // n_f
+    a_i = np.empty(n_active, np.int64)
+    a_f = np.empty(n_active, np.int64)
+    a_series = np.empty(n_active, np.int64)
+    t = 0
+    for i in range(n):
+        for f in range(n_f):
+            if j_start[i, f] < n_dist:
+                a_i[t], a_f[t], a_series[t] = i, f, series_of_key[k_prox[i, f] * n_f + f]
+                t += 1
+    return k_prox, contact, j_start, (u_f, u_k), (a_i, a_f, a_series)

@@ -1256,17 +1256,13 @@ class HandClosingPlanner:
 
         queries = (q_f, stops[q_i], k0[q_i] + 1)
         hit = self._contact_steps(scene_H, near, boxes, chunks, queries, collides0)
-        k_prox = np.where(hit < _NONE, hit - 1, n_prox).reshape(n_open, _N_FINGERS)
-        contact = (hit < _NONE).reshape(n_open, _N_FINGERS)
-        # Distal phase: one series per distinct (finger, held proximal index).
-        j_start = self._j_start[k_prox]
+        k_prox, contact, j_start, (u_f, u_k), (a_i, a_f, q_series) = compiled.distal_queries(
+            hit, self._j_start, n_prox, n_dist, _NONE
+        )
         free = j_start.copy()
-        active = j_start < n_dist
-        if active.any():
-            keys, q_series = np.unique((k_prox * _N_FINGERS + fingers)[active], return_inverse=True)
-            u_f, u_k = keys % _N_FINGERS, keys // _N_FINGERS
+        if a_i.size:
+            active = (a_i, a_f)
             boxes, chunks = self._distal_boxes(u_f, u_k)
-            a_i, a_f = np.nonzero(active)
 
             def collides1(q: int, j: int, columns: np.ndarray) -> bool:
                 f, i = int(a_f[q]), int(a_i[q])
