@@ -570,8 +570,8 @@ class HandClosingPlanner:
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
         self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
-        self._distal_slots: dict = {}  # (finger, held proximal index) -> its slot in:
-        self._distal_table = _SeriesTable()  # the distal series built so far
+        self._distal_table = _SeriesTable()  # the distal series built so far, and each
+        self._distal_slots = np.full((_N_FINGERS, self._q_prox.size, 4), -1)  # one's slot
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -1202,17 +1202,15 @@ class HandClosingPlanner:
         for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the
         :meth:`_distal_series`, each built on first use and kept in a :class:`_SeriesTable`,
         laid end to end by :func:`.compiled.gather_series`."""
-        slots = []
-        for key in zip(u_f.tolist(), u_k.tolist(), strict=True):
-            slot = self._distal_slots.get(key)
-            if slot is None:
-                slot = self._distal_slots[key] = self._distal_table.add(self._distal_series(*key))
-            slots.append(slot)
+        slots = self._distal_slots[u_f, u_k]
+        for s in np.flatnonzero(slots[:, 0] < 0):  # not built yet
+            f, k = int(u_f[s]), int(u_k[s])
+            slots[s] = self._distal_slots[f, k] = self._distal_table.add(self._distal_series(f, k))
         table = self._distal_table
         return compiled.gather_series(
             tuple(table.boxes),
             tuple(table.chunks),
-            np.array(slots, dtype=np.int64),
+            slots,
             u_f,
             self._coupled_arrays[2].shape[1],  # runs per series: one per link box
         )
