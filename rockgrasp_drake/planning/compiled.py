@@ -112,21 +112,47 @@ def opening_first_steps(
 
 
 @numba.njit(cache=True)
-def near_line(centers_H, scene_radius, r_max) -> tuple:  # pragma: no cover - compiled
-    """The columns whose centre lies within ``r_max`` plus their own radius of H's z axis (the
-    approach line): their indices and lateral distances ``‖(x, y)‖`` (as ``np.linalg.norm``:
-    ``sqrt(x² + y²)``)."""
-    n_m = centers_H.shape[0]
+def near_line(centers_H, scene_radius, half_B, W, radius) -> tuple:  # pragma: no cover - compiled
+    """The columns that can hold the lowest corner of a start index's columns near the
+    approach line (H's z axis): their indices and lateral distances ``‖(x, y)‖`` (as
+    ``np.linalg.norm``: ``sqrt(x² + y²)``).
+
+    Column m (centre ``centers_H[m]``, half-sizes ``half_B[m]`` along the rows of ``W`` in H)
+    is near start index i if its centre lies within ``radius[i]`` plus its own radius
+    ``scene_radius[m]`` of the line. Its lowest corner lies at ``z − Σ_j half_j |W[j, 2]|``
+    (to rounding, ~1e-17 m), so of the near columns only those within 1e-9 m of the lowest such
+    bound are kept: for every start index they include its near column with the lowest corner.
+    """
+    n_m, n_open = centers_H.shape[0], radius.size
+    r_max = radius.max()
     idx = np.empty(n_m, np.int64)
     lateral = np.empty(n_m)
     n = 0
     for m in range(n_m):
         x, y = centers_H[m, 0], centers_H[m, 1]
         d = math.sqrt(x * x + y * y)
-        if d <= r_max + scene_radius[m]:
+        if d <= r_max + scene_radius[m]:  # near for the widest start index
             idx[n], lateral[n] = m, d
             n += 1
-    return idx[:n], lateral[:n]
+    low = np.empty(n)  # the lowest corner's height, to rounding
+    for t in range(n):
+        m = idx[t]
+        low[t] = centers_H[m, 2]
+        for j in range(3):
+            low[t] -= half_B[m, j] * abs(W[j, 2])
+    least = np.full(n_open, np.inf)  # per start index, the least of its near columns' bounds
+    for t in range(n):
+        for i in range(n_open):
+            if lateral[t] <= radius[i] + scene_radius[idx[t]]:
+                least[i] = min(least[i], low[t])
+    kept = 0
+    for t in range(n):
+        for i in range(n_open):
+            if lateral[t] <= radius[i] + scene_radius[idx[t]] and low[t] <= least[i] + 1e-9:
+                idx[kept], lateral[kept] = idx[t], lateral[t]
+                kept += 1
+                break
+    return idx[:kept], lateral[:kept]
 
 
 @numba.njit(cache=True)

@@ -783,13 +783,15 @@ class HandClosingPlanner:
         """``s0`` per start index: the palm offset along ``a`` at which the hand clears every
         nearby box (``scene_H``: :meth:`_scene_in_H`).
 
-        Only the columns near the approach line for the widest start index are posed in H
-        (``fl(r + r_m)`` grows with ``r``, so they hold every start index's near columns), each
-        by the same stacked product as the whole scene would be, row by row: the same floats."""
+        Only the columns near the approach line that can hold a start index's lowest corner
+        (:func:`.compiled.near_line`) have their corners posed in H, each by the same stacked
+        product as the whole scene would be, row by row: the same floats."""
         c, centers_H, R, _ = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
         radius = self._radius[k0]
-        cand, lateral = compiled.near_line(centers_H, self._scene_radius, radius.max())
+        cand, lateral = compiled.near_line(
+            centers_H, self._scene_radius, self._scene_half, R, radius
+        )
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
         z = ((self._scene_corners[cand] - c) @ R)[:, :, 2].min(axis=1)
         return compiled.start_offsets(
