@@ -41,8 +41,10 @@ Simulation (one opening)
 
 Methods. ``method="stepped"`` is the reference: one ``QueryObject`` call per time step.
 ``method="vectorized"`` (the default) gives the same answers on the same grids from exact
-box geometry (the pair searches and separating-axis tests compiled by numba in :mod:`.sat`, the
-rest in numpy), for all openings of a sweep at once:
+box geometry, for all openings of a sweep at once. Its per-grasp work runs in numba kernels (the
+pair searches, separating-axis tests and the approach's rounds in :mod:`.sat`, the arithmetic
+around them in :mod:`.compiled`: the numpy code's element-wise operations in its order, so the
+same floats); numpy keeps the matrix products, whose BLAS rounding a loop would not reproduce.
 
 * *Approach.* Along the line ``s ↦ X_WH·T(0, 0, s)`` every (hand box, nearby column) pair
   overlaps on an exact interval of ``s`` (separating axes, each linear in ``s``); the motor
@@ -83,16 +85,19 @@ Both methods start the approach at ``s0``, just clear of the tops of the columns
 approach line, so no empty travel is simulated.
 
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
-sweep takes ≈ 3.3 ms median per grasp (was ≈ 9 ms in numpy alone; mean of the parts: approach
-≈ 1.5 ms, of which ``s0`` ≈ 0.3 ms and the exact bands, housing included, ≈ 0.5 ms; closing
-≈ 1.5 ms, of which the near columns ≈ 0.25 ms, the broad phase ≈ 0.3 ms and the walk to the
-first contacts ≈ 0.6 ms; ``_finish`` ≈ 0.45 ms), the stepped one ≈ 130 ms. What remains is
-mostly numpy's per-call cost over a few hundred small calls. The kernels of :mod:`.sat` compile
-once per machine (≈ 3 s, cached on disk beside the module); loading them costs a process
-≈ 0.3 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is
-built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms,
-so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all, the tie
-graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
+sweep takes ≈ 1.8 ms median per grasp (was ≈ 3.4 ms with only the pair searches and
+separating-axis tests compiled, ≈ 9 ms in numpy alone; means of the parts: approach ≈ 0.6 ms,
+of which the exact bands and first steps ≈ 0.25 ms, housing included, and the pairs ≈ 0.15 ms;
+closing ≈ 0.9 ms, of which the broad phase ≈ 0.25 ms and the walk to the first contacts
+≈ 0.4 ms; ``_finish`` ≈ 0.15 ms; the rest, ≈ 0.2 ms, is ``grasp.X_WH()``, posing the scene in
+H and building the plan), the stepped one ≈ 130 ms. About half is now the kernels' arithmetic
+(the 15-axis tests, the quality's square roots), the other half Python and numba call overhead
+over some 20 kernel calls and a few dozen numpy calls. The kernels compile once per machine
+(≈ 15 s on a busy 2-core machine, cached on disk beside the modules); loading them costs a
+process ≈ 0.4 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie
+graph is built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes
+≈ 0.05 ms, so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all,
+the tie graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
 """
 
 from __future__ import annotations

@@ -27,7 +27,9 @@ grid step from one side of a band edge to the other in a way that changes an ans
 
 The box tests are numba kernels (plain loops, no fast-math, compiled on first use and cached on
 disk by ``cache=True``): a planner query meets a few thousand pairs, where numpy's per-call cost
-over many small arrays dominated. The housing test, rarely needed, stays in numpy.
+over many small arrays dominated. The housing test, rarely needed, forms its matrix products in
+numpy (BLAS, whose rounding a loop does not reproduce) and its element-wise candidates in a
+kernel.
 """
 
 from __future__ import annotations
