@@ -32,14 +32,18 @@ __all__ = [
 
 
 @numba.njit(cache=True)
-def _h_max(xy2, z_P, s) -> float:  # pragma: no cover - compiled
+def _h_max(xy2, z_P, s, out) -> float:  # pragma: no cover - compiled
     """``max h`` over points with ``x² + y²`` and ``z`` in P, the palm at offset ``s``:
-    ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``."""
-    best = -np.inf
-    for t in range(z_P.size):
+    ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``. The values go to
+    ``out`` first (a loop without a running maximum, which the compiler vectorises), then
+    their maximum."""
+    n = z_P.size
+    for t in range(n):
         z = z_P[t] + s
-        norm = max(math.sqrt(xy2[t] + z * z), 1e-12)
-        best = max(best, z / norm)
+        out[t] = z / max(math.sqrt(xy2[t] + z * z), 1e-12)
+    best = -np.inf
+    for t in range(n):
+        best = max(best, out[t])
     return best
 
 
@@ -60,12 +64,13 @@ def sweep_h(
     n_d = samples_LD.shape[3]
     xy2 = np.empty(n_d)
     z_d = np.empty(n_d)
+    work = np.empty(max(z_PL.shape[2], n_d))
     for i in range(n):
         for f in range(k_prox.shape[1]):
             k = k_prox[i, f]
-            h_p = _h_max(xy2_PL[f, k], z_PL[f, k], s[i])
+            h_p = _h_max(xy2_PL[f, k], z_PL[f, k], s[i], work)
             if coupled[i, f]:
-                h_d = _h_max(xy2_PDc[f, k], z_PDc[f, k], s[i])
+                h_d = _h_max(xy2_PDc[f, k], z_PDc[f, k], s[i], work)
             else:
                 X = X_PL[f, k]
                 p = samples_LD[f, free[i, f]]
@@ -74,7 +79,7 @@ def sweep_h(
                     y = X[1, 0] * p[0, t] + X[1, 1] * p[1, t] + X[1, 2] * p[2, t] + X[1, 3]
                     z_d[t] = X[2, 0] * p[0, t] + X[2, 1] * p[1, t] + X[2, 2] * p[2, t] + X[2, 3]
                     xy2[t] = x * x + y * y
-                h_d = _h_max(xy2, z_d, s[i])
+                h_d = _h_max(xy2, z_d, s[i], work)
             h[i, f] = max(h_p, h_d)
     return h
 
