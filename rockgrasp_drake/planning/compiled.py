@@ -25,7 +25,6 @@ __all__ = [
     "gather_series",
     "near_columns",
     "near_line",
-    "opening_first_steps",
     "start_offsets",
     "sweep_h",
 ]
@@ -96,24 +95,6 @@ def first_step(lo, hi, s0, kmax, step, travel_past, none) -> int:  # pragma: no 
     if k <= kmax and s <= hi and lo <= hi:
         return int(kc)
     return none
-
-
-@numba.njit(cache=True)
-def opening_first_steps(
-    lo, hi, own, s0, kmax, step, travel_past, none, out
-) -> None:  # pragma: no cover - compiled
-    """Lower ``out`` (per opening) to the first step inside any of the intervals ``[lo, hi]``
-    of its pairs (``own``: the pair's opening, −1 for the palm's pairs, shared by all); opening
-    ``i`` starts at ``s0[i]`` and has steps ``0 … kmax[i]`` (:func:`first_step`)."""
-    for t in range(lo.size):
-        if own[t] < 0:
-            first, end = 0, s0.size
-        else:
-            first, end = own[t], own[t] + 1
-        for i in range(first, end):
-            k = first_step(lo[t], hi[t], s0[i], kmax[i], step, travel_past, none)
-            if k < out[i]:
-                out[i] = k
 
 
 @numba.njit(cache=True)
