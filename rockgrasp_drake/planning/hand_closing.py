@@ -41,8 +41,10 @@ Simulation (one opening)
 
 Methods. ``method="stepped"`` is the reference: one ``QueryObject`` call per time step.
 ``method="vectorized"`` (the default) gives the same answers on the same grids from exact
-box geometry (the pair searches and separating-axis tests compiled by numba in :mod:`.sat`, the
-rest in numpy), for all openings of a sweep at once:
+box geometry, for all openings of a sweep at once. Its per-grasp work runs in numba kernels (the
+pair searches, separating-axis tests and the approach's rounds in :mod:`.sat`, the arithmetic
+around them in :mod:`.compiled`: the numpy code's element-wise operations in its order, so the
+same floats); numpy keeps the matrix products, whose BLAS rounding a loop would not reproduce.
 
 * *Approach.* Along the line ``s ↦ X_WH·T(0, 0, s)`` every (hand box, nearby column) pair
   overlaps on an exact interval of ``s`` (separating axes, each linear in ``s``); the motor
@@ -83,16 +85,19 @@ Both methods start the approach at ``s0``, just clear of the tops of the columns
 approach line, so no empty travel is simulated.
 
 Cost (settled pile, ~1,700 columns, 31 openings; ``rockgrasp bench planner``): the vectorised
-sweep takes ≈ 3.3 ms median per grasp (was ≈ 9 ms in numpy alone; mean of the parts: approach
-≈ 1.5 ms, of which ``s0`` ≈ 0.3 ms and the exact bands, housing included, ≈ 0.5 ms; closing
-≈ 1.5 ms, of which the near columns ≈ 0.25 ms, the broad phase ≈ 0.3 ms and the walk to the
-first contacts ≈ 0.6 ms; ``_finish`` ≈ 0.45 ms), the stepped one ≈ 130 ms. What remains is
-mostly numpy's per-call cost over a few hundred small calls. The kernels of :mod:`.sat` compile
-once per machine (≈ 3 s, cached on disk beside the module); loading them costs a process
-≈ 0.3 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie graph is
-built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes ≈ 0.05 ms,
-so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all, the tie
-graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
+sweep takes ≈ 1.8 ms median per grasp (was ≈ 3.4 ms with only the pair searches and
+separating-axis tests compiled, ≈ 9 ms in numpy alone; means of the parts: approach ≈ 0.6 ms,
+of which the exact bands and first steps ≈ 0.25 ms, housing included, and the pairs ≈ 0.15 ms;
+closing ≈ 0.9 ms, of which the broad phase ≈ 0.25 ms and the walk to the first contacts
+≈ 0.4 ms; ``_finish`` ≈ 0.15 ms; the rest, ≈ 0.2 ms, is ``grasp.X_WH()``, posing the scene in
+H and building the plan), the stepped one ≈ 130 ms. About half is now the kernels' arithmetic
+(the 15-axis tests, the quality's square roots), the other half Python and numba call overhead
+over some 20 kernel calls and a few dozen numpy calls. The kernels compile once per machine
+(≈ 15 s on a busy 2-core machine, cached on disk beside the modules); loading them costs a
+process ≈ 0.4 s on its first plan. Ties (≈ 1 % of grasps, a few to ~25 queries each): the tie
+graph is built once per planner (≈ 2 ms), a column registers in ≈ 0.15 ms and a query takes
+≈ 0.05 ms, so ties add a few ms to a grasp (one with 15 queries on the bench pile: 7 ms in all,
+the tie graph included; the full SceneGraph would first cost ≈ 2.2 s to build).
 """
 
 from __future__ import annotations
@@ -118,7 +123,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.planning import sat
+from rockgrasp_drake.planning import compiled, sat
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.station.models import (
     HAND_BASE_BODY,
@@ -392,8 +397,9 @@ class _Sweep:
     contact: np.ndarray
     queries: int
 
-    def plan(self, i: int) -> GraspPlan:
-        """Opening ``i`` as a :class:`GraspPlan` (``queries``: the whole sweep's)."""
+    def plan(self, i: int, **sweep) -> GraspPlan:
+        """Opening ``i`` as a :class:`GraspPlan` (``queries``: the whole sweep's; ``sweep``:
+        its ``sweep_openings``/``sweep_qualities``, if given)."""
         return GraspPlan(
             quality=float(self.quality[i]),
             opening=float(self.openings[i]),
@@ -406,6 +412,7 @@ class _Sweep:
             finger_contact=self.contact[i].copy(),
             palm_blocked=bool(self.blocked[i]),
             queries=self.queries,
+            **sweep,
         )
 
 
@@ -499,6 +506,49 @@ class _HandGraph:
         return self._query_port.Eval(self._context)
 
 
+class _SeriesTable:
+    """Box series laid end to end in growing arrays, for :func:`.compiled.gather_series`.
+
+    A series is (centres, axes, half-sizes, indices, runs) per box and (first box, end, middle
+    box, axes, half-sizes) per chunk (:meth:`HandClosingPlanner._chunks`, box numbers within the
+    series); :meth:`add` stores one and returns its slot (first box, boxes, first chunk,
+    chunks). Room doubles as needed, so storing is amortised constant time.
+    """
+
+    def __init__(self) -> None:
+        self.boxes: list | None = None  # centres, axes, half-sizes, indices, runs
+        self.chunks: list | None = None  # first box, end, middle box, axes, half-sizes
+        self.n_box = 0
+        self.n_chunk = 0
+
+    @staticmethod
+    def _put(arrays: list | None, values: tuple, at: int) -> list:
+        """``values`` written at row ``at`` of ``arrays`` (made, or grown, as needed)."""
+        n = at + values[0].shape[0]
+        if arrays is None:
+            arrays = [np.empty((max(n, 64), *v.shape[1:]), v.dtype) for v in values]
+        elif n > arrays[0].shape[0]:
+            grown = []
+            for a in arrays:
+                b = np.empty((max(n, 2 * a.shape[0]), *a.shape[1:]), a.dtype)
+                b[:at] = a[:at]
+                grown.append(b)
+            arrays = grown
+        for a, v in zip(arrays, values, strict=True):
+            a[at:n] = v
+        return arrays
+
+    def add(self, series: tuple) -> tuple:
+        """Store ``series`` (the five box arrays, then the five chunk arrays); its slot."""
+        boxes, chunks = series[:5], series[5:]
+        slot = (self.n_box, boxes[0].shape[0], self.n_chunk, chunks[0].shape[0])
+        self.boxes = self._put(self.boxes, boxes, self.n_box)
+        self.chunks = self._put(self.chunks, chunks, self.n_chunk)
+        self.n_box += slot[1]
+        self.n_chunk += slot[3]
+        return slot
+
+
 class HandClosingPlanner:
     """Simulates BarrettHand grasps against one :class:`PerceivedScene` through a QueryObject.
 
@@ -525,7 +575,8 @@ class HandClosingPlanner:
         self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
         self._last_coupled: tuple = (None, None)  # the last coupled phase's boxes and chunks
         self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
-        self._distal_cache: dict = {}  # (finger, held proximal index) -> distal series
+        self._distal_table = _SeriesTable()  # the distal series built so far, and each
+        self._distal_slots = np.full((_N_FINGERS, self._q_prox.size, 4), -1)  # one's slot
         corners = [
             scene.box_centers + scene.box_sizes * (np.array(s) / 2)
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -607,6 +658,10 @@ class HandClosingPlanner:
             if not np.allclose(np.abs(X[:3, 2]), [0.0, 0.0, 1.0], atol=1e-12):
                 raise NotImplementedError("cylinders must be aligned with the approach")
             self._housing.append((X[:3, 3], shape.radius(), shape.length() / 2))
+        # Per housing: centre height, half-length and the margin of its height bound.
+        self._housing_z = np.array(
+            [(c[2], half_len, 2 * _HOUSING_TOL) for c, _, half_len in self._housing]
+        ).reshape(-1, 3)
         self._coupled, self._distal_L, self._sweep = [], [], []
         for f in range(_N_FINGERS):
             shapes_f = hand.proximal_shapes[f] + hand.distal_shapes[f]
@@ -733,20 +788,26 @@ class HandClosingPlanner:
         """``s0`` per start index: the palm offset along ``a`` at which the hand clears every
         nearby box (``scene_H``: :meth:`_scene_in_H`).
 
-        Only the columns near the approach line for the widest start index are posed in H
-        (``fl(r + r_m)`` grows with ``r``, so they hold every start index's near columns), each
-        by the same stacked product as the whole scene would be, row by row: the same floats."""
+        Only the columns near the approach line that can hold a start index's lowest corner
+        (:func:`.compiled.near_line`) have their corners posed in H, each by the same stacked
+        product as the whole scene would be, row by row: the same floats."""
         c, centers_H, R, _ = scene_H
         k0 = np.asarray(k0s, dtype=np.int64)
         radius = self._radius[k0]
-        lateral = np.linalg.norm(centers_H[:, :2], axis=1)
-        cand = np.flatnonzero(lateral <= radius.max() + self._scene_radius)
-        near = lateral[cand] <= radius[:, None] + self._scene_radius[cand]
+        cand, lateral = compiled.near_line(
+            centers_H, self._scene_radius, self._scene_half, R, radius
+        )
         # Height toward the hand is −z_H; hand front at s + reach must stay above it.
         z = ((self._scene_corners[cand] - c) @ R)[:, :, 2].min(axis=1)
-        low = np.where(near, z, np.inf).min(axis=1, initial=np.inf)
-        top = np.where(np.isfinite(low), -low, 0.0)
-        return -top - self._reach[k0] - self.config.start_clearance
+        return compiled.start_offsets(
+            cand,
+            lateral,
+            z,
+            self._scene_radius,
+            radius,
+            self._reach[k0],
+            self.config.start_clearance,
+        )
 
     def _scene_in_H(self, X_WH: RigidTransform) -> tuple:
         """H's origin in W, the scene's box centres in H (M, 3), W's axes (rows) in H, and the
@@ -850,19 +911,6 @@ class HandClosingPlanner:
 
     # ------------------------------------------------------------- vectorised method --
 
-    def _first_steps(self, lo, hi, s0, kmax) -> np.ndarray:
-        """The first palm step ``k ∈ [0, kmax]`` whose offset ``min(s0 + k·palm_step,
-        travel_past)`` lies in ``[lo, hi]`` (broadcast arrays), else ``_NONE``."""
-        cfg = self.config
-        with np.errstate(invalid="ignore", over="ignore"):
-            k = np.ceil((lo - s0) / cfg.palm_step)
-        k = np.where(np.isnan(k) | (k == np.inf), _NONE, np.maximum(k, 0.0))
-        k = np.minimum(k, _NONE)
-        kc = np.minimum(k, kmax)
-        s = np.minimum(s0 + kc * cfg.palm_step, cfg.travel_past)
-        ok = (k <= kmax) & (s <= hi) & (lo <= hi)
-        return np.where(ok, kc, _NONE).astype(np.int64)
-
     def _approach_parts(self, kk: np.ndarray) -> tuple:
         """The approach's hand parts for start indices ``kk``: box centres, axes and half-sizes
         in P (= H's orientation; the palm's, then by finger, link box, opening), each box's
@@ -896,8 +944,9 @@ class HandClosingPlanner:
             self._last_parts = (key, parts)
         return self._last_parts[1]
 
-    def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> list:
-        """The stepped approach's (s, blocked) for every start index in ``k0s`` at once.
+    def _approach_vectorized(self, X_WH: RigidTransform, k0s: list[int], scene_H: tuple) -> tuple:
+        """The stepped approach's (s, blocked) for every start index in ``k0s`` at once, as
+        arrays over openings.
 
         Parts: the palm's boxes and the motor housing (shared by all openings) and each finger
         link at every opening's start angles. A part is paired with the columns whose footprint
@@ -927,12 +976,9 @@ class HandClosingPlanner:
         # The columns' bounding boxes in H, grown by a margin (rounding is then immaterial).
         margin = 1e-6
         extent = self._scene_half @ np.abs(W)
-        box_lo = centers_H[:, :2] - extent[:, :2] - margin
-        box_hi = centers_H[:, :2] + extent[:, :2] + margin
-        over = (box_hi[:, 0] >= g_lo[:, 0, None]) & (box_lo[:, 0] <= g_hi[:, 0, None])
-        over &= (box_hi[:, 1] >= g_lo[:, 1, None]) & (box_lo[:, 1] <= g_hi[:, 1, None])
-        g_of, m_of = np.nonzero(over)
-        g_ptr = np.r_[0, np.cumsum(np.bincount(g_of, minlength=g_lo.shape[0]))]
+        box_lo, box_hi, g_ptr, m_of = compiled.footprint_groups(
+            centers_H, extent, g_lo, g_hi, margin
+        )
         # The bound: W's axes only (boxes); the column's z range in H (housings: part −1 − h).
         # Pairs live while it meets the offsets their openings travel (the palm's: all).
         s_a = np.where(owner < 0, s0.min(), s0[owner]) - 1e-12
@@ -948,119 +994,83 @@ class HandClosingPlanner:
             W,
             2 * _BOX_TOL,
         )
-        parts, cols, los = [ids[0]], [ids[1]], [spans[0]]
-        for h, (c, _, half_len) in enumerate(self._housing):
-            m = m_of[g_ptr[n_links + 1 + h] : g_ptr[n_links + 2 + h]]
-            lo = centers_H[m, 2] - extent[m, 2] - c[2] - half_len - 2 * _HOUSING_TOL
-            hi = centers_H[m, 2] + extent[m, 2] - c[2] + half_len + 2 * _HOUSING_TOL
-            live = (lo <= hi) & (lo <= s_end.max() + 1e-12) & (hi >= s0.min() - 1e-12)
-            parts.append(np.full(int(live.sum()), -1 - h))
-            cols.append(m[live])
-            los.append(lo[live])
-        part, col, lo = (np.concatenate(v) for v in (parts, cols, los))
-        own = np.where(part >= 0, owner[np.maximum(part, 0)], -1)
-        shared = own < 0
-
-        def cap_of(bound: np.ndarray) -> np.ndarray:
-            """A bound per pair from one per opening (shared pairs: the largest)."""
-            return np.where(shared, bound.max(), bound[np.maximum(own, 0)])
-
-        lowest = np.full(n_open, np.inf)
-        np.minimum.at(lowest, own[~shared], lo[~shared])
-        lowest = np.maximum(np.minimum(lowest, lo[shared].min(initial=np.inf)), s0)
-        round1 = lo <= cap_of(lowest) + _ROUND1
+        part, col, lo, own = compiled.approach_pair_list(
+            ids,
+            spans,
+            owner,
+            (g_ptr, m_of, n_links + 1),
+            self._housing_z,
+            centers_H,
+            extent,
+            (s0.min() - 1e-12, s_end.max() + 1e-12),
+        )
+        bands = np.empty((4, part.size))  # may lo, hi, sure lo, hi
+        rounds = np.zeros(part.size, np.int8)  # the round that tested a pair (0: none)
         k_may = np.full(n_open, _NONE)
         k_sure = np.full(n_open, _NONE)
-        bands = []
-        for sel in (round1, None):
-            if sel is None:  # round 2: pairs that may start before the cap
-                s_cap = np.where(
-                    k_sure < _NONE,
-                    np.minimum(s0 + np.minimum(k_sure, kmax) * cfg.palm_step, cfg.travel_past),
-                    s_end,
-                )
-                sel = ~round1 & (lo <= cap_of(s_cap) + 1e-12)
-            idx = np.flatnonzero(sel)
-            if idx.size == 0:
-                continue
-            maybe, sure = self._approach_bands(scene_H, center, axis, half, part[idx], col[idx])
-            bands.append((*maybe, own[idx], col[idx]))
-            for (b_lo, b_hi), out in ((maybe, k_may), (sure, k_sure)):
-                np.minimum(out, self._opening_first_steps(b_lo, b_hi, own[idx], s0, kmax), out=out)
-        if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
-            t_lo, t_hi, t_own, t_col = (np.concatenate(v) for v in zip(*bands, strict=True))
-        results = []
-        for i in range(n_open):
-            s0_i, kmax_i = float(s0[i]), int(kmax[i])
-            k_hit = int(k_sure[i])
-            if k_may[i] < k_sure[i]:  # near-contact steps: ask the QueryObject, in order
-                ks = np.arange(k_may[i], min(k_hit, kmax_i + 1))
-                s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
-                mine = (t_own < 0) | (t_own == i)
-                ties = (s_k[:, None] >= t_lo[mine] - 1e-12) & (s_k[:, None] <= t_hi[mine] + 1e-12)
-                cols = t_col[mine]
-                for r in np.flatnonzero(ties.any(axis=1)):  # with the step's tie columns only
-                    graph = self._tie_graph_with(cols[ties[r]])
-                    if self._palm_step_collides(graph, X_WH, s0_i, int(ks[r]), k0s[i]):
-                        k_hit = int(ks[r])
-                        break
-            if k_hit == 0:
-                results.append((s0_i, True))
-            elif k_hit < _NONE:
-                results.append((min(s0_i + (k_hit - 1) * cfg.palm_step, cfg.travel_past), True))
-            else:
-                results.append((min(s0_i + kmax_i * cfg.palm_step, cfg.travel_past), False))
-        return results
-
-    def _opening_first_steps(self, lo, hi, own, s0, kmax) -> np.ndarray:
-        """Per opening, the first step inside any of the intervals ``[lo, hi]`` of its pairs
-        (``own`` the opening, −1 for the palm's pairs, shared by all), else ``_NONE``."""
-        out = np.full(s0.size, _NONE)
-        shared = own < 0
-        if shared.any():
-            steps = self._first_steps(lo[shared, None], hi[shared, None], s0, kmax)
-            out = steps.min(axis=0)
-        mine = own[~shared]
-        np.minimum.at(out, mine, self._first_steps(lo[~shared], hi[~shared], s0[mine], kmax[mine]))
-        return out
-
-    def _approach_bands(self, scene_H, center, axis, half, part, col) -> tuple:
-        """The exact contact intervals of palm offsets of (part, column) pairs, widened and
-        narrowed by the tie tolerance: ``((lo, hi) may, (lo, hi) sure)``; ``part`` indexes the
-        hand boxes, or is ``−1 − h`` for housing h."""
-        _, centers_H, W, centers_W = scene_H
-        box = part >= 0
-        may_lo, may_hi, sure_lo, sure_hi = np.empty((4, part.size))
-        if box.any():
-            may_lo[box], may_hi[box], sure_lo[box], sure_hi[box] = sat.box_bands(
-                center, axis, half, part[box], col[box], centers_W, self._scene_half, W, _BOX_TOL
+        grid = (cfg.palm_step, cfg.travel_past)
+        for r in (1, 2):
+            sat.approach_select(
+                r, (lo, own), (s0, kmax, s_end), k_sure, grid, _ROUND1, _NONE, rounds
             )
+            self._housing_bands(scene_H, part, col, rounds == r, bands)
+            sat.approach_round(
+                r,
+                (center, axis, half),
+                (part, col, own),
+                bands,
+                rounds,
+                (s0, kmax),
+                (centers_W, self._scene_half, W, _BOX_TOL),
+                grid,
+                _NONE,
+                k_may,
+                k_sure,
+            )
+        if np.any(k_may < k_sure):  # the tested pairs' may bands (and owners, columns)
+            tested = np.concatenate([np.flatnonzero(rounds == 1), np.flatnonzero(rounds == 2)])
+            t_lo, t_hi, t_own, t_col = bands[0, tested], bands[1, tested], own[tested], col[tested]
+        k_hit = k_sure.copy()
+        for i in np.flatnonzero(k_may < k_sure):  # near-contact steps: ask the QueryObject
+            s0_i, kmax_i = float(s0[i]), int(kmax[i])
+            ks = np.arange(k_may[i], min(int(k_hit[i]), kmax_i + 1))
+            s_k = np.minimum(s0_i + ks * cfg.palm_step, cfg.travel_past)
+            mine = (t_own < 0) | (t_own == i)
+            ties = (s_k[:, None] >= t_lo[mine] - 1e-12) & (s_k[:, None] <= t_hi[mine] + 1e-12)
+            cols = t_col[mine]
+            for r in np.flatnonzero(ties.any(axis=1)):  # in order, with the step's tie columns
+                graph = self._tie_graph_with(cols[ties[r]])
+                if self._palm_step_collides(graph, X_WH, s0_i, int(ks[r]), k0s[i]):
+                    k_hit[i] = ks[r]
+                    break
+        return compiled.approach_stops(s0, kmax, k_hit, cfg.palm_step, cfg.travel_past, _NONE)
+
+    def _housing_bands(self, scene_H, part, col, sel, bands: np.ndarray) -> None:
+        """The exact contact intervals of palm offsets of the housing's (part ``−1 − h``,
+        column) pairs among those ``sel``, widened and narrowed by the tie tolerance, into their
+        columns of ``bands`` (rows may lo, hi, sure lo, hi)."""
+        _, centers_H, W, _ = scene_H
         for h, (c, r, half_len) in enumerate(self._housing):
-            here = part == -1 - h
-            if not here.any():
+            here = np.flatnonzero(sel & (part == -1 - h))
+            if here.size == 0:
                 continue
             m = col[here]
             rel = centers_H[m] - [c[0], c[1], 0.0]
-            for sign, b_lo, b_hi in ((1.0, may_lo, may_hi), (-1.0, sure_lo, sure_hi)):
-                z_lo, z_hi = sat.disk_column_z_range(
-                    rel, self._scene_half[m], W, r + sign * _HOUSING_TOL
-                )
-                b_lo[here] = z_lo - c[2] - half_len - sign * _HOUSING_TOL
-                b_hi[here] = z_hi - c[2] + half_len + sign * _HOUSING_TOL
-        return (may_lo, may_hi), (sure_lo, sure_hi)
+            signs = (1.0, -1.0)  # may, sure
+            z_lo, z_hi = sat.disk_column_z_range(
+                rel, self._scene_half[m], W, [r + sign * _HOUSING_TOL for sign in signs]
+            )
+            for k, sign in enumerate(signs):
+                bands[2 * k, here] = z_lo[k] - c[2] - half_len - sign * _HOUSING_TOL
+                bands[2 * k + 1, here] = z_hi[k] - c[2] + half_len + sign * _HOUSING_TOL
 
     def _near_columns(self, centers_H: np.ndarray, W: np.ndarray, s_lo: float, s_hi: float):
         """(3, M) whether column m is within reach of finger f, at any joint angles, for some
         palm offset in ``[s_lo, s_hi]``: the finger's sweep sphere about its proximal joint (and
-        its slab along the joint axis) at the middle offset, grown by half the range."""
+        its slab along the joint axis) at the middle offset, grown by half the range
+        (:func:`.compiled.near_columns`)."""
         mid, grow = (s_lo + s_hi) / 2, (s_hi - s_lo) / 2
-        o, r, n, width = self._sweep_arrays
-        b_center = centers_H - [0.0, 0.0, mid]
-        excess = np.maximum(np.abs((o[:, None, :] - b_center[None]) @ W.T) - self._scene_half, 0.0)
-        slab = np.abs(np.einsum("mk,fk->fm", b_center, n) - np.einsum("fk,fk->f", o, n)[:, None])
-        reach = width[:, None] + np.einsum("mj,fj->fm", self._scene_half, np.abs(n @ W.T))
-        slab = slab <= reach + np.abs(n[:, 2:3]) * grow + 1e-6
-        return slab & (np.einsum("fmj,fmj->fm", excess, excess) <= (r[:, None] + grow + 1e-6) ** 2)
+        return compiled.near_columns(centers_H, W, self._scene_half, self._sweep_arrays, mid, grow)
 
     @staticmethod
     def _chunks(boxes: tuple) -> tuple:
@@ -1082,33 +1092,6 @@ class HandClosingPlanner:
         )
         return start, end, mid, A, np.maximum.reduceat(ext, start, axis=0)
 
-    def _broad_phase(self, scene_H, near, boxes: tuple, chunks: tuple, s_lo, s_hi) -> tuple:
-        """(box, column) pairs that may touch for a palm offset in their series' ``[s_lo, s_hi]``.
-
-        The test is exact on W's axes (the columns' faces), for a box moving along ``a``: the
-        interval of offsets over which its extent along each W axis overlaps the column's. It is
-        applied first to the bounding boxes ``chunks`` (:meth:`_chunks`) of consecutive boxes of
-        a run, then to the boxes of the chunks that pass; pairs are formed only with the columns
-        ``near`` the box's finger.
-        """
-        center, axis, half, finger, series, _, _ = boxes
-        start, end, mid, A, c_half = chunks
-        c_series = series[start]  # a run, hence a chunk, lies in one series
-        _, _, W, centers_W = scene_H
-        f_of, near_col = np.nonzero(near)
-        near_ptr = np.r_[0, np.cumsum(np.bincount(f_of, minlength=near.shape[0]))]
-        ids, spans = sat.chunk_pairs(
-            (center[mid], A, c_half, start, end, finger[mid], s_lo[c_series], s_hi[c_series]),
-            (center, axis, half, s_lo[series], s_hi[series]),
-            near_ptr,
-            near_col,
-            centers_W,
-            self._scene_half,
-            W,
-            2 * _BOX_TOL,
-        )
-        return ids[0], ids[1], spans[0], spans[1]
-
     def _contact_steps(
         self, scene_H, near, boxes: tuple, chunks: tuple, queries: tuple, collides
     ) -> np.ndarray:
@@ -1125,7 +1108,11 @@ class HandClosingPlanner:
         its finger (``_NONE`` if none), with the palm at ``s``.
 
         Each (box, column) pair's exact interval of palm offsets in contact is shared by every
-        query of the series; :meth:`_broad_phase` prunes pairs first, and
+        query of the series. :func:`.sat.closing_pairs` prunes pairs first, by a test exact on
+        W's axes (the columns' faces) for a box moving along ``a`` (the interval of offsets over
+        which its extent along each W axis overlaps the column's), applied to the bounding boxes
+        ``chunks`` of consecutive boxes of a run, then to the boxes of the chunks that pass, with
+        the columns ``near`` the box's finger; it sorts them by (series, index), and
         :func:`.sat.first_contacts` walks each query's pairs in index order up to its first
         sure contact, computing a pair's exact interval when a query whose offset lies in its
         W-axis bound first meets it. Within the tie tolerance the answer is ``collides(q,
@@ -1133,31 +1120,26 @@ class HandClosingPlanner:
         of the query's tie pairs at that index), asked in index order.
         """
         _, _, W, centers_W = scene_H
-        center, axis, half, _, series, index, _ = boxes
-        q_series, q_s, q_start = queries
+        center, axis, half, finger, series, index, _ = boxes
+        q_series, q_s, _ = queries
         out = np.full(q_series.size, _NONE)
         if center.shape[0] == 0 or q_series.size == 0:
             return out
-        n_series = int(max(series.max(), q_series.max())) + 1
-        s_lo = np.full(n_series, np.inf)
-        s_hi = np.full(n_series, -np.inf)
-        np.minimum.at(s_lo, q_series, q_s)
-        np.maximum.at(s_hi, q_series, q_s)
-        box, col, w_lo, w_hi = self._broad_phase(scene_H, near, boxes, chunks, s_lo, s_hi)
-        if box.size == 0:
-            return out
-        # Pairs sorted by (series, index): a query's candidates are the suffix of its series'
-        # block from its first index on, and the first hit in it is the smallest index.
-        stride = int(max(index.max(), q_start.max())) + 1
-        key = series[box] * stride + index[box]
-        order = np.argsort(key, kind="stable")
-        key, box, col, w_lo, w_hi = key[order], box[order], col[order], w_lo[order], w_hi[order]
-        first = np.searchsorted(key, q_series * stride + q_start)
-        end = np.searchsorted(key, (q_series + 1) * stride)
+        pairs, blocks = sat.closing_pairs(
+            (center, axis, half, finger, series, index),
+            chunks,
+            near,
+            queries,
+            centers_W,
+            self._scene_half,
+            W,
+            2 * _BOX_TOL,
+        )
+        col = pairs[1]
         out, tie_q, tie_k, tie_t = sat.first_contacts(
             (center, axis, half),
-            (box, col, index[box], w_lo, w_hi),
-            (first, end),
+            pairs,
+            blocks,
             q_s,
             centers_W,
             self._scene_half,
@@ -1202,46 +1184,43 @@ class HandClosingPlanner:
         proximal boxes, one run each, at the first distal index ``j_start[k] + 1``; then the
         distal boxes at ``j_start[k] + 1 … n_dist`` in P, one run per link box), as (centres,
         axes, half-sizes, indices, runs) and their :meth:`_chunks` (start, end, middle, axes,
-        half-sizes). They depend on the hand alone, so each series is built once per planner."""
-        key = (f, k)
-        if key not in self._distal_cache:
-            n_dist = self._q_dist.size - 1
-            kc, ac, hc = self._coupled_arrays
-            dc, da, dh = self._distal_arrays
-            n_d = dh.shape[1]
-            n_p = hc.shape[1] - n_d
-            js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
-            X_PL = self._X_PL_stack[f, k]
-            R, t = X_PL[:3, :3], X_PL[:3, 3]
-            d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
-            d_axis = R @ da[f, js]
-            center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
-            axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
-            half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
-            index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
-            run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
-            chunks = self._chunks((center, axis, half, None, None, None, run))
-            self._distal_cache[key] = (center, axis, half, index, run, *chunks)
-        return self._distal_cache[key]
+        half-sizes). They depend on the hand alone: :meth:`_distal_boxes` builds each series
+        once per planner."""
+        n_dist = self._q_dist.size - 1
+        kc, ac, hc = self._coupled_arrays
+        dc, da, dh = self._distal_arrays
+        n_d = dh.shape[1]
+        n_p = hc.shape[1] - n_d
+        js = np.arange(int(self._j_start[k]) + 1, n_dist + 1)
+        X_PL = self._X_PL_stack[f, k]
+        R, t = X_PL[:3, :3], X_PL[:3, 3]
+        d_center = np.einsum("ij,nbj->nbi", R, dc[f, js]) + t  # (n_j, n_d, 3)
+        d_axis = R @ da[f, js]
+        center = np.concatenate([kc[f, k, :n_p], d_center.swapaxes(0, 1).reshape(-1, 3)])
+        axis = np.concatenate([ac[f, k, :n_p], d_axis.swapaxes(0, 1).reshape(-1, 3, 3)])
+        half = np.concatenate([hc[f, :n_p], np.repeat(dh[f], js.size, axis=0)])
+        index = np.concatenate([np.full(n_p, js[0]), np.tile(js, n_d)])
+        run = np.concatenate([np.arange(n_p), n_p + np.repeat(np.arange(n_d), js.size)])
+        chunks = self._chunks((center, axis, half, None, None, None, run))
+        return (center, axis, half, index, run, *chunks)
 
     def _distal_boxes(self, u_f: np.ndarray, u_k: np.ndarray) -> tuple:
         """The distal phase's boxes (as :meth:`_contact_steps` takes them) and :meth:`_chunks`
-        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the cached
-        :meth:`_distal_series` laid end to end."""
-        pairs = zip(u_f.tolist(), u_k.tolist(), strict=True)
-        entries = [self._distal_series(f, k) for f, k in pairs]
-
-        def cat(i: int) -> np.ndarray:
-            return np.concatenate([e[i] for e in entries])
-
-        n_box = np.array([e[0].shape[0] for e in entries])
-        n_chunk = np.array([e[5].size for e in entries])
-        series = np.repeat(np.arange(len(entries)), n_box)
-        n_run = self._coupled_arrays[2].shape[1]  # runs per series: one per link box
-        box_off = np.repeat(np.cumsum(n_box) - n_box, n_chunk)
-        boxes = (cat(0), cat(1), cat(2), u_f[series], series, cat(3), cat(4) + n_run * series)
-        chunks = (cat(5) + box_off, cat(6) + box_off, cat(7) + box_off, cat(8), cat(9))
-        return boxes, chunks
+        for the series (finger ``u_f[i]``, held proximal index ``u_k[i]``): the
+        :meth:`_distal_series`, each built on first use and kept in a :class:`_SeriesTable`,
+        laid end to end by :func:`.compiled.gather_series`."""
+        slots = self._distal_slots[u_f, u_k]
+        for s in np.flatnonzero(slots[:, 0] < 0):  # not built yet
+            f, k = int(u_f[s]), int(u_k[s])
+            slots[s] = self._distal_slots[f, k] = self._distal_table.add(self._distal_series(f, k))
+        table = self._distal_table
+        return compiled.gather_series(
+            tuple(table.boxes),
+            tuple(table.chunks),
+            slots,
+            u_f,
+            self._coupled_arrays[2].shape[1],  # runs per series: one per link box
+        )
 
     def _close_vectorized(self, X_WH, stops: np.ndarray, k0: np.ndarray, scene_H) -> tuple:
         """The stepped closing of every opening (palm offsets ``stops``, start indices ``k0``):
@@ -1282,17 +1261,13 @@ class HandClosingPlanner:
 
         queries = (q_f, stops[q_i], k0[q_i] + 1)
         hit = self._contact_steps(scene_H, near, boxes, chunks, queries, collides0)
-        k_prox = np.where(hit < _NONE, hit - 1, n_prox).reshape(n_open, _N_FINGERS)
-        contact = (hit < _NONE).reshape(n_open, _N_FINGERS)
-        # Distal phase: one series per distinct (finger, held proximal index).
-        j_start = self._j_start[k_prox]
+        k_prox, contact, j_start, (u_f, u_k), (a_i, a_f, q_series) = compiled.distal_queries(
+            hit, self._j_start, n_prox, n_dist, _NONE
+        )
         free = j_start.copy()
-        active = j_start < n_dist
-        if active.any():
-            keys, q_series = np.unique((k_prox * _N_FINGERS + fingers)[active], return_inverse=True)
-            u_f, u_k = keys % _N_FINGERS, keys // _N_FINGERS
+        if a_i.size:
+            active = (a_i, a_f)
             boxes, chunks = self._distal_boxes(u_f, u_k)
-            a_i, a_f = np.nonzero(active)
 
             def collides1(q: int, j: int, columns: np.ndarray) -> bool:
                 f, i = int(a_f[q]), int(a_i[q])
@@ -1323,9 +1298,7 @@ class HandClosingPlanner:
         X_WH = grasp.X_WH()
         start = self._queries
         scene_H = self._scene_in_H(X_WH)
-        stops = self._approach_vectorized(X_WH, list(k0), scene_H)
-        s = np.array([st for st, _ in stops])
-        blocked = np.array([b for _, b in stops])
+        s, blocked = self._approach_vectorized(X_WH, list(k0), scene_H)
         k_prox, free, j_start, contact = self._close_vectorized(X_WH, s, k0, scene_H)
         return self._finish(
             X_WH, ds, s, blocked, k0, k_prox, free, j_start, contact, self._queries - start
@@ -1337,32 +1310,23 @@ class HandClosingPlanner:
 
         ``h(p) = a·(p − c)/‖p − c‖`` is evaluated in H (origin c, z = a), where a point p_P of
         the hand is at ``p_P + s·z``; every operation is element-wise on the tabulated sample
-        points, so an opening's floats do not depend on how many are evaluated together (both
-        methods call this).
+        points (:func:`.compiled.sweep_h`), so an opening's floats do not depend on how many are
+        evaluated together (both methods call this).
         """
-        f_idx = np.arange(_N_FINGERS)[None, :]
         prox = self._q_prox[k_prox]
         coupled = free == j_start
         dist = np.where(coupled, prox / 3.0, self._q_dist[free])
-        xy2_d = self._xy2_PDc[f_idx, k_prox]  # (n, 3, N_d)
-        z_d = self._z_PDc[f_idx, k_prox]
-        if not coupled.all():
-            i, f = np.nonzero(~coupled)
-            X = self._X_PL_stack[f, k_prox[i, f]]  # (m, 4, 4)
-            p = self._samples_LD[f, free[i, f]]  # (m, 3, N_d)
-            x, y, z = (
-                X[:, c, 0, None] * p[:, 0]
-                + X[:, c, 1, None] * p[:, 1]
-                + X[:, c, 2, None] * p[:, 2]
-                + X[:, c, 3, None]
-                for c in range(3)
-            )
-            xy2_d[i, f] = x * x + y * y
-            z_d[i, f] = z
-        s3 = s[:, None, None]
-        h = np.maximum(
-            self._h_max(self._xy2_PL[f_idx, k_prox], self._z_PL[f_idx, k_prox], s3),
-            self._h_max(xy2_d, z_d, s3),
+        h = compiled.sweep_h(
+            s,
+            k_prox,
+            free,
+            coupled,
+            self._xy2_PL,
+            self._z_PL,
+            self._xy2_PDc,
+            self._z_PDc,
+            self._X_PL_stack,
+            self._samples_LD,
         )
         return _Sweep(
             X_WH=X_WH,
@@ -1377,18 +1341,6 @@ class HandClosingPlanner:
             contact=contact,
             queries=queries,
         )
-
-    @staticmethod
-    def _h_max(xy2: np.ndarray, z_P: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """``max h`` over the last axis of points with ``x² + y²`` and ``z`` in P, the palm at
-        offset ``s``: ``z / max(‖p‖, 1e-12)`` with ``z = z_P + s``, ``‖p‖² = (x² + y²) + z²``
-        (the maximum of two point sets' maxima is the maximum of their union)."""
-        z = z_P + s
-        norm = z * z
-        np.add(xy2, norm, out=norm)
-        np.sqrt(norm, out=norm)
-        np.maximum(norm, 1e-12, out=norm)
-        return np.divide(z, norm, out=z).max(axis=-1)
 
     def simulate(
         self, grasp, opening: float | None = None, method: str = "vectorized"
@@ -1442,8 +1394,8 @@ class HandClosingPlanner:
         if len(ops) == 0:
             raise InputError("openings", "a non-empty sequence of openings")
         sweep = self._simulate_sweep(grasp, ops, method)
-        return _replace(
-            sweep.plan(int(np.argmax(sweep.quality))),
+        return sweep.plan(
+            int(np.argmax(sweep.quality)),
             sweep_openings=np.asarray(ops, dtype=np.float64),
             sweep_qualities=sweep.quality.copy(),
         )
@@ -1470,9 +1422,3 @@ def preshape_angle(opening: float) -> float:
     """The proximal angle [rad] from which the default planner closes a grasp of fingertip
     ``opening`` [m]: the executor preshapes the hand to it before the approach."""
     return _empty_scene_planner().start_proximal_angle(opening)
-
-
-def _replace(plan: GraspPlan, **changes) -> GraspPlan:
-    from dataclasses import replace
-
-    return replace(plan, **changes)

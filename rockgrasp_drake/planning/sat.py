@@ -27,7 +27,9 @@ grid step from one side of a band edge to the other in a way that changes an ans
 
 The box tests are numba kernels (plain loops, no fast-math, compiled on first use and cached on
 disk by ``cache=True``): a planner query meets a few thousand pairs, where numpy's per-call cost
-over many small arrays dominated. The housing test, rarely needed, stays in numpy.
+over many small arrays dominated. The housing test, rarely needed, forms its matrix products in
+numpy (BLAS, whose rounding a loop does not reproduce) and its element-wise candidates in a
+kernel.
 """
 
 from __future__ import annotations
@@ -37,10 +39,15 @@ import math
 import numba
 import numpy as np
 
+from rockgrasp_drake.planning.compiled import first_step
+
 __all__ = [
     "approach_pairs",
+    "approach_round",
+    "approach_select",
     "box_bands",
     "chunk_pairs",
+    "closing_pairs",
     "disk_column_z_range",
     "first_contacts",
 ]
@@ -209,6 +216,80 @@ def first_contacts(
 
 
 @numba.njit(cache=True)
+def approach_select(
+    r, pairs, openings, k_sure, grid, round1, none, rounds
+) -> None:  # pragma: no cover - compiled
+    """Mark the (part, column) pairs of the approach's round ``r`` (``rounds[t] = r``).
+
+    ``pairs`` = (bound lo, opening) per pair (opening −1: shared by all; a pair's bound holds
+    its exact band); ``openings`` = (s0, kmax (floats), s_end); ``grid`` = (palm step,
+    travel_past). Round 1: the pairs whose bound starts within ``round1`` of their opening's
+    lowest bound (at least its ``s0``); round 2: the pairs not in round 1 that start before
+    their opening's cap, the offset of its first sure step ``k_sure`` so far (else of its last
+    step). A shared pair takes the largest over openings.
+    """  # pragma: no cover - compiled
+    lo, own = pairs
+    s0, kmax, s_end = openings
+    step, travel_past = grid
+    n_open, n = s0.size, lo.size
+    bound = np.empty(n_open)
+    if r == 1:
+        bound[:] = np.inf
+        shared_lo = np.inf
+        for t in range(n):
+            if own[t] < 0:
+                shared_lo = min(shared_lo, lo[t])
+            else:
+                bound[own[t]] = min(bound[own[t]], lo[t])
+        for i in range(n_open):
+            bound[i] = max(min(bound[i], shared_lo), s0[i]) + round1
+    else:
+        for i in range(n_open):
+            if k_sure[i] < none:
+                bound[i] = min(s0[i] + min(float(k_sure[i]), kmax[i]) * step, travel_past)
+            else:
+                bound[i] = s_end[i]
+            bound[i] += 1e-12
+    # (max(b) + w is max(b + w): rounding is monotonic.)
+    bound_shared = bound.max()
+    for t in range(n):
+        if rounds[t] == 0 and lo[t] <= (bound_shared if own[t] < 0 else bound[own[t]]):
+            rounds[t] = r
+
+
+@numba.njit(cache=True)
+def approach_round(
+    r, parts, pairs, bands, rounds, openings, scene, grid, none, k_may, k_sure
+):  # pragma: no cover - compiled
+    """Lower each opening's first steps that may (``k_may``) and surely (``k_sure``) collide
+    with the pairs of round ``r`` (:func:`approach_select`).
+
+    ``parts`` = (centres, axes, half-sizes) of the hand boxes as :func:`box_bands` takes them;
+    ``pairs`` = (part, column, opening) per pair (part ``< 0``: the housing; opening −1: shared
+    by all); ``bands`` (4, pairs) rows may lo, hi, sure lo, hi: filled in for the round's
+    housing pairs, and here for its box pairs (:func:`box_bands`); ``openings`` = (s0, kmax
+    (floats)); ``scene`` = (centres, half-sizes, axes of the columns, tie tolerance); ``grid``
+    = (palm step, travel_past). A step is :func:`.compiled.first_step`'s.
+    """
+    part, col, own = pairs
+    s0, kmax = openings
+    centers_W, half_B, W, tol = scene
+    step, travel_past = grid
+    table = _axes_table(parts[0].shape[0])
+    for t in range(part.size):
+        if rounds[t] != r:
+            continue
+        if part[t] >= 0:
+            _pair_bands(part[t], col[t], parts, centers_W, half_B, W, tol, table, bands[:, t])
+        first, end = (0, s0.size) if own[t] < 0 else (own[t], own[t] + 1)
+        for i in range(first, end):
+            k = first_step(bands[0, t], bands[1, t], s0[i], kmax[i], step, travel_past, none)
+            k_may[i] = min(k_may[i], k)
+            k = first_step(bands[2, t], bands[3, t], s0[i], kmax[i], step, travel_past, none)
+            k_sure[i] = min(k_sure[i], k)
+
+
+@numba.njit(cache=True)
 def _grown(buf):  # pragma: no cover - compiled
     """A copy of the 1-D ``buf`` with twice (at least 16) its room."""
     grown = np.empty(max(16, 2 * buf.size), dtype=buf.dtype)
@@ -315,6 +396,93 @@ def chunk_pairs(
 
 
 @numba.njit(cache=True)
+def closing_pairs(
+    boxes, chunks, near, queries, centers_W, half_B, W, margin
+):  # pragma: no cover - compiled
+    """The finger closing's (box, column) pairs that may touch, in :func:`first_contacts`'
+    order: ((box, column, grid index, W-axis lo, hi) per pair, (first, end) per query).
+
+    ``boxes`` = (centres, axes, half-sizes, finger, series, grid index) per box; ``chunks`` =
+    (first box, end, middle box, axes, half-sizes) per bounding box of consecutive boxes of one
+    series; ``near`` (fingers, M): the columns each finger may reach; ``queries`` = (series,
+    palm offset, first grid index). A series' boxes are paired by :func:`chunk_pairs` (the
+    middle box's centre and finger standing for its chunk's) for the offsets between the
+    smallest and largest of its queries', and the pairs sorted by (series, index), stably (a
+    counting sort): a query's pairs are then those from its series' first index on.
+    """
+    center, axis, half, finger, series, index = boxes
+    start, end, mid, A, c_half = chunks
+    q_series, q_s, q_start = queries
+    n_series = max(series.max(), q_series.max()) + 1
+    s_lo = np.full(n_series, np.inf)
+    s_hi = np.full(n_series, -np.inf)
+    for q in range(q_series.size):
+        g = q_series[q]
+        s_lo[g] = min(s_lo[g], q_s[q])
+        s_hi[g] = max(s_hi[g], q_s[q])
+    n_f, n_m = near.shape
+    near_ptr = np.zeros(n_f + 1, np.int64)
+    for f in range(n_f):
+        near_ptr[f + 1] = near_ptr[f] + np.count_nonzero(near[f])
+    near_col = np.empty(near_ptr[n_f], np.int64)
+    for f in range(n_f):
+        n = near_ptr[f]
+        for m in range(n_m):
+            if near[f, m]:
+                near_col[n] = m
+                n += 1
+    n_chunk = start.size
+    c_center = np.empty((n_chunk, 3))
+    c_group = np.empty(n_chunk, np.int64)
+    c_lo, c_hi = np.empty(n_chunk), np.empty(n_chunk)
+    for k in range(n_chunk):
+        c_center[k] = center[mid[k]]
+        c_group[k] = finger[mid[k]]
+        c_lo[k], c_hi[k] = s_lo[series[start[k]]], s_hi[series[start[k]]]
+    b_lo, b_hi = np.empty(series.size), np.empty(series.size)
+    for b in range(series.size):
+        b_lo[b], b_hi[b] = s_lo[series[b]], s_hi[series[b]]
+    ids, spans = chunk_pairs(
+        (c_center, A, c_half, start, end, c_group, c_lo, c_hi),
+        (center, axis, half, b_lo, b_hi),
+        near_ptr,
+        near_col,
+        centers_W,
+        half_B,
+        W,
+        margin,
+    )
+    stride = max(index.max(), q_start.max()) + 1
+    below = np.zeros(n_series * stride + 1, np.int64)  # below[key]: pairs with a smaller key
+    for t in range(ids.shape[1]):
+        b = ids[0, t]
+        below[series[b] * stride + index[b] + 1] += 1
+    for key in range(1, below.size):
+        below[key] += below[key - 1]
+    n_pair = ids.shape[1]
+    p_box, p_col, p_index = (
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+    )
+    p_lo, p_hi = np.empty(n_pair), np.empty(n_pair)
+    slot = below[:-1].copy()
+    for t in range(n_pair):
+        b = ids[0, t]
+        key = series[b] * stride + index[b]
+        p = slot[key]
+        slot[key] += 1
+        p_box[p], p_col[p], p_index[p] = b, ids[1, t], index[b]
+        p_lo[p], p_hi[p] = spans[0, t], spans[1, t]
+    first = np.empty(q_series.size, np.int64)
+    last = np.empty(q_series.size, np.int64)
+    for q in range(q_series.size):
+        first[q] = below[q_series[q] * stride + q_start[q]]
+        last[q] = below[(q_series[q] + 1) * stride]
+    return (p_box, p_col, p_index, p_lo, p_hi), (first, last)
+
+
+@numba.njit(cache=True)
 def approach_pairs(
     parts, group_ptr, group_col, box_lo, box_hi, centers_W, half_B, W, margin
 ):  # pragma: no cover - compiled
@@ -355,55 +523,110 @@ def approach_pairs(
 
 
 _SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+_EDGE_SIGNS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.float64)
 
 
-def disk_column_z_range(centers: np.ndarray, half: np.ndarray, W: np.ndarray, radius: float):
-    """Lowest and highest z of each box's part above the disk ``x² + y² ≤ radius²``.
+def disk_column_z_range(centers: np.ndarray, half: np.ndarray, W: np.ndarray, radii) -> tuple:
+    """Lowest and highest z of each box's part above the disk ``x² + y² ≤ radius²``, per radius.
 
     ``centers``/``half`` (n, 3): boxes with the shared axes ``W`` (rows), in a frame whose z is the
-    disk's axis. Returns ``(z_lo, z_hi)`` (n,), ``(inf, −inf)`` where a box misses the disk's
-    prism. Candidates: vertices inside, edges ∩ rim, and each face's extreme points over the rim
-    (plus the disk's centre, for faces level in z) that lie on the face.
+    disk's axis. Returns ``(z_lo, z_hi)`` (len(radii), n), ``(inf, −inf)`` where a box misses the
+    disk's prism. Candidates: vertices inside, edges ∩ rim, and each face's extreme points over the
+    rim (plus the disk's centre, for faces level in z) that lie on the face.
+
+    The vertices (and each edge direction's edge origins) are matrix products, which numpy hands
+    to BLAS with its own rounding: they do not depend on the radius, so they are formed here once
+    for all radii, and the element-wise rest runs in :func:`_disk_candidates`.
     """
-    r2 = radius * radius
-    zs, oks = [], []
     V = centers[:, None, :] + (_SIGNS[None] * half[:, None, :]) @ W  # (n, 8, 3)
-    zs.append(V[..., 2])
-    oks.append(V[..., 0] ** 2 + V[..., 1] ** 2 <= r2)
+    edge_j, edge_a, v0s = [], [], []
     for j in range(3):
         u = W[j]
         a = u[0] ** 2 + u[1] ** 2
         if a < 1e-18:  # edges along the disk's axis: their extremes are vertices
             continue
         others = [i for i in range(3) if i != j]
-        signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.float64)
-        v0 = centers[:, None, :] + (signs[None] * half[:, None, others]) @ W[others]  # (n, 4, 3)
-        b = v0[..., 0] * u[0] + v0[..., 1] * u[1]
-        c = v0[..., 0] ** 2 + v0[..., 1] ** 2 - r2
-        disc = b * b - a * c
-        root = np.sqrt(np.maximum(disc, 0.0))
-        for sign in (-1.0, 1.0):
-            lam = (-b + sign * root) / a
-            zs.append(v0[..., 2] + lam * u[2])
-            oks.append((disc >= 0) & (np.abs(lam) <= half[:, None, j]))
-    for j in range(3):
-        nrm = W[j]
-        if abs(nrm[2]) < 1e-9:  # faces along the axis: extremes lie on their edges
-            continue
-        g = nrm[:2] / nrm[2]
-        gn = float(np.hypot(*g))
-        points = [np.zeros(2)]
-        if gn > 1e-12:
-            points += [radius * g / gn, -radius * g / gn]
-        others = [i for i in range(3) if i != j]
-        for sign in (-1.0, 1.0):
-            f = centers + sign * half[:, j : j + 1] * nrm  # face centres (n, 3)
-            for xy in points:
-                z = f[:, 2] - ((xy[0] - f[:, 0]) * g[0] + (xy[1] - f[:, 1]) * g[1])
-                p = np.column_stack([np.full_like(z, xy[0]), np.full_like(z, xy[1]), z])
-                local = (p - centers) @ W[others].T
-                zs.append(z[:, None])
-                oks.append(np.all(np.abs(local) <= half[:, others] * (1 + 1e-12), axis=1)[:, None])
-    z = np.concatenate(zs, axis=1)
-    ok = np.concatenate(oks, axis=1)
-    return np.where(ok, z, np.inf).min(axis=1), np.where(ok, z, -np.inf).max(axis=1)
+        edge_j.append(j)
+        edge_a.append(a)
+        v0s.append(centers[:, None, :] + (_EDGE_SIGNS[None] * half[:, None, others]) @ W[others])
+    n_e = len(edge_j)
+    v0 = np.stack(v0s) if n_e else np.empty((0, centers.shape[0], 4, 3))
+    z_lo = np.empty((len(radii), centers.shape[0]))
+    z_hi = np.empty_like(z_lo)
+    for r, radius in enumerate(radii):
+        faces = []  # (face axis j, g (2), point over the disk (2)) per face candidate
+        for j in range(3):
+            nrm = W[j]
+            if abs(nrm[2]) < 1e-9:  # faces along the axis: extremes lie on their edges
+                continue
+            g = nrm[:2] / nrm[2]
+            gn = float(np.hypot(*g))
+            points = [np.zeros(2)]
+            if gn > 1e-12:
+                points += [radius * g / gn, -radius * g / gn]
+            faces += [(j, *g, *xy) for xy in points]
+        _disk_candidates(
+            V,
+            v0,
+            np.array(edge_j, dtype=np.int64),
+            np.array(edge_a, dtype=np.float64),
+            np.array(faces, dtype=np.float64).reshape(-1, 5),
+            centers,
+            half,
+            W,
+            radius * radius,
+            z_lo[r],
+            z_hi[r],
+        )
+    return z_lo, z_hi
+
+
+@numba.njit(cache=True)
+def _disk_candidates(
+    V, v0, edge_j, edge_a, faces, centers, half, W, r2, z_lo, z_hi
+) -> None:  # pragma: no cover - compiled
+    """The candidates of :func:`disk_column_z_range` for one radius (``r2`` its square), their
+    extremes written to ``z_lo``/``z_hi`` (n,). ``V``: the boxes' vertices (n, 8, 3); ``v0[e]``
+    the origins (n, 4, 3) of the edges along ``W[edge_j[e]]`` (``edge_a[e]`` its squared length
+    across the axis); ``faces`` rows (j, g, point): the faces ±``W[j]``, of slope ``g``, over
+    ``point``. The same element-wise operations as in numpy, in the same order."""
+    for i in range(V.shape[0]):
+        lo, hi = np.inf, -np.inf
+        for v in range(8):
+            x, y = V[i, v, 0], V[i, v, 1]
+            if x * x + y * y <= r2:
+                lo, hi = min(lo, V[i, v, 2]), max(hi, V[i, v, 2])
+        for e in range(edge_j.size):
+            j, a = edge_j[e], edge_a[e]
+            u0, u1, u2 = W[j, 0], W[j, 1], W[j, 2]
+            for k in range(4):
+                x, y, z0 = v0[e, i, k, 0], v0[e, i, k, 1], v0[e, i, k, 2]
+                b = x * u0 + y * u1
+                c = x * x + y * y - r2
+                disc = b * b - a * c
+                if not disc >= 0:
+                    continue
+                root = math.sqrt(max(disc, 0.0))
+                for sign in (-1.0, 1.0):
+                    lam = (-b + sign * root) / a
+                    if abs(lam) <= half[i, j]:
+                        z = z0 + lam * u2
+                        lo, hi = min(lo, z), max(hi, z)
+        for t in range(faces.shape[0]):
+            j = int(faces[t, 0])
+            g0, g1, px, py = faces[t, 1], faces[t, 2], faces[t, 3], faces[t, 4]
+            for sign in (-1.0, 1.0):
+                sh = sign * half[i, j]
+                f0 = centers[i, 0] + sh * W[j, 0]
+                f1 = centers[i, 1] + sh * W[j, 1]
+                f2 = centers[i, 2] + sh * W[j, 2]
+                z = f2 - ((px - f0) * g0 + (py - f1) * g1)
+                d0, d1, d2 = px - centers[i, 0], py - centers[i, 1], z - centers[i, 2]
+                inside = True
+                for o in range(3):  # the point's coordinates on the face's own two axes
+                    if o != j:
+                        local = d0 * W[o, 0] + d1 * W[o, 1] + d2 * W[o, 2]
+                        inside = inside and abs(local) <= half[i, o] * (1 + 1e-12)
+                if inside:
+                    lo, hi = min(lo, z), max(hi, z)
+        z_lo[i], z_hi[i] = lo, hi
