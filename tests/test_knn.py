@@ -94,3 +94,21 @@ def test_input_errors() -> None:
         KnnRegressor().fit(x, np.full(50, np.nan))
     with pytest.raises(InputError, match="fit"):
         KnnRegressor().predict(queries, 1)
+
+
+def test_blocks_of_training_rows_give_the_same_neighbours(monkeypatch) -> None:
+    """An index larger than one block is searched block by block, the running k smallest
+    merged: the same neighbours as brute force, ties (duplicated rows) to the lower index."""
+    import rockgrasp_drake.learning.knn as knn_module
+
+    x, y, queries = _data(6, n=300, q=25)
+    x = np.concatenate([x, x[:40]])  # rows 300-339 tie with rows 0-39
+    y = np.concatenate([y, y[:40]])
+    one_block = KnnRegressor().fit(x, y).kneighbors(queries, 7)
+    monkeypatch.setattr(knn_module, "EXAMPLE_BLOCK", 37)  # 10 blocks, the last one short
+    blocked = KnnRegressor().fit(x, y).kneighbors(queries, 7)
+    np.testing.assert_array_equal(blocked[1], one_block[1])
+    np.testing.assert_array_equal(blocked[0], one_block[0])
+    d = ((queries[:, None, :] - x[None, :, :]) ** 2).sum(axis=2)
+    ref = np.argsort(d, axis=1, kind="stable")[:, :7]
+    assert np.mean(np.all(np.sort(blocked[1], axis=1) == np.sort(ref, axis=1), axis=1)) == 1.0

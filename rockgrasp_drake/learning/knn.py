@@ -41,27 +41,30 @@ from rockgrasp_drake.validation import as_matrix, positive_int
 #: 2,000 queries × 32,000 examples × 18 features took 0.14 s at 16 MiB against 0.18 s at 64 MiB
 #: (same neighbours; medians of 5, 2 cores).
 DEFAULT_MEMORY_BYTES = 16 * 2**20
+#: Training rows per block of the exact search (the default 32,000-example set is one block).
+EXAMPLE_BLOCK = 32_768
 #: Training rows used for the PCA's SVD.
 DEFAULT_PCA_SAMPLE = 20_000
 _EPS32 = float(np.finfo(np.float32).eps)
 
 
-@numba.njit(parallel=True, cache=True)
-def _k_smallest_rows(d, k, vals, cols):  # pragma: no cover - compiled
-    """Fill ``vals``/``cols`` (q, k) with each row's k smallest values of ``d`` and their columns.
+@numba.njit(cache=True)
+def _k_smallest_rows(d, k, vals, cols, col0):  # pragma: no cover - compiled
+    """Merge each row of ``d`` into the running k smallest ``vals``/``cols`` (q, k, ascending);
+    column j of ``d`` is column ``col0 + j`` of the whole matrix.
 
     One pass per row over the columns in order: a value strictly below the current k-th is
-    inserted after every kept value ≤ it, so among equal values the lower column stays first.
-    Rows run in parallel (numba ``prange``)."""
+    inserted after every kept value ≤ it, so among equal values the lower column stays first
+    (also across calls, when the blocks of columns come in order).
+    Serial on purpose: it runs between the chunks' BLAS products, whose threads still spin when
+    it starts, and a parallel version lost more to that contention than it gained (138 against
+    77 ms for the whole 2,000 × 32,000 search, quiet 2-core machine)."""
     q, n = d.shape
-    for r in numba.prange(q):
+    for r in range(q):
         row = d[r]
         v = vals[r]
         c = cols[r]
-        for i in range(k):
-            v[i] = np.inf
-            c[i] = -1
-        worst = np.inf
+        worst = v[k - 1]
         for j in range(n):
             x = row[j]
             if x < worst:
@@ -71,7 +74,7 @@ def _k_smallest_rows(d, k, vals, cols):  # pragma: no cover - compiled
                     c[i] = c[i - 1]
                     i -= 1
                 v[i] = x
-                c[i] = j
+                c[i] = col0 + j
                 worst = v[k - 1]
 
 
@@ -81,15 +84,16 @@ def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
 
     A compiled insertion scan (:func:`_k_smallest_rows`): after the first few columns almost
     every value fails the one comparison with the current k-th, so a row costs about n
-    comparisons. Measured on real collision-surface distances, 512 × 32,000, k = 10, on a busy
-    2-core machine, side by side: 34 ms, against 60 ms for the grouped-minima selection it
-    replaced (same columns and values); ``np.argpartition`` took 176 ms.
+    comparisons. Measured in the search (16 MiB chunks of BLAS products, then this), 2,000 real
+    collision surfaces against 32,000, k = 10, quiet 2-core machine, side by side: 77 ms for the
+    whole search against 131 ms with the grouped-minima selection it replaced (the same
+    neighbours); ``np.argpartition`` was slower than both.
     """
     d = np.ascontiguousarray(d)
     q = d.shape[0]
-    vals = np.empty((q, k), dtype=d.dtype)
-    cols = np.empty((q, k), dtype=np.int64)
-    _k_smallest_rows(d, k, vals, cols)
+    vals = np.full((q, k), np.inf, dtype=d.dtype)
+    cols = np.full((q, k), -1, dtype=np.int64)
+    _k_smallest_rows(d, k, vals, cols, 0)
     return vals, cols
 
 
@@ -183,19 +187,32 @@ class KnnRegressor:
         return int(max(1, min(1024, self.memory_bytes // (4 * n))))
 
     def _exact(self, qc: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Exact brute force on centred queries; (dist2, idx) ascending, ties → lower index."""
+        """Exact brute force on centred queries; (dist2, idx) ascending, ties → lower index.
+
+        The training rows go in blocks of at most :data:`EXAMPLE_BLOCK`, each block's products
+        merged into the running k smallest of every query (:func:`_k_smallest_rows`), so a
+        chunk of queries stays large however big the index is: with one block of 320,000
+        rows a 16 MiB buffer held 13 queries, and the 23 MB training matrix was streamed from
+        memory 154 times for 2,000 queries."""
         x, xn = self._x, self._x_norm2
         n = x.shape[0]
-        rows = self._rows_per_chunk(n)
+        width = min(n, EXAMPLE_BLOCK)
+        rows = self._rows_per_chunk(width)
         idx = np.empty((len(qc), k), dtype=np.int64)
-        buf = np.empty((min(rows, max(1, len(qc))), n), dtype=np.float32)
+        buf = np.empty(min(rows, max(1, len(qc))) * width, dtype=np.float32)
+        vals = np.empty((min(rows, max(1, len(qc))), k), dtype=np.float32)
         for q0 in range(0, len(qc), rows):
-            q = qc[q0 : q0 + rows]
-            d = buf[: len(q)]
-            # ‖q‖² is constant along a row, so ranking only needs −2 q·x + ‖x‖².
-            np.matmul(-2.0 * q, x.T, out=d)
-            d += xn
-            _, idx[q0 : q0 + len(q)] = k_smallest(d, k)
+            q = -2.0 * qc[q0 : q0 + rows]
+            v, c = vals[: len(q)], idx[q0 : q0 + len(q)]
+            v.fill(np.inf)
+            c.fill(-1)
+            for c0 in range(0, n, width):
+                xb = x[c0 : c0 + width]
+                d = buf[: len(q) * len(xb)].reshape(len(q), len(xb))
+                # ‖q‖² is constant along a row, so ranking only needs −2 q·x + ‖x‖².
+                np.matmul(q, xb.T, out=d)
+                d += xn[c0 : c0 + width]
+                _k_smallest_rows(d, k, v, c, c0)
         return self._rerank_direct(qc, idx)
 
     def _rerank_direct(self, qc: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
