@@ -11,7 +11,7 @@ import numpy as np
 
 from rockgrasp_drake.collect import settle_and_perceive
 from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.learning.knn import EXAMPLE_BLOCK, KnnRegressor
 from rockgrasp_drake.perception.collision_surface import collision_surfaces
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
@@ -63,18 +63,22 @@ def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, refer
 
 
 def _distance_products_s(index: KnnRegressor, queries: np.ndarray, repeats: int) -> float:
-    """Median seconds of the query × example products alone, in the chunks the exact search
-    uses: the arithmetic floor of a brute-force search (selection and features excluded)."""
+    """Median seconds of the query × example products alone, in the blocks and chunks the exact
+    search uses: the arithmetic floor of a brute-force search (selection and features
+    excluded)."""
     x = index._x
-    rows = index._rows_per_chunk(len(x))
+    width = min(len(x), EXAMPLE_BLOCK)
+    rows = index._rows_per_chunk(width)
     q = np.ascontiguousarray(queries, dtype=np.float32)
-    buf = np.empty((min(rows, len(q)), len(x)), dtype=np.float32)
+    buf = np.empty(min(rows, len(q)) * width, dtype=np.float32)
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
         for q0 in range(0, len(q), rows):
             chunk = q[q0 : q0 + rows]
-            np.matmul(chunk, x.T, out=buf[: len(chunk)])
+            for c0 in range(0, len(x), width):
+                xb = x[c0 : c0 + width]
+                np.matmul(chunk, xb.T, out=buf[: len(chunk) * len(xb)].reshape(len(chunk), -1))
         times.append(time.perf_counter() - t)
     return float(np.median(times))
 
@@ -143,17 +147,21 @@ def bench_knn_scaled(
     There is no 320,000-example collection (it would take ~3 h of planning here), so the index is
     the detector's own set tiled to ``examples`` rows, each copy moved by a seeded jitter of 1 %
     of each feature's spread: the same distribution of collision surfaces, no exact duplicates.
-    Feature extraction does not depend on the index size; its time is ``bench knn``'s
-    ``features_median_s``, added here for the whole map."""
+    Feature extraction does not depend on the index size; its median over ``repeats`` (after
+    one warm-up call that loads the compiled kernel) is added here for the whole map."""
     from scipy.spatial import cKDTree
 
     perception = _settled_cloud(scenario, seed)
     batch = sample_grasps(
         perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "knn")
     )
-    t = time.perf_counter()
-    queries = collision_surfaces(perception.points_W, batch, detector.spec)
-    features_s = time.perf_counter() - t
+    queries = collision_surfaces(perception.points_W, batch, detector.spec)  # warm: kernels loaded
+    feature_times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        collision_surfaces(perception.points_W, batch, detector.spec)
+        feature_times.append(time.perf_counter() - t)
+    features_s = float(np.median(feature_times))
     base_x = detector.examples.features.astype(np.float32)
     base_y = detector.examples.labels
     copies = -(-examples // len(base_y))
