@@ -88,7 +88,8 @@ def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     every value fails the one comparison with the current k-th, so a row costs about n
     comparisons. Measured in the search (16 MiB chunks of BLAS products, then this), 2,000 real
     collision surfaces against 32,000, k = 10, quiet 2-core machine, side by side: 77 ms for the
-    whole search against 131 ms with the grouped-minima selection it replaced (the same
+    whole search against 131 ms with the grouped-minima selection it replaced, 57 ms once the
+    examples' norms were added inside the scan (the same
     neighbours); ``np.argpartition`` was slower than both.
     """
     d = np.ascontiguousarray(d)
