@@ -6,7 +6,8 @@ Euclidean distance on the feature vectors), answered in batches with a cover tre
 
 * **Exact brute force** (default): float32 BLAS, ``‖q − x‖² = ‖q‖² − 2 q·x + ‖x‖²`` on features
   centred by the training mean (centring leaves distances unchanged and shrinks the norms, so the
-  float32 cancellation error is smaller). Queries go in chunks with one reused distance buffer.
+  float32 cancellation error is smaller). Queries go in chunks, the training rows in blocks, with
+  one reused product buffer.
   The k smallest of each row are found exactly by a compiled insertion scan
   (:func:`k_smallest`). Ties are resolved by the smaller training index. The search's time is
   the distance products (BLAS) plus the selection; ``rockgrasp bench knn`` reports both.
@@ -88,9 +89,9 @@ def k_smallest(d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     every value fails the one comparison with the current k-th, so a row costs about n
     comparisons. Measured in the search (16 MiB chunks of BLAS products, then this), 2,000 real
     collision surfaces against 32,000, k = 10, quiet 2-core machine, side by side: 77 ms for the
-    whole search against 131 ms with the grouped-minima selection it replaced, 57 ms once the
-    examples' norms were added inside the scan (the same
-    neighbours); ``np.argpartition`` was slower than both.
+    whole search against 131 ms with the grouped-minima selection it replaced (the same
+    neighbours), 57 ms once the examples' norms were added inside the scan;
+    ``np.argpartition`` was slower than both.
     """
     d = np.ascontiguousarray(d)
     q = d.shape[0]
