@@ -98,17 +98,31 @@ def test_input_errors() -> None:
 
 def test_blocks_of_training_rows_give_the_same_neighbours(monkeypatch) -> None:
     """An index larger than one block is searched block by block, the running k smallest
-    merged: the same neighbours as brute force, ties (duplicated rows) to the lower index."""
+    merged: k nearest neighbours by brute force in float64, up to float32 rounding at ties.
+
+    Rows 300-339 duplicate rows 0-39, so there are exact ties across blocks. Which of two tied
+    rows is kept may differ between one block and many: BLAS kernels may round a row's product
+    differently at another position in a block (seen on AMD, not on Intel). So the test asks what
+    a k-nearest search promises: no returned row is farther than the k-th nearest, beyond
+    rounding, and every distance is right."""
     import rockgrasp_drake.learning.knn as knn_module
 
+    k = 7
     x, y, queries = _data(6, n=300, q=25)
-    x = np.concatenate([x, x[:40]])  # rows 300-339 tie with rows 0-39
+    x = np.concatenate([x, x[:40]])
     y = np.concatenate([y, y[:40]])
-    one_block = KnnRegressor().fit(x, y).kneighbors(queries, 7)
+    one_block = KnnRegressor().fit(x, y).kneighbors(queries, k)
     monkeypatch.setattr(knn_module, "EXAMPLE_BLOCK", 37)  # 10 blocks, the last one short
-    blocked = KnnRegressor().fit(x, y).kneighbors(queries, 7)
-    np.testing.assert_array_equal(blocked[1], one_block[1])
-    np.testing.assert_array_equal(blocked[0], one_block[0])
-    d = ((queries[:, None, :] - x[None, :, :]) ** 2).sum(axis=2)
-    ref = np.argsort(d, axis=1, kind="stable")[:, :7]
-    assert np.mean(np.all(np.sort(blocked[1], axis=1) == np.sort(ref, axis=1), axis=1)) == 1.0
+    blocked = KnnRegressor().fit(x, y).kneighbors(queries, k)
+    d = ((queries[:, None, :].astype(np.float64) - x[None, :, :]) ** 2).sum(axis=2)
+    kth = np.sort(d, axis=1)[:, k - 1 : k]
+    tol = 1e-5 * kth
+    for dist, idx in (blocked, one_block):
+        assert all(len(set(row)) == k for row in idx)  # k distinct rows
+        picked = np.take_along_axis(d, idx, axis=1)
+        assert np.all(picked <= kth + tol)
+        np.testing.assert_allclose(dist, picked, rtol=1e-5, atol=0)
+    np.testing.assert_allclose(blocked[0], one_block[0], rtol=1e-5, atol=0)
+    # Away from the ties, the two searches keep the same rows.
+    same = np.all(np.sort(blocked[1] % 300, axis=1) == np.sort(one_block[1] % 300, axis=1), axis=1)
+    assert same.all()

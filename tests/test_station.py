@@ -2,12 +2,21 @@
 
 import numpy as np
 import pytest
+from pydrake.geometry import (
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+)
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import RgbdSensor
 
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
-from rockgrasp_drake.station.build import build_station
+from rockgrasp_drake.station.build import add_station, build_station, set_object_poses
 from rockgrasp_drake.station.camera import valid_depth_mask
+from rockgrasp_drake.station.pile import drop_poses, make_pile_objects
 
 
 @pytest.fixture(scope="module")
@@ -66,3 +75,51 @@ def test_noise_free_cloud_lies_on_the_scene(scenario) -> None:
     for p in xyz[rng.choice(len(xyz), size=400, replace=False)]:
         nearest = min(d.distance for d in query.ComputeSignedDistanceToPoint(p, threshold=0.05))
         assert abs(nearest) < 2e-3, p
+
+
+def test_camera_scene_renders_what_a_renderer_in_the_physics_scene_renders(scenario) -> None:
+    """The camera's own SceneGraph copy (station/render_scene.py) against the reference: a VTK
+    engine in the physics SceneGraph, seen by a second sensor with the same camera. The depth
+    images must agree pixel for pixel, with the rocks dropped and an arm moved into view."""
+    objects = make_pile_objects(scenario.pile, scenario.seed)
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario, objects)
+    station.scene_graph.AddRenderer("reference", MakeRenderEngineVtk(RenderEngineVtkParams()))
+    _, camera = scenario.camera.MakeCameras()
+    core = camera.core()
+    reference_camera = DepthRenderCamera(
+        RenderCameraCore(
+            "reference", core.intrinsics(), core.clipping(), core.sensor_pose_in_camera_body()
+        ),
+        camera.depth_range(),
+    )
+    reference = builder.AddSystem(
+        RgbdSensor(
+            parent_id=station.scene_graph.world_frame_id(),
+            X_PB=scenario.camera.X_PB.GetDeterministicValue(),
+            depth_camera=reference_camera,
+            show_window=False,
+        )
+    )
+    builder.Connect(
+        station.scene_graph.get_query_output_port(), reference.query_object_input_port()
+    )
+    sensor = next(s for s in builder.GetSystems() if s.get_name() == "rgbd_sensor_tof")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = station.plant.GetMyMutableContextFromRoot(context)
+    set_object_poses(station, plant_context, drop_poses(objects, scenario.pile, scenario.seed))
+
+    def depths() -> tuple[np.ndarray, np.ndarray]:
+        return tuple(
+            s.depth_image_32F_output_port().Eval(s.GetMyContextFromRoot(context)).data.copy()
+            for s in (sensor, reference)
+        )
+
+    at_home, reference_at_home = depths()
+    np.testing.assert_array_equal(at_home, reference_at_home)
+    wam = station.plant.GetModelInstanceByName(scenario.arms[0].wam)
+    station.plant.SetPositions(plant_context, wam, np.array([-1.0, 0.6, 0.0, 1.2, 0.0, 0.6, 0.0]))
+    reaching, reference_reaching = depths()
+    assert np.count_nonzero(reaching != at_home) > 100  # the arm is in view
+    np.testing.assert_array_equal(reaching, reference_reaching)

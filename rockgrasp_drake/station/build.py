@@ -25,11 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import (
-    MakeRenderEngineVtk,
-    RenderEngineVtkParams,
-    SceneGraph,
-)
+from pydrake.geometry import RenderEngineVtkParams, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
@@ -45,6 +41,7 @@ from rockgrasp_drake.scenario import ArmConfig, Scenario
 from rockgrasp_drake.station.camera import ToFNoise, backprojection_camera_info
 from rockgrasp_drake.station.models import WAM_URL, exclude_collisions_between, make_parser
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
+from rockgrasp_drake.station.render_scene import add_render_scene
 from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 
@@ -111,11 +108,6 @@ def _add_camera(
     config = scenario.camera
     if not config.depth:
         raise InputError(f"scenario {scenario.name}: camera.depth", "true (a ToF camera is depth)")
-    if not scene_graph.HasRenderer(config.renderer_name):
-        params = config.renderer_class
-        if not isinstance(params, RenderEngineVtkParams):
-            params = RenderEngineVtkParams()
-        scene_graph.AddRenderer(config.renderer_name, MakeRenderEngineVtk(params))
     _, depth_camera = config.MakeCameras()
     base_frame = config.X_PB.base_frame or "world"
     if base_frame == "world":
@@ -127,13 +119,22 @@ def _add_camera(
             f"scenario {scenario.name}: camera.X_PB.base_frame {base_frame!r}",
             "a frame of the plant (e.g. world)",
         )
-    parent = plant.GetBodyFrameIdOrThrow(frame.body().index())
+    params = config.renderer_class
+    if not isinstance(params, RenderEngineVtkParams):
+        params = RenderEngineVtkParams()
+    # The camera renders its own copy of the scene, so the physics steps carry no render engine.
+    mount = int(frame.body().index())
+    render_scene, frame_of_body = add_render_scene(
+        builder, plant, scene_graph, config.renderer_name, params, extra_bodies=(mount,)
+    )
     X_PB = frame.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
     sensor = builder.AddNamedSystem(
         f"rgbd_sensor_{config.name}",
-        RgbdSensor(parent_id=parent, X_PB=X_PB, depth_camera=depth_camera, show_window=False),
+        RgbdSensor(
+            parent_id=frame_of_body[mount], X_PB=X_PB, depth_camera=depth_camera, show_window=False
+        ),
     )
-    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    builder.Connect(render_scene.get_query_output_port(), sensor.query_object_input_port())
     return sensor, depth_camera.core().intrinsics()
 
 
