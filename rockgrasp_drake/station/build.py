@@ -18,6 +18,9 @@ outputs
 
 Only ``tof.*`` (and the robot's own state) are meant for the grasp selector; the object poses are
 ground truth for the physics, the recording and the episode's success check.
+
+The camera renders its own copy of the scene (:mod:`.render_scene`), so the physics
+``SceneGraph`` holds no render engine and its steps pay nothing for the camera.
 """
 
 from __future__ import annotations
