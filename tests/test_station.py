@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from pydrake.common.schema import Transform
 from pydrake.geometry import (
     DepthRenderCamera,
     MakeRenderEngineVtk,
@@ -123,3 +124,22 @@ def test_camera_scene_renders_what_a_renderer_in_the_physics_scene_renders(scena
     reaching, reference_reaching = depths()
     assert np.count_nonzero(reaching != at_home) > 100  # the arm is in view
     np.testing.assert_array_equal(reaching, reference_reaching)
+
+
+def test_camera_on_a_body_frame_sees_what_it_sees_from_the_world(scenario) -> None:
+    """A camera mounted on a plant body (the torso) at the same world pose as the default
+    world-mounted one renders the same depth: the render scene follows the mount's body."""
+    station = build_station(scenario, [])
+    context = station.diagram.CreateDefaultContext()
+    from_world = station.diagram.GetOutputPort("tof.depth_image_ideal").Eval(context).data.copy()
+    X_WT = station.plant.GetFrameByName("torso").CalcPoseInWorld(
+        station.plant.GetMyContextFromRoot(context)
+    )
+    mounted = load_scenario(default_scenario_path())
+    mounted.camera.X_PB = Transform(X_WT.inverse() @ scenario.camera.X_PB.GetDeterministicValue())
+    mounted.camera.X_PB.base_frame = "torso"
+    station = build_station(mounted, [])
+    context = station.diagram.CreateDefaultContext()
+    from_torso = station.diagram.GetOutputPort("tof.depth_image_ideal").Eval(context).data
+    assert valid_depth_mask(from_torso[:, :, 0]).mean() > 0.9
+    np.testing.assert_allclose(from_torso, from_world, atol=1e-5)
