@@ -280,6 +280,69 @@ def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int =
     }
 
 
+def _robot_alone_rtf(scenario: Scenario, renderer_in_physics: bool, simulated_s: float) -> float:
+    from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
+
+    from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
+    from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+    from rockgrasp_drake.station.pile import settle
+
+    diagram, station, _ = build_scene_diagram(scenario)
+    simulator = initialize_scene(diagram, station, scenario)
+    context = simulator.get_mutable_context()
+    if renderer_in_physics:
+        station.scene_graph.AddRenderer(
+            station.scene_graph.GetMyMutableContextFromRoot(context),
+            "physics_vtk",
+            MakeRenderEngineVtk(RenderEngineVtkParams()),
+        )
+    settle(simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile)
+    resting = RestingObjects(
+        station.plant,
+        station.scene_graph,
+        station.object_bodies,
+        station.object_radii(),
+        fixed_world_bodies(station.plant),
+    )
+    resting.update(context)
+    if not np.all(resting.locked):
+        raise RuntimeError("bench robot: an object still moves after the settle")
+    t0, start = time.perf_counter(), context.get_time()
+    simulator.AdvanceTo(start + simulated_s)
+    return simulated_s / (time.perf_counter() - t0)
+
+
+def bench_robot(
+    scenario: Scenario, *, seed: int = 0, repeats: int = 3, simulated_s: float = 4.0
+) -> dict:
+    """The episode's speed ceiling: real-time factor of the robot alone, the settled pile locked
+    and filtered as the episode locks resting objects, both arms holding on their drivers and
+    both hands on their TorqueSwitches. Nothing renders.
+
+    The reference, alternated with it in the same run, is the layout of sessions 1-4: a VTK
+    engine in the physics ``SceneGraph`` (added to the context), whose poses are updated at
+    every step. The camera now renders its own copy of the scene (``station/render_scene.py``);
+    both simulate the same physics."""
+    scenario = dataclasses.replace(scenario, seed=seed)
+    runs: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(repeats):  # alternated, so a busy spell of the machine hits both
+        for renderer_in_physics in (False, True):
+            runs[renderer_in_physics].append(
+                _robot_alone_rtf(scenario, renderer_in_physics, simulated_s)
+            )
+    own, reference = (float(np.median(runs[k])) for k in (False, True))
+    return {
+        "benchmark": "robot",
+        "objects_locked": scenario.pile.count,
+        "simulated_s": simulated_s,
+        "repeats": repeats,
+        "real_time_factor": round(own, 3),
+        "reference": "a render engine in the physics SceneGraph (sessions 1-4)",
+        "reference_real_time_factor": round(reference, 3),
+        "speedup": round(own / reference, 2),
+    }
+
+
 def bench_all(scenario: Scenario, detector, *, seed: int = 0) -> dict:
     """Every benchmark on fixed seeds, one after the other (``rockgrasp bench all``)."""
     from rockgrasp_drake.optimization.benchmark import bench_optimizer
@@ -290,6 +353,7 @@ def bench_all(scenario: Scenario, detector, *, seed: int = 0) -> dict:
         "knn_scaled": bench_knn_scaled(scenario, detector, seed=seed),
         "optimizer": bench_optimizer(seed=seed),
         "episode": bench_episode(scenario, detector, seed=seed),
+        "robot": bench_robot(scenario, seed=seed),
         "executors": bench_executors(scenario, seed=seed),
     }
     return {"benchmark": "all", "seed": seed, "results": results}
@@ -333,6 +397,12 @@ def markdown_summary(all_results: dict) -> str:
             f"{r['episode']['real_time_factor']}",
             f"{r['episode']['reference_real_time_factor']} (every object simulated)",
             "1x",
+        ),
+        (
+            "the robot alone (objects locked), real-time factor",
+            f"{r['robot']['real_time_factor']}",
+            f"{r['robot']['reference_real_time_factor']} (render engine in the physics SceneGraph)",
+            "-",
         ),
         (
             "collect sweep, 1 process / 2 processes / 2 Ray workers",

@@ -625,7 +625,16 @@ def _add_bench(sub) -> None:
     )
     p.add_argument(
         "which",
-        choices=["all", "planner", "knn", "knn-scaled", "optimizer", "episode", "executors"],
+        choices=[
+            "all",
+            "planner",
+            "knn",
+            "knn-scaled",
+            "optimizer",
+            "episode",
+            "robot",
+            "executors",
+        ],
         help="what to measure (all: every benchmark, also written as Markdown with --out)",
     )
     p.add_argument("--out", type=Path, default=None, help="all: write bench.json and bench.md here")
@@ -660,6 +669,8 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         return result
     if args.which == "episode":
         return bench.bench_episode(scenario, _detector(args.examples, None), seed=args.seed)
+    if args.which == "robot":
+        return bench.bench_robot(scenario, seed=args.seed)
     if args.which == "executors":
         return bench.bench_executors(scenario, grasps=args.grasps or 200, seed=args.seed)
     if args.which == "planner":

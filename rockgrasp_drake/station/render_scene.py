@@ -3,7 +3,7 @@
 A ``SceneGraph`` updates the poses of every render engine it holds each time its poses are
 evaluated, and the plant evaluates them at every physics step for contact. With the VTK engine
 in the physics ``SceneGraph`` that pose update took more than half of each step of the station
-with its objects at rest (``benchmarks/robot_only.py``), although the camera renders only when a
+with its objects at rest (``rockgrasp bench robot``), although the camera renders only when a
 grasp is selected or a recording frame is written.
 
 So the camera gets its own ``SceneGraph`` (:func:`add_render_scene`). It holds a copy of every
