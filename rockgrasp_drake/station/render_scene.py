@@ -7,11 +7,11 @@ with its objects at rest (``rockgrasp bench robot``), although the camera render
 grasp is selected or a recording frame is written.
 
 So the camera gets its own ``SceneGraph`` (:func:`add_render_scene`). It holds a copy of every
-geometry with the perception role, with the same shapes, poses in their frames and perception
-properties, one frame per plant body; :class:`RenderScenePoses` feeds it the plant's body
-poses. Its poses, and the render engine's, are then updated only when an image is evaluated. The
-images are the same as those of a renderer in the physics ``SceneGraph`` (tests/test_station.py
-compares them pixel for pixel).
+perception geometry of the plant's bodies, with the same shapes, poses in their frames and
+perception properties, one frame per plant body; :class:`RenderScenePoses` feeds it the plant's
+body poses. Its poses, and the render engine's, are then updated only when an image is
+evaluated. The images are the same as those of a renderer in the physics ``SceneGraph``
+(tests/test_station.py compares them pixel for pixel).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def add_render_scene(
     params: RenderEngineVtkParams,
     extra_bodies: tuple[int, ...] = (),
 ) -> tuple[SceneGraph, dict[int, object]]:
-    """A second ``SceneGraph`` with a VTK renderer and a copy of the perception geometries.
+    """A second ``SceneGraph`` with a VTK renderer and a copy of the plant's perception geometries.
 
     Call after the plant is finalized and every geometry has its roles. ``extra_bodies`` are
     body indices that need a frame without perception geometry (a camera's mount). Returns the
@@ -77,7 +77,7 @@ def add_render_scene(
     inspector = scene_graph.model_inspector()
     world_index = int(plant.world_body().index())
     frame_of_body: dict[int, object] = {world_index: render_scene.world_frame_id()}
-    moving: dict[int, object] = {}
+    body_frames: dict[int, object] = {}  # the frames RenderScenePoses moves
     for index in range(plant.num_bodies()):
         body = plant.get_body(BodyIndex(index))
         physics_frame = plant.GetBodyFrameIdIfExists(body.index())
@@ -91,7 +91,7 @@ def add_render_scene(
         else:
             instance = plant.GetModelInstanceName(body.model_instance())
             frame = render_scene.RegisterFrame(source, GeometryFrame(f"{instance}::{body.name()}"))
-            moving[index] = frame
+            body_frames[index] = frame
         frame_of_body[index] = frame
         for geometry in geometries:
             copy = GeometryInstance(
@@ -104,7 +104,7 @@ def add_render_scene(
                 render_scene.RegisterAnchoredGeometry(source, copy)
             else:
                 render_scene.RegisterGeometry(source, frame, copy)
-    poses = builder.AddNamedSystem("render_scene_poses", RenderScenePoses(plant, moving))
+    poses = builder.AddNamedSystem("render_scene_poses", RenderScenePoses(plant, body_frames))
     builder.Connect(plant.get_body_poses_output_port(), poses.get_input_port())
     builder.Connect(poses.get_output_port(), render_scene.get_source_pose_port(source))
     return render_scene, frame_of_body
