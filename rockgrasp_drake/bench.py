@@ -283,7 +283,7 @@ def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int =
 def _robot_alone_rtf(scenario: Scenario, renderer_in_physics: bool, simulated_s: float) -> float:
     from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
 
-    from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
+    from rockgrasp_drake.execution.resting import RestingObjects
     from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
     from rockgrasp_drake.station.pile import settle
 
@@ -297,13 +297,7 @@ def _robot_alone_rtf(scenario: Scenario, renderer_in_physics: bool, simulated_s:
             MakeRenderEngineVtk(RenderEngineVtkParams()),
         )
     settle(simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile)
-    resting = RestingObjects(
-        station.plant,
-        station.scene_graph,
-        station.object_bodies,
-        station.object_radii(),
-        fixed_world_bodies(station.plant),
-    )
+    resting = RestingObjects.of_station(station)
     resting.update(context)
     if not np.all(resting.locked):
         raise RuntimeError("bench robot: an object still moves after the settle")

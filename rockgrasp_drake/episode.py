@@ -36,7 +36,7 @@ from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
-from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
+from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.scene import initialize_scene
@@ -259,13 +259,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     last_action_t = t_start
     resting = None
     if rest_objects:
-        resting = RestingObjects(
-            station.plant,
-            station.scene_graph,
-            station.object_bodies,
-            station.object_radii(),
-            fixed_world_bodies(station.plant),
-        )
+        resting = RestingObjects.of_station(station)
     woken_for = None  # the script whose grasp neighbourhood is awake
     while executor.state(executor_context).mode != "done":
         st = executor.state(executor_context)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rockgrasp_drake.execution.resting import RestingObjects, fixed_world_bodies
+from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
 
@@ -34,9 +34,7 @@ def test_resting_objects_lock_stay_put_and_wake(small_scenario):
     plant_context = plant.GetMyContextFromRoot(context)
     assert _contacts_with(plant, plant_context, bodies) > 0  # the pile touches the table
 
-    resting = RestingObjects(
-        plant, station.scene_graph, bodies, station.object_radii(), fixed_world_bodies(plant)
-    )
+    resting = RestingObjects.of_station(station)
     resting.update(context)
     assert resting.locked.all()
     assert all(b.is_locked(plant_context) for b in bodies)

@@ -15,10 +15,15 @@ before the set of locked bodies changes.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RigidBody
+
+if TYPE_CHECKING:
+    from rockgrasp_drake.station.build import Station
 
 #: An object slower than this [m/s] (any point) is at rest.
 REST_SPEED = 0.005
@@ -50,6 +55,17 @@ class RestingObjects:
         self._locked = np.zeros(len(objects), dtype=bool)
         self._awake = np.zeros(len(objects), dtype=bool)
         self._filter_id = None
+
+    @classmethod
+    def of_station(cls, station: Station) -> RestingObjects:
+        """The station's objects, resting on its welded bodies (:func:`fixed_world_bodies`)."""
+        return cls(
+            station.plant,
+            station.scene_graph,
+            station.object_bodies,
+            station.object_radii(),
+            fixed_world_bodies(station.plant),
+        )
 
     @property
     def locked(self) -> np.ndarray:
