@@ -11,6 +11,10 @@ draw comes from the item's seed and key.
   dies (killed, out of memory) only costs its item an attempt.
 * :class:`RayExecutor` — the same items as Ray tasks on ``address`` (a running cluster) or on a
   local one started for the job (``pip install 'rockgrasp-drake[ray]'``).
+
+Each worker's BLAS, numba kernels and k-NN search use its share of the cores (a Ray task: the one
+CPU Ray reserves for it), not every core (:mod:`rockgrasp_drake.cores`, which also says why that
+changes no result).
 """
 
 from __future__ import annotations
@@ -26,9 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from rockgrasp_drake.cores import limit_compute_threads, share_of_cores
 from rockgrasp_drake.errors import IncompleteWorkError, InputError
 
 EXECUTORS = ("local", "ray")
+#: CPUs a Ray task reserves (Ray's default), and so the threads its kernels use.
+RAY_TASK_CPUS = 1
 
 
 @dataclass(frozen=True)
@@ -45,8 +52,10 @@ def _one_line(err: BaseException) -> str:
     return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
 
 
-def _call(fn: Callable, args: tuple):
+def _call(fn: Callable, args: tuple, threads: int | None = None):
     try:
+        if threads is not None:
+            limit_compute_threads(threads)
         return fn(*args)
     except Exception as err:  # sent back as text: exceptions of Drake objects do not pickle
         raise RuntimeError(_one_line(err) + "\n" + traceback.format_exc(limit=3)) from None
@@ -81,7 +90,12 @@ class LocalExecutor:
         context = multiprocessing.get_context("spawn")
         while pending:
             broken = False
-            with ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+            with ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=context,
+                initializer=limit_compute_threads,
+                initargs=(share_of_cores(self.workers),),
+            ) as pool:
                 futures = {}
                 for key in pending:
                     attempts[key] += 1
@@ -131,8 +145,10 @@ class RayExecutor:
 
     def run(self, fn: Callable, items: list[tuple[str, tuple]]) -> Iterator[tuple[str, object]]:
         ray = self._ray
-        remote = ray.remote(max_retries=self.retries, retry_exceptions=True)(_call)
-        refs = {remote.remote(fn, args): key for key, args in items}
+        remote = ray.remote(
+            num_cpus=RAY_TASK_CPUS, max_retries=self.retries, retry_exceptions=True
+        )(_call)
+        refs = {remote.remote(fn, args, RAY_TASK_CPUS): key for key, args in items}
         remaining = list(refs)
         while remaining:
             done, remaining = ray.wait(remaining, num_returns=1)

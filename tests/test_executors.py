@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.collect import collect, parts_dir
+from rockgrasp_drake.cores import usable_cores
 from rockgrasp_drake.executors import ItemFailure, LocalExecutor, RayExecutor
 from rockgrasp_drake.learning.dataset import load_dataset
 
@@ -59,6 +60,26 @@ def test_local_executor_retries_and_reports_failures_while_the_rest_finish(tmp_p
 
 def _apply(fn, *args):
     return fn(*args)
+
+
+def threads_in_use(_: int) -> tuple[int, list[int], int]:
+    """What a worker's kernels may use: the k-NN's threads, each BLAS's, numba's."""
+    import numba
+    from threadpoolctl import threadpool_info
+
+    from rockgrasp_drake.cores import compute_threads
+
+    blas = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    return compute_threads(), blas, numba.get_num_threads()
+
+
+@pytest.mark.skipif(usable_cores() < 2, reason="needs 2 cores to share")
+def test_each_worker_uses_its_share_of_the_cores():
+    share = usable_cores() // 2
+    out = dict(LocalExecutor(2).run(threads_in_use, [("a", (0,)), ("b", (1,))]))
+    for knn_threads, blas, numba_threads in out.values():
+        assert knn_threads == share and numba_threads == share
+        assert blas and all(n == share for n in blas)
 
 
 def test_a_dying_worker_costs_its_item_one_attempt(tmp_path):

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import cho_factor
+from threadpoolctl import threadpool_limits
 
+from rockgrasp_drake.cores import usable_cores
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.optimization.gp import (
     TWO_PI,
@@ -134,6 +136,30 @@ def test_pathwise_samples_have_posterior_moments_after_updates():
         _assert_moments(sampler.samples(), gp.mean, gp.covariance())
     sampler.redraw()  # fresh base draws, conditioned in one batch
     _assert_moments(sampler.samples(), gp.mean, gp.covariance())
+
+
+@pytest.mark.skipif(usable_cores() < 2, reason="needs 2 cores for a multi-threaded BLAS")
+def test_samples_do_not_depend_on_the_blas_threads():
+    """A worker process runs BLAS on one thread, a process alone on all its cores: the same seed
+    must give the same samples in both, bit for bit. At m = 1,000 candidates (an episode's 10
+    starts × 100 rotations) LAPACK's multi-threaded Cholesky and triangular solves round
+    differently from the serial ones, so the GP must not depend on which it gets."""
+    rng = np.random.default_rng(4)
+    Xc = np.column_stack([rotation_candidates(1000)[:, 0], rng.normal(0, 0.01, (1000, 2))])
+    kernel = grasp_kernel(0.3, (0.01, 0.01))
+
+    def samples(threads: int) -> tuple[np.ndarray, np.ndarray]:
+        with threadpool_limits(limits=threads, user_api="blas"):
+            gp = GaussianProcess(Xc, kernel, noise=0.05)
+            sampler = PathwiseSampler(gp, 500, np.random.default_rng(0), dtype=np.float64)
+            for i in (0, 250, 500, 750, 999):
+                sampler.apply(gp.observe(i, math.sin(i)))
+            sampler.redraw()  # conditioned in one triangular solve with 500 right-hand sides
+            return robust_cholesky(gp.prior_covariance, 1.0)[0], sampler.samples()
+
+    (L_one, s_one), (L_two, s_two) = samples(1), samples(2)
+    np.testing.assert_array_equal(L_one, L_two)
+    np.testing.assert_array_equal(s_one, s_two)
 
 
 def test_pathwise_sampler_rejects_out_of_order_updates():

@@ -20,6 +20,11 @@ upper factor ``C`` is ``Lᵀ``).
 ``v vᵀ`` (computed on demand, never refactored). Every step costs O(m t) instead of the O(t³ + m t²)
 of a fresh solve, and the result is the same factor (tested against ``cho_factor``).
 
+**Threads.** LAPACK's Cholesky and triangular solves with many right-hand sides block their work
+by the number of BLAS threads, so their rounding depends on it; they run on one BLAS thread
+(:func:`rockgrasp_drake.cores.single_threaded_blas`), so the same seed makes the same choices in
+a process on every core and in a worker with one.
+
 **Prior mean.** A constant ``μ₀``: either given (e.g. the k-NN prediction for the start grasp,
 which is the learnt estimate of the local quality level) or, with ``empirical_mean=True``, the
 mean of the values observed so far (``μ₀`` given until the first observation). Both are cheap
@@ -59,6 +64,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy.linalg import cho_factor, solve_triangular
 
+from rockgrasp_drake.cores import single_threaded_blas
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.validation import finite, positive, positive_int
 
@@ -268,7 +274,8 @@ def robust_cholesky(
     eye = np.eye(S.shape[0])
     while True:
         try:
-            c, _ = cho_factor(S + eps * eye, lower=True, check_finite=False)
+            with single_threaded_blas():  # LAPACK's blocking, hence rounding, depends on threads
+                c, _ = cho_factor(S + eps * eye, lower=True, check_finite=False)
             return np.tril(c), eps
         except np.linalg.LinAlgError:
             eps *= 10.0
@@ -589,7 +596,8 @@ class PathwiseSampler:
             eps = gp.noise * self.rng.standard_normal((S, t))
             rhs = self._G[:, idx].astype(np.float64) + eps
             L = gp._L[:t, :t]
-            B = solve_triangular(L, rhs.T, lower=True, check_finite=False).T
+            with single_threaded_blas():  # as in robust_cholesky
+                B = solve_triangular(L, rhs.T, lower=True, check_finite=False).T
             self._B[:, :t] = B
             self._H -= (B @ gp._V[:t]).astype(self.dtype)
         self._t = t
