@@ -4,6 +4,7 @@ Speed is measured here, never in unit tests. Each benchmark reports what it comp
 checks that the fast answer equals its reference.
 """
 
+import copy
 import dataclasses
 import time
 
@@ -83,6 +84,27 @@ def _distance_products_s(index: KnnRegressor, queries: np.ndarray, repeats: int)
     return float(np.median(times))
 
 
+def _search_medians(
+    index: KnnRegressor, queries: np.ndarray, k: int, repeats: int
+) -> tuple[float, float, np.ndarray]:
+    """Median seconds of ``index``'s exact search and of the same search on one thread (a
+    multi-threaded BLAS, the serial scan), alternated; and the neighbours, which must be the
+    same bit for bit."""
+    serial = copy.copy(index)  # the same fitted arrays, shared
+    serial.threads = 1
+    own_s, serial_s = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        dist, idx = index.kneighbors(queries, k)
+        own_s.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        serial_dist, serial_idx = serial.kneighbors(queries, k)
+        serial_s.append(time.perf_counter() - t)
+    if not (np.array_equal(idx, serial_idx) and np.array_equal(dist, serial_dist)):
+        raise RuntimeError("k-NN search: the threaded and one-thread searches disagree")
+    return float(np.median(own_s)), float(np.median(serial_s)), idx
+
+
 def _same_neighbour_sets(idx: np.ndarray, other: np.ndarray) -> float:
     """Fraction of rows whose neighbour sets are equal (order aside)."""
     pairs = zip(idx.tolist(), other.tolist(), strict=True)
@@ -99,7 +121,7 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
     batch = sample_grasps(
         perception.points_W, perception.normals_W, grasps, rng_for(seed, "bench", "knn")
     )
-    times, feature_times, search_times = [], [], []
+    times, feature_times = [], []
     for _ in range(repeats):
         prediction = detector.predict(perception.points_W, batch)
         times.append(prediction.seconds)
@@ -108,10 +130,7 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
         collision_surfaces(perception.points_W, batch, detector.spec)
         feature_times.append(time.perf_counter() - t)
     index = detector.regressor
-    for _ in range(repeats):
-        t = time.perf_counter()
-        _, idx = index.kneighbors(prediction.features, detector.k)
-        search_times.append(time.perf_counter() - t)
+    search_s, serial_s, idx = _search_medians(index, prediction.features, detector.k, repeats)
     tree = cKDTree(detector.examples.features.astype(np.float64))
     t = time.perf_counter()
     _, tree_idx = tree.query(prediction.features.astype(np.float64), detector.k)
@@ -123,7 +142,9 @@ def bench_knn(scenario: Scenario, detector, *, grasps: int = 2000, seed: int = 0
         "k": detector.k,
         "median_s": round(float(np.median(times)), 4),
         "features_median_s": round(float(np.median(feature_times)), 4),
-        "search_median_s": round(float(np.median(search_times)), 4),
+        "search_median_s": round(search_s, 4),
+        "search_threads": index.threads,
+        "search_one_thread_median_s": round(serial_s, 4),
         "distance_products_s": round(_distance_products_s(index, prediction.features, repeats), 4),
         "reference": "scipy cKDTree, exact (build excluded), features excluded",
         "reference_s": round(reference_s, 4),
@@ -170,18 +191,13 @@ def bench_knn_scaled(
     x = np.concatenate([base_x + rng.normal(0, 1, base_x.shape) * jitter for _ in range(copies)])
     x, y = x[:examples].astype(np.float32), np.tile(base_y, copies)[:examples]
     index = KnnRegressor().fit(x, y)
-    search_times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        _, idx = index.kneighbors(queries, detector.k)
-        search_times.append(time.perf_counter() - t)
+    search_s, serial_s, idx = _search_medians(index, queries, detector.k, repeats)
     t = time.perf_counter()
     tree = cKDTree(x.astype(np.float64))
     tree_build_s = time.perf_counter() - t
     t = time.perf_counter()
     _, tree_idx = tree.query(queries.astype(np.float64), detector.k)
     tree_query_s = time.perf_counter() - t
-    search_s = float(np.median(search_times))
     return {
         "benchmark": "knn_scaled",
         "grasps": grasps,
@@ -189,6 +205,8 @@ def bench_knn_scaled(
         "k": detector.k,
         "features": int(x.shape[1]),
         "search_median_s": round(search_s, 4),
+        "search_threads": index.threads,
+        "search_one_thread_median_s": round(serial_s, 4),
         "features_s": round(features_s, 4),
         "map_s": round(search_s + features_s, 4),
         "distance_products_s": round(_distance_products_s(index, queries, repeats), 4),
@@ -366,18 +384,23 @@ def markdown_summary(all_results: dict) -> str:
         (
             "k-NN map, 2,000 grasps, features included",
             f"{r['knn']['median_s']} s ({r['knn']['examples']} examples; features "
-            f"{r['knn']['features_median_s']} s, search {r['knn']['search_median_s']} s, of "
-            f"which distance products {r['knn']['distance_products_s']} s)",
+            f"{r['knn']['features_median_s']} s, search {r['knn']['search_median_s']} s on "
+            f"{r['knn']['search_threads']} threads, of which distance products "
+            f"{r['knn']['distance_products_s']} s)",
             f"{r['knn']['reference_s']} s (cKDTree query, features excluded; same neighbour "
-            f"sets {r['knn']['same_neighbour_sets']:.2%})",
+            f"sets {r['knn']['same_neighbour_sets']:.2%}); search on one thread "
+            f"{r['knn']['search_one_thread_median_s']} s",
             "2.32-3.57 s",
         ),
         (
             "k-NN map, 2,000 grasps, features included",
             f"{r['knn_scaled']['map_s']} s ({r['knn_scaled']['examples']} examples, tiled; "
-            f"distance products {r['knn_scaled']['distance_products_s']} s)",
+            f"search {r['knn_scaled']['search_median_s']} s on "
+            f"{r['knn_scaled']['search_threads']} threads, of which distance products "
+            f"{r['knn_scaled']['distance_products_s']} s)",
             f"{r['knn_scaled']['reference_query_s']} s (cKDTree query, features excluded; same "
-            f"neighbour sets {r['knn_scaled']['same_neighbour_sets']:.2%})",
+            f"neighbour sets {r['knn_scaled']['same_neighbour_sets']:.2%}); search on one "
+            f"thread {r['knn_scaled']['search_one_thread_median_s']} s",
             "-",
         ),
         (

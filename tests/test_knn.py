@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_info
 
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.learning.knn import KnnRegressor, k_smallest
@@ -27,10 +28,11 @@ def _reference(x, y, queries, k):
 
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("k", [1, 5, 10])
-def test_equals_brute_force_reference(seed: int, k: int) -> None:
+@pytest.mark.parametrize("threads", [1, 2])
+def test_equals_brute_force_reference(seed: int, k: int, threads: int) -> None:
     x, y, queries = _data(seed)
     d_ref, idx_ref, pred_ref = _reference(x, y, queries, k)
-    model = KnnRegressor(memory_bytes=4 * 1500 * 16).fit(x, y)  # 16-row chunks
+    model = KnnRegressor(memory_bytes=4 * 1500 * 16, threads=threads).fit(x, y)  # 16-row chunks
     d, idx = model.kneighbors(queries, k)
     np.testing.assert_array_equal(idx, idx_ref)
     np.testing.assert_allclose(d, d_ref, rtol=1e-4)
@@ -58,6 +60,27 @@ def test_pca_rerank() -> None:
     _, idx = approx.kneighbors(queries, 10)
     exact_rows = (np.sort(idx, 1) == np.sort(idx_ref, 1)).all(axis=1)
     assert exact_rows.mean() >= approx.last_certified_fraction
+
+
+@pytest.mark.parametrize("example_block", [1500, 37])
+def test_threads_give_the_same_answer_bit_for_bit(monkeypatch, example_block: int) -> None:
+    """The chunks of queries dealt out to threads (each with a single-threaded BLAS) are the
+    same computations as in one thread, so distances and rows are equal exactly, with one block
+    of training rows or many; and BLAS has its threads back afterwards."""
+    import rockgrasp_drake.learning.knn as knn_module
+
+    monkeypatch.setattr(knn_module, "EXAMPLE_BLOCK", example_block)
+    x, y, queries = _data(7, q=101)  # 7 chunks of 16 queries, the last one short
+    answers = [
+        KnnRegressor(memory_bytes=4 * 1500 * 16, threads=t).fit(x, y).kneighbors(queries, 10)
+        for t in (1, 2, 3, 8)
+    ]
+    for dist, idx in answers[1:]:
+        np.testing.assert_array_equal(dist, answers[0][0])
+        np.testing.assert_array_equal(idx, answers[0][1])
+    before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    KnnRegressor(threads=2, memory_bytes=4 * 1500 * 16).fit(x, y).kneighbors(queries, 10)
+    assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
 
 
 def test_ties_resolved_by_lower_index() -> None:
@@ -94,6 +117,8 @@ def test_input_errors() -> None:
         KnnRegressor().fit(x, np.full(50, np.nan))
     with pytest.raises(InputError, match="fit"):
         KnnRegressor().predict(queries, 1)
+    with pytest.raises(InputError, match="threads"):
+        KnnRegressor(threads=0)
 
 
 def test_blocks_of_training_rows_give_the_same_neighbours(monkeypatch) -> None:

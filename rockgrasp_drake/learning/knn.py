@@ -6,8 +6,8 @@ Euclidean distance on the feature vectors), answered in batches with a cover tre
 
 * **Exact brute force** (default): float32 BLAS, ``‖q − x‖² = ‖q‖² − 2 q·x + ‖x‖²`` on features
   centred by the training mean (centring leaves distances unchanged and shrinks the norms, so the
-  float32 cancellation error is smaller). Queries go in chunks, the training rows in blocks, with
-  one reused product buffer.
+  float32 cancellation error is smaller). Queries go in chunks, dealt out to one thread per core
+  (each with a single-threaded BLAS and its own product buffer), the training rows in blocks.
   The k smallest of each row are found exactly by a compiled insertion scan
   (:func:`k_smallest`). Ties are resolved by the smaller training index. The search's time is
   the distance products (BLAS) plus the selection; ``rockgrasp bench knn`` reports both.
@@ -32,16 +32,22 @@ default; ``benchmarks/knn_indexes.py`` compares the indexes.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numba
 import numpy as np
 
+from rockgrasp_drake.cores import compute_threads, single_threaded_blas
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.validation import as_matrix, positive_int
 
-#: Bytes allowed for one chunk's query × training distance buffer. Smaller chunks stay in cache:
-#: 2,000 queries × 32,000 examples × 18 features took 0.14 s at 16 MiB against 0.18 s at 64 MiB
-#: (same neighbours; medians of 5, 2 cores).
-DEFAULT_MEMORY_BYTES = 16 * 2**20
+#: Bytes allowed for one chunk's query × training distance buffer (each search thread has one).
+#: Smaller chunks stay in cache: on one thread, 2,000 queries × 32,000 examples × 18 features
+#: took 0.14 s at 16 MiB against 0.18 s at 64 MiB (Intel); on two threads (AMD, medians of 5,
+#: side by side) 0.083-0.093 s at 4 MiB each, 0.086-0.105 s at 8 MiB, 0.101-0.103 s at 16 MiB,
+#: 0.121-0.136 s at 3 MiB. The chunk's size does not depend on the number of threads, so
+#: neither do the answers.
+DEFAULT_MEMORY_BYTES = 4 * 2**20
 #: Training rows per block of the exact search (the default 32,000-example set is one block).
 EXAMPLE_BLOCK = 32_768
 #: Training rows used for the PCA's SVD.
@@ -49,7 +55,7 @@ DEFAULT_PCA_SAMPLE = 20_000
 _EPS32 = float(np.finfo(np.float32).eps)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _k_smallest_rows(d, shift, k, vals, cols, col0):  # pragma: no cover - compiled
     """Merge each row of ``d + shift`` (``shift`` (n,) added to every row, in ``d``'s dtype)
     into the running k smallest ``vals``/``cols`` (q, k, ascending); column j of ``d`` is column
@@ -59,9 +65,10 @@ def _k_smallest_rows(d, shift, k, vals, cols, col0):  # pragma: no cover - compi
     One pass per row over the columns in order: a value strictly below the current k-th is
     inserted after every kept value ≤ it, so among equal values the lower column stays first
     (also across calls, when the blocks of columns come in order).
-    Serial on purpose: it runs between the chunks' BLAS products, whose threads still spin when
-    it starts, and a parallel version lost more to that contention than it gained (138 against
-    77 ms for the whole 2,000 × 32,000 search, quiet 2-core machine)."""
+    Serial, without the GIL: the search runs it in one thread per core, each on its own chunks of
+    queries with a single-threaded BLAS (:meth:`KnnRegressor._exact`). A ``prange`` version
+    between multi-threaded BLAS products lost more to the BLAS threads still spinning than it
+    gained (138 against 77 ms for the whole 2,000 × 32,000 search, quiet 2-core machine)."""
     q, n = d.shape
     for r in range(q):
         row = d[r]
@@ -105,7 +112,10 @@ class KnnRegressor:
     """k-NN regression on collision surfaces [paper, *Learning the grasp quality*].
 
     ``fit(features, labels)`` then ``predict(queries, k)`` or ``kneighbors(queries, k)``.
-    ``reduce_dim`` switches on PCA + exact re-rank (see the module docstring).
+    ``reduce_dim`` switches on PCA + exact re-rank (see the module docstring). The exact search
+    runs on ``threads`` threads (default: the process's share of the cores,
+    :func:`rockgrasp_drake.cores.compute_threads`; 1: one thread and BLAS's own threads); the
+    answers do not depend on it.
     """
 
     def __init__(
@@ -117,6 +127,7 @@ class KnnRegressor:
         pca_sample: int = DEFAULT_PCA_SAMPLE,
         seed: int = 0,
         memory_bytes: int = DEFAULT_MEMORY_BYTES,
+        threads: int | None = None,
     ) -> None:
         self.reduce_dim = None if reduce_dim is None else positive_int(reduce_dim, "reduce_dim")
         self.candidate_factor = positive_int(candidate_factor, "candidate_factor")
@@ -124,9 +135,20 @@ class KnnRegressor:
         self.pca_sample = positive_int(pca_sample, "pca_sample")
         self.seed = int(seed)
         self.memory_bytes = positive_int(memory_bytes, "memory_bytes")
+        self.threads = threads
         self._x: np.ndarray | None = None
         #: Fraction of the last ``kneighbors`` queries certified exact by PCA + re-rank.
         self.last_certified_fraction: float = 1.0
+
+    @property
+    def threads(self) -> int:
+        """Threads of the exact search (default: :func:`rockgrasp_drake.cores.compute_threads`,
+        looked up at each search)."""
+        return compute_threads() if self._threads is None else self._threads
+
+    @threads.setter
+    def threads(self, threads: int | None) -> None:
+        self._threads = None if threads is None else positive_int(threads, "threads")
 
     # ------------------------------------------------------------------ fitting
     def fit(self, features, labels) -> KnnRegressor:
@@ -197,25 +219,42 @@ class KnnRegressor:
         merged into the running k smallest of every query (:func:`_k_smallest_rows`), so a
         chunk of queries stays large however big the index is: with one block of 320,000
         rows a 16 MiB buffer held 13 queries, and the 23 MB training matrix was streamed from
-        memory 154 times for 2,000 queries."""
+        memory 154 times for 2,000 queries.
+
+        With ``threads`` > 1 the chunks of queries are dealt out to that many threads, each with
+        its own buffer and a single-threaded BLAS
+        (:func:`~rockgrasp_drake.cores.single_threaded_blas`), so the products and the scans of
+        different chunks run at once. Every chunk is the same computation as in one thread, so
+        the answers are the same bit for bit."""
         x, xn = self._x, self._x_norm2
         n = x.shape[0]
         width = min(n, EXAMPLE_BLOCK)
         rows = self._rows_per_chunk(width)
         idx = np.empty((len(qc), k), dtype=np.int64)
-        buf = np.empty(min(rows, max(1, len(qc))) * width, dtype=np.float32)
-        vals = np.empty((min(rows, max(1, len(qc))), k), dtype=np.float32)
-        for q0 in range(0, len(qc), rows):
-            q = -2.0 * qc[q0 : q0 + rows]
-            v, c = vals[: len(q)], idx[q0 : q0 + len(q)]
-            v.fill(np.inf)
-            c.fill(-1)
-            for c0 in range(0, n, width):
-                xb = x[c0 : c0 + width]
-                d = buf[: len(q) * len(xb)].reshape(len(q), len(xb))
-                # ‖q‖² is constant along a row, so ranking only needs −2 q·x + ‖x‖².
-                np.matmul(q, xb.T, out=d)
-                _k_smallest_rows(d, xn[c0 : c0 + width], k, v, c, c0)
+        vals = np.empty((len(qc), k), dtype=np.float32)
+        starts = range(0, len(qc), rows)
+
+        def search(chunk_starts: range) -> None:
+            buf = np.empty(min(rows, len(qc)) * width, dtype=np.float32)
+            for q0 in chunk_starts:
+                q = -2.0 * qc[q0 : q0 + rows]
+                v, c = vals[q0 : q0 + len(q)], idx[q0 : q0 + len(q)]
+                v.fill(np.inf)
+                c.fill(-1)
+                for c0 in range(0, n, width):
+                    xb = x[c0 : c0 + width]
+                    d = buf[: len(q) * len(xb)].reshape(len(q), len(xb))
+                    # ‖q‖² is constant along a row, so ranking only needs −2 q·x + ‖x‖².
+                    np.matmul(q, xb.T, out=d)
+                    _k_smallest_rows(d, xn[c0 : c0 + width], k, v, c, c0)
+
+        threads = min(self.threads, len(starts))
+        if threads <= 1:
+            search(starts)
+        else:
+            with single_threaded_blas(), ThreadPoolExecutor(threads) as pool:
+                # Interleaved chunks: the last, shorter chunk does not leave a thread idle long.
+                list(pool.map(search, [starts[i::threads] for i in range(threads)]))
         return self._rerank_direct(qc, idx)
 
     def _rerank_direct(self, qc: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
