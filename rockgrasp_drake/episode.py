@@ -20,9 +20,12 @@ lock a PD-actuated joint.
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -255,13 +258,65 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     executor.start(executor_context)
     t_start = context.get_time()
     wall_start = time.perf_counter()
+    resting = RestingObjects.of_station(station) if rest_objects else None
+    with _interrupt_between_steps() as interrupted:
+        _loop(simulator, executor, executor_context, resting, progress, interrupted)
+    st = executor.state(executor_context)
+    positions = np.array(
+        [b.EvalPoseInWorld(plant_context).translation() for b in station.object_bodies]
+    )
+    bins = bins_of(station)
+    in_bins = np.any([in_bin(positions, b) for b in bins], axis=0)
+    area = PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent)
+    summary = summarize(
+        st.records,
+        n_objects=len(station.objects),
+        cleared=int(np.count_nonzero(in_bins)),
+        remaining=int(np.count_nonzero(area.contains(positions))),
+        end_reason=st.end_reason,
+        end_detail=st.end_detail,
+        sim_s=context.get_time() - t_start,
+        wall_s=time.perf_counter() - wall_start,
+    )
+    summary.update(
+        scenario=scenario.name,
+        seed=scenario.seed,
+        selector=config.selector,
+        budget_s=config.budget_s,
+        budget_evals=config.budget_evals,
+        starts=config.n_starts,
+        settle_sim_s=round(settled.sim_s, 3),
+        total_wall_s=round(time.perf_counter() - wall0, 2),
+    )
+    if rec is not None:
+        rec.set_time("sim_time", duration=context.get_time())
+        for key in ("cleared", "actions", "success_rate", "real_time_factor"):
+            rec.log(f"episode/summary/{key}", rr.Scalars(float(summary[key] or 0.0)))
+    progress(
+        f"  {summary['end_reason']}: {summary['cleared']} of {summary['objects']} objects in the "
+        f"bins after {summary['actions']} actions ({summary['failures']} failed), "
+        f"{summary['sim_s']:.1f} s simulated in {summary['wall_s']:.1f} s "
+        f"(real-time factor {summary['real_time_factor']:.2f})"
+        + (f"\n    {summary['end_detail']}" if summary["end_detail"] else "")
+    )
+    return summary
+
+
+def advance(simulator: Simulator, t: float) -> None:
+    """One step of the episode loop (a seam where tests inject faults into the physics)."""
+    simulator.AdvanceTo(t)
+
+
+def _loop(simulator, executor, executor_context, resting, progress, interrupted) -> None:
+    """Advance the episode until the executor is done: wake and lock resting objects around
+    each action, stop on segment boundaries, report each finished action, end a stuck one."""
+    context = simulator.get_mutable_context()
     reported = 0
-    last_action_t = t_start
-    resting = None
-    if rest_objects:
-        resting = RestingObjects.of_station(station)
+    last_action_t = context.get_time()
     woken_for = None  # the script whose grasp neighbourhood is awake
     while executor.state(executor_context).mode != "done":
+        if interrupted():
+            raise KeyboardInterrupt
         st = executor.state(executor_context)
         if resting is not None:
             # Objects near the grasp are simulated while the hand is at the pile; afterwards
@@ -291,48 +346,30 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         reported = len(st.records)
         if context.get_time() - last_action_t > ACTION_TIMEOUT_S:
             executor.stop(executor_context, "stuck")
-    st = executor.state(executor_context)
-    positions = np.array(
-        [b.EvalPoseInWorld(plant_context).translation() for b in station.object_bodies]
-    )
-    bins = bins_of(station)
-    in_bins = np.any([in_bin(positions, b) for b in bins], axis=0)
-    area = PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent)
-    summary = summarize(
-        st.records,
-        n_objects=len(station.objects),
-        cleared=int(np.count_nonzero(in_bins)),
-        remaining=int(np.count_nonzero(area.contains(positions))),
-        end_reason=st.end_reason,
-        sim_s=context.get_time() - t_start,
-        wall_s=time.perf_counter() - wall_start,
-    )
-    summary.update(
-        scenario=scenario.name,
-        seed=scenario.seed,
-        selector=config.selector,
-        budget_s=config.budget_s,
-        budget_evals=config.budget_evals,
-        starts=config.n_starts,
-        settle_sim_s=round(settled.sim_s, 3),
-        total_wall_s=round(time.perf_counter() - wall0, 2),
-    )
-    if rec is not None:
-        rec.set_time("sim_time", duration=context.get_time())
-        for key in ("cleared", "actions", "success_rate", "real_time_factor"):
-            rec.log(f"episode/summary/{key}", rr.Scalars(float(summary[key] or 0.0)))
-    progress(
-        f"  {summary['end_reason']}: {summary['cleared']} of {summary['objects']} objects in the "
-        f"bins after {summary['actions']} actions ({summary['failures']} failed), "
-        f"{summary['sim_s']:.1f} s simulated in {summary['wall_s']:.1f} s "
-        f"(real-time factor {summary['real_time_factor']:.2f})"
-    )
-    return summary
 
 
-def advance(simulator: Simulator, t: float) -> None:
-    """One step of the episode loop (a seam where tests inject faults into the physics)."""
-    simulator.AdvanceTo(t)
+@contextmanager
+def _interrupt_between_steps() -> Iterator[Callable[[], bool]]:
+    """Ctrl-C while the episode runs sets a flag the loop checks between simulation steps, so
+    the KeyboardInterrupt is raised there, in the loop, and not inside whichever Python callback
+    Drake happens to be running (a test that presses Ctrl-C once saw it lost about once in
+    three runs of the whole suite). A second Ctrl-C raises at once. Off the main thread (where
+    signals cannot be handled) nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    pressed: list[bool] = []
+
+    def handler(signum, frame) -> None:
+        if pressed:
+            raise KeyboardInterrupt
+        pressed.append(True)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: bool(pressed)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _describe(record: dict) -> str:
@@ -347,7 +384,9 @@ def _describe(record: dict) -> str:
     )
 
 
-def summarize(records, *, n_objects, cleared, remaining, end_reason, sim_s, wall_s) -> dict:
+def summarize(
+    records, *, n_objects, cleared, remaining, end_reason, sim_s, wall_s, end_detail=None
+) -> dict:
     """The episode's JSON: counts, rates, times and the per-action details."""
     actions = len(records)
     successes = sum(r["outcome"] == "success" for r in records)
@@ -364,6 +403,7 @@ def summarize(records, *, n_objects, cleared, remaining, end_reason, sim_s, wall
             for reason in sorted({r["reason"] for r in records if r["reason"]})
         },
         "end_reason": end_reason,
+        "end_detail": end_detail,
         "sim_s": round(sim_s, 3),
         "wall_s": round(wall_s, 3),
         "real_time_factor": round(sim_s / wall_s, 4) if wall_s > 0 else None,
