@@ -116,6 +116,14 @@ class Selection:
         return self
 
 
+@dataclass(frozen=True)
+class NoCandidate:
+    """Why a frame offered nothing to grasp, e.g. "perception: at least 10 graspable points
+    (nothing left to grasp?), got 8": the episode ends, and says why."""
+
+    reason: str
+
+
 class _RecentSeconds:
     """The longest of the last few planner calls: guards the first step of a wall-clock budget
     (the planner's cost depends on the machine and the scene, so it is measured, not assumed)."""

@@ -197,3 +197,42 @@ def test_facets_selector_plans_every_facet_and_keeps_the_best(small_scenario, se
     assert chosen.evaluations == len(chosen.candidates) >= 1
     assert chosen.planned_quality == pytest.approx(float(np.max(chosen.random_predictions)))
     assert chosen.plan is not None and chosen.grasp.opening == chosen.plan.opening
+
+
+@pytest.mark.parametrize("frame", ["blind", "nothing_graspable"])
+def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, settled_frame):
+    """A frame with nothing to grasp gives a NoCandidate naming the cause, in the output port
+    and in the recording's selection log, instead of a bare None."""
+    from dataclasses import replace
+
+    from pydrake.systems.sensors import ImageDepth32F
+
+    from rockgrasp_drake.recording import close_recording, open_recording, read_text_log
+    from rockgrasp_drake.selection import NoCandidate
+
+    depth, X_WC, camera_info = settled_frame
+    workspace = workspace_of(small_scenario)
+    if frame == "blind":  # every pixel out of range
+        depth = ImageDepth32F(depth.width(), depth.height())
+        depth.mutable_data[:] = np.inf
+        expected = "depth image"
+    else:  # the pile is seen, but the graspable part of the workspace is above it
+        top = workspace.upper[2]
+        workspace = replace(workspace, grasp_lower=(*workspace.lower[:2], top - 1e-3))
+        expected = "graspable points"
+    rrd = tmp_path / "no_candidate.rrd"
+    rec = open_recording(rrd)
+    detector = GraspDetector.from_file(small_examples, k=3)
+    config = SelectorConfig(budget_s=None, budget_evals=2, n_random=100, n_rotations=4)
+    system = GraspSelector(detector, config, camera_info, workspace, recording=rec)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("depth_image").FixValue(context, depth)
+    system.GetInputPort("X_WC").FixValue(context, X_WC)
+    system.GetInputPort("request").FixValue(context, [1.0])
+    Simulator(system, context).AdvanceTo(0.05)
+    close_recording(rec, rrd)
+    selection = system.GetOutputPort("selection").Eval(context)
+    assert isinstance(selection, NoCandidate) and expected in selection.reason
+    assert any(
+        "no candidate" in line and expected in line for line in read_text_log(rrd, "log/selection")
+    )

@@ -7,7 +7,8 @@ with one arm, sees what happened and repeats. This LeafSystem is the executing h
    budget is spent; otherwise it increments its ``request`` output, which makes the
    :class:`~rockgrasp_drake.systems.grasp_selector.GraspSelector` perceive and choose.
 2. **waiting**: when the selector's ``served`` count reaches the request, it reads the
-   ``selection``. No candidate ends the episode. It picks the arm (the one on the grasp's side
+   ``selection``. No candidate ends the episode (``end_reason`` ``no_candidate``, the
+   selector's reason in ``end_detail``). It picks the arm (the one on the grasp's side
    first, then the other) and plans the action (:func:`~rockgrasp_drake.execution.script.
    plan_action`); an unreachable or colliding grasp is recorded (``no_ik``/``collision``) and the
    next grasp requested.
@@ -40,7 +41,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
-from rockgrasp_drake.selection import Selection
+from rockgrasp_drake.selection import NoCandidate, Selection
 from rockgrasp_drake.station.models import HAND_OPEN_Q
 
 #: An object counts as lifted when its centre rose this much [m] and is this near the palm.
@@ -121,6 +122,8 @@ class ExecutorState:
     #: Simulated time from which the next request may be made.
     ready_at: float = 0.0
     end_reason: str | None = None
+    #: What ended it, in words (the selector's reason for no candidate, the physics fault).
+    end_detail: str | None = None
     events: tuple = field(default_factory=tuple)
 
     def __deepcopy__(self, memo) -> ExecutorState:  # immutable: a Context clone may share it
@@ -242,7 +245,13 @@ class GraspExecutor(LeafSystem):
         context.SetAbstractState(
             self._state,
             dataclasses.replace(
-                st, mode="done", end_reason=reason, records=records, action=None, script=None
+                st,
+                mode="done",
+                end_reason=reason,
+                end_detail=detail,
+                records=records,
+                action=None,
+                script=None,
             ),
         )
 
@@ -312,9 +321,12 @@ class GraspExecutor(LeafSystem):
         return dataclasses.replace(st, mode="waiting", request=st.request + 1)
 
     def _start_action(self, context, st: ExecutorState, t: float) -> ExecutorState:
-        selection: Selection | None = self._selection.Eval(context)
-        if selection is None:
-            return dataclasses.replace(st, mode="done", end_reason="no_candidate")
+        selection: Selection | NoCandidate | None = self._selection.Eval(context)
+        if not isinstance(selection, Selection):
+            detail = selection.reason if isinstance(selection, NoCandidate) else None
+            return dataclasses.replace(
+                st, mode="done", end_reason="no_candidate", end_detail=detail
+            )
         record = {
             "action": len(st.records) + 1,
             "arm": None,

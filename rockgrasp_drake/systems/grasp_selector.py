@@ -7,9 +7,11 @@ Ports (named):
 - ``request`` (1-vector): a counter the executor increments when it wants a new grasp.
 - ``avoid`` (abstract, optional): an (K, 3) array of points near which no contact is sampled
   (the executor's recent failures).
-- ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`, or None
-  before the first request and when the frame holds nothing to grasp (fewer than 10 points in
-  the workspace: the pile is gone or the camera is blind).
+- ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`; None
+  before the first request; a :class:`~rockgrasp_drake.selection.NoCandidate` saying why when
+  the frame holds nothing to grasp (fewer than 10 points in the workspace: the pile is gone or
+  the camera is blind; fewer than 10 graspable ones: what is left lies against a wall or flat
+  on the floor).
 - ``served`` (1-vector): the last request served, so a client knows when ``selection`` is new.
 
 State (in the Context): the last request served and its selection. When ``request`` exceeds the
@@ -33,7 +35,7 @@ from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.seeding import rng_for
-from rockgrasp_drake.selection import Selection, SelectorConfig, select_grasp
+from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig, select_grasp
 
 _SERVED, _SELECTION = 0, 1
 
@@ -163,21 +165,28 @@ class GraspSelector(LeafSystem):
                 self._X_WC.Eval(context),
                 self._workspace,
             )
-        except InputError:  # nothing left to see in the workspace: no candidate
-            perception = None
-        selection = None
+        except InputError as err:  # nothing left to see in the workspace: no candidate
+            perception, selection = None, NoCandidate(str(err))
         if perception is not None:
             avoid = self._avoid.Eval(context) if self._avoid.HasValue(context) else None
             try:
                 selection = self._select(perception, request, started, avoid)
-            except InputError:  # nothing graspable left: no candidate
-                selection = None
+            except InputError as err:  # nothing graspable left: no candidate
+                selection = NoCandidate(str(err))
         state.get_mutable_abstract_state(self._served).set_value(request)
         state.get_mutable_abstract_state(self._selection).set_value(selection)
-        if self._recording is not None and perception is not None:
-            log_perception(self._recording, perception, context.get_time())
-            if selection is not None:
-                log_selection(self._recording, selection, request, context.get_time())
+        if self._recording is not None:
+            t = context.get_time()
+            if perception is not None:
+                log_perception(self._recording, perception, t)
+            if isinstance(selection, NoCandidate):
+                self._recording.set_time("sim_time", duration=t)
+                self._recording.log(
+                    "log/selection",
+                    rr.TextLog(f"request {request}: no candidate: {selection.reason}"),
+                )
+            else:
+                log_selection(self._recording, selection, request, t)
 
     def select(self, depth: np.ndarray, X_WC: RigidTransform, request: int) -> Selection:
         """One selection from a depth frame (also usable without a diagram); a wall-clock
