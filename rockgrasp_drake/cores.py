@@ -65,7 +65,11 @@ def share_of_cores(workers: int) -> int:
 
 @cache
 def _blas_controller() -> ThreadpoolController:
-    """The loaded BLAS libraries (found once: scanning the loaded libraries takes milliseconds)."""
+    """The BLAS libraries, found once (scanning the loaded libraries takes milliseconds). SciPy
+    brings its own OpenBLAS, which the GP's factorisations use: it is loaded first, so that the
+    controller knows it even when the first caller is the k-NN search, which uses NumPy's."""
+    import scipy.linalg  # noqa: F401
+
     return ThreadpoolController()
 
 
