@@ -221,12 +221,20 @@ def test_clear_interrupted_keeps_a_valid_recording(tmp_path: Path, small_example
         stdout=subprocess.DEVNULL,
         text=True,
     )
+    signals = ""
     for line in proc.stderr:  # wait for the first action's line, then press Ctrl-C
         if "action  1" in line:
+            # The child's signal masks, for the message if the Ctrl-C goes unheeded (seen in
+            # some whole-suite runs; the cause is not known yet).
+            status = Path(f"/proc/{proc.pid}/status")
+            if status.exists():
+                signals = " ".join(
+                    x for x in status.read_text().splitlines() if x.startswith(("Sig", "Shd"))
+                )
             proc.send_signal(signal.SIGINT)
             break
     rest = proc.stderr.read()
-    assert proc.wait(timeout=120) == 130, rest[-2000:]
+    assert proc.wait(timeout=120) == 130, f"child's signals at Ctrl-C: {signals}\n{rest[-2000:]}"
     assert "interrupted" in rest
     verify_recording(rrd)
     assert not list(tmp_path.glob("*.partial"))
