@@ -28,14 +28,28 @@ def test_bad_selector_configs(kwargs) -> None:
         SelectorConfig(**kwargs)
 
 
-def _selector(small_examples, small_scenario, settled_frame, **config):
-    depth, X_WC, camera_info = settled_frame
-    detector = GraspDetector.from_file(small_examples, k=3)
+def _selector(
+    small_examples,
+    small_scenario,
+    settled_frame,
+    *,
+    workspace=None,
+    depth=None,
+    recording=None,
+    **config,
+):
+    """A GraspSelector on the settled frame (or on ``depth``), its inputs fixed."""
+    frame_depth, X_WC, camera_info = settled_frame
     system = GraspSelector(
-        detector, SelectorConfig(**config), camera_info, workspace_of(small_scenario), seed=4
+        GraspDetector.from_file(small_examples, k=3),
+        SelectorConfig(**config),
+        camera_info,
+        workspace_of(small_scenario) if workspace is None else workspace,
+        seed=4,
+        recording=recording,
     )
     context = system.CreateDefaultContext()
-    system.GetInputPort("depth_image").FixValue(context, depth)
+    system.GetInputPort("depth_image").FixValue(context, frame_depth if depth is None else depth)
     system.GetInputPort("X_WC").FixValue(context, X_WC)
     return system, context
 
@@ -126,26 +140,20 @@ def test_selector_recording(tmp_path, small_examples, small_scenario, settled_fr
         verify_recording,
     )
 
-    depth, X_WC, camera_info = settled_frame
     rrd = tmp_path / "selector.rrd"
     rec = open_recording(rrd)
-    system = GraspSelector(
-        GraspDetector.from_file(small_examples, k=3),
-        SelectorConfig(
-            selector="ges",
-            budget_s=None,
-            budget_evals=3,
-            n_random=200,
-            n_rotations=10,
-            n_samples=200,
-        ),
-        camera_info,
-        workspace_of(small_scenario),
+    system, context = _selector(
+        small_examples,
+        small_scenario,
+        settled_frame,
         recording=rec,
+        selector="ges",
+        budget_s=None,
+        budget_evals=3,
+        n_random=200,
+        n_rotations=10,
+        n_samples=200,
     )
-    context = system.CreateDefaultContext()
-    system.GetInputPort("depth_image").FixValue(context, depth)
-    system.GetInputPort("X_WC").FixValue(context, X_WC)
     system.GetInputPort("request").FixValue(context, [1.0])
     Simulator(system, context).AdvanceTo(0.05)
     close_recording(rec, rrd)
@@ -210,10 +218,10 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
     from rockgrasp_drake.recording import close_recording, open_recording, read_text_log
     from rockgrasp_drake.selection import NoCandidate
 
-    depth, X_WC, camera_info = settled_frame
-    workspace = workspace_of(small_scenario)
+    depth, workspace = None, workspace_of(small_scenario)
     if frame == "blind":  # every pixel out of range
-        depth = ImageDepth32F(depth.width(), depth.height())
+        frame_depth = settled_frame[0]
+        depth = ImageDepth32F(frame_depth.width(), frame_depth.height())
         depth.mutable_data[:] = np.inf
         expected = "depth image"
     else:  # the pile is seen, but the graspable part of the workspace is above it
@@ -222,12 +230,18 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
         expected = "graspable points"
     rrd = tmp_path / "no_candidate.rrd"
     rec = open_recording(rrd)
-    detector = GraspDetector.from_file(small_examples, k=3)
-    config = SelectorConfig(budget_s=None, budget_evals=2, n_random=100, n_rotations=4)
-    system = GraspSelector(detector, config, camera_info, workspace, recording=rec)
-    context = system.CreateDefaultContext()
-    system.GetInputPort("depth_image").FixValue(context, depth)
-    system.GetInputPort("X_WC").FixValue(context, X_WC)
+    system, context = _selector(
+        small_examples,
+        small_scenario,
+        settled_frame,
+        workspace=workspace,
+        depth=depth,
+        recording=rec,
+        budget_s=None,
+        budget_evals=2,
+        n_random=100,
+        n_rotations=4,
+    )
     system.GetInputPort("request").FixValue(context, [1.0])
     Simulator(system, context).AdvanceTo(0.05)
     close_recording(rec, rrd)
