@@ -10,13 +10,19 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
-import tempfile
+import threading
+import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 from rockgrasp_drake import LOGS_DIR
-from rockgrasp_drake.errors import IncompleteWorkError, InputError
+from rockgrasp_drake.errors import IncompleteWorkError, InputError, Interrupted
+from rockgrasp_drake.outputs import OutputLock, atomic_write_text, check_output
+from rockgrasp_drake.scenario import MAX_PILE_OBJECTS, MAX_SEED
+from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,36 +33,45 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} is negative; expected an integer >= 0")
-    return value
+def _int_in(low: int, high: int, why: str = "") -> Callable[[str], int]:
+    """An argparse type: an integer in [low, high]; ``why`` explains the upper bound."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(
+                f"{value}; expected an integer in [{low}, {high}]{reason}"
+            )
+        return value
+
+    parse.__name__ = "integer"
+    return parse
 
 
-def _positive_int(text: str) -> int:
-    value = _non_negative_int(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("0; expected an integer >= 1")
-    return value
+_seed = _int_in(0, MAX_SEED)
+_workers = _int_in(1, 64)
+_piles = _int_in(1, 1000)
+_grasps = _int_in(1, 20_000, "the planner labels each: 20,000 take about a minute")
+_max_actions = _int_in(1, 1000)
 
 
 def check_writable_output(path: Path, what: str = "--rrd") -> Path:
-    """Fail early (before a long job) when ``path`` cannot be written; nothing is left behind."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{what} {path}", "a file path, not a directory")
-    parent = path.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=parent, prefix=".write-test-"):
-            pass
-    except OSError as err:
-        raise InputError(f"{what} {path}", f"a writable location ({err.strerror})") from None
-    return path
+    """Fail early (before a long job) when ``path`` may not be written; nothing is created
+    (the policy of :func:`rockgrasp_drake.outputs.check_output`)."""
+    return check_output(path, what)
+
+
+def check_output_folder(folder: Path, *names: str) -> Path:
+    """Fail early when ``--out`` folder, or one of the files ``names`` a job writes into it,
+    may not be written; nothing is created."""
+    check_output(folder, "--out", directory=True)
+    for name in names:
+        check_output(folder / name, "--out")
+    return folder
 
 
 def _add_scene(sub) -> None:
@@ -83,10 +98,11 @@ def _add_scene(sub) -> None:
 
 
 def _scenario_from_args(args: argparse.Namespace):
-    """The scenario of ``--scenario``, with ``--seed``, ``--objects`` and ``--count`` applied."""
+    """The scenario of ``--scenario``, with ``--seed``, ``--objects`` and ``--count`` applied
+    (and checked again with them)."""
     import dataclasses
 
-    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.scenario import check_scenario, default_scenario_path, load_scenario
 
     scenario = load_scenario(args.scenario or default_scenario_path())
     if args.seed is not None:
@@ -101,6 +117,7 @@ def _scenario_from_args(args: argparse.Namespace):
         if args.objects is not None:
             raise InputError("--count", "no --count with --objects (the folder sets the count)")
         scenario.pile = dataclasses.replace(scenario.pile, count=args.count)
+    check_scenario(scenario, "the scenario with --seed, --objects and --count applied")
     return scenario
 
 
@@ -125,8 +142,10 @@ def _budget_seconds(text: str) -> float:
         value = float(raw) * scale
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a time such as 1s or 500ms") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}; expected a positive time such as 1s")
+    if not 0 < value <= MAX_BUDGET_S:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}; expected a positive time such as 1s, at most {MAX_BUDGET_S:g} s"
+        )
     return value
 
 
@@ -139,7 +158,7 @@ def _add_pile_arguments(p) -> None:
     )
     p.add_argument(
         "--seed",
-        type=_non_negative_int,
+        type=_seed,
         default=None,
         help="seed of the pile, the noise and the choices (default: the scenario's)",
     )
@@ -152,7 +171,7 @@ def _add_pile_arguments(p) -> None:
     )
     p.add_argument(
         "--count",
-        type=_positive_int,
+        type=_int_in(1, MAX_PILE_OBJECTS, "the tray holds about a dozen; settling grows with it"),
         default=None,
         help="number of generated objects (default: the scenario's)",
     )
@@ -178,7 +197,7 @@ def _add_selector_arguments(p) -> None:
     )
     budget.add_argument(
         "--budget-evals",
-        type=_positive_int,
+        type=_int_in(1, MAX_BUDGET_EVALS),
         default=None,
         metavar="N",
         help="planner evaluations per choice (default 8, the paper's 1 s regime; deterministic)",
@@ -193,11 +212,15 @@ def _add_selector_arguments(p) -> None:
 
 
 def _add_starts_argument(p) -> None:
-    from rockgrasp_drake.selection import DEFAULT_STARTS
+    from rockgrasp_drake.selection import DEFAULT_STARTS, MAX_CANDIDATES
 
     p.add_argument(
         "--starts",
-        type=_positive_int,
+        type=_int_in(
+            1,
+            MAX_CANDIDATES // 100,
+            f"100 rotations each, at most {MAX_CANDIDATES} candidates for the GP",
+        ),
         default=DEFAULT_STARTS,
         metavar="N",
         help=f"the k-NN's N best grasps, 100 rotations each, are the optimizer's candidates "
@@ -232,7 +255,7 @@ def _add_clear(sub) -> None:
     )
     _add_pile_arguments(p)
     _add_selector_arguments(p)
-    p.add_argument("--max-actions", type=_positive_int, default=40, help="action budget (40)")
+    p.add_argument("--max-actions", type=_max_actions, default=40, help="action budget (40)")
     p.add_argument(
         "--rrd",
         type=Path,
@@ -280,8 +303,10 @@ def _add_diagram(sub) -> None:
 def _cmd_diagram(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.episode import write_diagram
 
-    check_writable_output(args.out / "episode.dot", "--out")
-    return write_diagram(_load_scenario_arg(args.scenario), args.out)
+    check_output_folder(args.out, "episode.dot", "episode.svg")
+    scenario = _load_scenario_arg(args.scenario)
+    with OutputLock(args.out, "--out"):
+        return write_diagram(scenario, args.out)
 
 
 def _add_view(sub) -> None:
@@ -297,10 +322,9 @@ def _add_view(sub) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> None:
-    if not args.path.is_file():
-        raise InputError(f"recording {args.path}", "an existing .rrd file")
-    if args.path.suffix != ".rrd":
-        raise InputError(f"recording {args.path}", "a Rerun recording ending in .rrd")
+    from rockgrasp_drake.recording import check_recording
+
+    check_recording(args.path)  # refused here, not inside the viewer
     rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
     command = [rerun] if rerun else [sys.executable, "-m", "rerun"]
     if args.web:
@@ -325,9 +349,9 @@ def _add_collect(sub) -> None:
         "features, labels, grasps and pile ids to one .npz. Resumes an interrupted run.",
     )
     p.add_argument("--scenario", type=Path, default=None, help="scenario YAML (station, camera)")
-    p.add_argument("--piles", type=_positive_int, default=16, help="number of piles (16)")
-    p.add_argument("--grasps", type=_positive_int, default=2000, help="grasps per pile (2000)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    p.add_argument("--piles", type=_piles, default=16, help="number of piles (16)")
+    p.add_argument("--grasps", type=_grasps, default=2000, help="grasps per pile (2000)")
+    p.add_argument("--seed", type=_seed, default=0, help="base seed (0)")
     p.add_argument("--out", type=Path, required=True, help="the .npz to write")
     _add_executor_options(p, "piles")
     p.add_argument("--json", action="store_true", help="print one JSON object of results")
@@ -335,11 +359,9 @@ def _add_collect(sub) -> None:
 
 
 def _cmd_collect(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.collect import collect
+    from rockgrasp_drake.collect import check_collect_outputs, collect
 
-    if args.out.suffix != ".npz":
-        raise InputError(f"--out {args.out}", "a path ending in .npz")
-    check_writable_output(args.out, "--out")
+    check_collect_outputs(args.out)
     return collect(
         _load_scenario_arg(args.scenario),
         args.out,
@@ -366,16 +388,16 @@ def _add_experiment(sub) -> None:
         "of the top 5 %%; quality maps as PNG and in a recording.",
     )
     t1.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
-    t1.add_argument("--piles", type=_positive_int, default=5, help="unseen piles (5)")
-    t1.add_argument("--grasps", type=_positive_int, default=2000, help="grasps per pile (2000)")
-    t1.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    t1.add_argument("--piles", type=_piles, default=5, help="unseen piles (5)")
+    t1.add_argument("--grasps", type=_grasps, default=2000, help="grasps per pile (2000)")
+    t1.add_argument("--seed", type=_seed, default=0, help="base seed (0)")
     t1.add_argument(
         "--examples",
         type=Path,
         default=None,
         help="k-NN examples .npz (default: the built-in set, built on first use)",
     )
-    t1.add_argument("--k", type=_positive_int, default=None, help="neighbours (default 10)")
+    t1.add_argument("--k", type=_int_in(1, 1000), default=None, help="neighbours (default 10)")
     _add_executor_options(t1, "piles")
     t1.add_argument("--out", type=Path, required=True, help="output folder")
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
@@ -396,7 +418,7 @@ def _add_experiment(sub) -> None:
 
 
 def _add_executor_options(p, what: str) -> None:
-    p.add_argument("--workers", type=_positive_int, default=1, help=f"{what} run in parallel (1)")
+    p.add_argument("--workers", type=_workers, default=1, help=f"{what} run in parallel (1)")
     p.add_argument(
         "--executor",
         choices=["local", "ray"],
@@ -417,11 +439,11 @@ def _executor(args: argparse.Namespace):
 
 def _add_episode_options(p, piles: int, max_actions: int, examples: bool = True) -> None:
     p.add_argument("--scenario", type=Path, default=None, help="scenario YAML")
-    p.add_argument("--piles", type=_positive_int, default=piles, help=f"piles ({piles})")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    p.add_argument("--piles", type=_piles, default=piles, help=f"piles ({piles})")
+    p.add_argument("--seed", type=_seed, default=0, help="base seed (0)")
     p.add_argument(
         "--max-actions",
-        type=_positive_int,
+        type=_max_actions,
         default=max_actions,
         help=f"actions per episode at most ({max_actions})",
     )
@@ -475,7 +497,7 @@ def _add_clearing_experiments(which) -> None:
     _add_starts_argument(sweep)
     sweep.add_argument(
         "--budgets",
-        type=_positive_int,
+        type=_int_in(1, MAX_BUDGET_EVALS),
         nargs="+",
         default=[2, 8, 32],
         help="evaluation budgets (2 8 32)",
@@ -487,14 +509,13 @@ def _examples_path(examples: Path | None) -> Path:
     from rockgrasp_drake.detector import ensure_default_examples
 
     path = examples or ensure_default_examples()
-    if not path.is_file():
-        raise InputError(f"--examples {path}", "an existing .npz written by rockgrasp collect")
+    _detector(path, None)  # a bad set is refused now, not in every worker
     return path
 
 
 def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: Path) -> dict:
     """The options every clearing experiment shares, checked before any episode starts."""
-    check_writable_output(args.out / f"{name}.md", "--out")
+    check_output_folder(args.out, f"{name}.md")
     scenario = args.scenario or default_scenario
     _load_scenario_arg(scenario)  # refuse a bad file now, not in a worker
     return {
@@ -512,7 +533,8 @@ def _cmd_fig4(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.clearing import run_fig4
 
     common = _episode_experiment(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
-    return run_fig4(args.out, **common)
+    with OutputLock(args.out, "--out"):
+        return run_fig4(args.out, **common)
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
@@ -520,13 +542,11 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "fig6", default_scenario_path())
-    return run_fig6(
-        args.out,
-        _examples_path(args.examples),
-        budget_mode=args.budget_mode,
-        starts=args.starts,
-        **common,
-    )
+    examples = _examples_path(args.examples)
+    with OutputLock(args.out, "--out"):
+        return run_fig6(
+            args.out, examples, budget_mode=args.budget_mode, starts=args.starts, **common
+        )
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
@@ -534,13 +554,11 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
-    return run_budget_sweep(
-        args.out,
-        _examples_path(args.examples),
-        budgets=tuple(args.budgets),
-        starts=args.starts,
-        **common,
-    )
+    examples = _examples_path(args.examples)
+    with OutputLock(args.out, "--out"):
+        return run_budget_sweep(
+            args.out, examples, budgets=tuple(args.budgets), starts=args.starts, **common
+        )
 
 
 def _add_fig5(which) -> None:
@@ -552,10 +570,10 @@ def _add_fig5(which) -> None:
         "vs evaluations (5d), entropy of P_max vs evaluations (5e), regret vs time (5f).",
     )
     f5.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
-    f5.add_argument("--piles", type=_positive_int, default=1, help="unseen piles (1)")
-    f5.add_argument("--starts", type=_positive_int, default=10, help="k-NN starting points (10)")
-    f5.add_argument("--rotations", type=_positive_int, default=100, help="rotations m (100)")
-    f5.add_argument("--seed", type=_non_negative_int, default=0, help="base seed (0)")
+    f5.add_argument("--piles", type=_piles, default=1, help="unseen piles (1)")
+    f5.add_argument("--starts", type=_int_in(1, 100), default=10, help="k-NN starting points (10)")
+    f5.add_argument("--rotations", type=_int_in(2, 1000), default=100, help="rotations m (100)")
+    f5.add_argument("--seed", type=_seed, default=0, help="base seed (0)")
     f5.add_argument(
         "--examples", type=Path, default=None, help="k-NN examples .npz (default: the built-in set)"
     )
@@ -568,19 +586,20 @@ def _add_fig5(which) -> None:
 def _cmd_fig5(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.fig5 import run_fig5
 
-    if args.rotations < 2:
-        raise InputError(f"--rotations {args.rotations}", "at least 2 rotations")
-    check_writable_output(args.out / "fig5.md", "--out")
-    return run_fig5(
-        _load_scenario_arg(args.scenario),
-        _detector(args.examples, None),
-        args.out,
-        piles=args.piles,
-        starts=args.starts,
-        rotations=args.rotations,
-        seed=args.seed,
-        executor=_executor(args),
-    )
+    check_output_folder(args.out, "fig5.md")
+    scenario = _load_scenario_arg(args.scenario)
+    detector = _detector(args.examples, None)
+    with OutputLock(args.out, "--out"):
+        return run_fig5(
+            scenario,
+            detector,
+            args.out,
+            piles=args.piles,
+            starts=args.starts,
+            rotations=args.rotations,
+            seed=args.seed,
+            executor=_executor(args),
+        )
 
 
 def _cmd_knn_params(args: argparse.Namespace) -> dict:
@@ -588,8 +607,9 @@ def _cmd_knn_params(args: argparse.Namespace) -> dict:
 
     if not args.examples.is_file():
         raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
-    check_writable_output(args.out / "knn_params.md", "--out")
-    return run_knn_params(args.examples, args.out, executor=_executor(args))
+    check_output_folder(args.out, "knn_params.md")
+    with OutputLock(args.out, "--out"):
+        return run_knn_params(args.examples, args.out, executor=_executor(args))
 
 
 def _detector(examples: Path | None, k: int | None):
@@ -604,17 +624,19 @@ def _detector(examples: Path | None, k: int | None):
 def _cmd_table1(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.table1 import run_table1
 
-    check_writable_output(args.out / "table1.md", "--out")
+    check_output_folder(args.out, "table1.md")
     scenario = _load_scenario_arg(args.scenario)
-    return run_table1(
-        scenario,
-        _detector(args.examples, args.k),
-        args.out,
-        piles=args.piles,
-        grasps=args.grasps,
-        seed=args.seed,
-        executor=_executor(args),
-    )
+    detector = _detector(args.examples, args.k)
+    with OutputLock(args.out, "--out"):
+        return run_table1(
+            scenario,
+            detector,
+            args.out,
+            piles=args.piles,
+            grasps=args.grasps,
+            seed=args.seed,
+            executor=_executor(args),
+        )
 
 
 def _add_bench(sub) -> None:
@@ -638,13 +660,11 @@ def _add_bench(sub) -> None:
         help="what to measure (all: every benchmark, also written as Markdown with --out)",
     )
     p.add_argument("--out", type=Path, default=None, help="all: write bench.json and bench.md here")
-    p.add_argument(
-        "--grasps", type=_positive_int, default=None, help="grasps (planner: 200, knn: 2000)"
-    )
+    p.add_argument("--grasps", type=_grasps, default=None, help="grasps (planner: 200, knn: 2000)")
     p.add_argument(
         "--examples", type=Path, default=None, help="knn: examples .npz (default: the built-in set)"
     )
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="pile seed (0)")
+    p.add_argument("--seed", type=_seed, default=0, help="pile seed (0)")
     p.add_argument("--json", action="store_true", help="print one JSON object of results")
     p.set_defaults(func=_cmd_bench)
 
@@ -658,12 +678,12 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         return bench_optimizer(seed=args.seed)
     scenario = _load_scenario_arg(None)
     if args.which == "all":
-        if args.out is not None:
-            check_writable_output(args.out / "bench.md", "--out")
-        result = bench.bench_all(scenario, _detector(args.examples, None), seed=args.seed)
-        if args.out is not None:
-            from rockgrasp_drake.experiments.report import atomic_write_text
-
+        if args.out is None:
+            return bench.bench_all(scenario, _detector(args.examples, None), seed=args.seed)
+        check_output_folder(args.out, "bench.json", "bench.md")
+        detector = _detector(args.examples, None)
+        with OutputLock(args.out, "--out"):
+            result = bench.bench_all(scenario, detector, seed=args.seed)
             atomic_write_text(args.out / "bench.json", json.dumps(result, indent=1))
             atomic_write_text(args.out / "bench.md", bench.markdown_summary(result))
         return result
@@ -700,18 +720,42 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum: int, frame) -> None:
+    """SIGTERM is handled like Ctrl-C: the run cleans up (a valid recording, no temporary
+    files, locks released) and exits with 128 + 15."""
+    raise Interrupted(signum)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Exit codes: 0 done; 1 some work items failed (rerun to retry them) or
+    an internal error (one line; ``ROCKGRASP_TRACEBACK=1`` prints the traceback); 2 bad input
+    (one line naming it); 128 + n stopped by signal n (130 Ctrl-C, 143 SIGTERM)."""
     args = make_parser().parse_args(argv)
+    command = f"rockgrasp {args.command}"
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         result = args.func(args)
     except InputError as err:
-        print(f"rockgrasp {args.command}: {err}", file=sys.stderr)
+        print(f"{command}: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"rockgrasp {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        signum = getattr(err, "signum", signal.SIGINT)
+        how = "interrupted" if signum == signal.SIGINT else f"stopped by {err.signal_name}"
+        print(f"{command}: {how}", file=sys.stderr)
+        return 128 + int(signum)
     except IncompleteWorkError as err:
-        print(f"rockgrasp {args.command}: {err}", file=sys.stderr)
+        print(f"{command}: {err}", file=sys.stderr)
+        return 1
+    except Exception as err:  # a bug: one line, the traceback on request
+        if os.environ.get("ROCKGRASP_TRACEBACK"):
+            traceback.print_exc()
+        first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+        print(
+            f"{command}: internal error, please report it: {type(err).__name__}: {first} "
+            "(ROCKGRASP_TRACEBACK=1 shows where)",
+            file=sys.stderr,
+        )
         return 1
     if result is not None:
         if getattr(args, "json", False):

@@ -10,10 +10,16 @@ ToF camera, and its random grasps are featurised and labelled. A finished pile i
 collection resumes where it stopped; when every pile is there, they are merged into ``<out>``
 (the examples) and ``<out stem>.clouds.npz`` (each pile's perceived cloud, so features can be
 recomputed on another grid: ``rockgrasp experiment knn-params``), and the parts are removed.
+
+A collection holds its output's lock while it runs (:class:`~rockgrasp_drake.outputs.OutputLock`:
+a second run on the same ``out`` is refused), and its parts folder records the parameters a pile
+depends on (scenario, grasps per pile, seed, grid): a resumed run with other ones is refused
+instead of mixing piles of two runs; one with more piles reuses the piles it shares.
 """
 
 import dataclasses
-import os
+import hashlib
+import json
 import shutil
 import time
 import zipfile
@@ -27,6 +33,13 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.executors import LocalExecutor, gather
 from rockgrasp_drake.grasp import GraspBatch, sample_grasps
 from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
+from rockgrasp_drake.outputs import (
+    OutputLock,
+    atomic_write,
+    atomic_write_text,
+    check_output,
+    refuse_other_run,
+)
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
@@ -123,12 +136,49 @@ def clouds_path(out: Path) -> Path:
 
 
 def _save_npz_atomic(path: Path, **arrays: np.ndarray) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def check_collect_outputs(out: Path) -> None:
+    """Refuse, before any pile is settled, an ``out`` whose files could not all be written:
+    the examples, the clouds beside them and the parts folder."""
+    out = Path(out)
+    if out.suffix != ".npz":
+        raise InputError(f"--out {out}", "a path ending in .npz")
+    check_output(out, "--out")
+    check_output(clouds_path(out), "the clouds file of --out")
+    check_output(parts_dir(out), "the parts folder of --out", directory=True)
+
+
+def _resume_parameters(parts: Path, params: dict, out: Path) -> None:
+    """Record this run's parameters in a new parts folder, or refuse to resume one whose
+    parameters differ (its piles would be mixed with this run's)."""
+    record = parts / "run.json"
+    if record.is_file():
+        try:
+            stored = json.loads(record.read_text())
+        except ValueError:
+            stored = {"run.json": "unreadable"}
+        if stored != params:
+            raise refuse_other_run(f"--out {out}", stored, params, parts)
+        return
+    if any(parts.iterdir()):
+        raise InputError(
+            f"--out {out}",
+            f"a parts folder that records its run's parameters; {parts} has no run.json (parts "
+            "of an unknown run): remove it to start afresh",
+        )
+    atomic_write_text(record, json.dumps(params, sort_keys=True))
+
+
+def run_parameters(scenario_yaml: str, grasps: int, seed: int, spec: GridSpec) -> dict:
+    """What a collected pile depends on (not how many piles there are: a run may add piles)."""
+    return {
+        "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
+        "grasps": grasps,
+        "seed": seed,
+        "grid": str(spec),
+    }
 
 
 def load_clouds(path: Path) -> dict[int, np.ndarray]:
@@ -176,12 +226,18 @@ def collect(
         raise InputError("--piles/--grasps", "positive counts")
     spec = spec or GridSpec()
     out = Path(out)
+    check_collect_outputs(out)
+    with OutputLock(out, "--out"):
+        return _collect(scenario, out, piles, grasps, seed, spec, executor or LocalExecutor(1))
+
+
+def _collect(scenario, out, piles, grasps, seed, spec, executor) -> dict:
     parts = parts_dir(out)
     parts.mkdir(parents=True, exist_ok=True)
-    executor = executor or LocalExecutor(1)
     start = time.perf_counter()
     resumed = 0
     scenario_yaml = yaml_dump_typed(scenario)
+    _resume_parameters(parts, run_parameters(scenario_yaml, grasps, seed, spec), out)
     with Progress(piles, "collect") as bar:
         todo = []
         for index in range(piles):

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.learning.dataset import (
     SCHEMA_VERSION,
@@ -23,6 +24,7 @@ from rockgrasp_drake.learning.dataset import (
     load_dataset,
 )
 from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.outputs import OutputLock
 from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
 
 #: k of the k-NN regression, chosen with the grid by leave-one-pile-out (``rockgrasp experiment
@@ -66,36 +68,43 @@ def _same_collection_on_another_grid(path: Path) -> Path | None:
 
 def ensure_default_examples(spec: GridSpec | None = None) -> Path:
     """The default example set, collected now (with a progress bar) if it is not cached yet."""
+    spec = spec or GridSpec()
+    path = default_examples_path(spec)
+    if path.exists():
+        return path
+    # Two first runs at once: the second waits for the first's set instead of building it too.
+    with OutputLock(path, "the default example set", wait=True):
+        if not path.exists():
+            _build_default_examples(path, spec)
+    return path
+
+
+def _build_default_examples(path: Path, spec: GridSpec) -> None:
     from rockgrasp_drake.collect import collect, refeaturize
     from rockgrasp_drake.executors import LocalExecutor
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
-    spec = spec or GridSpec()
-    path = default_examples_path(spec)
-    if not path.exists():
-        other = _same_collection_on_another_grid(path)
-        if other is not None:
-            print(
-                f"re-featurising {other.name} on the {spec.cell * 100:g} cm grid", file=sys.stderr
-            )
-            return refeaturize(other, spec, path)
-        print(
-            f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
-            f"grasps) into {path}; this happens once",
-            file=sys.stderr,
-            flush=True,
-        )
-        collect(
-            load_scenario(default_scenario_path()),
-            path,
-            piles=DEFAULT_PILES,
-            grasps=DEFAULT_GRASPS,
-            seed=0,
-            spec=spec,
-            # Piles in parallel on every core: the same examples whatever runs them.
-            executor=LocalExecutor(min(os.cpu_count() or 1, DEFAULT_PILES)),
-        )
-    return path
+    other = _same_collection_on_another_grid(path)
+    if other is not None:
+        print(f"re-featurising {other.name} on the {spec.cell * 100:g} cm grid", file=sys.stderr)
+        refeaturize(other, spec, path)
+        return
+    print(
+        f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
+        f"grasps) into {path}; this happens once",
+        file=sys.stderr,
+        flush=True,
+    )
+    collect(
+        load_scenario(default_scenario_path()),
+        path,
+        piles=DEFAULT_PILES,
+        grasps=DEFAULT_GRASPS,
+        seed=0,
+        spec=spec,
+        # Piles in parallel on every core: the same examples whatever runs them.
+        executor=LocalExecutor(min(os.cpu_count() or 1, DEFAULT_PILES)),
+    )
 
 
 @dataclass
@@ -125,7 +134,16 @@ class GraspDetector:
 
     @staticmethod
     def from_file(path: Path, k: int = DEFAULT_K, reduce_dim: int | None = None):
-        return GraspDetector(load_dataset(path), k=k, reduce_dim=reduce_dim)
+        """The detector of an example set; a set with fewer than ``k`` examples is refused
+        (each prediction averages ``k`` neighbours)."""
+        examples = load_dataset(path)
+        if len(examples.labels) < k:
+            raise InputError(
+                f"--examples {path}",
+                f"at least k = {k} examples (the k-NN averages {k} neighbours), "
+                f"got {len(examples.labels)}",
+            )
+        return GraspDetector(examples, k=k, reduce_dim=reduce_dim)
 
     @staticmethod
     def default(k: int = DEFAULT_K) -> "GraspDetector":

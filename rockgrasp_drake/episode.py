@@ -37,7 +37,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.errors import InputError, Interrupted
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
 from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
@@ -164,7 +164,7 @@ def write_diagram(scenario: Scenario, out: Path) -> dict:
     import shutil
     import subprocess
 
-    from rockgrasp_drake.experiments.report import atomic_write_text
+    from rockgrasp_drake.outputs import atomic_write_text
 
     episode = build_episode(scenario, None, SelectorConfig(budget_s=None, budget_evals=8))
     out.mkdir(parents=True, exist_ok=True)
@@ -210,18 +210,17 @@ def run_episode(
         summary = _run(
             scenario, detector, config, max_actions, rec, progress, rest_objects, selector
         )
-    except KeyboardInterrupt:
-        # Stopped by the user: what happened so far is worth seeing, so the recording is closed
-        # (valid) and published with an "interrupted" event.
+    except KeyboardInterrupt as err:
+        # Stopped by the user (Ctrl-C) or a scheduler (SIGTERM): what happened so far is worth
+        # seeing, so the recording is closed (valid) and published with an "interrupted" event.
         if rec is not None:
-            rec.log("log/executor", rr.TextLog("episode interrupted (Ctrl-C)", level="WARN"))
+            how = getattr(err, "signal_name", "SIGINT")
+            rec.log("log/executor", rr.TextLog(f"episode interrupted ({how})", level="WARN"))
             close_recording(rec, rrd_path)
         raise
     except BaseException:
         if rec is not None:  # nothing is published for a failed run
-            partial = abandon_recording(rec)
-            if partial is not None:
-                partial.unlink(missing_ok=True)
+            abandon_recording(rec, discard=True)
         raise
     if rec is not None:
         close_recording(rec, rrd_path)
@@ -315,8 +314,9 @@ def _loop(simulator, executor, executor_context, resting, progress, interrupted)
     last_action_t = context.get_time()
     woken_for = None  # the script whose grasp neighbourhood is awake
     while executor.state(executor_context).mode != "done":
-        if interrupted():
-            raise KeyboardInterrupt
+        signum = interrupted()
+        if signum is not None:
+            raise Interrupted(signum)
         st = executor.state(executor_context)
         if resting is not None:
             # Objects near the grasp are simulated while the hand is at the pile; afterwards
@@ -349,27 +349,30 @@ def _loop(simulator, executor, executor_context, resting, progress, interrupted)
 
 
 @contextmanager
-def _interrupt_between_steps() -> Iterator[Callable[[], bool]]:
-    """Ctrl-C while the episode runs sets a flag the loop checks between simulation steps, so
-    the KeyboardInterrupt is raised there, in the loop, and not inside whichever Python callback
-    Drake happens to be running (a test that presses Ctrl-C once saw it lost about once in
-    three runs of the whole suite). A second Ctrl-C raises at once. Off the main thread (where
-    signals cannot be handled) nothing changes."""
+def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
+    """Ctrl-C (SIGINT) or SIGTERM while the episode runs sets a flag the loop checks between
+    simulation steps, so the interrupt is raised there, in the loop, and not inside whichever
+    Python callback Drake happens to be running (a test that presses Ctrl-C once saw it lost
+    about once in three runs of the whole suite). A second signal raises at once. The flag
+    reads as the signal's number. Off the main thread (where signals cannot be handled)
+    nothing changes."""
     if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
+        yield lambda: None
         return
-    pressed: list[bool] = []
+    received: list[int] = []
 
     def handler(signum, frame) -> None:
-        if pressed:
-            raise KeyboardInterrupt
-        pressed.append(True)
+        if received:
+            raise Interrupted(signum)
+        received.append(signum)
 
-    previous = signal.signal(signal.SIGINT, handler)
+    handled = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, handler) for signum in handled}
     try:
-        yield lambda: bool(pressed)
+        yield lambda: received[0] if received else None
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, old in previous.items():
+            signal.signal(signum, old)
 
 
 def _describe(record: dict) -> str:

@@ -18,3 +18,16 @@ class InputError(ValueError):
 class IncompleteWorkError(RuntimeError):
     """Some work items of a job kept failing after retries; the others finished and are kept,
     so rerunning the same command retries only the failed ones. ``str(err)`` is one line."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal: Ctrl-C (SIGINT) or a polite kill (SIGTERM, e.g. from a job
+    scheduler or ``timeout``). It is a :class:`KeyboardInterrupt`, so everything that cleans up
+    after Ctrl-C cleans up after SIGTERM too; ``signum`` gives the exit code 128 + signum."""
+
+    def __init__(self, signum: int) -> None:
+        import signal
+
+        self.signum = signum
+        self.signal_name = signal.Signals(signum).name
+        super().__init__(self.signal_name)

@@ -19,6 +19,7 @@ changes no result).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import traceback
@@ -32,6 +33,7 @@ import numpy as np
 
 from rockgrasp_drake.cores import limit_compute_threads, share_of_cores
 from rockgrasp_drake.errors import IncompleteWorkError, InputError
+from rockgrasp_drake.outputs import atomic_write_text, refuse_other_run
 
 EXECUTORS = ("local", "ray")
 #: CPUs a Ray task reserves (Ray's default), and so the threads its kernels use.
@@ -90,11 +92,13 @@ class LocalExecutor:
         context = multiprocessing.get_context("spawn")
         while pending:
             broken = False
-            with ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=context,
-                initializer=limit_compute_threads,
-                initargs=(share_of_cores(self.workers),),
+            with _stopped_on_interrupt(
+                ProcessPoolExecutor(
+                    max_workers=self.workers,
+                    mp_context=context,
+                    initializer=limit_compute_threads,
+                    initargs=(share_of_cores(self.workers),),
+                )
             ) as pool:
                 futures = {}
                 for key in pending:
@@ -123,6 +127,21 @@ class LocalExecutor:
                 if attempts[key] > self.retries:
                     pending.remove(key)
                     yield key, ItemFailure(key, "a worker process died", attempts[key])
+
+
+@contextlib.contextmanager
+def _stopped_on_interrupt(pool: ProcessPoolExecutor) -> Iterator[ProcessPoolExecutor]:
+    """The pool, shut down as usual when its block ends; but when the block is left by an
+    interrupt (Ctrl-C, SIGTERM) or an error, its workers are terminated at once instead of
+    being waited for (an item can take minutes), and items not started are cancelled."""
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise
+    pool.shutdown(wait=True)
 
 
 class RayExecutor:
@@ -212,11 +231,17 @@ def _decode(obj: dict):
 
 class ResultStore:
     """Item results as JSON files in ``directory`` (numpy arrays exactly: float64 reprs round
-    trip), written atomically; what is there is not computed again."""
+    trip), written atomically; what is there is not computed again.
 
-    def __init__(self, directory: Path, fingerprint: dict) -> None:
+    Every file carries the run's ``fingerprint`` (the parameters its results depend on). A stored
+    result with another fingerprint belongs to another run: it is refused with
+    :class:`InputError` naming ``what`` (the user's ``--out``), not overwritten or mixed in. A
+    torn or foreign file is computed again."""
+
+    def __init__(self, directory: Path, fingerprint: dict, what: str | None = None) -> None:
         self.directory = Path(directory)
         self.fingerprint = fingerprint
+        self.what = what or f"--out {self.directory.parent}"
 
     def _path(self, key: str) -> Path:
         return self.directory / (key.replace(" ", "_").replace("/", "_") + ".json")
@@ -229,28 +254,31 @@ class ResultStore:
             stored = json.loads(path.read_text(), object_hook=_decode)
         except ValueError:
             return None  # torn or foreign: computed again
-        if stored.get("fingerprint") != self.fingerprint:
+        if not isinstance(stored, dict) or "result" not in stored:
             return None
+        if stored.get("fingerprint") != self.fingerprint:
+            raise refuse_other_run(
+                self.what, stored.get("fingerprint") or {}, self.fingerprint, self.directory
+            )
         return stored["result"]
 
     def save(self, key: str, result) -> None:
-        from rockgrasp_drake.experiments.report import atomic_write_text
-
-        self.directory.mkdir(parents=True, exist_ok=True)
         text = json.dumps({"fingerprint": self.fingerprint, "result": result}, default=_encode)
         atomic_write_text(self._path(key), text)
 
 
 def run_stored(executor, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
     """Like ``executor.run``, but items already in ``store`` are read back, and each new result
-    is stored as it arrives, so an interrupted job resumes."""
-    todo = []
+    is stored as it arrives, so an interrupted job resumes. Every stored item is checked before
+    any new one runs (a folder of another run is refused at once)."""
+    todo, done = [], []
     for key, args in items:
         stored = store.load(key)
         if stored is None:
             todo.append((key, args))
         else:
-            yield key, stored
+            done.append((key, stored))
+    yield from done
     for key, result in executor.run(fn, todo):
         if not isinstance(result, ItemFailure):
             store.save(key, result)

@@ -1,9 +1,12 @@
 """Rerun recording-stream helpers: open, close atomically, verify and read back ``.rrd`` files.
 
 Every recording in this project is a *non-global* :class:`rerun.RecordingStream` that streams to a
-temporary sibling file ``<path>.rrd.partial`` (``path.with_suffix(".rrd.partial")``) and is renamed
-onto ``path`` only by :func:`close_recording`. A crash therefore never leaves a half-written
-``path`` behind: either the old file (or nothing) is there, or the complete new one.
+temporary sibling file ``<path>.partial`` and is renamed onto ``path`` only by
+:func:`close_recording`. A crash therefore never leaves a half-written ``path`` behind: either the
+old file (or nothing) is there, or the complete new one. The output follows the policy of
+:mod:`rockgrasp_drake.outputs`: only a new path or a writable regular file is accepted, and the
+recording holds the output's lock from :func:`open_recording` to :func:`close_recording` (a second
+run on the same file is refused; a partial file left by a killed run is removed).
 
 Typical use::
 
@@ -26,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import uuid
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -33,6 +37,7 @@ import numpy as np
 import rerun as rr
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.outputs import OutputLock, check_output, new_file_mode
 
 __all__ = [
     "RecordingVerifyError",
@@ -51,8 +56,9 @@ __all__ = [
 #: seeded recording id changes with it).
 _RECORDING_NAMESPACE = uuid.UUID("6f1c2a1e-4d8b-4c5e-9a31-3b7f0d2e8c44")
 
-#: Where :func:`close_recording` remembers each open stream's partial file.
+#: Where :func:`close_recording` remembers each open stream's partial file and output lock.
 _PARTIAL_ATTR = "_rockgrasp_partial_path"
+_LOCK_ATTR = "_rockgrasp_output_lock"
 
 
 class RecordingVerifyError(RuntimeError):
@@ -66,7 +72,8 @@ class RecordingVerifyError(RuntimeError):
 
 def partial_path(path: Path) -> Path:
     """The temporary file a recording for ``path`` is written to until it is closed."""
-    return Path(path).with_suffix(".rrd.partial")
+    path = Path(path)
+    return path.with_name(path.name + ".partial")
 
 
 def recording_id_for_seed(seed: int | str, application_id: str = "rockgrasp") -> str:
@@ -100,21 +107,21 @@ def open_recording(
             (the deterministic option; row/chunk ids remain time-based).
 
     Raises:
-        InputError: ``path`` is not writable (a parent is a file, the directory is read-only,
-            ``path`` is a directory, ...).
+        InputError: ``path`` is not an output :func:`rockgrasp_drake.outputs.check_output`
+            allows (a directory, a device, a read-only file, a parent that is a file ...), or
+            another run is writing it.
     """
-    path = Path(path)
+    path = check_output(path, "recording")
     partial = partial_path(path)
-    if path.is_dir():
-        raise InputError(str(path), "a writable .rrd file path, not a directory")
+    lock = OutputLock(path, "recording").acquire()
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         # Probe writability ourselves: Rerun's file sink reports errors only in its log.
         with open(partial, "wb"):
             pass
     except OSError as err:
         with contextlib.suppress(OSError):
             partial.unlink()
+        lock.release()
         raise InputError(str(path), f"a writable .rrd file path ({err.strerror or err})") from err
 
     rec = rr.RecordingStream(
@@ -128,6 +135,7 @@ def open_recording(
         rec.set_log_time_enabled(False)
     rec.save(partial)
     setattr(rec, _PARTIAL_ATTR, partial)
+    setattr(rec, _LOCK_ATTR, lock)
     return rec
 
 
@@ -138,20 +146,37 @@ def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30
     """
     path = Path(path)
     partial = getattr(rec, _PARTIAL_ATTR, None) or partial_path(path)
-    rec.flush(timeout_sec=timeout_sec)
-    rec.disconnect()
-    if not Path(partial).exists():
-        raise InputError(str(partial), "the partial recording file opened by open_recording()")
-    os.replace(partial, path)
+    try:
+        rec.flush(timeout_sec=timeout_sec)
+        rec.disconnect()
+        if not Path(partial).exists():
+            raise InputError(str(partial), "the partial recording file opened by open_recording()")
+        os.chmod(partial, new_file_mode(path))
+        os.replace(partial, path)
+    finally:
+        _release(rec)
 
 
-def abandon_recording(rec: rr.RecordingStream, timeout_sec: float = 5.0) -> Path | None:
-    """Close ``rec`` after a failure *without* publishing it; returns the kept partial file."""
+def _release(rec: rr.RecordingStream) -> None:
+    lock = getattr(rec, _LOCK_ATTR, None)
+    if lock is not None:
+        lock.release()
+
+
+def abandon_recording(
+    rec: rr.RecordingStream, timeout_sec: float = 5.0, *, discard: bool = False
+) -> Path | None:
+    """Close ``rec`` after a failure *without* publishing it; returns the partial file, which
+    is kept for post-mortem inspection (until the next run on the same output) or, with
+    ``discard``, removed before the output's lock is released."""
     with contextlib.suppress(Exception):
         rec.flush(timeout_sec=timeout_sec)
     with contextlib.suppress(Exception):
         rec.disconnect()
     partial = getattr(rec, _PARTIAL_ATTR, None)
+    if discard and partial is not None:
+        Path(partial).unlink(missing_ok=True)
+    _release(rec)
     return Path(partial) if partial is not None else None
 
 
@@ -298,3 +323,27 @@ def read_text_log(path: Path, entity_path: str, timeline: str = "sim_time") -> l
             if cell:
                 rows.append((int(t), str(cell[0])))
     return [text for _, text in sorted(rows, key=lambda row: row[0])]
+
+
+def check_recording(path: Path, what: str = "recording") -> Path:
+    """``path`` as a complete Rerun recording, or :class:`InputError` naming it: missing, not a
+    regular ``.rrd`` file, not a recording (a text file), or truncated (``rerun rrd verify``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} {path}", "an existing .rrd file")
+    if path.suffix != ".rrd":
+        raise InputError(f"{what} {path}", "a Rerun recording ending in .rrd")
+    with open(path, "rb") as f:
+        magic = f.read(4)
+    if magic not in (b"RRF2", b"RRF0", b"RRF1"):
+        raise InputError(f"{what} {path}", "a Rerun recording (the file does not start like one)")
+    try:
+        with warnings.catch_warnings():  # a file without footer warns before it fails
+            warnings.simplefilter("ignore")
+            rr.chunk.RrdReader(path).stream().to_chunks()  # a truncated file fails to decode
+        verify_recording(path)  # ... which `rerun rrd verify` may not notice
+    except (RuntimeError, OSError) as err:
+        text = getattr(err, "output", "") or str(err)
+        last = text.strip().splitlines()[-1] if text.strip() else "unreadable"
+        raise InputError(f"{what} {path}", f"a complete recording ({last})") from None
+    return path

@@ -10,12 +10,15 @@ mistyped values by itself (it needs real type objects, so this module must not u
 """
 
 import dataclasses
+import functools
+import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
@@ -118,8 +121,17 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"scenario {path}", "an existing YAML file (e.g. diagrams/rock_pile.yaml)")
+    size = path.stat().st_size
+    if size > MAX_SCENARIO_BYTES:
+        raise InputError(
+            f"scenario {path}", f"a scenario file of at most {MAX_SCENARIO_BYTES} bytes, got {size}"
+        )
+    text = path.read_text(errors="replace")
     try:
-        raw = yaml.load(path.read_text(errors="replace"), Loader=_TagKeepingLoader)
+        if any(isinstance(event, yaml.AliasEvent) for event in yaml.parse(text)):
+            # An alias can repeat a node a billion times in a few lines ("billion laughs").
+            raise InputError(f"scenario {path}", "YAML without aliases (*name): write it out")
+        raw = yaml.load(text, Loader=_TagKeepingLoader)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
@@ -141,7 +153,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if scenario.pile.mesh_dir and not Path(scenario.pile.mesh_dir).is_absolute():
         # Like a model file's relative URI: relative to the scenario file, not the shell.
         scenario.pile.mesh_dir = str((path.parent / scenario.pile.mesh_dir).resolve())
-    check_scenario(scenario, str(path))
+    check_scenario(scenario, f"scenario {path}")
     return scenario
 
 
@@ -203,46 +215,184 @@ def _first_bad_key(schema: type, raw: object, prefix: str = "") -> str:
     return prefix.rstrip(".")
 
 
-def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
-    """Refuse values that load but make no sense, naming the key."""
+#: The largest scenario file read [bytes]: a scenario is a page of YAML; a huge file is a mistake
+#: that would otherwise hold the parser for minutes.
+MAX_SCENARIO_BYTES = 1 << 20
+#: The most objects a pile may have: the tray holds about a dozen rocks, and settling grows
+#: with the count (a pile of 50 takes minutes to settle on 2 cores).
+MAX_PILE_OBJECTS = 50
+#: The largest camera image on either side [pixels] (the SR4000 has 176 x 144).
+MAX_CAMERA_PIXELS_PER_SIDE = 2048
+#: A scenario name becomes part of file names (``logs/<name>_seed<seed>.rrd``).
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+#: Seeds are drawn into 31-bit integers for the piles of a job.
+MAX_SEED = 2**31 - 1
+
+
+def _walk_numbers(node: object, key: str = "") -> Iterator[tuple[str, object]]:
+    """Every scalar of a dumped scenario with its dotted key (``camera.X_PB.translation[2]``)."""
+    if isinstance(node, _Tagged):
+        yield from _walk_numbers(node.value, key)
+    elif isinstance(node, dict):
+        for k, v in node.items():
+            yield from _walk_numbers(v, f"{key}.{k}" if key else str(k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _walk_numbers(v, f"{key}[{i}]")
+    else:
+        yield key, node
+
+
+def _check_finite(scenario: Scenario, where: str) -> None:
+    """Refuse any NaN or infinity anywhere in the scenario (Drake's structs included)."""
+    dumped = yaml.load(yaml_dump_typed(scenario), Loader=_TagKeepingLoader)
+    for key, value in _walk_numbers(dumped):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"{where}: {key} {value}", "a finite number")
+
+
+def _need(where: str, ok: bool, key: str, value: object, expected: str) -> None:
+    if not ok:
+        raise InputError(f"{where}: {key} {value!r}", expected)
+
+
+def _check_ranges(scenario: Scenario, where: str) -> None:
+    """Each number within the range that makes sense, named by its key (all are finite here)."""
+    need = functools.partial(_need, where)
+    need(
+        isinstance(scenario.name, str) and _NAME.fullmatch(scenario.name) is not None,
+        "name",
+        scenario.name,
+        "1-64 letters, digits, '_', '.' or '-', not starting with '.' (it names files)",
+    )
+    need(0 <= scenario.seed <= MAX_SEED, "seed", scenario.seed, f"an integer in [0, {MAX_SEED}]")
+    plant = scenario.plant_config
+    need(
+        1e-4 <= plant.time_step <= 0.02,
+        "plant_config.time_step",
+        plant.time_step,
+        "a discrete time step in [0.0001, 0.02] s (0.002 is the reference)",
+    )
+    for key in ("penetration_allowance", "stiction_tolerance"):
+        value = getattr(plant, key)
+        need(value > 0, f"plant_config.{key}", value, "a positive number")
+    sim = scenario.simulator_config
+    need(sim.max_step_size > 0, "simulator_config.max_step_size", sim.max_step_size, "> 0 s")
+    need(sim.accuracy > 0, "simulator_config.accuracy", sim.accuracy, "a positive accuracy")
+    need(sim.start_time >= 0, "simulator_config.start_time", sim.start_time, "a time >= 0 s")
+    need(
+        sim.target_realtime_rate == 0 or 0.01 <= sim.target_realtime_rate <= 1000,
+        "simulator_config.target_realtime_rate",
+        sim.target_realtime_rate,
+        "0 (as fast as possible) or a rate in [0.01, 1000]",
+    )
+    _check_camera(scenario.camera, where)
     pile = scenario.pile
-    if pile.kind not in OBJECT_KINDS:
-        raise InputError(f"{where}: pile.kind {pile.kind!r}", f"one of {', '.join(OBJECT_KINDS)}")
-    if pile.kind != "meshes" and pile.count <= 0:
-        raise InputError(f"{where}: pile.count {pile.count}", "a positive number of objects")
-    if pile.kind == "meshes" and not pile.mesh_dir:
-        raise InputError(f"{where}: pile.mesh_dir", "a folder of .obj/.stl meshes for kind meshes")
-    if len(pile.center) != 3:
-        raise InputError(f"{where}: pile.center {pile.center}", "three numbers [x, y, z] in metres")
-    positive = {
-        "pile.mesh_density": pile.mesh_density,
-        "pile.area_half_extent": pile.area_half_extent,
-        "pile.drop_half_extent": pile.drop_half_extent,
-        "pile.settle_speed_mps": pile.settle_speed_mps,
-        "pile.settle_timeout_s": pile.settle_timeout_s,
-        "pile.hydroelastic_modulus": pile.hydroelastic_modulus,
-        "plant_config.time_step": scenario.plant_config.time_step,
-        "record_period": scenario.record_period,
-        "camera.fps": scenario.camera.fps,
-    }
-    for key, value in positive.items():
-        if not value > 0:
-            raise InputError(f"{where}: {key} {value}", "a positive number")
-    if scenario.plant_config.discrete_contact_approximation not in ("sap", "similar", "lagged"):
-        raise InputError(
-            f"{where}: plant_config.discrete_contact_approximation",
-            "sap, similar or lagged (the hand's coupler constraints need a SAP-family solver)",
+    need(pile.kind in OBJECT_KINDS, "pile.kind", pile.kind, f"one of {', '.join(OBJECT_KINDS)}")
+    if pile.kind == "meshes":
+        need(bool(pile.mesh_dir), "pile.mesh_dir", pile.mesh_dir, "a folder of meshes")
+    else:
+        need(
+            1 <= pile.count <= MAX_PILE_OBJECTS,
+            "pile.count",
+            pile.count,
+            f"a number of objects in [1, {MAX_PILE_OBJECTS}]",
         )
+    need(len(pile.center) == 3, "pile.center", pile.center, "three numbers [x, y, z] in metres")
+    for key, value, low, high, unit in (
+        ("mesh_density", pile.mesh_density, 10.0, 25000.0, "kg/m^3"),
+        ("area_half_extent", pile.area_half_extent, 0.01, 1.0, "m"),
+        ("drop_half_extent", pile.drop_half_extent, 0.0, pile.area_half_extent, "m"),
+        ("drop_height", pile.drop_height, 0.0, 2.0, "m"),
+        ("drop_spacing", pile.drop_spacing, 0.0, 1.0, "m"),
+        ("settle_speed_mps", pile.settle_speed_mps, 1e-6, 1.0, "m/s"),
+        ("settle_timeout_s", pile.settle_timeout_s, 0.01, 600.0, "s"),
+        ("settle_min_s", pile.settle_min_s, 0.0, pile.settle_timeout_s, "s"),
+        ("hydroelastic_modulus", pile.hydroelastic_modulus, 1e4, 1e12, "Pa"),
+    ):
+        positive = key not in ("drop_height", "drop_spacing", "settle_min_s", "drop_half_extent")
+        ok = (value > low if positive else value >= low) and value <= high
+        interval = f"{'(' if positive else '['}{low:g}, {high:g}]"
+        need(ok, f"pile.{key}", value, f"a number in {interval} {unit}")
+    need(
+        plant.time_step <= scenario.record_period <= 10.0,
+        "record_period",
+        scenario.record_period,
+        f"a period in [plant_config.time_step = {plant.time_step:g}, 10] s",
+    )
+    need(
+        plant.discrete_contact_approximation in ("sap", "similar", "lagged"),
+        "plant_config.discrete_contact_approximation",
+        plant.discrete_contact_approximation,
+        "sap, similar or lagged (the hand's coupler constraints need a SAP-family solver)",
+    )
     for arm in scenario.arms:
-        if len(arm.home) != 7:
-            raise InputError(f"{where}: arms[{arm.wam}].home", "seven joint angles in radians")
+        need(len(arm.home) == 7, f"arms[{arm.wam}].home", arm.home, "seven joint angles in rad")
         for gains_name in ("kp", "kd", "ki"):
             gains = getattr(arm, gains_name)
-            if len(gains) not in (1, 7) or any(g < 0 for g in gains):
-                raise InputError(
-                    f"{where}: arms[{arm.wam}].{gains_name}",
-                    "one or seven non-negative gains",
-                )
+            need(
+                len(gains) in (1, 7) and all(g >= 0 for g in gains),
+                f"arms[{arm.wam}].{gains_name}",
+                gains,
+                "one or seven non-negative gains",
+            )
+    try:
+        scenario.tof_noise.validate()
+    except InputError as err:
+        raise InputError(f"{where}: tof_noise.{err.what.split('.', 1)[-1]}", err.expected) from None
+
+
+def _check_camera(camera: CameraConfig, where: str) -> None:
+    need = functools.partial(_need, where)
+    side = MAX_CAMERA_PIXELS_PER_SIDE
+    for key in ("width", "height"):
+        value = getattr(camera, key)
+        need(1 <= value <= side, f"camera.{key}", value, f"a number of pixels in [1, {side}]")
+    need(0 < camera.fps <= 1000, "camera.fps", camera.fps, "a frame rate in (0, 1000] Hz")
+    need(
+        0 < camera.clipping_near < camera.clipping_far,
+        "camera.clipping_near",
+        camera.clipping_near,
+        f"a distance in (0, clipping_far = {camera.clipping_far:g}) m",
+    )
+    need(
+        0 < camera.z_near < camera.z_far,
+        "camera.z_near",
+        camera.z_near,
+        f"a depth in (0, z_far = {camera.z_far:g}) m",
+    )
+    need(camera.capture_offset >= 0, "camera.capture_offset", camera.capture_offset, ">= 0 s")
+    need(
+        0 <= camera.output_delay < 1.0 / camera.fps,
+        "camera.output_delay",
+        camera.output_delay,
+        f"a delay in [0, 1 / fps = {1.0 / camera.fps:g}) s",
+    )
+    focal = camera.focal
+    if isinstance(focal, CameraConfig.FovDegrees):
+        for axis in ("x", "y"):
+            value = getattr(focal, axis)
+            need(
+                value is None or 0 < value < 180,
+                f"camera.focal.{axis}",
+                value,
+                "a field of view in (0, 180) degrees",
+            )
+    else:
+        for axis in ("x", "y"):
+            value = getattr(focal, axis)
+            need(value is None or value > 0, f"camera.focal.{axis}", value, "> 0 pixels")
+
+
+def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
+    """Refuse values that load but make no sense, naming the key: any NaN or infinity, numbers
+    out of their range, a name that is not a file name, a pile or camera beyond the bounds a run
+    can handle, and model directives that include themselves."""
+    _check_finite(scenario, where)
+    _check_ranges(scenario, where)
+    from rockgrasp_drake.station.directives import check_directive_includes
+
+    check_directive_includes(scenario.directives, where)
 
 
 def with_overrides(scenario: Scenario, **changes: object) -> Scenario:

@@ -149,9 +149,7 @@ def run_scene(
         )
     except BaseException:
         # Nothing is published for a failed run: no half-written recording under the user's name.
-        partial = abandon_recording(rec)
-        if partial is not None:
-            partial.unlink(missing_ok=True)
+        abandon_recording(rec, discard=True)
         raise
     close_recording(rec, rrd_path)
     progress(

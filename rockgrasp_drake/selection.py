@@ -58,6 +58,12 @@ MIN_GRASPABLE_POINTS = 10
 CONTACT_LENGTH_SCALE = 0.02
 #: Starting points of the candidate list: the paper's "ten best points".
 DEFAULT_STARTS = 10
+#: Most candidates (starts x rotations) one choice may model: the GP's covariance over them
+#: grows with the square (2,000 candidates: 32 MB a matrix; 200,000 would need 300 GiB).
+MAX_CANDIDATES = 2000
+#: Longest wall-clock budget of one choice [s], and most planner evaluations.
+MAX_BUDGET_S = 3600.0
+MAX_BUDGET_EVALS = 100_000
 
 
 @dataclass(frozen=True)
@@ -77,19 +83,38 @@ class SelectorConfig:
     n_samples: int = 1000
 
     def __post_init__(self) -> None:
+        """Refuse settings no run can honour, naming the CLI option that sets each."""
         if self.selector not in SELECTORS:
-            raise InputError(f"selector {self.selector!r}", f"one of {', '.join(SELECTORS)}")
+            raise InputError(f"--selector {self.selector!r}", f"one of {', '.join(SELECTORS)}")
         if self.budget_s is None and self.budget_evals is None and self.selector not in UNBUDGETED:
-            raise InputError("budget", "a time (seconds) or an evaluation count")
-        if self.budget_s is not None and not self.budget_s > 0:
-            raise InputError(f"budget {self.budget_s} s", "a positive number of seconds")
-        if self.budget_evals is not None and self.budget_evals < 1:
-            raise InputError(f"budget {self.budget_evals} evaluations", "a positive count")
-        for name in ("n_random", "n_starts", "n_rotations", "n_samples"):
+            raise InputError("--budget", "a time (seconds) or an evaluation count")
+        if self.budget_s is not None and not 0 < self.budget_s <= MAX_BUDGET_S:
+            raise InputError(
+                f"--budget {self.budget_s} s", f"a time in (0, {MAX_BUDGET_S:g}] seconds"
+            )
+        if self.budget_evals is not None and not 1 <= self.budget_evals <= MAX_BUDGET_EVALS:
+            raise InputError(
+                f"--budget-evals {self.budget_evals}", f"a count in [1, {MAX_BUDGET_EVALS}]"
+            )
+        for option, name in (
+            ("random grasps", "n_random"),
+            ("--starts", "n_starts"),
+            ("rotations", "n_rotations"),
+            ("GP samples", "n_samples"),
+        ):
             if getattr(self, name) < 1:
-                raise InputError(f"{name} {getattr(self, name)}", "a positive count")
+                raise InputError(f"{option} {getattr(self, name)}", "a positive count")
         if self.n_starts > self.n_random:
-            raise InputError(f"n_starts {self.n_starts}", f"at most n_random ({self.n_random})")
+            raise InputError(
+                f"--starts {self.n_starts}", f"at most the {self.n_random} random grasps ranked"
+            )
+        if self.n_starts * self.n_rotations > MAX_CANDIDATES:
+            raise InputError(
+                f"--starts {self.n_starts}",
+                f"at most {MAX_CANDIDATES // self.n_rotations} ({self.n_rotations} rotations "
+                f"each, at most {MAX_CANDIDATES} candidates for the GP, whose covariance grows "
+                "with the square of their number)",
+            )
 
 
 @dataclass

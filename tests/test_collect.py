@@ -1,9 +1,11 @@
 """Example collection: real piles, real planner labels, resume gives the same file."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.common.yaml import yaml_dump_typed
 
 from rockgrasp_drake.collect import (
     clouds_path,
@@ -12,9 +14,11 @@ from rockgrasp_drake.collect import (
     load_clouds,
     parts_dir,
     refeaturize,
+    run_parameters,
 )
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
+from rockgrasp_drake.outputs import OutputLock
 from rockgrasp_drake.perception.collision_surface import GridSpec
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
@@ -41,6 +45,8 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
     # An interrupted run left pile 0 behind; the rerun collects only pile 1.
     resumed = tmp_path / "resumed.npz"
     parts_dir(resumed).mkdir()
+    parameters = run_parameters(yaml_dump_typed(scenario), 12, 7, GridSpec())
+    (parts_dir(resumed) / "run.json").write_text(json.dumps(parameters))
     examples, points = collect_pile(scenario, 7, 0, 12, GridSpec())
     np.savez(parts_dir(resumed) / "pile_0000.cloud.npz", points=points)
     save_dataset(parts_dir(resumed) / "pile_0000.npz", examples)
@@ -66,7 +72,58 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
 def test_collect_refuses_a_torn_part(tmp_path: Path, scenario) -> None:
     out = tmp_path / "d.npz"
     parts_dir(out).mkdir()
+    parameters = run_parameters(yaml_dump_typed(scenario), 5, 0, GridSpec())
+    (parts_dir(out) / "run.json").write_text(json.dumps(parameters))
     (parts_dir(out) / "pile_0000.npz").write_bytes(b"PK\x03\x04 torn")
     (parts_dir(out) / "pile_0000.cloud.npz").write_bytes(b"")
     with pytest.raises(InputError, match=r"pile_0000\.npz"):
         collect(scenario, out, piles=1, grasps=5)
+
+
+def test_a_resumed_collection_with_other_parameters_is_refused(tmp_path: Path, scenario) -> None:
+    """The parts of an unfinished run are never mixed with another run's (issue: a rerun with
+    --grasps 30 --seed 5 reused pile 0 of a --grasps 20 run and mislabelled the file)."""
+    out = tmp_path / "x.npz"
+    parts_dir(out).mkdir()
+    parameters = run_parameters(yaml_dump_typed(scenario), 20, 0, GridSpec())
+    (parts_dir(out) / "run.json").write_text(json.dumps(parameters))
+    (parts_dir(out) / "pile_0000.npz").write_bytes(b"a pile of the first run")
+    before = sorted(p.name for p in parts_dir(out).iterdir())
+    with pytest.raises(InputError, match=r"grasps 20 -> 30, seed 0 -> 5.*remove .*x\.npz\.parts"):
+        collect(scenario, out, piles=2, grasps=30, seed=5)
+    assert sorted(p.name for p in parts_dir(out).iterdir()) == before
+    assert not out.exists() and not clouds_path(out).exists()
+    # Parts with no record of their run are refused too.
+    (parts_dir(out) / "run.json").unlink()
+    with pytest.raises(InputError, match=r"no run\.json"):
+        collect(scenario, out, piles=2, grasps=20, seed=0)
+
+
+def test_a_collection_another_run_is_writing_is_refused(tmp_path: Path, scenario) -> None:
+    out = tmp_path / "busy.npz"
+    with OutputLock(out, "--out"):
+        pass  # the lock file is removed again on release
+    assert not any(tmp_path.iterdir())
+    # Another process's lock: an OutputLock taken in a child process holding it.
+    import subprocess
+    import sys
+
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from rockgrasp_drake.outputs import OutputLock; "
+            f"lock = OutputLock({str(out)!r}, '--out').acquire(); print('held', flush=True); "
+            "sys.stdin.read()",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(InputError, match="another rockgrasp run holds"):
+            collect(scenario, out, piles=1, grasps=5)
+    finally:
+        holder.communicate("", timeout=30)
+    assert not parts_dir(out).exists()

@@ -24,7 +24,7 @@ import numpy as np
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
-from rockgrasp_drake.experiments.report import write_table
+from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.selection import DEFAULT_STARTS
 
@@ -64,10 +64,8 @@ def _plot(path: Path, draw) -> None:
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     draw(ax)
     fig.tight_layout()
-    partial = path.with_name(f".{path.name}.partial.png")
-    fig.savefig(partial, dpi=110)
+    save_png(fig, path)
     plt.close(fig)
-    partial.replace(path)
 
 
 def run_fig4(

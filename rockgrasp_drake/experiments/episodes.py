@@ -3,13 +3,17 @@
 Each episode is a :class:`EpisodeCell` keyed by a name. Its summary is written atomically to
 ``<out>/episodes/<key>.json`` when it finishes, so a rerun of the same command skips the cells
 already done (an interrupted experiment resumes) and an experiment's tables can always be
-rebuilt from those files. Cells run on an :mod:`~rockgrasp_drake.executors` executor (local
-processes or Ray), each with its own Drake diagram; the results do not depend on what ran them
-(every random draw comes from the cell's seed).
+rebuilt from those files. A stored summary of the same cell made with other parameters (another
+``--max-actions``, a changed scenario or example set) is refused, naming the folder to remove to
+start afresh, rather than overwritten or mixed in. Cells run on an
+:mod:`~rockgrasp_drake.executors` executor (local processes or Ray), each with its own Drake
+diagram; the results do not depend on what ran them (every random draw comes from the cell's
+seed).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from collections.abc import Callable
@@ -17,7 +21,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
-from rockgrasp_drake.experiments.report import atomic_write_text
+from rockgrasp_drake.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.selection import DEFAULT_STARTS
 
 
@@ -66,8 +70,6 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
         n_starts=cell.starts,
     )
     rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
-    if rrd is not None:
-        rrd.parent.mkdir(parents=True, exist_ok=True)
     summary = run_episode(
         scenario,
         detector,
@@ -77,14 +79,55 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
         progress=lambda _: None,
     )
     summary["cell"] = asdict(cell)
-    path = result_path(out_dir, cell)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(summary, indent=1))
+    summary["parameters"] = _parameters(cell)
+    atomic_write_text(result_path(out_dir, cell), json.dumps(summary, indent=1))
     return summary
 
 
 def result_path(out_dir: Path, cell: EpisodeCell) -> Path:
     return Path(out_dir) / "episodes" / f"{cell.key}.json"
+
+
+def _file_digest(path: str | None) -> str | None:
+    """A digest of a cell's input file (its scenario or example set): a file changed between
+    two runs of an experiment is another run."""
+    if path is None:
+        return None
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+def _parameters(cell: EpisodeCell) -> dict:
+    """What a cell's episode depends on: its fields (but whether it is recorded) and the
+    contents of its input files."""
+    fields = asdict(cell)
+    fields.pop("record")
+    fields["scenario_digest"] = _file_digest(cell.scenario_path)
+    fields["examples_digest"] = _file_digest(cell.examples_path)
+    return fields
+
+
+def _stored_summary(out_dir: Path, cell: EpisodeCell) -> dict | None:
+    """The summary a former run of the same cell wrote, None if there is none (or it is torn);
+    one with other parameters is refused, not silently replaced."""
+    path = result_path(out_dir, cell)
+    if not path.is_file():
+        return None
+    try:
+        stored = json.loads(path.read_text())
+    except ValueError:
+        return None
+    if not isinstance(stored, dict) or "cell" not in stored:
+        return None
+    wanted = _parameters(cell)
+    if stored.get("parameters") != wanted:
+        raise refuse_other_run(
+            f"--out {out_dir}", stored.get("parameters") or {}, wanted, path.parent
+        )
+    return stored
 
 
 def run_cells(
@@ -103,13 +146,11 @@ def run_cells(
     results: dict[str, dict] = {}
     todo = []
     for cell in cells:
-        path = result_path(out_dir, cell)
-        if path.is_file():
-            stored = json.loads(path.read_text())
-            if stored.get("cell") == asdict(cell):
-                results[cell.key] = stored
-                continue
-        todo.append(cell)
+        stored = _stored_summary(out_dir, cell)
+        if stored is None:
+            todo.append(cell)
+        else:
+            results[cell.key] = stored
     if len(results):
         progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
     failures = []

@@ -21,7 +21,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
-from rockgrasp_drake.experiments.report import atomic_write_text, write_table
+from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.optimization.gp import grasp_kernel
@@ -31,6 +31,7 @@ from rockgrasp_drake.optimization.optimizers import (
     MonteCarloEntropySearch,
     RandomSearch,
 )
+from rockgrasp_drake.outputs import atomic_write_text
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.progress import Progress
@@ -253,7 +254,7 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
     )
     fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
     fig.tight_layout()
-    fig.savefig(out_dir / "fig5.png", dpi=110)
+    save_png(fig, out_dir / "fig5.png")
     plt.close(fig)
     atomic_write_text(out_dir / "fig5_summary.json", json.dumps(summary, indent=2))
     write_table(

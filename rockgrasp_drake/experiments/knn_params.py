@@ -14,7 +14,7 @@ import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
-from rockgrasp_drake.experiments.report import write_table
+from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
 from rockgrasp_drake.learning.knn import KnnRegressor
@@ -118,7 +118,7 @@ def run_knn_params(
         f"k-NN on held-out piles ({len(np.unique(examples.pile_id))} piles, {len(labels)} examples)"
     )
     fig.tight_layout()
-    fig.savefig(out_dir / "knn_params.png", dpi=110)
+    save_png(fig, out_dir / "knn_params.png")
     plt.close(fig)
     write_table(
         out_dir,

@@ -2,19 +2,14 @@
 
 import csv
 import io
-import os
 from pathlib import Path
 
+from rockgrasp_drake.outputs import atomic_write, atomic_write_text
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary sibling and ``os.replace`` (never torn)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+
+def save_png(fig, path: Path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure to ``path`` as PNG, atomically (a reader never sees half)."""
+    return atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi))
 
 
 def _fmt(value) -> str:

@@ -28,7 +28,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
-from rockgrasp_drake.experiments.report import write_table
+from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
@@ -84,7 +84,7 @@ def _plot_maps(path: Path, points_W, contacts, predicted, true, title: str) -> N
     axes[0].set_ylabel("x [m] (away from the robot)")
     fig.colorbar(sc, ax=axes, label="grasp quality", shrink=0.8)
     fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     plt.close(fig)
 
 

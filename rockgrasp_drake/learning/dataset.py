@@ -9,7 +9,7 @@ plus ``schema_version`` (int, :data:`SCHEMA_VERSION`) and ``grid_spec`` (the
 different grid are refused instead of silently compared.
 
 Only plain arrays are stored (no pickle) and files are read with ``allow_pickle=False``. Writes
-are atomic (``<path>.tmp`` in the same directory, fsync, ``os.replace``), so an interrupted
+are atomic (:func:`rockgrasp_drake.outputs.atomic_write`), so an interrupted
 collection leaves either the old file or the new one, never a torn one; :meth:`Dataset.concat`
 appends the examples of one more pile when a collection resumes.
 """
@@ -28,6 +28,7 @@ import numpy as np
 
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import GraspBatch
+from rockgrasp_drake.outputs import atomic_write
 from rockgrasp_drake.perception.collision_surface import GridSpec
 
 SCHEMA_VERSION = 1
@@ -120,34 +121,13 @@ class Dataset:
 
 
 def save_dataset(path: str | os.PathLike, ds: Dataset) -> Path:
-    """Write ``ds`` to ``path`` atomically (tmp file in the same directory, fsync, rename).
+    """Write ``ds`` to ``path`` atomically (a unique temporary file beside it, fsync, rename).
 
     On any failure the temporary file is removed and the destination is left as it was.
     """
     if not isinstance(ds, Dataset):
         raise InputError("ds", f"a Dataset, got {type(ds).__name__}")
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **ds.to_arrays())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    try:  # make the rename itself durable; not every platform/filesystem allows a dir fsync
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-    except OSError:
-        return path
-    try:
-        os.fsync(dir_fd)
-    except OSError:
-        pass
-    finally:
-        os.close(dir_fd)
-    return path
+    return atomic_write(path, lambda f: np.savez(f, **ds.to_arrays()))
 
 
 def load_dataset(path: str | os.PathLike, expected_spec: GridSpec | None = None) -> Dataset:
@@ -178,6 +158,11 @@ def load_dataset(path: str | os.PathLike, expected_spec: GridSpec | None = None)
                 )
             spec_text = npz["grid_spec"]
             arrays = {k: npz[k] for k in _ARRAYS}
+            for key, array in arrays.items():
+                wanted = "iu" if key == "pile_id" else "fiu"
+                if array.dtype.kind not in wanted:
+                    kind = "integers" if key == "pile_id" else "real numbers"
+                    raise InputError(what, f"{key} of {kind}, got dtype {array.dtype}")
     except InputError:
         raise
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as err:
