@@ -19,7 +19,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rockgrasp_drake import LOGS_DIR
-from rockgrasp_drake.errors import IncompleteWorkError, InputError, Interrupted
+from rockgrasp_drake.errors import IncompleteWorkError, InputError, Interrupted, one_line
 from rockgrasp_drake.outputs import OutputLock, atomic_write_text, check_output
 from rockgrasp_drake.scenario import MAX_PILE_OBJECTS, MAX_SEED
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line naming the argument (exit code 2)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        print(f"{self.prog}: {one_line(message)} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(2)
 
 
@@ -117,7 +117,8 @@ def _scenario_from_args(args: argparse.Namespace):
         if args.objects is not None:
             raise InputError("--count", "no --count with --objects (the folder sets the count)")
         scenario.pile = dataclasses.replace(scenario.pile, count=args.count)
-    check_scenario(scenario, "the scenario with --seed, --objects and --count applied")
+    # --seed and --count are bounded by their parsers; what is left to check is the folder.
+    check_scenario(scenario, "--objects" if args.objects is not None else "--seed/--count")
     return scenario
 
 
@@ -618,7 +619,12 @@ def _detector(examples: Path | None, k: int | None):
     path = examples or ensure_default_examples()
     if not path.is_file():
         raise InputError(f"--examples {path}", "an existing .npz written by rockgrasp collect")
-    return GraspDetector.from_file(path, k=k or DEFAULT_K)
+    try:
+        return GraspDetector.from_file(path, k=k or DEFAULT_K)
+    except InputError as err:
+        if err.what.startswith("--examples"):
+            raise
+        raise InputError(f"--examples {err.what}", err.expected) from None
 
 
 def _cmd_table1(args: argparse.Namespace) -> dict:
@@ -731,7 +737,8 @@ def main(argv: list[str] | None = None) -> int:
     an internal error (one line; ``ROCKGRASP_TRACEBACK=1`` prints the traceback); 2 bad input
     (one line naming it); 128 + n stopped by signal n (130 Ctrl-C, 143 SIGTERM)."""
     args = make_parser().parse_args(argv)
-    command = f"rockgrasp {args.command}"
+    command = " ".join(["rockgrasp", args.command, getattr(args, "experiment", None) or ""])
+    command = command.strip()
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)
     try:
@@ -745,12 +752,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{command}: {how}", file=sys.stderr)
         return 128 + int(signum)
     except IncompleteWorkError as err:
-        print(f"{command}: {err}", file=sys.stderr)
+        print(f"{command}: {one_line(str(err))}", file=sys.stderr)
         return 1
     except Exception as err:  # a bug: one line, the traceback on request
         if os.environ.get("ROCKGRASP_TRACEBACK"):
             traceback.print_exc()
-        first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+        first = one_line(str(err).strip().splitlines()[0]) if str(err).strip() else ""
         print(
             f"{command}: internal error, please report it: {type(err).__name__}: {first} "
             "(ROCKGRASP_TRACEBACK=1 shows where)",

@@ -139,7 +139,7 @@ class GraspDetector:
         examples = load_dataset(path)
         if len(examples.labels) < k:
             raise InputError(
-                f"--examples {path}",
+                str(path),
                 f"at least k = {k} examples (the k-NN averages {k} neighbours), "
                 f"got {len(examples.labels)}",
             )

@@ -6,13 +6,23 @@ turns it into one line on stderr and exit code 2; Python callers can catch it.
 """
 
 
+def one_line(text: str) -> str:
+    """``text`` with every control or line-breaking character (``\\n``, ``\\x1e``, ``\\u2028``
+    ...) written as an escape, so a message that quotes user input stays one line."""
+    return "".join(
+        c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii")
+        for c in text
+    )
+
+
 class InputError(ValueError):
-    """Bad user input. ``str(err)`` is one line: "<input>: <what was expected>"."""
+    """Bad user input. ``str(err)`` is one line: "<input>: <what was expected>" (user text in
+    it, such as a path, has its line breaks escaped)."""
 
     def __init__(self, what: str, expected: str) -> None:
-        self.what = what
-        self.expected = expected
-        super().__init__(f"{what}: {expected}")
+        self.what = one_line(str(what))
+        self.expected = one_line(str(expected))
+        super().__init__(f"{self.what}: {self.expected}")
 
 
 class IncompleteWorkError(RuntimeError):

@@ -59,7 +59,7 @@ def _kind(mode: int) -> str:
         return "a FIFO"
     if stat.S_ISSOCK(mode):
         return "a socket"
-    return "not a regular file"
+    return "a file"
 
 
 def check_output(path: Path | str, what: str, *, directory: bool = False) -> Path:
@@ -80,7 +80,7 @@ def check_output(path: Path | str, what: str, *, directory: bool = False) -> Pat
         raise InputError(label, "a file path with a name")
     try:
         st = path.stat()  # follows links: what would be replaced is the target
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # new, or under a file (refused below)
         st = None
     except OSError as err:
         raise InputError(label, f"a path that can be looked up ({err.strerror})") from None

@@ -21,7 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
-from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from pydrake.systems.sensors import CameraConfig
 
 from rockgrasp_drake import DIAGRAMS_DIR
@@ -221,6 +221,10 @@ MAX_SCENARIO_BYTES = 1 << 20
 #: The most objects a pile may have: the tray holds about a dozen rocks, and settling grows
 #: with the count (a pile of 50 takes minutes to settle on 2 cores).
 MAX_PILE_OBJECTS = 50
+#: Files a folder of the user's objects may hold (the mesh reader says which it can read).
+OBJECT_FILE_SUFFIXES = (".obj", ".stl", ".ply", ".urdf", ".sdf")
+#: The largest object file read [bytes]: a rock or a mug is far smaller than this.
+MAX_OBJECT_FILE_BYTES = 64 << 20
 #: The largest camera image on either side [pixels] (the SR4000 has 176 x 144).
 MAX_CAMERA_PIXELS_PER_SIDE = 2048
 #: A scenario name becomes part of file names (``logs/<name>_seed<seed>.rrd``).
@@ -276,7 +280,26 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     for key in ("penetration_allowance", "stiction_tolerance"):
         value = getattr(plant, key)
         need(value > 0, f"plant_config.{key}", value, "a positive number")
+    need(
+        plant.sap_near_rigid_threshold >= 0,
+        "plant_config.sap_near_rigid_threshold",
+        plant.sap_near_rigid_threshold,
+        "a number >= 0",
+    )
+    for key, allowed in (
+        ("contact_model", ("point", "hydroelastic", "hydroelastic_with_fallback")),
+        ("contact_surface_representation", ("polygon", "triangle")),
+    ):
+        value = getattr(plant, key)
+        need(value in allowed, f"plant_config.{key}", value, f"one of {', '.join(allowed)}")
     sim = scenario.simulator_config
+    schemes = GetIntegrationSchemes()
+    need(
+        sim.integration_scheme in schemes,
+        "simulator_config.integration_scheme",
+        sim.integration_scheme,
+        f"one of {', '.join(schemes)}",
+    )
     need(sim.max_step_size > 0, "simulator_config.max_step_size", sim.max_step_size, "> 0 s")
     need(sim.accuracy > 0, "simulator_config.accuracy", sim.accuracy, "a positive accuracy")
     need(sim.start_time >= 0, "simulator_config.start_time", sim.start_time, "a time >= 0 s")
@@ -291,6 +314,7 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     need(pile.kind in OBJECT_KINDS, "pile.kind", pile.kind, f"one of {', '.join(OBJECT_KINDS)}")
     if pile.kind == "meshes":
         need(bool(pile.mesh_dir), "pile.mesh_dir", pile.mesh_dir, "a folder of meshes")
+        _check_object_files(Path(pile.mesh_dir), where)
     else:
         need(
             1 <= pile.count <= MAX_PILE_OBJECTS,
@@ -340,6 +364,28 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
         scenario.tof_noise.validate()
     except InputError as err:
         raise InputError(f"{where}: tof_noise.{err.what.split('.', 1)[-1]}", err.expected) from None
+
+
+def _check_object_files(folder: Path, where: str) -> None:
+    """A folder of the user's objects holds at most a pile's worth of files, none huge."""
+    if not folder.is_dir():
+        return  # the mesh reader names a missing folder
+    files = [
+        p for p in folder.iterdir() if p.suffix.lower() in OBJECT_FILE_SUFFIXES and p.is_file()
+    ]
+    if len(files) > MAX_PILE_OBJECTS:
+        raise InputError(
+            f"{where}: pile.mesh_dir {folder}",
+            f"at most {MAX_PILE_OBJECTS} object files (a pile's worth), got {len(files)}",
+        )
+    for path in files:
+        size = path.stat().st_size
+        if size > MAX_OBJECT_FILE_BYTES:
+            raise InputError(
+                f"{where}: pile.mesh_dir {path}",
+                f"an object file of at most {MAX_OBJECT_FILE_BYTES >> 20} MiB, got "
+                f"{size >> 20} MiB",
+            )
 
 
 def _check_camera(camera: CameraConfig, where: str) -> None:

@@ -13,7 +13,7 @@ from test_dataset import _dataset, _rewrite
 
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.learning.dataset import save_dataset
-from rockgrasp_drake.recording import entity_paths, verify_recording
+from rockgrasp_drake.recording import entity_paths, read_text_log, verify_recording
 
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -172,7 +172,7 @@ def test_scene_json_and_recording(tmp_path: Path) -> None:
     assert result["n_cloud_points"] > 0.5 * 144 * 176
     assert result["settle_wall_s"] > 0 and result["real_time_factor"] > 0
     assert Path(result["rrd"]) == rrd and rrd.is_file()
-    assert not rrd.with_suffix(".rrd.partial").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.rrd"]
     verify_recording(rrd)
     paths = entity_paths(rrd)
     for expected in ("world/camera/tof", "world/camera/tof/depth", "world/cloud"):
@@ -196,7 +196,15 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_clear_interrupted_keeps_a_valid_recording(tmp_path: Path, small_examples) -> None:
+@pytest.mark.parametrize(
+    ("signame", "code", "said"),
+    [("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "stopped by SIGTERM")],
+)
+def test_clear_interrupted_keeps_a_valid_recording(
+    tmp_path: Path, small_examples, signame: str, code: int, said: str
+) -> None:
+    """Ctrl-C, or SIGTERM from a scheduler or `timeout`, ends the episode with a valid
+    recording of what happened, its exit code and one word on stderr."""
     import signal
 
     rrd = tmp_path / "interrupted.rrd"
@@ -231,10 +239,11 @@ def test_clear_interrupted_keeps_a_valid_recording(tmp_path: Path, small_example
                 signals = " ".join(
                     x for x in status.read_text().splitlines() if x.startswith(("Sig", "Shd"))
                 )
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(getattr(signal, signame))
             break
     rest = proc.stderr.read()
-    assert proc.wait(timeout=120) == 130, f"child's signals at Ctrl-C: {signals}\n{rest[-2000:]}"
-    assert "interrupted" in rest
+    assert proc.wait(timeout=120) == code, f"child's signals: {signals}\n{rest[-2000:]}"
+    assert rest.strip().splitlines()[-1] == f"rockgrasp clear: {said}"
     verify_recording(rrd)
-    assert not list(tmp_path.glob("*.partial"))
+    assert any(f"episode interrupted ({signame})" in t for t in read_text_log(rrd, "log/executor"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["interrupted.rrd"]

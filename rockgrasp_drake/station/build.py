@@ -111,7 +111,12 @@ def _add_camera(
     config = scenario.camera
     if not config.depth:
         raise InputError(f"scenario {scenario.name}: camera.depth", "true (a ToF camera is depth)")
-    _, depth_camera = config.MakeCameras()
+    try:
+        _, depth_camera = config.MakeCameras()
+    except RuntimeError as err:
+        raise InputError(
+            f"scenario {scenario.name}: camera", f"a camera Drake can make ({err})"
+        ) from None
     base_frame = config.X_PB.base_frame or "world"
     if base_frame == "world":
         frame = plant.world_frame()
@@ -147,7 +152,12 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
     The returned :class:`Station` has ``diagram=None`` until the caller builds; use
     :func:`build_station` for a stand-alone station diagram.
     """
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    try:
+        plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    except RuntimeError as err:  # a value the scenario's checks let through, refused by Drake
+        raise InputError(
+            f"scenario {scenario.name}: plant_config", f"a configuration Drake accepts ({err})"
+        ) from None
     parser = make_parser(plant)
     try:
         ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant, parser)
