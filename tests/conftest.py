@@ -1,10 +1,18 @@
 """Shared, expensive fixtures: a small real example set and one settled, perceived frame."""
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+
+# CI runs the property tests on a fixed sequence of examples (a red CI names a real failure, not
+# a lucky draw); elsewhere each run draws new ones.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,22 @@ def test_bad_selector_configs(kwargs) -> None:
         SelectorConfig(**kwargs)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "option"),
+    [
+        ({"n_starts": 2000}, "--starts 2000"),  # 200,000 candidates asked for 298 GiB
+        ({"n_starts": 21}, "--starts 21"),
+        ({"budget_s": float("inf")}, "--budget inf"),
+        ({"budget_s": None, "budget_evals": 10**9}, "--budget-evals"),
+        ({"selector": "bogus"}, "--selector"),
+    ],
+)
+def test_selector_configs_are_refused_by_the_option_a_user_sets(kwargs, option: str) -> None:
+    with pytest.raises(InputError, match=f"^{option}") as err:
+        SelectorConfig(**kwargs)
+    assert "n_starts" not in str(err.value) and "n_random" not in str(err.value)
+
+
 def _selector(
     small_examples,
     small_scenario,
