@@ -727,20 +727,22 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def _terminate(signum: int, frame) -> None:
-    """SIGTERM is handled like Ctrl-C: the run cleans up (a valid recording, no temporary
-    files, locks released) and exits with 128 + 15."""
+    """SIGTERM (a scheduler, ``timeout``) and SIGHUP (the terminal closed) are handled like
+    Ctrl-C: the run cleans up (a valid recording, no temporary files, locks released) and exits
+    with 128 + the signal's number."""
     raise Interrupted(signum)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Exit codes: 0 done; 1 some work items failed (rerun to retry them) or
     an internal error (one line; ``ROCKGRASP_TRACEBACK=1`` prints the traceback); 2 bad input
-    (one line naming it); 128 + n stopped by signal n (130 Ctrl-C, 143 SIGTERM)."""
+    (one line naming it); 128 + n stopped by signal n (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."""
     args = make_parser().parse_args(argv)
     command = " ".join(["rockgrasp", args.command, getattr(args, "experiment", None) or ""])
     command = command.strip()
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)
+        for signum in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(signum, _terminate)
     try:
         result = args.func(args)
     except InputError as err:

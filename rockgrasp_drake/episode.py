@@ -350,7 +350,7 @@ def _loop(simulator, executor, executor_context, resting, progress, interrupted)
 
 @contextmanager
 def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
-    """Ctrl-C (SIGINT) or SIGTERM while the episode runs sets a flag the loop checks between
+    """Ctrl-C (SIGINT), SIGTERM or SIGHUP while the episode runs sets a flag the loop checks between
     simulation steps, so the interrupt is raised there, in the loop, and not inside whichever
     Python callback Drake happens to be running (a test that presses Ctrl-C once saw it lost
     about once in three runs of the whole suite). A second signal raises at once. The flag
@@ -366,7 +366,7 @@ def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
             raise Interrupted(signum)
         received.append(signum)
 
-    handled = (signal.SIGINT, signal.SIGTERM)
+    handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     previous = {signum: signal.signal(signum, handler) for signum in handled}
     try:
         yield lambda: received[0] if received else None

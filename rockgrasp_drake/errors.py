@@ -31,8 +31,8 @@ class IncompleteWorkError(RuntimeError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """A run stopped by a signal: Ctrl-C (SIGINT) or a polite kill (SIGTERM, e.g. from a job
-    scheduler or ``timeout``). It is a :class:`KeyboardInterrupt`, so everything that cleans up
+    """A run stopped by a signal: Ctrl-C (SIGINT), a polite kill (SIGTERM, e.g. from a job
+    scheduler or ``timeout``) or a closed terminal (SIGHUP). It is a :class:`KeyboardInterrupt`, so everything that cleans up
     after Ctrl-C cleans up after SIGTERM too; ``signum`` gives the exit code 128 + signum."""
 
     def __init__(self, signum: int) -> None:

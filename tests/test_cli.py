@@ -198,7 +198,11 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("signame", "code", "said"),
-    [("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "stopped by SIGTERM")],
+    [
+        ("SIGINT", 130, "interrupted"),
+        ("SIGTERM", 143, "stopped by SIGTERM"),
+        ("SIGHUP", 129, "stopped by SIGHUP"),
+    ],
 )
 def test_clear_interrupted_keeps_a_valid_recording(
     tmp_path: Path, small_examples, signame: str, code: int, said: str
