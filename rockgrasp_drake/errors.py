@@ -32,8 +32,9 @@ class IncompleteWorkError(RuntimeError):
 
 class Interrupted(KeyboardInterrupt):
     """A run stopped by a signal: Ctrl-C (SIGINT), a polite kill (SIGTERM, e.g. from a job
-    scheduler or ``timeout``) or a closed terminal (SIGHUP). It is a :class:`KeyboardInterrupt`, so everything that cleans up
-    after Ctrl-C cleans up after SIGTERM too; ``signum`` gives the exit code 128 + signum."""
+    scheduler or ``timeout``) or a closed terminal (SIGHUP). It is a :class:`KeyboardInterrupt`,
+    so everything that cleans up after Ctrl-C cleans up after these too; ``signum`` gives the
+    exit code 128 + signum."""
 
     def __init__(self, signum: int) -> None:
         import signal
