@@ -103,6 +103,10 @@ def build_episode(
     ``selector`` replaces the :class:`GraspSelector` by any system with the same ports
     (``depth_image``, ``X_WC``, ``request``, ``avoid`` in; ``selection``, ``served`` out), e.g.
     a fixed sequence of grasps in a test of the executor."""
+    if not scenario.arms:
+        raise InputError(
+            f"scenario {scenario.name}: arms", "at least one arm (a clearing episode needs a robot)"
+        )
     station = build_station(scenario, make_pile_objects(scenario.pile, scenario.seed))
     bins = bins_of(station)
     if not bins:

@@ -132,6 +132,8 @@ def load_scenario(path: str | Path) -> Scenario:
             # An alias can repeat a node a billion times in a few lines ("billion laughs").
             raise InputError(f"scenario {path}", "YAML without aliases (*name): write it out")
         raw = yaml.load(text, Loader=_TagKeepingLoader)
+    except InputError as err:
+        raise InputError(f"scenario {path}: {err.what}", err.expected) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
@@ -166,7 +168,21 @@ class _Tagged:
 
 
 class _TagKeepingLoader(yaml.SafeLoader):
-    """A safe loader that keeps ``!Tag`` nodes as :class:`_Tagged` instead of refusing them."""
+    """A safe loader that keeps ``!Tag`` nodes as :class:`_Tagged` instead of refusing them, and
+    refuses a key given twice in one mapping (YAML forbids it; PyYAML would keep the last one
+    silently, so ``seed: 0`` then ``seed: 3`` ran seed 3)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                raise InputError(
+                    f"line {key_node.start_mark.line + 1}: key {key!r}",
+                    "each key once in a mapping (it is given twice)",
+                )
+            seen.add(key if isinstance(key, str | int | float | bool) else id(key_node))
+        return super().construct_mapping(node, deep=deep)
 
 
 class _TagKeepingDumper(yaml.SafeDumper):

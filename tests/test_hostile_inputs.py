@@ -36,6 +36,13 @@ def _with_pile_key(folder: Path, name: str, line: str) -> str:
     return _scenario(folder, name, "  count: 11\n", f"  count: 11\n  {line}\n")
 
 
+def _no_arms(folder: Path) -> str:
+    start, end = SCENARIO.index("arms:"), SCENARIO.index("# The SR4000")
+    path = folder / "no_arms.yaml"
+    path.write_text(SCENARIO[:start] + "arms: []\n" + SCENARIO[end:])
+    return str(path)
+
+
 def _scenario_cases(d: Path) -> list[tuple[list[str], str]]:
     s = lambda name, old, new: ["scene", "--scenario", _scenario(d, name, old, new)]  # noqa: E731
     pile = lambda name, line: ["scene", "--scenario", _with_pile_key(d, name, line)]  # noqa: E731
@@ -135,6 +142,8 @@ def _scenario_cases(d: Path) -> list[tuple[list[str], str]]:
             "target_realtime_rate",
         ),
         (s("delay", "fps: 10.0", "fps: 10.0\n  output_delay: 0.5"), "camera.output_delay"),
+        (s("twice", "seed: 0", "seed: 0\nseed: 3"), "key 'seed': each key once"),
+        (["clear", "--scenario", _no_arms(d), "--selector", "facets"], "at least one arm"),
         (["scene", "--scenario", str(big)], "at most 1048576 bytes"),
         (["scene", "--scenario", str(bomb)], "without aliases"),
         (["scene", "--scenario", str(binary)], "binary.yaml"),
