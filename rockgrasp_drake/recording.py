@@ -26,7 +26,7 @@ import subprocess
 import sys
 import tempfile
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -39,11 +39,13 @@ __all__ = [
     "abandon_recording",
     "close_recording",
     "entity_paths",
+    "on_close",
     "open_recording",
     "partial_path",
     "read_transform_track",
     "recording",
     "recording_id_for_seed",
+    "rerun_cli",
     "verify_recording",
 ]
 
@@ -51,8 +53,18 @@ __all__ = [
 #: seeded recording id changes with it).
 _RECORDING_NAMESPACE = uuid.UUID("6f1c2a1e-4d8b-4c5e-9a31-3b7f0d2e8c44")
 
+#: How the streams batch logged rows into chunks. Rerun's default flushes every 200 ms of wall
+#: time, and each flush makes one chunk per entity that logged a row: a slow simulation wrote a
+#: chunk of one or two rows, and its schema, per entity and flush (7,928 chunks for a 3-action
+#: episode, 116x the lower bound of ``rerun rrd stats``). Nobody watches the file while it is
+#: written, so rows wait until 8 MiB have accumulated (or the stream is flushed or closed).
+BATCHER_FLUSH_BYTES = 8 << 20
+BATCHER_FLUSH_TICK_S = 3600.0
+
 #: Where :func:`close_recording` remembers each open stream's partial file.
 _PARTIAL_ATTR = "_rockgrasp_partial_path"
+#: Where :func:`on_close` keeps the callbacks :func:`close_recording` calls first.
+_ON_CLOSE_ATTR = "_rockgrasp_on_close"
 
 
 class RecordingVerifyError(RuntimeError):
@@ -123,6 +135,9 @@ def open_recording(
         make_default=False,
         make_thread_default=False,
         send_properties=wall_clock,
+        batcher_config=rr.ChunkBatcherConfig(
+            flush_tick=BATCHER_FLUSH_TICK_S, flush_num_bytes=BATCHER_FLUSH_BYTES
+        ),
     )
     if not wall_clock:
         rec.set_log_time_enabled(False)
@@ -131,12 +146,25 @@ def open_recording(
     return rec
 
 
+def on_close(rec: rr.RecordingStream, callback: Callable[[], None]) -> None:
+    """Have :func:`close_recording` call ``callback`` before it flushes ``rec``: a writer that
+    keeps data to send it in columns (e.g. the RerunLogger's body poses) sends what it kept."""
+    callbacks = getattr(rec, _ON_CLOSE_ATTR, None)
+    if callbacks is None:
+        callbacks = []
+        setattr(rec, _ON_CLOSE_ATTR, callbacks)
+    callbacks.append(callback)
+
+
 def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30.0) -> None:
     """Flush and close ``rec`` and atomically move its partial file onto ``path``.
 
-    Nothing logged to ``rec`` after this reaches any file.
+    The :func:`on_close` callbacks run first. Nothing logged to ``rec`` after this reaches any
+    file.
     """
     path = Path(path)
+    for callback in getattr(rec, _ON_CLOSE_ATTR, ()):
+        callback()
     partial = getattr(rec, _PARTIAL_ATTR, None) or partial_path(path)
     rec.flush(timeout_sec=timeout_sec)
     rec.disconnect()
@@ -177,7 +205,8 @@ def recording(
     close_recording(rec, path)
 
 
-def _rerun_cli() -> list[str]:
+def rerun_cli() -> list[str]:
+    """The `rerun` command of this environment (beside the interpreter, else on PATH)."""
     exe = Path(sys.executable).parent / "rerun"
     if exe.exists():
         return [str(exe)]
@@ -210,7 +239,7 @@ def verify_recording(path: Path, timeout_sec: float = 120.0) -> None:
         )
         try:
             proc = subprocess.run(
-                [*_rerun_cli(), "rrd", "verify", str(path)],
+                [*rerun_cli(), "rrd", "verify", str(path)],
                 capture_output=True,
                 text=True,
                 env=env,
@@ -298,3 +327,4 @@ def read_text_log(path: Path, entity_path: str, timeline: str = "sim_time") -> l
             if cell:
                 rows.append((int(t), str(cell[0])))
     return [text for _, text in sorted(rows, key=lambda row: row[0])]
+

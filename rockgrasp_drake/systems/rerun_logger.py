@@ -15,6 +15,15 @@ into ``_`` (a plant's geometry names carry their model-instance scope, which is 
 
 The system keeps Python-side caches (the last logged pose per body); use one logger per
 simulation, i.e. per context. The caches are reset by each initialization event.
+
+Moving bodies' poses are kept per body and sent as columns (``send_columns``: one chunk of up to
+:data:`POSE_ROWS_PER_CHUNK` rows per body), not one ``log`` call each: a logged row becomes a
+chunk of its own each time the stream's batcher flushes (every 200 ms of wall time), and a
+20-action episode wrote thousands of chunks of one to three rows (60 MB, each chunk carrying its
+own schema). :meth:`RerunLogger.flush` sends what is kept; :func:`~rockgrasp_drake.recording.
+close_recording` calls it for a logger on a stream from
+:func:`~rockgrasp_drake.recording.open_recording`. Column rows carry only ``sim_time`` (no
+``log_time``: the wall clock of a pose is not what the recording is about).
 """
 
 from __future__ import annotations
@@ -51,7 +60,10 @@ from pydrake.perception import PointCloud
 from pydrake.systems.framework import Context, InputPort, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
+from rockgrasp_drake.recording import on_close
+
 __all__ = [
+    "POSE_ROWS_PER_CHUNK",
     "RerunLogger",
     "body_entity_path",
     "mesh_vertices_triangles",
@@ -64,6 +76,9 @@ _log = logging.getLogger(__name__)
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-.]+")
 _DEFAULT_RGBA = (0.7, 0.7, 0.7, 1.0)
+#: Poses kept per body before they are sent as one chunk (4,096 rows of translation and
+#: quaternion: 115 KB, a 5-minute episode's poses of one body at 20 Hz in two chunks).
+POSE_ROWS_PER_CHUNK = 4096
 
 
 # --------------------------------------------------------------------------------------------
@@ -265,6 +280,15 @@ class _BodyEntry:
     geometries: list[_GeometryEntry]
 
 
+@dataclass
+class _PoseColumns:
+    """A moving body's poses not yet sent: ``sim_time`` [s], translations, quaternions (xyzw)."""
+
+    times: list[float]
+    translations: list[np.ndarray]
+    quaternions: list[np.ndarray]
+
+
 class RerunLogger(LeafSystem):
     """Logs body poses (and optionally a depth camera and its cloud) to a Rerun recording.
 
@@ -313,7 +337,9 @@ class RerunLogger(LeafSystem):
         self._camera_entity = f"world/camera/{self._camera_name}"
         self._motion_tolerance = float(motion_tolerance)
         self._bodies = self._collect_bodies(plant, scene_graph.model_inspector(), role)
+        self._entity_of = {body.index: body.entity for body in self._bodies}
         self._last_pose: dict[int, np.ndarray] = {}
+        self._pending: dict[int, _PoseColumns] = {}
         self._last_X_WC: np.ndarray | None = None
         self._sim_time = 0.0
         #: Seconds spent in the last and in all publish handlers (for profiling).
@@ -341,6 +367,7 @@ class RerunLogger(LeafSystem):
             self.DeclarePeriodicPublishEvent(period, 0.0, self._on_publish_camera)
         if send_blueprint:
             recording.send_blueprint(self.make_blueprint())
+        on_close(recording, self.flush)
 
     # ---------------------------------------------------------------- set-up
     @staticmethod
@@ -429,6 +456,25 @@ class RerunLogger(LeafSystem):
             out[body.scoped_name().get_full()] = entry.entity
         return out
 
+    def flush(self) -> None:
+        """Send every body's kept poses (call before the stream is closed, unless it is closed
+        by :func:`~rockgrasp_drake.recording.close_recording`, which calls it)."""
+        for index in list(self._pending):
+            self._send_poses(index)
+
+    def _send_poses(self, index: int) -> None:
+        columns = self._pending.pop(index, None)
+        if columns is None or not columns.times:
+            return
+        self._rec.send_columns(
+            self._entity_of[index],
+            indexes=[rr.TimeColumn("sim_time", duration=np.asarray(columns.times))],
+            columns=rr.Transform3D.columns(
+                translation=np.asarray(columns.translations),
+                quaternion=np.asarray(columns.quaternions),
+            ),
+        )
+
     # ---------------------------------------------------------------- logging helpers
     def _set_time(self, t: float) -> None:
         self._sim_time = float(t)
@@ -456,14 +502,16 @@ class RerunLogger(LeafSystem):
     # ---------------------------------------------------------------- events
     def _on_initialize(self, context: Context) -> None:
         start = time.perf_counter()
+        self.flush()
         self._last_pose.clear()
         self._last_X_WC = None
         rec = self._rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for body in self._bodies:
-            for geometry in body.geometries:
-                rec.log(geometry.entity, _transform3d(geometry.X_BG), static=True)
-                rec.log(geometry.entity, geometry.archetype, static=True)
+            for geometry in body.geometries:  # pose and shape in one row: one chunk
+                rec.log(
+                    geometry.entity, _transform3d(geometry.X_BG), geometry.archetype, static=True
+                )
         if self._camera_info is not None:
             info = self._camera_info
             rec.log(
@@ -515,7 +563,13 @@ class RerunLogger(LeafSystem):
             if last is not None and np.max(np.abs(M - last)) <= tol:
                 continue
             self._last_pose[body.index] = M
-            rec.log(body.entity, _transform3d(X))
+            q = X.rotation().ToQuaternion()
+            columns = self._pending.setdefault(body.index, _PoseColumns([], [], []))
+            columns.times.append(self._sim_time)
+            columns.translations.append(X.translation())
+            columns.quaternions.append(np.array([q.x(), q.y(), q.z(), q.w()]))
+            if len(columns.times) >= POSE_ROWS_PER_CHUNK:
+                self._send_poses(body.index)
 
     def _log_camera(self, context: Context) -> None:
         rec = self._rec
