@@ -27,7 +27,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, Multibod
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.perception import BaseField, DepthImageToPointCloud
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ApplyCameraConfig, CameraConfig
 
 from rockgrasp_drake.errors import InputError
@@ -440,3 +440,96 @@ def test_verify_rejects_corrupt_file(rerun_env, tmp_path):
         verify_recording(bad)
     with pytest.raises(InputError):
         verify_recording(tmp_path / "missing.rrd")
+
+
+class _RowByRowPoses(LeafSystem):
+    """The RerunLogger's poses as they were logged before they were sent in columns: one
+    ``log`` call per moved body and publish (the reference the columns must reproduce)."""
+
+    def __init__(self, plant, logger: RerunLogger, rec, publish_period: float) -> None:
+        super().__init__()
+        self._plant = plant
+        self._rec = rec
+        self._entities = {
+            int(plant.GetBodyByName(name.rsplit("::", 1)[-1]).index()): entity
+            for name, entity in logger.body_entities().items()
+        }
+        welded = {int(b.index()) for b in plant.GetBodiesWeldedTo(plant.world_body())}
+        self._moving = {i: e for i, e in self._entities.items() if i not in welded and i != 0}
+        self._last: dict[int, np.ndarray] = {}
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
+        self.DeclareInitializationPublishEvent(self._publish)
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._publish)
+
+    def _publish(self, context) -> None:
+        self._rec.set_time("sim_time", duration=context.get_time())
+        poses = self._poses.Eval(context)
+        for index, entity in self._moving.items():
+            M = poses[index].GetAsMatrix34()
+            last = self._last.get(index)
+            if last is not None and np.max(np.abs(M - last)) <= 1e-6:
+                continue
+            self._last[index] = M
+            q = poses[index].rotation().ToQuaternion()
+            self._rec.log(
+                entity,
+                rr.Transform3D(
+                    translation=poses[index].translation(),
+                    quaternion=rr.Quaternion(xyzw=[q.x(), q.y(), q.z(), q.w()]),
+                ),
+            )
+
+
+def test_pose_columns_hold_what_row_by_row_logging_held(rerun_env, tmp_path):
+    """Issue 19: the poses sent in columns are the rows the old one-log-per-pose code wrote,
+    body by body (times, translations, quaternions), and no body entity is lost or added."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=0.002, discrete_contact_approximation="sap"), builder
+    )
+    ground = plant.AddRigidBody("ground", SpatialInertia.SolidBoxWithMass(10, 1, 1, 0.1))
+    plant.WeldFrames(plant.world_frame(), ground.body_frame(), RigidTransform([0, 0, -0.05]))
+    plant.RegisterVisualGeometry(ground, RigidTransform(), Box(1, 1, 0.1), "top", [1, 1, 1, 1])
+    plant.RegisterCollisionGeometry(
+        ground, RigidTransform(), Box(1, 1, 0.1), "top", CoulombFriction(0.6, 0.6)
+    )
+    boxes = []
+    for i in range(3):
+        b = plant.AddRigidBody(f"box{i}", SpatialInertia.SolidBoxWithMass(0.2, 0.1, 0.1, 0.1))
+        plant.RegisterVisualGeometry(b, RigidTransform(), Box(0.1, 0.1, 0.1), "v", [1, 0, 0, 1])
+        plant.RegisterCollisionGeometry(
+            b, RigidTransform(), Box(0.1, 0.1, 0.1), "c", CoulombFriction(0.6, 0.6)
+        )
+        boxes.append(b)
+    plant.Finalize()
+    for i, b in enumerate(boxes):
+        X = RigidTransform(RollPitchYaw(0.3 * i, 0.2, 0.1 * i), [0.2 * i, 0.0, 0.3 + 0.2 * i])
+        plant.SetDefaultFloatingBaseBodyPose(b, X)
+    columns_path, rows_path = tmp_path / "columns.rrd", tmp_path / "rows.rrd"
+    columns_rec, rows_rec = open_recording(columns_path), open_recording(rows_path)
+    logger = builder.AddSystem(
+        RerunLogger(plant, scene_graph, columns_rec, publish_period=0.01, send_blueprint=False)
+    )
+    builder.Connect(plant.get_body_poses_output_port(), logger.get_body_poses_input_port())
+    reference = builder.AddSystem(_RowByRowPoses(plant, logger, rows_rec, 0.01))
+    builder.Connect(plant.get_body_poses_output_port(), reference.GetInputPort("body_poses"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.6)  # falling, landing, tipping over and coming to rest
+    close_recording(columns_rec, columns_path)
+    close_recording(rows_rec, rows_path)
+
+    columns_bodies = {p for p in entity_paths(columns_path) if p.count("/") == 3}
+    rows_bodies = set(entity_paths(rows_path))
+    assert rows_bodies == {f"world/bodies/DefaultModelInstance/box{i}" for i in range(3)}
+    assert rows_bodies <= columns_bodies  # the welded ground is there too, static
+    for entity in sorted(rows_bodies):
+        for component in ("Transform3D:translation", "Transform3D:quaternion"):
+            t_rows, v_rows = read_transform_track(rows_path, entity, component=component)
+            t_cols, v_cols = read_transform_track(columns_path, entity, component=component)
+            assert len(t_rows) > 30, entity
+            np.testing.assert_array_equal(t_cols, t_rows)
+            np.testing.assert_array_equal(v_cols, v_rows)
+    temporal = [c for c in rr.chunk.RrdReader(columns_path).stream().to_chunks() if not c.is_static]
+    assert len(temporal) == 3  # one chunk per moving body
