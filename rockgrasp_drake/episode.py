@@ -35,6 +35,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
+from rockgrasp_drake.blueprints import clear_blueprint
 from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
@@ -149,9 +150,14 @@ def build_episode(
         logger = builder.AddNamedSystem(
             "rerun_logger",
             RerunLogger(
-                station.plant, station.scene_graph, rec, publish_period=scenario.record_period
+                station.plant,
+                station.scene_graph,
+                rec,
+                publish_period=scenario.record_period,
+                send_blueprint=False,
             ),
         )
+        rec.send_blueprint(clear_blueprint(scenario))
         builder.Connect(sd.GetOutputPort("body_poses"), logger.GetInputPort("body_poses"))
     diagram = builder.Build()
     diagram.set_name(f"episode_{scenario.name}")

@@ -13,8 +13,9 @@ Typical use::
     verify_recording(Path("logs/run.rrd"))
 
 Reading back (Rerun 0.41 has no ``rerun.dataframe``): :func:`entity_paths` lists the entities of a
-file and :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
-timeline, both built on ``rr.chunk.RrdReader(path).stream().to_chunks()``.
+file, :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
+timeline and :func:`blueprint_views` the views of the blueprint stored in the file, all built on
+``rr.chunk.RrdReader(path).stream().to_chunks()``.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ from rockgrasp_drake.errors import InputError
 __all__ = [
     "RecordingVerifyError",
     "abandon_recording",
+    "blueprint_time_panel",
+    "blueprint_views",
     "close_recording",
     "entity_paths",
     "on_close",
@@ -328,3 +331,69 @@ def read_text_log(path: Path, entity_path: str, timeline: str = "sim_time") -> l
                 rows.append((int(t), str(cell[0])))
     return [text for _, text in sorted(rows, key=lambda row: row[0])]
 
+
+def _blueprint_fields(path: Path) -> dict[str, dict]:
+    """``{entity: {component: last value}}`` of the first blueprint stored in ``path``."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(str(path), "an existing .rrd file")
+    reader = rr.chunk.RrdReader(path)
+    if not reader.blueprints():
+        raise InputError(str(path), "a recording with a blueprint")
+    fields: dict[str, dict] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        values = fields.setdefault(str(chunk.entity_path), {})
+        for name in batch.schema.names:
+            if ":" not in name:  # the row ids and the timelines
+                continue
+            cells = [cell for cell in batch.column(name).to_pylist() if cell]
+            if cells:
+                values[name] = cells[-1][0] if len(cells[-1]) == 1 else cells[-1]
+    return fields
+
+
+def blueprint_views(path: Path) -> list[dict]:
+    """The views of the (first) blueprint stored in ``path``, as the viewer will read them.
+
+    Each view is ``{"kind": "3D" | "2D" | "TimeSeries" | "TextLog" | ..., "name", "origin",
+    "contents": [query expressions], "eye": {"position", "look_target"} or None}``, in the
+    order their entities were stored. Raises :class:`InputError` when the file holds no
+    blueprint.
+    """
+    fields = _blueprint_fields(path)
+    views = []
+    for entity, values in fields.items():
+        if "ViewBlueprint:class_identifier" not in values:
+            continue
+        contents = fields.get(f"{entity}/ViewContents", {}).get("ViewContents:query", [])
+        eye = fields.get(f"{entity}/EyeControls3D", {})
+        views.append(
+            {
+                "kind": values["ViewBlueprint:class_identifier"],
+                "name": values.get("ViewBlueprint:display_name"),
+                "origin": values.get("ViewBlueprint:space_origin"),
+                "contents": [contents] if isinstance(contents, str) else list(contents),
+                "eye": {
+                    "position": eye["EyeControls3D:position"],
+                    "look_target": eye["EyeControls3D:look_target"],
+                }
+                if "EyeControls3D:position" in eye
+                else None,
+            }
+        )
+    return views
+
+
+def blueprint_time_panel(path: Path) -> dict:
+    """The time panel of the blueprint stored in ``path``: ``{"timeline", "play_state"}``
+    (``"paused"``, ``"playing"``, ``"following"`` or None where the blueprint leaves it to the
+    viewer)."""
+    import rerun.blueprint.components as rrbc
+
+    panel = _blueprint_fields(path).get("/time_panel", {})
+    state = panel.get("TimePanelBlueprint:play_state")
+    return {
+        "timeline": panel.get("TimePanelBlueprint:timeline"),
+        "play_state": None if state is None else rrbc.PlayState(state).name.lower(),
+    }

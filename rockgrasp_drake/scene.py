@@ -15,6 +15,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from rockgrasp_drake.blueprints import scene_blueprint
 from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
@@ -60,8 +61,10 @@ def build_scene_diagram(scenario: Scenario, rec=None) -> tuple:
                 camera_period=1.0 / scenario.camera.fps,
                 camera_info=station.camera_info,
                 camera_name=scenario.camera.name,
+                send_blueprint=False,
             ),
         )
+        rec.send_blueprint(scene_blueprint(scenario, logger.camera_entity))
         name = scenario.camera.name
         builder.Connect(
             station.diagram.GetOutputPort("body_poses"), logger.GetInputPort("body_poses")

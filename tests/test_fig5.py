@@ -8,7 +8,7 @@ import pytest
 
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.fig5 import METHODS, run_fig5, run_start
-from rockgrasp_drake.recording import verify_recording
+from rockgrasp_drake.recording import blueprint_time_panel, blueprint_views, verify_recording
 
 
 def test_run_start_regret_is_monotone_and_ends_at_zero() -> None:
@@ -39,3 +39,7 @@ def test_fig5_small(tmp_path: Path, small_examples, small_scenario) -> None:
     assert (tmp_path / "fig5.png").stat().st_size > 20_000
     assert "greedy_es" in (tmp_path / "fig5.md").read_text()
     verify_recording(Path(result["rrd"]))
+    views = {v["name"]: v for v in blueprint_views(Path(result["rrd"]))}
+    assert views["(d) regret vs evaluations"]["origin"] == "fig5/regret"
+    assert views["(e) entropy of P_max vs evaluations"]["origin"] == "fig5/entropy"
+    assert blueprint_time_panel(Path(result["rrd"]))["timeline"] == "evaluations"

@@ -11,7 +11,7 @@ from rockgrasp_drake.collect import collect
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.table1 import rate_of_overlap, run_table1
 from rockgrasp_drake.perception.perceive import Workspace
-from rockgrasp_drake.recording import entity_paths, verify_recording
+from rockgrasp_drake.recording import blueprint_views, entity_paths, verify_recording
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
 
@@ -42,6 +42,16 @@ def test_table1_small(tmp_path: Path, monkeypatch) -> None:
     assert (tmp_path / "t1" / "table1_pile_a.png").stat().st_size > 10_000
     verify_recording(Path(result["rrd"]))
     assert {"table1/pile_a/knn", "table1/pile_a/planner"} <= entity_paths(Path(result["rrd"]))
+    # The recording opens on the two quality maps side by side.
+    views = {v["name"]: v for v in blueprint_views(Path(result["rrd"]))}
+    assert views["pile a: k-NN predicted quality"]["contents"] == [
+        "table1/pile_a/cloud",
+        "table1/pile_a/knn",
+    ]
+    assert views["pile a: planner's quality"]["contents"] == [
+        "table1/pile_a/cloud",
+        "table1/pile_a/planner",
+    ]
     # The map's grasp centres are the pile and the support surface inside the tray's walls;
     # the on-pile share and its own rate of overlap are reported.
     stored = json.loads((tmp_path / "t1" / "items" / "pile_0.json").read_text())["result"]

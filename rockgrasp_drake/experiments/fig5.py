@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from rockgrasp_drake.blueprints import fig5_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
@@ -192,6 +193,7 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
     rrd = out_dir / "fig5.rrd"
     rec = open_recording(rrd, recording_id=f"fig5-seed{seed}")
     try:
+        rec.send_blueprint(fig5_blueprint())
         for method, c in curves.items():
             regret = np.mean(c["regret"], axis=0)
             entropy = np.nanmean(np.array(c["entropy"]), axis=0) if method.endswith("es") else None

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from rockgrasp_drake.blueprints import table1_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
@@ -181,6 +182,10 @@ def run_table1(
     rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
     rows = []
     try:
+        rec.send_blueprint(
+            table1_blueprint(scenario, [done[f"pile {i}"]["row"]["pile"] for i in range(piles)])
+        )
+        rec.log("table1", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for index in range(piles):
             result = done[f"pile {index}"]
             row = result["row"]

@@ -239,7 +239,7 @@ class GraspExecutor(LeafSystem):
             record = dict(st.action)
             record.update(outcome="failure", reason=reason, detail=detail, t_end=context.get_time())
             self._log_outcome(
-                record, f"action {record['action']}: {reason} ({detail})", record["t_end"]
+                record, f"action {record['action']}: {reason} ({detail})", record["t_end"], records
             )
             records = (*records, record)
         context.SetAbstractState(
@@ -392,7 +392,7 @@ class GraspExecutor(LeafSystem):
             planning_s=time.perf_counter() - started,
             t_end=t,
         )
-        self._log_outcome(record, str(failure), t)
+        self._log_outcome(record, str(failure), t, st.records)
         return dataclasses.replace(st, mode="request", records=(*st.records, record), ready_at=t)
 
     def _raised_near(self, context, st: ExecutorState, X_WP: RigidTransform) -> tuple:
@@ -457,7 +457,7 @@ class GraspExecutor(LeafSystem):
             + (f" ({record['reason']})" if record["reason"] else "")
             + f", lifted {record['lifted']}, delivered {record['delivered']}"
         )
-        self._log_outcome(record, text, t)
+        self._log_outcome(record, text, t, st.records)
         arm = st.script.arm
         arms_q = list(st.arms_q)
         arms_q[arm] = st.script.segments[-1].path.q(t)
@@ -479,7 +479,9 @@ class GraspExecutor(LeafSystem):
             self._recording.set_time("sim_time", duration=t)
             self._recording.log("log/executor", rr.TextLog(text, level=level))
 
-    def _log_outcome(self, record: dict, text: str, t: float) -> None:
+    def _log_outcome(self, record: dict, text: str, t: float, earlier: tuple) -> None:
+        """Log an action's outcome, and the episode's success rate with it (``earlier``: the
+        records of the actions before this one)."""
         self._log_event(text, t, "INFO" if record["outcome"] == "success" else "WARN")
         if self._recording is not None:
             level = "INFO" if record["outcome"] == "success" else "WARN"
@@ -488,6 +490,10 @@ class GraspExecutor(LeafSystem):
                 "episode/success", rr.Scalars(float(record["outcome"] == "success"))
             )
             self._recording.log("episode/actions", rr.Scalars(float(record["action"])))
+            outcomes = [r["outcome"] for r in (*earlier, record)]
+            self._recording.log(
+                "episode/success_rate", rr.Scalars(outcomes.count("success") / len(outcomes))
+            )
 
     def _log_plan(self, script: ActionScript, record: dict, t: float) -> None:
         if self._recording is None:

@@ -17,9 +17,13 @@ Ports (named):
 State (in the Context): the last request served and its selection. When ``request`` exceeds the
 last one served, a periodic unrestricted update perceives, selects within the budget and stores
 the result. Simulated time does not advance while it thinks; the wall-clock budget bounds that.
-With a recording, each selection is logged on the ``eval`` timeline (the random grasps coloured by
-their k-NN quality, the candidates, the GP mean ± σ, ``P_max`` and the entropy after each planner
-evaluation, and the choice).
+With a recording, each selection is logged at its ``sim_time`` and on the ``eval`` timeline
+(``1000·action + n`` after the n-th planner evaluation): what the selector saw (the depth frame,
+the cropped cloud), the random grasps coloured by their k-NN quality, the candidates, the GP mean
+and σ and ``P_max`` over the candidates and the entropy after each planner evaluation, and the
+choice. The chosen grasp's own GP mean ± σ and ``P_max`` and the entropy go to
+``selection/decision/*``: one point per evaluation on ``eval`` only, and the final values, one
+point per decision, on ``sim_time`` (a time-series view plots against the active timeline).
 """
 
 import time
@@ -49,9 +53,46 @@ def _quality_colors(values: np.ndarray) -> np.ndarray:
     return (rgba[:, :3] * 255).astype(np.uint8)
 
 
-def log_perception(rec: rr.RecordingStream, perception: Perception, t: float) -> None:
+#: The chosen grasp's optimizer values, in the order of :func:`_decision_values`.
+DECISION_SERIES = {
+    "gp_mean": ("GP mean", (40, 120, 255)),
+    "gp_mean_plus_sigma": ("GP mean + σ", (140, 180, 255)),
+    "gp_mean_minus_sigma": ("GP mean − σ", (140, 180, 255)),
+    "p_max": ("P_max", (255, 160, 0)),
+    "entropy": ("H(P_max) [nats]", (200, 60, 200)),
+}
+DECISION_ENTITY = "selection/decision"
+
+
+def log_decision_style(rec: rr.RecordingStream) -> None:
+    """Name and colour the decision series (static: once per recording)."""
+    for key, (name, color) in DECISION_SERIES.items():
+        rec.log(
+            f"{DECISION_ENTITY}/{key}",
+            rr.SeriesLines(names=name, colors=[color]),
+            rr.SeriesPoints(names=name, colors=[color], marker_sizes=3.0),
+            static=True,
+        )
+
+
+def _decision_values(step: dict, chosen: int) -> dict[str, float]:
+    """The chosen candidate's GP mean, mean ± σ and P_max, and the entropy, after one step (only
+    what the optimizer models: Grid and Random have no GP)."""
+    values = {}
+    if "mean" in step:
+        mean, std = float(step["mean"][chosen]), float(step["std"][chosen])
+        values.update(gp_mean=mean, gp_mean_plus_sigma=mean + std, gp_mean_minus_sigma=mean - std)
+    if "p_max" in step:
+        values["p_max"] = float(step["p_max"][chosen])
+    if step.get("entropy") is not None:
+        values["entropy"] = float(step["entropy"])
+    return values
+
+
+def log_perception(rec: rr.RecordingStream, perception: Perception, t: float, action: int) -> None:
     """Log what the selector saw: the depth frame and the cropped cloud."""
     rec.set_time("sim_time", duration=t)
+    rec.set_time("eval", sequence=1000 * action)
     rec.log(
         "selection/depth",
         rr.DepthImage(np.nan_to_num(perception.depth, posinf=0.0), meter=1.0),
@@ -65,6 +106,7 @@ def log_perception(rec: rr.RecordingStream, perception: Perception, t: float) ->
 def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t: float) -> None:
     """Log one selection: the k-NN map, the optimizer's steps (``eval`` timeline), the choice."""
     rec.set_time("sim_time", duration=t)
+    rec.set_time("eval", sequence=1000 * action)
     base = "world/selection"
     rec.log(
         f"{base}/knn_map",
@@ -86,8 +128,24 @@ def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t:
             rec.log("selection/gp_std", rr.BarChart(std))
         if "p_max" in step:
             rec.log("selection/p_max", rr.BarChart(np.asarray(step["p_max"])))
+    per_step = (
+        []
+        if selection.run is None
+        else [_decision_values(step, selection.run.best_index) for step in selection.steps]
+    )
+    for key in DECISION_SERIES:
+        steps = [n for n, values in enumerate(per_step) if key in values]
+        if steps:  # eval only: on sim_time, one point per decision (below)
+            rec.send_columns(
+                f"{DECISION_ENTITY}/{key}",
+                indexes=[rr.TimeColumn("eval", sequence=[1000 * action + n for n in steps])],
+                columns=rr.Scalars.columns(scalars=[per_step[n][key] for n in steps]),
+            )
     rec.reset_time()
     rec.set_time("sim_time", duration=t)
+    for key, value in (per_step[-1] if per_step else {}).items():
+        rec.log(f"{DECISION_ENTITY}/{key}", rr.Scalars(value))
+    rec.set_time("eval", sequence=1000 * action)
     a = np.asarray(selection.grasp.approach)
     c = np.asarray(selection.grasp.contact)
     rec.log(
@@ -128,6 +186,8 @@ class GraspSelector(LeafSystem):
         self._workspace = workspace
         self._seed = seed
         self._recording = recording
+        if recording is not None:
+            log_decision_style(recording)
         self._depth = self.DeclareAbstractInputPort(
             "depth_image", AbstractValue.Make(ImageDepth32F())
         )
@@ -178,7 +238,7 @@ class GraspSelector(LeafSystem):
         if self._recording is not None:
             t = context.get_time()
             if perception is not None:
-                log_perception(self._recording, perception, t)
+                log_perception(self._recording, perception, t, request)
             if isinstance(selection, NoCandidate):
                 self._recording.set_time("sim_time", duration=t)
                 self._recording.log(
