@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from rockgrasp_drake import LOGS_DIR
+from rockgrasp_drake import LOGS_DIR, snapshot
 from rockgrasp_drake.errors import IncompleteWorkError, InputError
 
 
@@ -697,6 +697,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_collect(sub)
     _add_experiment(sub)
     _add_bench(sub)
+    snapshot.add_command(sub)
     return parser
 
 

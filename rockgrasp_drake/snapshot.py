@@ -1,0 +1,300 @@
+"""``rockgrasp snapshot RRD --out PNG [--time T]``: a picture of a recording as the viewer shows it.
+
+The picture is the Rerun viewer's own screenshot (``rerun --screenshot-to``) of the recording with
+the blueprint stored in it. With ``--time T`` the viewer is given a copy cut at ``sim_time`` = T
+(``rerun rrd split``, which keeps the blueprint and the static data): every recording of this
+project opens *following* its timeline (``rockgrasp_drake/blueprints.py``), so the copy opens at
+T, with everything logged up to T (the decision at T, the success-rate curve up to T).
+
+The viewer needs a display and a Vulkan driver. Where there is no display (a server, CI) it runs
+on a virtual one, Xvfb, rendered by Mesa's software Vulkan (llvmpipe): ``apt-get install xvfb
+mesa-vulkan-drivers`` (``setup.sh`` installs them with ``ROCKGRASP_SNAPSHOT=1``). A machine
+that cannot render gets :class:`RenderError`: one line, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from rockgrasp_drake.errors import InputError
+
+__all__ = ["RenderError", "add_command", "snapshot"]
+
+#: The first bytes of every .rrd file (Rerun's file header).
+_RRD_MAGIC = b"RRF2"
+#: The timeline ``--time`` cuts on.
+TIMELINE = "sim_time"
+#: Seconds a screenshot may take (llvmpipe renders a 20-action episode in 1-2 minutes).
+TIMEOUT_S = 600.0
+
+
+class RenderError(InputError):
+    """This machine cannot render the viewer (no display and no Xvfb, or the viewer failed):
+    the machine is an input of the command, so it is reported like bad input (one line, exit 2)."""
+
+
+def _check_rrd(path: Path) -> None:
+    """Refuse anything that is not a complete, readable .rrd file, naming it."""
+    import rerun as rr
+
+    what = f"recording {path}"
+    if not path.is_file():
+        raise InputError(what, "an existing .rrd file")
+    with open(path, "rb") as f:
+        if f.read(len(_RRD_MAGIC)) != _RRD_MAGIC:
+            raise InputError(what, "a Rerun recording (.rrd); this file is something else")
+    try:
+        with warnings.catch_warnings():  # a file without a footer warns, then fails below
+            warnings.simplefilter("ignore")
+            reader = rr.chunk.RrdReader(path)
+            if not reader.recordings():
+                raise InputError(what, "a .rrd file that holds a recording")
+            reader.store()  # reads the footer's manifest: a truncated file has none
+    except (OSError, ValueError, RuntimeError) as err:
+        raise InputError(what, f"a complete .rrd file ({str(err).splitlines()[0]})") from None
+
+
+def _check_time(time_s: float | None) -> None:
+    if time_s is not None and not (math.isfinite(time_s) and time_s >= 0):
+        raise InputError(f"--time {time_s}", "a finite time >= 0 in seconds of sim_time")
+
+
+def _check_out(out: Path) -> None:
+    what = f"--out {out}"
+    if out.is_dir():
+        raise InputError(what, "a .png file path, not a directory")
+    if out.suffix.lower() != ".png":
+        raise InputError(what, "a file name ending in .png")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out.parent, prefix=".write-test-"):
+            pass
+    except OSError as err:
+        raise InputError(what, f"a writable location ({err.strerror or err})") from None
+
+
+def _env(home: Path) -> dict[str, str]:
+    """The viewer's environment: no analytics, its config and caches in a throw-away ``home``."""
+    env = dict(os.environ)
+    env.update(
+        RERUN_ANALYTICS="0",
+        XDG_CONFIG_HOME=str(home),
+        XDG_DATA_HOME=str(home),
+        XDG_CACHE_HOME=str(home),
+        XDG_RUNTIME_DIR=str(home),
+    )
+    return env
+
+
+def _cut(rrd: Path, time_s: float, work: Path, env: dict[str, str]) -> Path:
+    """A copy of ``rrd`` holding what was logged at ``sim_time`` <= ``time_s`` (and its blueprint
+    and static data), by ``rerun rrd split``."""
+    import rerun as rr
+
+    from rockgrasp_drake.recording import rerun_cli
+
+    splits = work / "splits"
+    splits.mkdir()
+    ns = round(time_s * 1e9) + 1  # the first split is [start, T): T itself is included
+    command = [*rerun_cli(), "rrd", "split", "-o", str(splits), "--timeline", TIMELINE]
+    proc = subprocess.run(
+        [*command, "--time", str(ns), str(rrd)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
+    if proc.returncode != 0:
+        detail = (proc.stderr.strip().splitlines() or ["rerun rrd split failed"])[-1]
+        raise InputError(f"recording {rrd}", f"a recording with a {TIMELINE} timeline ({detail})")
+    for path in splits.glob("*.rrd"):
+        if rr.chunk.RrdReader(path).recordings()[0].recording_id.endswith("-0"):
+            return path
+    raise InputError(f"--time {time_s}", f"a time at or after the recording's first {TIMELINE}")
+
+
+class _VirtualDisplay:
+    """An Xvfb server on a free display number, for the lifetime of a ``with`` block."""
+
+    def __init__(self, xvfb: str, width: int, height: int) -> None:
+        self._command = [xvfb, "-displayfd", "1", "-nolisten", "tcp", "-screen", "0"]
+        self._command.append(f"{width}x{height}x24")
+        self._process: subprocess.Popen | None = None
+        self.display = ""
+
+    def __enter__(self) -> _VirtualDisplay:
+        self._process = subprocess.Popen(
+            self._command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        line = self._process.stdout.readline().strip()  # -displayfd: the number, when ready
+        if not line.isdigit():
+            self._process.kill()
+            error = self._process.communicate()[1].strip().splitlines()
+            raise RenderError("Xvfb", f"a virtual display ({(error or ['it exited'])[-1]})")
+        self.display = f":{line}"
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._process is not None:
+            self._process.terminate()
+            try:
+                self._process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
+                self._process.wait()
+
+
+def _screenshot(rrd: Path, out: Path, size: tuple[int, int], env: dict[str, str]) -> None:
+    from rockgrasp_drake.recording import rerun_cli
+
+    width, height = size
+    command = [*rerun_cli(), "--screenshot-to", str(out), "--window-size", f"{width}x{height}"]
+    command += ["--port", "auto", "--bind", "127.0.0.1", "--hide-welcome-screen", str(rrd)]
+    try:
+        proc = subprocess.run(
+            command, capture_output=True, text=True, env=env, timeout=TIMEOUT_S, check=False
+        )
+    except subprocess.TimeoutExpired:
+        raise RenderError("rerun viewer", f"a screenshot within {TIMEOUT_S:.0f} s") from None
+    if proc.returncode != 0 or not out.is_file():
+        lines = [ln for ln in proc.stderr.splitlines() if "ERROR" in ln or "rror:" in ln]
+        detail = (lines or proc.stderr.strip().splitlines() or ["no output"])[-1].strip()
+        raise RenderError(
+            "rerun viewer", f"a screenshot (exit code {proc.returncode}: {detail[-300:]})"
+        )
+
+
+def _check_picture(png: Path) -> None:
+    """Refuse a blank picture (one colour): the viewer ran but rendered nothing."""
+    import matplotlib.image
+
+    pixels = matplotlib.image.imread(png)
+    if pixels.size == 0 or float(np.ptp(pixels[..., :3])) == 0.0:
+        raise RenderError("rerun viewer", "a picture, but it rendered a blank one")
+
+
+def _shrink(png: Path, max_width: int) -> None:
+    """Scale ``png`` down to at most ``max_width`` pixels wide, in 256 colours: a picture small
+    enough for git (a 1,200-pixel viewer screenshot in 150-300 KB instead of 2 MB)."""
+    from PIL import Image
+
+    with Image.open(png) as image:
+        small = image.convert("RGB")
+        if small.width > max_width:
+            height = round(small.height * max_width / small.width)
+            small = small.resize((max_width, height), Image.Resampling.LANCZOS)
+    small.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(png, optimize=True)
+
+
+def snapshot(
+    rrd: Path,
+    out: Path,
+    *,
+    time_s: float | None = None,
+    window_size: tuple[int, int] = (1600, 1000),
+    max_width: int | None = None,
+) -> dict:
+    """Write the viewer's picture of ``rrd`` (at ``sim_time`` = ``time_s``, or at its end) to
+    ``out`` (written whole or not at all). ``window_size`` is the viewer's window in logical
+    points (the picture has the viewer's pixels per point, 2 on Xvfb); ``max_width`` scales the
+    picture down.
+
+    Raises:
+        InputError: ``rrd`` is missing, not an .rrd, truncated or has no ``sim_time`` to cut
+            at; ``time_s`` is negative or not finite; ``out`` is a directory or not writable.
+        RenderError: no display and no Xvfb, or the viewer failed or drew a blank picture.
+    """
+    rrd, out = Path(rrd), Path(out)
+    _check_rrd(rrd)
+    _check_time(time_s)
+    _check_out(out)
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None and not os.environ.get("DISPLAY"):
+        raise RenderError(
+            "display",
+            "a display or Xvfb to render the viewer on (apt-get install xvfb "
+            "mesa-vulkan-drivers, or bash setup.sh with ROCKGRASP_SNAPSHOT=1)",
+        )
+    with tempfile.TemporaryDirectory(prefix="rockgrasp-snapshot-") as tmp:
+        work = Path(tmp)
+        env = _env(work)
+        shown = rrd if time_s is None else _cut(rrd, time_s, work, env)
+        partial = work / "snapshot.png"
+        if xvfb is None:
+            _screenshot(shown, partial, window_size, env)
+        else:
+            # The pointer starts at the screen's centre: on a screen twice the window's pixels
+            # (2 per point) it rests outside the window and hovers over nothing.
+            with _VirtualDisplay(xvfb, 4 * window_size[0] + 64, 4 * window_size[1] + 64) as display:
+                env["DISPLAY"] = display.display
+                env.pop("WAYLAND_DISPLAY", None)
+                _screenshot(shown, partial, window_size, env)
+        _check_picture(partial)
+        if max_width is not None:
+            _shrink(partial, max_width)
+        shutil.move(str(partial), out.with_suffix(".png.partial"))
+        out.with_suffix(".png.partial").replace(out)
+    return {"rrd": str(rrd), "out": str(out), "time_s": time_s, "bytes": out.stat().st_size}
+
+
+def _window_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}; expected WIDTHxHEIGHT, e.g. 1600x1000"
+        ) from None
+    if width < 200 or height < 200:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected at least 200x200")
+    return width, height
+
+
+def add_command(sub) -> None:
+    """Register ``rockgrasp snapshot`` on the CLI's subparsers."""
+    p = sub.add_parser(
+        "snapshot",
+        help="a picture of a recording at a time, as the viewer shows it (PNG)",
+        description="Open a recording in the Rerun viewer with its own blueprint and save the "
+        "viewer's screenshot. With --time T the viewer shows the recording as it was at "
+        "sim_time T (the decision at T, the curves up to T). Where there is no display the "
+        "viewer runs on Xvfb (apt-get install xvfb mesa-vulkan-drivers).",
+    )
+    p.add_argument("rrd", type=Path, help="a .rrd recording")
+    p.add_argument("--out", type=Path, required=True, help="the picture to write (.png)")
+    p.add_argument(
+        "--time", type=float, default=None, help="sim_time in seconds (default: the end)"
+    )
+    p.add_argument(
+        "--window-size",
+        type=_window_size,
+        default=(1600, 1000),
+        help="the viewer's window in points (1600x1000)",
+    )
+    p.add_argument(
+        "--max-width",
+        type=int,
+        default=None,
+        metavar="PX",
+        help="scale the picture down to at most PX pixels wide, in 256 colours (e.g. 1200 for "
+        "a README)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object of results")
+    p.set_defaults(
+        func=lambda args: snapshot(
+            args.rrd,
+            args.out,
+            time_s=args.time,
+            window_size=args.window_size,
+            max_width=args.max_width,
+        )
+    )
