@@ -95,32 +95,43 @@ def _env(home: Path) -> dict[str, str]:
     return env
 
 
-def _cut(rrd: Path, time_s: float, work: Path, env: dict[str, str]) -> Path:
-    """A copy of ``rrd`` holding what was logged at ``sim_time`` <= ``time_s`` (and its blueprint
-    and static data), by ``rerun rrd split``."""
-    import rerun as rr
-
+def _rerun(args: list[str], env: dict[str, str], what: str) -> None:
+    """Run ``rerun <args>``; a failure is ``what``'s fault (named in the one-line error)."""
     from rockgrasp_drake.recording import rerun_cli
+
+    proc = subprocess.run(
+        [*rerun_cli(), *args], capture_output=True, text=True, env=env, timeout=TIMEOUT_S
+    )
+    if proc.returncode != 0:
+        detail = (proc.stderr.strip().splitlines() or [f"rerun {args[0]} failed"])[-1]
+        raise InputError(what, f"a recording with a {TIMELINE} timeline ({detail.strip()})")
+
+
+def _cut(rrd: Path, time_s: float, work: Path, env: dict[str, str]) -> Path:
+    """A copy of ``rrd`` holding what was logged at ``sim_time`` <= ``time_s``, its blueprint
+    and its static data: ``rerun rrd split`` at the time (which keeps the blueprint but, in
+    Rerun 0.41, drops static chunks that hold only a ``Transform3D``, e.g. the welded bodies'
+    poses), merged with every static chunk of ``rrd`` (``rerun rrd merge``)."""
+    import rerun as rr
 
     splits = work / "splits"
     splits.mkdir()
     ns = round(time_s * 1e9) + 1  # the first split is [start, T): T itself is included
-    command = [*rerun_cli(), "rrd", "split", "-o", str(splits), "--timeline", TIMELINE]
-    proc = subprocess.run(
-        [*command, "--time", str(ns), str(rrd)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=TIMEOUT_S,
-        check=False,
-    )
-    if proc.returncode != 0:
-        detail = (proc.stderr.strip().splitlines() or ["rerun rrd split failed"])[-1]
-        raise InputError(f"recording {rrd}", f"a recording with a {TIMELINE} timeline ({detail})")
+    args = ["rrd", "split", "-o", str(splits), "--timeline", TIMELINE, "--time", str(ns)]
+    _rerun([*args, str(rrd)], env, f"recording {rrd}")
     for path in splits.glob("*.rrd"):
-        if rr.chunk.RrdReader(path).recordings()[0].recording_id.endswith("-0"):
-            return path
-    raise InputError(f"--time {time_s}", f"a time at or after the recording's first {TIMELINE}")
+        (entry,) = rr.chunk.RrdReader(path).recordings()
+        if entry.recording_id.endswith("-0"):
+            break
+    else:
+        raise InputError(f"--time {time_s}", f"a time at or after the recording's first {TIMELINE}")
+    static = work / "static.rrd"
+    rr.chunk.RrdReader(rrd).stream().filter(is_static=True).write_rrd(
+        static, application_id=entry.application_id, recording_id=entry.recording_id
+    )
+    cut = work / "cut.rrd"
+    _rerun(["rrd", "merge", "-o", str(cut), str(path), str(static)], env, f"recording {rrd}")
+    return cut
 
 
 class _VirtualDisplay:

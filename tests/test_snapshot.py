@@ -48,6 +48,8 @@ def short_rrd(tmp_path):
             rr.Boxes3D(half_sizes=[[0.5, 0.5, 0.1]], colors=[[200, 120, 40]]),
             static=True,
         )
+        # A static pose alone (as a welded body's): rerun rrd split drops such chunks.
+        rec.log("world/box", rr.Transform3D(translation=[0, 0, -0.1]), static=True)
         for k in range(21):
             rec.set_time("sim_time", duration=0.1 * k)
             rec.log("world/point", rr.Points3D([[0.05 * k, 0, 0.3]], radii=0.1))
@@ -87,6 +89,12 @@ def test_cut_copy_ends_at_the_time_and_keeps_blueprint_and_static(tmp_path, shor
             times += batch.column("sim_time").cast("int64").to_pylist()
     assert np.allclose(np.sort(times), np.arange(11) * 0.1e9, atol=10)  # 0 ... 1.0 s included
     assert "world/box" in entity_paths(cut)  # static data stays
+    static_pose = [
+        c
+        for c in rr.chunk.RrdReader(cut).stream().to_chunks()
+        if c.is_static and "Transform3D:translation" in c.to_record_batch().schema.names
+    ]
+    assert static_pose, "the static pose (a welded body's) is in the copy"
     assert {v["name"] for v in blueprint_views(cut)} == {"world", "plot"}
 
 
