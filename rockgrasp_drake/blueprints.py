@@ -65,7 +65,9 @@ def scene_blueprint(scenario: Scenario, camera_entity: str) -> rrb.Blueprint:
         rrb.Horizontal(
             rrb.Spatial3DView(
                 origin="world",
-                contents=["world/**", "- world/cloud"],
+                # The rocks themselves: not the cloud, nor the depth image (which a 3-D view
+                # draws as points through the camera's pinhole).
+                contents=["world/**", "- world/cloud", f"- {camera_entity}/depth"],
                 name="pile (camera's side)",
                 eye_controls=_from_camera_side(scenario, 1.0),
                 line_grid=rrb.LineGrid3D(visible=False),

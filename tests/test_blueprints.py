@@ -48,7 +48,8 @@ def test_scene_recording_opens_on_pile_depth_and_cloud(tmp_path, scenario) -> No
     views = _views(path)
     assert set(views) == {"pile (camera's side)", "depth image", "point cloud"}
     pile = views["pile (camera's side)"]
-    assert pile["kind"] == "3D" and "- world/cloud" in pile["contents"]
+    assert pile["kind"] == "3D"
+    assert {"- world/cloud", "- world/camera/tof/depth"} <= set(pile["contents"])
     _looks_at_pile(pile, scenario, within=1.5)
     # From the camera's side: the eye is between the pile and the camera, above the pile.
     p_WC = scenario.camera.X_PB.GetDeterministicValue().translation()
