@@ -2,14 +2,17 @@
 
 The picture is the Rerun viewer's own screenshot (``rerun --screenshot-to``) of the recording with
 the blueprint stored in it. With ``--time T`` the viewer is given a copy cut at ``sim_time`` = T
-(``rerun rrd split``, which keeps the blueprint and the static data): every recording of this
-project opens *following* its timeline (``rockgrasp_drake/blueprints.py``), so the copy opens at
-T, with everything logged up to T (the decision at T, the success-rate curve up to T).
+(``rerun rrd split``, with the static data merged back): every recording of this project opens
+*following* its timeline (``rockgrasp_drake/blueprints.py``), so the copy opens at T, with
+everything logged up to T (the decision at T, the success-rate curve up to T). Data logged on
+other timelines only (e.g. the optimizer's per-evaluation points on ``eval``) is not in the copy:
+a view on ``sim_time`` does not show it anyway.
 
-The viewer needs a display and a Vulkan driver. Where there is no display (a server, CI) it runs
-on a virtual one, Xvfb, rendered by Mesa's software Vulkan (llvmpipe): ``apt-get install xvfb
-mesa-vulkan-drivers`` (``setup.sh`` installs them with ``ROCKGRASP_SNAPSHOT=1``). A machine
-that cannot render gets :class:`RenderError`: one line, exit code 2.
+The viewer needs a display and a Vulkan driver. It runs on a virtual display, Xvfb, where Xvfb is
+installed (no window opens; a server or CI has no other), rendered by Mesa's software Vulkan
+(llvmpipe): ``apt-get install xvfb mesa-vulkan-drivers`` (``setup.sh`` installs them with
+``ROCKGRASP_SNAPSHOT=1``); else on ``$DISPLAY``. A machine that cannot render gets
+:class:`RenderError`: one line, exit code 2.
 """
 
 from __future__ import annotations
@@ -258,6 +261,16 @@ def snapshot(
     return {"rrd": str(rrd), "out": str(out), "time_s": time_s, "bytes": out.stat().st_size}
 
 
+def _max_width(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of pixels") from None
+    if value < 100:
+        raise argparse.ArgumentTypeError(f"{value}; expected at least 100 pixels")
+    return value
+
+
 def _window_size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -293,7 +306,7 @@ def add_command(sub) -> None:
     )
     p.add_argument(
         "--max-width",
-        type=int,
+        type=_max_width,
         default=None,
         metavar="PX",
         help="scale the picture down to at most PX pixels wide, in 256 colours (e.g. 1200 for "
