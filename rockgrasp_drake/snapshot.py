@@ -290,8 +290,9 @@ def add_command(sub) -> None:
         help="a picture of a recording at a time, as the viewer shows it (PNG)",
         description="Open a recording in the Rerun viewer with its own blueprint and save the "
         "viewer's screenshot. With --time T the viewer shows the recording as it was at "
-        "sim_time T (the decision at T, the curves up to T). Where there is no display the "
-        "viewer runs on Xvfb (apt-get install xvfb mesa-vulkan-drivers).",
+        "sim_time T (the decision at T, the curves up to T). The viewer runs on a virtual "
+        "display, Xvfb, where it is installed (apt-get install xvfb mesa-vulkan-drivers), "
+        "else on $DISPLAY.",
     )
     p.add_argument("rrd", type=Path, help="a .rrd recording")
     p.add_argument("--out", type=Path, required=True, help="the picture to write (.png)")
