@@ -14,7 +14,9 @@ time opens at that time (which is how ``rockgrasp snapshot --time`` pictures it)
 
 The time-series views plot against the active timeline (Rerun 0.41 has no per-view timeline): on
 ``sim_time`` each decision is one point (its final values), on ``eval`` (one step per planner
-evaluation, ``1000·action + n``) the curve within each decision.
+evaluation, ``1000·action + n``) the curve within each decision, side by side (zoom in on one).
+On ``eval`` the 3-D scene shows only the fixed bodies: the moving ones' poses are on
+``sim_time`` alone.
 """
 
 from __future__ import annotations
