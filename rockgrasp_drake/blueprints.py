@@ -25,6 +25,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.systems.grasp_selector import DECISION_ENTITY as DECISION
 
 __all__ = [
     "clear_blueprint",
@@ -32,9 +33,6 @@ __all__ = [
     "scene_blueprint",
     "table1_blueprint",
 ]
-
-#: The decision's entities (written by ``systems/grasp_selector.py``).
-DECISION = "selection/decision"
 
 
 def _time_panel(timeline: str) -> rrb.TimePanel:
