@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import rerun as rr
 from pydrake.systems.analysis import Simulator
 
 from rockgrasp_drake.collect import workspace_of
@@ -156,6 +157,7 @@ def test_selector_recording(tmp_path, small_examples, small_scenario, settled_fr
     )
     system.GetInputPort("request").FixValue(context, [1.0])
     Simulator(system, context).AdvanceTo(0.05)
+    rec.log("probe", rr.TextLog("what the executor logs next"))
     close_recording(rec, rrd)
     verify_recording(rrd)
     paths = entity_paths(rrd)
@@ -167,8 +169,19 @@ def test_selector_recording(tmp_path, small_examples, small_scenario, settled_fr
         "selection/p_max",
         "selection/entropy",
         "log/selection",
+        "selection/decision/gp_mean",
+        "selection/decision/p_max",
+        "selection/decision/entropy",
     ):
         assert expected in paths, sorted(paths)
+    timelines: dict[str, set] = {}
+    for chunk in rr.chunk.RrdReader(rrd).stream().to_chunks():
+        timelines.setdefault(str(chunk.entity_path), set()).update(chunk.timeline_names)
+    # The decision is on eval (its steps) and on sim_time (its final values); what is logged
+    # after it is on sim_time alone.
+    assert {"eval", "sim_time"} <= timelines["/selection/decision/gp_mean"]
+    assert {"eval", "sim_time"} <= timelines["/world/selection/knn_map"]
+    assert "eval" not in timelines["/probe"] and "sim_time" in timelines["/probe"]
 
 
 def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(

@@ -101,6 +101,14 @@ def log_perception(rec: rr.RecordingStream, perception: Perception, t: float, ac
         "world/selection/cloud",
         rr.Points3D(perception.points_W, radii=0.002, colors=[[150, 150, 150]]),
     )
+    _sim_time_only(rec, t)
+
+
+def _sim_time_only(rec: rr.RecordingStream, t: float) -> None:
+    """Set the stream's time to ``sim_time`` = ``t`` and nothing else: what the executor and the
+    logger log next is not on the decision's ``eval`` step."""
+    rec.reset_time()
+    rec.set_time("sim_time", duration=t)
 
 
 def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t: float) -> None:
@@ -141,8 +149,7 @@ def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t:
                 indexes=[rr.TimeColumn("eval", sequence=[1000 * action + n for n in steps])],
                 columns=rr.Scalars.columns(scalars=[per_step[n][key] for n in steps]),
             )
-    rec.reset_time()
-    rec.set_time("sim_time", duration=t)
+    _sim_time_only(rec, t)
     for key, value in (per_step[-1] if per_step else {}).items():
         rec.log(f"{DECISION_ENTITY}/{key}", rr.Scalars(value))
     rec.set_time("eval", sequence=1000 * action)
@@ -161,6 +168,7 @@ def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t:
             f"({selection.stop_reason})"
         ),
     )
+    _sim_time_only(rec, t)
 
 
 class GraspSelector(LeafSystem):
