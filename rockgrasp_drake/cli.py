@@ -18,7 +18,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from rockgrasp_drake import LOGS_DIR
+from rockgrasp_drake import LOGS_DIR, snapshot
 from rockgrasp_drake.errors import IncompleteWorkError, InputError, Interrupted, one_line
 from rockgrasp_drake.outputs import OutputLock, atomic_write_text, check_output
 from rockgrasp_drake.scenario import MAX_PILE_OBJECTS, MAX_SEED
@@ -723,6 +723,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_collect(sub)
     _add_experiment(sub)
     _add_bench(sub)
+    snapshot.add_command(sub)
     return parser
 
 

@@ -16,8 +16,9 @@ Typical use::
     verify_recording(Path("logs/run.rrd"))
 
 Reading back (Rerun 0.41 has no ``rerun.dataframe``): :func:`entity_paths` lists the entities of a
-file and :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
-timeline, both built on ``rr.chunk.RrdReader(path).stream().to_chunks()``.
+file, :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
+timeline and :func:`blueprint_views` the views of the blueprint stored in the file, all built on
+``rr.chunk.RrdReader(path).stream().to_chunks()``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import sys
 import tempfile
 import uuid
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -42,13 +43,17 @@ from rockgrasp_drake.outputs import OutputLock, check_output, new_file_mode
 __all__ = [
     "RecordingVerifyError",
     "abandon_recording",
+    "blueprint_time_panel",
+    "blueprint_views",
     "close_recording",
     "entity_paths",
+    "on_close",
     "open_recording",
     "partial_path",
     "read_transform_track",
     "recording",
     "recording_id_for_seed",
+    "rerun_cli",
     "verify_recording",
 ]
 
@@ -56,9 +61,19 @@ __all__ = [
 #: seeded recording id changes with it).
 _RECORDING_NAMESPACE = uuid.UUID("6f1c2a1e-4d8b-4c5e-9a31-3b7f0d2e8c44")
 
+#: How the streams batch logged rows into chunks. Rerun's default flushes every 200 ms of wall
+#: time, and each flush makes one chunk per entity that logged a row: a slow simulation wrote a
+#: chunk of one or two rows, and its schema, per entity and flush (7,928 chunks for a 3-action
+#: episode, 116x the lower bound of ``rerun rrd stats``). Nobody watches the file while it is
+#: written, so rows wait until 8 MiB have accumulated (or the stream is flushed or closed).
+BATCHER_FLUSH_BYTES = 8 << 20
+BATCHER_FLUSH_TICK_S = 3600.0
+
 #: Where :func:`close_recording` remembers each open stream's partial file and output lock.
 _PARTIAL_ATTR = "_rockgrasp_partial_path"
 _LOCK_ATTR = "_rockgrasp_output_lock"
+#: Where :func:`on_close` keeps the callbacks :func:`close_recording` calls first.
+_ON_CLOSE_ATTR = "_rockgrasp_on_close"
 
 
 class RecordingVerifyError(RuntimeError):
@@ -130,6 +145,9 @@ def open_recording(
         make_default=False,
         make_thread_default=False,
         send_properties=wall_clock,
+        batcher_config=rr.ChunkBatcherConfig(
+            flush_tick=BATCHER_FLUSH_TICK_S, flush_num_bytes=BATCHER_FLUSH_BYTES
+        ),
     )
     if not wall_clock:
         rec.set_log_time_enabled(False)
@@ -139,14 +157,27 @@ def open_recording(
     return rec
 
 
+def on_close(rec: rr.RecordingStream, callback: Callable[[], None]) -> None:
+    """Have :func:`close_recording` call ``callback`` before it flushes ``rec``: a writer that
+    keeps data to send it in columns (e.g. the RerunLogger's body poses) sends what it kept."""
+    callbacks = getattr(rec, _ON_CLOSE_ATTR, None)
+    if callbacks is None:
+        callbacks = []
+        setattr(rec, _ON_CLOSE_ATTR, callbacks)
+    callbacks.append(callback)
+
+
 def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30.0) -> None:
     """Flush and close ``rec`` and atomically move its partial file onto ``path``.
 
-    Nothing logged to ``rec`` after this reaches any file.
+    The :func:`on_close` callbacks run first. Nothing logged to ``rec`` after this reaches any
+    file.
     """
     path = Path(path)
     partial = getattr(rec, _PARTIAL_ATTR, None) or partial_path(path)
     try:
+        for callback in getattr(rec, _ON_CLOSE_ATTR, ()):
+            callback()
         rec.flush(timeout_sec=timeout_sec)
         rec.disconnect()
         if not Path(partial).exists():
@@ -202,7 +233,8 @@ def recording(
     close_recording(rec, path)
 
 
-def _rerun_cli() -> list[str]:
+def rerun_cli() -> list[str]:
+    """The `rerun` command of this environment (beside the interpreter, else on PATH)."""
     exe = Path(sys.executable).parent / "rerun"
     if exe.exists():
         return [str(exe)]
@@ -235,7 +267,7 @@ def verify_recording(path: Path, timeout_sec: float = 120.0) -> None:
         )
         try:
             proc = subprocess.run(
-                [*_rerun_cli(), "rrd", "verify", str(path)],
+                [*rerun_cli(), "rrd", "verify", str(path)],
                 capture_output=True,
                 text=True,
                 env=env,
@@ -347,3 +379,70 @@ def check_recording(path: Path, what: str = "recording") -> Path:
         last = text.strip().splitlines()[-1] if text.strip() else "unreadable"
         raise InputError(f"{what} {path}", f"a complete recording ({last})") from None
     return path
+
+
+def _blueprint_fields(path: Path) -> dict[str, dict]:
+    """``{entity: {component: last value}}`` of the first blueprint stored in ``path``."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(str(path), "an existing .rrd file")
+    reader = rr.chunk.RrdReader(path)
+    if not reader.blueprints():
+        raise InputError(str(path), "a recording with a blueprint")
+    fields: dict[str, dict] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        values = fields.setdefault(str(chunk.entity_path), {})
+        for name in batch.schema.names:
+            if ":" not in name:  # the row ids and the timelines
+                continue
+            cells = [cell for cell in batch.column(name).to_pylist() if cell]
+            if cells:
+                values[name] = cells[-1][0] if len(cells[-1]) == 1 else cells[-1]
+    return fields
+
+
+def blueprint_views(path: Path) -> list[dict]:
+    """The views of the (first) blueprint stored in ``path``, as the viewer will read them.
+
+    Each view is ``{"kind": "3D" | "2D" | "TimeSeries" | "TextLog" | ..., "name", "origin",
+    "contents": [query expressions], "eye": {"position", "look_target"} or None}``, in the
+    order their entities were stored. Raises :class:`InputError` when the file holds no
+    blueprint.
+    """
+    fields = _blueprint_fields(path)
+    views = []
+    for entity, values in fields.items():
+        if "ViewBlueprint:class_identifier" not in values:
+            continue
+        contents = fields.get(f"{entity}/ViewContents", {}).get("ViewContents:query", [])
+        eye = fields.get(f"{entity}/EyeControls3D", {})
+        views.append(
+            {
+                "kind": values["ViewBlueprint:class_identifier"],
+                "name": values.get("ViewBlueprint:display_name"),
+                "origin": values.get("ViewBlueprint:space_origin"),
+                "contents": [contents] if isinstance(contents, str) else list(contents),
+                "eye": {
+                    "position": eye["EyeControls3D:position"],
+                    "look_target": eye["EyeControls3D:look_target"],
+                }
+                if "EyeControls3D:position" in eye
+                else None,
+            }
+        )
+    return views
+
+
+def blueprint_time_panel(path: Path) -> dict:
+    """The time panel of the blueprint stored in ``path``: ``{"timeline", "play_state"}``
+    (``"paused"``, ``"playing"``, ``"following"`` or None where the blueprint leaves it to the
+    viewer)."""
+    import rerun.blueprint.components as rrbc
+
+    panel = _blueprint_fields(path).get("/time_panel", {})
+    state = panel.get("TimePanelBlueprint:play_state")
+    return {
+        "timeline": panel.get("TimePanelBlueprint:timeline"),
+        "play_state": None if state is None else rrbc.PlayState(state).name.lower(),
+    }
