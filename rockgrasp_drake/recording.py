@@ -69,6 +69,9 @@ _RECORDING_NAMESPACE = uuid.UUID("6f1c2a1e-4d8b-4c5e-9a31-3b7f0d2e8c44")
 BATCHER_FLUSH_BYTES = 8 << 20
 BATCHER_FLUSH_TICK_S = 3600.0
 
+#: The first bytes of a Rerun 0.41 recording.
+RRD_MAGIC = b"RRF2"
+
 #: Where :func:`close_recording` remembers each open stream's partial file and output lock.
 _PARTIAL_ATTR = "_rockgrasp_partial_path"
 _LOCK_ATTR = "_rockgrasp_output_lock"
@@ -359,25 +362,27 @@ def read_text_log(path: Path, entity_path: str, timeline: str = "sim_time") -> l
 
 def check_recording(path: Path, what: str = "recording") -> Path:
     """``path`` as a complete Rerun recording, or :class:`InputError` naming it: missing, not a
-    regular ``.rrd`` file, not a recording (a text file), or truncated (``rerun rrd verify``)."""
+    regular ``.rrd`` file, not a recording (a text file), or truncated (its footer, the manifest
+    Rerun writes last, is missing: ``rerun rrd verify`` alone lets a short cut through)."""
     path = Path(path)
+    label = f"{what} {path}"
     if not path.is_file():
-        raise InputError(f"{what} {path}", "an existing .rrd file")
+        raise InputError(label, "an existing .rrd file")
     if path.suffix != ".rrd":
-        raise InputError(f"{what} {path}", "a Rerun recording ending in .rrd")
+        raise InputError(label, "a Rerun recording ending in .rrd")
     with open(path, "rb") as f:
-        magic = f.read(4)
-    if magic not in (b"RRF2", b"RRF0", b"RRF1"):
-        raise InputError(f"{what} {path}", "a Rerun recording (the file does not start like one)")
+        if f.read(len(RRD_MAGIC)) != RRD_MAGIC:
+            raise InputError(label, "a Rerun recording (the file does not start like one)")
     try:
-        with warnings.catch_warnings():  # a file without footer warns before it fails
+        with warnings.catch_warnings():  # a file without a footer warns, then fails below
             warnings.simplefilter("ignore")
-            rr.chunk.RrdReader(path).stream().to_chunks()  # a truncated file fails to decode
-        verify_recording(path)  # ... which `rerun rrd verify` may not notice
-    except (RuntimeError, OSError) as err:
-        text = getattr(err, "output", "") or str(err)
-        last = text.strip().splitlines()[-1] if text.strip() else "unreadable"
-        raise InputError(f"{what} {path}", f"a complete recording ({last})") from None
+            reader = rr.chunk.RrdReader(path)
+            if not reader.recordings():
+                raise InputError(label, "a .rrd file that holds a recording")
+            reader.store()  # reads the footer's manifest: a truncated file has none
+    except (OSError, ValueError, RuntimeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else "unreadable"
+        raise InputError(label, f"a complete recording ({first})") from None
     return path
 
 

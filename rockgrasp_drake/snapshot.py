@@ -23,17 +23,16 @@ import os
 import shutil
 import subprocess
 import tempfile
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.outputs import OutputLock, atomic_write_bytes, check_output
+from rockgrasp_drake.recording import check_recording
 
 __all__ = ["RenderError", "add_command", "snapshot"]
 
-#: The first bytes of every .rrd file (Rerun's file header).
-_RRD_MAGIC = b"RRF2"
 #: The timeline ``--time`` cuts on.
 TIMELINE = "sim_time"
 #: Seconds a screenshot may take (llvmpipe renders a 20-action episode in 1-2 minutes).
@@ -45,44 +44,15 @@ class RenderError(InputError):
     the machine is an input of the command, so it is reported like bad input (one line, exit 2)."""
 
 
-def _check_rrd(path: Path) -> None:
-    """Refuse anything that is not a complete, readable .rrd file, naming it."""
-    import rerun as rr
-
-    what = f"recording {path}"
-    if not path.is_file():
-        raise InputError(what, "an existing .rrd file")
-    with open(path, "rb") as f:
-        if f.read(len(_RRD_MAGIC)) != _RRD_MAGIC:
-            raise InputError(what, "a Rerun recording (.rrd); this file is something else")
-    try:
-        with warnings.catch_warnings():  # a file without a footer warns, then fails below
-            warnings.simplefilter("ignore")
-            reader = rr.chunk.RrdReader(path)
-            if not reader.recordings():
-                raise InputError(what, "a .rrd file that holds a recording")
-            reader.store()  # reads the footer's manifest: a truncated file has none
-    except (OSError, ValueError, RuntimeError) as err:
-        raise InputError(what, f"a complete .rrd file ({str(err).splitlines()[0]})") from None
-
-
 def _check_time(time_s: float | None) -> None:
     if time_s is not None and not (math.isfinite(time_s) and time_s >= 0):
         raise InputError(f"--time {time_s}", "a finite time >= 0 in seconds of sim_time")
 
 
 def _check_out(out: Path) -> None:
-    what = f"--out {out}"
-    if out.is_dir():
-        raise InputError(what, "a .png file path, not a directory")
     if out.suffix.lower() != ".png":
-        raise InputError(what, "a file name ending in .png")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out.parent, prefix=".write-test-"):
-            pass
-    except OSError as err:
-        raise InputError(what, f"a writable location ({err.strerror or err})") from None
+        raise InputError(f"--out {out}", "a file name ending in .png")
+    check_output(out, "--out")
 
 
 def _env(home: Path) -> dict[str, str]:
@@ -229,7 +199,7 @@ def snapshot(
         RenderError: no display and no Xvfb, or the viewer failed or drew a blank picture.
     """
     rrd, out = Path(rrd), Path(out)
-    _check_rrd(rrd)
+    check_recording(rrd)
     _check_time(time_s)
     _check_out(out)
     xvfb = shutil.which("Xvfb")
@@ -256,8 +226,8 @@ def snapshot(
         _check_picture(partial)
         if max_width is not None:
             _shrink(partial, max_width)
-        shutil.move(str(partial), out.with_suffix(".png.partial"))
-        out.with_suffix(".png.partial").replace(out)
+        with OutputLock(out, "--out"):
+            atomic_write_bytes(out, partial.read_bytes())
     return {"rrd": str(rrd), "out": str(out), "time_s": time_s, "bytes": out.stat().st_size}
 
 
