@@ -99,8 +99,13 @@ def check_output(path: Path | str, what: str, *, directory: bool = False) -> Pat
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise InputError(label, f"a path inside a folder ({ancestor} is a file)")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise InputError(label, f"a writable location ({ancestor} is not writable)")
+    try:  # an unnamed file (O_TMPFILE): a real write test that leaves nothing behind
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as err:
+        raise InputError(
+            label, f"a writable location ({ancestor}: {err.strerror or 'not writable'})"
+        ) from None
     return path
 
 
@@ -193,7 +198,14 @@ class OutputLock:
             missing = missing.parent
         self.lock_path.parent.mkdir(parents=True, exist_ok=True)
         while True:
-            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            try:
+                fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            except OSError as err:
+                self._remove_made_folders()
+                raise InputError(
+                    f"{self.what} {self.path}",
+                    f"a writable location ({err.strerror}: {self.lock_path.name})",
+                ) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | (0 if self.wait else fcntl.LOCK_NB))
             except OSError as err:
@@ -239,6 +251,9 @@ class OutputLock:
             os.unlink(self.lock_path)
         os.close(self._fd)
         self._fd = None
+        self._remove_made_folders()
+
+    def _remove_made_folders(self) -> None:
         for folder in self._made:  # deepest first; only those still empty (a failed run's)
             with contextlib.suppress(OSError):
                 folder.rmdir()

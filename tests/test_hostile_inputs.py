@@ -178,6 +178,8 @@ def _output_cases(d: Path, out: Path, examples: str) -> list[tuple[list[str], st
         (["scene", "--rrd", str(read_only)], "read-only"),
         (["scene", "--rrd", str(link)], "not a device"),
         (["scene", "--rrd", ""], "a file path with a name"),
+        (["scene", "--rrd", "/proc/x.rrd"], "a writable location"),
+        (["scene", "--rrd", "/sys/x.rrd"], "a writable location"),
         (["clear", *ex, "--rrd", "/dev/full"], "not a device"),
         (["clear", *ex, "--rrd", str(read_only)], "read-only"),
         (["collect", "--out", str(d / "c.npz")], "clouds file of --out"),

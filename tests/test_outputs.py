@@ -41,6 +41,8 @@ def test_check_output_accepts_new_paths_and_writable_files_and_creates_nothing(
         (lambda p: (os.symlink("/dev/null", p / "link"), p / "link")[1], "not a device"),
         (lambda p: (p / "f").write_text("x") and p / "f" / "out.rrd", "is a file"),
         (lambda p: Path(""), "a file path with a name"),
+        (lambda p: Path("/proc/out.rrd"), "a writable location"),
+        (lambda p: p / ("n" * 300 + ".rrd"), "File name too long"),
     ],
 )
 def test_check_output_refuses_what_is_not_ours_to_replace(
