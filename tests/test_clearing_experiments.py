@@ -5,9 +5,15 @@ from dataclasses import asdict
 
 import pytest
 
-from rockgrasp_drake.executors import LocalExecutor
+from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.executors import LocalExecutor, ResultStore
 from rockgrasp_drake.experiments.clearing import wilson_interval
-from rockgrasp_drake.experiments.episodes import EpisodeCell, result_path, run_cells
+from rockgrasp_drake.experiments.episodes import (
+    EpisodeCell,
+    cell_parameters,
+    result_path,
+    run_cells,
+)
 
 
 @pytest.mark.parametrize(
@@ -52,9 +58,39 @@ def test_finished_cells_are_read_back_not_rerun(tmp_path):
     for i, cell in enumerate(cells):
         path = result_path(tmp_path, cell)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"successes": i, "actions": 3, "cell": asdict(cell)}))
+        stored = {"successes": i, "actions": 3, "cell": asdict(cell)}
+        path.write_text(json.dumps({**stored, "parameters": cell_parameters(cell)}))
     lines = []
     results = run_cells(cells, tmp_path, executor=LocalExecutor(2), progress=lines.append)
     assert list(results) == ["a", "b"]
     assert [r["successes"] for r in results.values()] == [0, 1]
     assert "2 of 2 episodes already done" in lines[0]
+
+
+def test_stored_episodes_of_another_run_are_refused_not_replaced(tmp_path):
+    """A rerun with another --max-actions (or a changed scenario file) would have overwritten
+    the stored episodes one by one, or mixed them into its tables; it is refused instead."""
+    cell = _cell("a", 1)
+    path = result_path(tmp_path, cell)
+    path.parent.mkdir(parents=True)
+    text = json.dumps(
+        {"successes": 1, "actions": 3, "cell": asdict(cell), "parameters": cell_parameters(cell)}
+    )
+    path.write_text(text)
+    longer = EpisodeCell(**{**asdict(cell), "max_actions": 40})
+    with pytest.raises(InputError, match=r"max_actions 3 -> 40.*remove .*episodes"):
+        run_cells([longer], tmp_path, progress=lambda _: None)
+    assert path.read_text() == text
+    # Whether a cell is recorded changes nothing it computes: not another run.
+    recorded = EpisodeCell(**{**asdict(cell), "record": True})
+    assert run_cells([recorded], tmp_path, progress=lambda _: None)["a"]["successes"] == 1
+
+
+def test_stored_items_of_another_run_are_refused(tmp_path):
+    store = ResultStore(tmp_path / "items", {"seed": 0, "grasps": 20}, what="--out results")
+    store.save("pile 0", {"rmse": 0.5})
+    assert store.load("pile 0") == {"rmse": 0.5}
+    other = ResultStore(tmp_path / "items", {"seed": 5, "grasps": 20}, what="--out results")
+    with pytest.raises(InputError, match=r"^--out results: .*seed 0 -> 5"):
+        other.load("pile 0")
+    assert other.load("pile 1") is None  # nothing stored: computed

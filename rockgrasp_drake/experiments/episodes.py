@@ -79,7 +79,7 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
         progress=lambda _: None,
     )
     summary["cell"] = asdict(cell)
-    summary["parameters"] = _parameters(cell)
+    summary["parameters"] = cell_parameters(cell)
     atomic_write_text(result_path(out_dir, cell), json.dumps(summary, indent=1))
     return summary
 
@@ -100,7 +100,7 @@ def _file_digest(path: str | None) -> str | None:
     return digest.hexdigest()[:16]
 
 
-def _parameters(cell: EpisodeCell) -> dict:
+def cell_parameters(cell: EpisodeCell) -> dict:
     """What a cell's episode depends on: its fields (but whether it is recorded) and the
     contents of its input files."""
     fields = asdict(cell)
@@ -122,7 +122,7 @@ def _stored_summary(out_dir: Path, cell: EpisodeCell) -> dict | None:
         return None
     if not isinstance(stored, dict) or "cell" not in stored:
         return None
-    wanted = _parameters(cell)
+    wanted = cell_parameters(cell)
     if stored.get("parameters") != wanted:
         raise refuse_other_run(
             f"--out {out_dir}", stored.get("parameters") or {}, wanted, path.parent
