@@ -261,10 +261,11 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
 def _add_diagram(sub) -> None:
     p = sub.add_parser(
         "diagram",
-        help="write the episode diagram's wiring (Graphviz source, and SVG with Graphviz)",
+        help="write the episode diagram's wiring (Graphviz source, SVG and PNG)",
         description="Build the clearing-episode Diagram (station, GraspSelector, "
-        "GraspExecutor, logger) and write its GetGraphvizString() to DIR/episode.dot, and "
-        "DIR/episode.svg when the Graphviz 'dot' program is installed.",
+        "GraspExecutor, logger) and write its GetGraphvizString() to DIR/episode.dot and its "
+        "pictures DIR/episode.svg and DIR/episode.png (drawn by the graphviz-pure package; no "
+        "system Graphviz needed).",
     )
     p.add_argument(
         "--scenario",

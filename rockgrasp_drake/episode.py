@@ -159,26 +159,17 @@ def build_episode(
 
 
 def write_diagram(scenario: Scenario, out: Path) -> dict:
-    """Write the episode diagram's Graphviz source to ``out/episode.dot`` (and an SVG when
-    Graphviz's ``dot`` is installed)."""
-    import shutil
-    import subprocess
-
+    """Write the episode diagram's Graphviz source to ``out/episode.dot`` and its pictures
+    ``episode.svg`` and ``episode.png`` beside it (:mod:`rockgrasp_drake.graphviz_render`: no
+    system Graphviz needed)."""
     from rockgrasp_drake.experiments.report import atomic_write_text
+    from rockgrasp_drake.graphviz_render import render_dot
 
     episode = build_episode(scenario, None, SelectorConfig(budget_s=None, budget_evals=8))
     out.mkdir(parents=True, exist_ok=True)
     dot_path = out / "episode.dot"
     atomic_write_text(dot_path, episode.diagram.GetGraphvizString(max_depth=1))
-    result = {"dot": str(dot_path), "svg": None}
-    dot = shutil.which("dot")
-    if dot is not None:
-        svg_path = out / "episode.svg"
-        partial = svg_path.with_suffix(".svg.partial")
-        subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(partial)], check=True)
-        partial.replace(svg_path)
-        result["svg"] = str(svg_path)
-    return result
+    return {"dot": str(dot_path), **render_dot(dot_path)}
 
 
 def run_episode(

@@ -157,6 +157,13 @@ def test_diagram_writes_the_episode_wiring(tmp_path: Path) -> None:
         "right_wam.desired_state",
     ):
         assert name in dot, name
+    # The pictures come without a system Graphviz: the packaged renderer draws every system.
+    svg = Path(result["svg"]).read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+    for name in ("grasp_selector", "grasp_executor", "station"):
+        assert name in svg, name
+    png = Path(result["png"]).read_bytes()
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 10_000
 
 
 @pytest.mark.slow
