@@ -93,10 +93,16 @@ def _scenario_from_args(args: argparse.Namespace):
         scenario.seed = args.seed
     if args.objects is not None:
         if not args.objects.is_dir():
-            raise InputError(f"--objects {args.objects}", "an existing folder of .obj/.stl meshes")
+            raise InputError(
+                f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"
+            )
         scenario.pile = dataclasses.replace(
             scenario.pile, kind="meshes", mesh_dir=str(args.objects)
         )
+    if args.object_scale is not None:
+        if scenario.pile.kind != "meshes":
+            raise InputError("--object-scale", "--objects DIR or a scenario of kind meshes")
+        scenario.pile = dataclasses.replace(scenario.pile, mesh_scale=args.object_scale)
     if args.count is not None:
         if args.objects is not None:
             raise InputError("--count", "no --count with --objects (the folder sets the count)")
@@ -148,7 +154,16 @@ def _add_pile_arguments(p) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="a folder of .obj/.stl meshes in metres to use as the pile's objects",
+        help="a folder of .obj/.stl/.ply meshes and URDF/SDF models to use as the pile's "
+        "objects (open, self-intersecting or concave meshes too)",
+    )
+    p.add_argument(
+        "--object-scale",
+        type=_object_scale,
+        default=None,
+        metavar="SCALE",
+        help="metres per unit of the mesh files: mm, cm, m or a number (default m; a file's "
+        "entry in the folder's objects.yaml and a URDF/SDF's own scale take precedence)",
     )
     p.add_argument(
         "--count",
@@ -156,6 +171,15 @@ def _add_pile_arguments(p) -> None:
         default=None,
         help="number of generated objects (default: the scenario's)",
     )
+
+
+def _object_scale(text: str) -> float:
+    from rockgrasp_drake.station.mesh_import import parse_scale
+
+    try:
+        return parse_scale(text)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(err.expected) from None
 
 
 def _add_selector_arguments(p) -> None:

@@ -35,8 +35,9 @@ class PileConfig:
 
     Objects are generated from the scenario's seed (``kind: rocks``, ``regular``, or ``mixed``: a
     seeded share of up to half household objects, the rest rocks, as in the paper's training piles
-    of "man-made and natural objects") or read from a folder of the user's meshes in metres
-    (``kind: meshes``, ``mesh_dir``). They are dropped from
+    of "man-made and natural objects") or read from a folder of the user's object files
+    (``kind: meshes``, ``mesh_dir``: .obj/.stl/.ply meshes and URDF/SDF models, open or concave
+    ones too; ``mesh_scale`` for files not in metres). They are dropped from
     above the pile area in a seeded random order and pose, and simulated until every object's speed
     is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
     """
@@ -47,6 +48,9 @@ class PileConfig:
     mesh_dir: str = ""
     #: Density used for the user's meshes (granite, robot_facts.md section 4).
     mesh_density: float = 2650.0
+    #: Metres per unit of the user's mesh files (0.001 for millimetres); a file's entry in the
+    #: folder's ``objects.yaml`` and a URDF/SDF's own scale take precedence.
+    mesh_scale: float = 1.0
     #: Centre of the pile area on the table, world frame [m].
     center: list[float] = field(default_factory=lambda: [0.75, 0.0, 0.78])
     #: Half extent of the pile area (the tray's inside) [m]: an object is "in the pile" while
@@ -211,11 +215,14 @@ def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
     if pile.kind != "meshes" and pile.count <= 0:
         raise InputError(f"{where}: pile.count {pile.count}", "a positive number of objects")
     if pile.kind == "meshes" and not pile.mesh_dir:
-        raise InputError(f"{where}: pile.mesh_dir", "a folder of .obj/.stl meshes for kind meshes")
+        raise InputError(
+            f"{where}: pile.mesh_dir", "a folder of mesh or URDF/SDF files for kind meshes"
+        )
     if len(pile.center) != 3:
         raise InputError(f"{where}: pile.center {pile.center}", "three numbers [x, y, z] in metres")
     positive = {
         "pile.mesh_density": pile.mesh_density,
+        "pile.mesh_scale": pile.mesh_scale,
         "pile.area_half_extent": pile.area_half_extent,
         "pile.drop_half_extent": pile.drop_half_extent,
         "pile.settle_speed_mps": pile.settle_speed_mps,

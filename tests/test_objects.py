@@ -38,10 +38,10 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from scipy.spatial import ConvexHull
 
 from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.station.mesh_import import load_object_files
 from rockgrasp_drake.station.objects import (
     ObjectSpec,
     add_object_to_plant,
-    load_mesh_objects,
     make_regular_objects,
     make_rock,
     make_rocks,
@@ -254,126 +254,6 @@ def _write(mesh: object, path: Path) -> Path:
     return path
 
 
-def test_load_mesh_objects_matches_closed_forms(tmp_path: Path) -> None:
-    radius, (a, b, c) = 0.04, (0.05, 0.03, 0.02)
-    _write(
-        o3d.geometry.TriangleMesh.create_sphere(radius=radius, resolution=40), tmp_path / "ball.obj"
-    )
-    _write(o3d.geometry.TriangleMesh.create_box(a, b, c), tmp_path / "Brick 1.stl")
-    (tmp_path / "notes.txt").write_text("not a mesh")
-    objs = load_mesh_objects(tmp_path, density=2000.0)
-    assert [o.name for o in objs] == ["Brick_1", "ball"]  # filename order, sanitised
-    brick, ball = objs
-    assert brick.kind == ball.kind == "mesh"
-    assert brick.source == str(tmp_path / "Brick 1.stl")
-    # Box: exact up to STL's float32 coordinates; re-centred at the COM.
-    assert brick.volume() == pytest.approx(a * b * c, rel=1e-5)
-    assert brick.mass == pytest.approx(2000.0 * a * b * c, rel=1e-5)
-    np.testing.assert_allclose(brick.dimensions, (a, b, c), rtol=1e-6)
-    np.testing.assert_allclose(brick.vertices.max(axis=0), (a / 2, b / 2, c / 2), rtol=1e-5)
-    # Sphere: a tessellation inscribed in the sphere loses well under 1 %.
-    exact = 4.0 / 3.0 * math.pi * radius**3
-    assert ball.volume() == pytest.approx(exact, rel=0.01) and ball.volume() < exact
-    assert ball.mass == pytest.approx(2000.0 * ball.volume(), rel=1e-12)
-    for obj in objs:
-        assert obj.friction == (0.6, 0.5)
-        assert np.linalg.norm(signed_volume_and_centroid(obj.vertices, obj.faces)[1]) < 1e-9
-        assert obj.spatial_inertia().IsPhysicallyValid()
-        assert_closed_and_consistent(obj.faces)
-    i_sphere = 2.0 / 5.0 * ball.mass * radius**2
-    np.testing.assert_allclose(
-        np.diag(rotational_inertia(ball.spatial_inertia())), [i_sphere] * 3, rtol=0.02
-    )
-
-
-def test_load_mesh_objects_makes_names_unique(tmp_path: Path) -> None:
-    box = o3d.geometry.TriangleMesh.create_box(0.03, 0.03, 0.03)
-    _write(box, tmp_path / "stone.obj")
-    _write(box, tmp_path / "stone.stl")
-    _write(box, tmp_path / "3-stone.obj")
-    assert [o.name for o in load_mesh_objects(tmp_path)] == ["mesh_3_stone", "stone", "stone_2"]
-
-
-def _flat_tetrahedron() -> object:
-    mesh = o3d.geometry.TriangleMesh()
-    mesh.vertices = o3d.utility.Vector3dVector(
-        0.05 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.3, 0.3, 0]], dtype=float)
-    )
-    mesh.triangles = o3d.utility.Vector3iVector(
-        np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]], dtype=np.int32)
-    )
-    return mesh
-
-
-def _holed_box() -> object:
-    mesh = o3d.geometry.TriangleMesh.create_box(0.04, 0.04, 0.04)
-    mesh.triangles = o3d.utility.Vector3iVector(np.asarray(mesh.triangles)[2:])
-    return mesh
-
-
-def _inside_out_box() -> object:
-    mesh = o3d.geometry.TriangleMesh.create_box(0.04, 0.04, 0.04)
-    mesh.triangles = o3d.utility.Vector3iVector(np.asarray(mesh.triangles)[:, ::-1].copy())
-    return mesh
-
-
-@pytest.mark.parametrize(
-    ("filename", "make", "expected"),
-    [
-        ("empty.obj", None, "empty or unreadable"),
-        ("holed.stl", _holed_box, "watertight"),
-        (
-            "millimetres.obj",
-            lambda: o3d.geometry.TriangleMesh.create_box(40.0, 30.0, 20.0),
-            "millimetres",
-        ),
-        (
-            "tiny.obj",
-            lambda: o3d.geometry.TriangleMesh.create_box(0.004, 0.003, 0.002),
-            "too small",
-        ),
-        ("flat.obj", _flat_tetrahedron, "volume"),
-        ("inside_out.obj", _inside_out_box, "negative"),
-    ],
-)
-def test_load_mesh_objects_refuses_bad_meshes(tmp_path: Path, filename, make, expected) -> None:
-    good = _write(o3d.geometry.TriangleMesh.create_box(0.03, 0.03, 0.03), tmp_path / "a_good.obj")
-    path = tmp_path / filename
-    if make is None:
-        path.write_bytes(b"")
-    else:
-        _write(make(), path)
-    with pytest.raises(InputError, match=expected) as err:
-        load_mesh_objects(tmp_path)
-    assert str(path) in str(err.value)
-    assert str(good) not in str(err.value)
-
-
-def test_load_mesh_objects_refuses_bad_folders(tmp_path: Path) -> None:
-    missing = tmp_path / "nowhere"
-    with pytest.raises(InputError, match="existing directory") as err:
-        load_mesh_objects(missing)
-    assert str(missing) in str(err.value)
-    a_file = tmp_path / "file.obj"
-    a_file.write_text("v 0 0 0\n")
-    with pytest.raises(InputError, match="not a file") as err:
-        load_mesh_objects(a_file)
-    assert str(a_file) in str(err.value)
-    empty = tmp_path / "empty"
-    empty.mkdir()
-    (empty / "readme.md").write_text("no meshes here")
-    with pytest.raises(InputError, match=r"\.obj or \.stl") as err:
-        load_mesh_objects(empty)
-    assert str(empty) in str(err.value)
-    box_dir = tmp_path / "ok"
-    box_dir.mkdir()
-    _write(o3d.geometry.TriangleMesh.create_box(0.03, 0.03, 0.03), box_dir / "b.obj")
-    with pytest.raises(InputError, match="density"):
-        load_mesh_objects(box_dir, density=-1.0)
-    with pytest.raises(InputError, match="friction"):
-        load_mesh_objects(box_dir, friction=(0.3, 0.5))
-
-
 # ------------------------------------------------------------------------------------------
 # OBJ text
 # ------------------------------------------------------------------------------------------
@@ -512,7 +392,7 @@ def _top_of_hull_at_origin(spec: ObjectSpec, X: RigidTransform) -> float:
 @pytest.mark.parametrize("renderer_first", [True, False])
 def test_depth_camera_sees_the_objects(tmp_path: Path, renderer_first: bool) -> None:
     _write(o3d.geometry.TriangleMesh.create_box(0.05, 0.04, 0.03), tmp_path / "brick.stl")
-    (brick,) = load_mesh_objects(tmp_path)
+    (brick,) = load_object_files(tmp_path)
     rock = ROCKS[5]
     cyl = next(obj for obj in REGULAR if obj.kind == "cylinder")
     specs = [rock, brick, cyl]

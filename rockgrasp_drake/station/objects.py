@@ -1,7 +1,8 @@
 """The objects of a pile: procedural rocks, household boxes and cylinders, and user meshes.
 
-Each object is an :class:`ObjectSpec`: a closed, outward-oriented triangle surface mesh in its body
-frame B (origin at the centre of mass), plus material (density, friction) and a colour.
+Each object is an :class:`ObjectSpec`: a triangle surface mesh in its body frame B (origin at the
+centre of mass), plus material (density, friction) and a colour; a user's mesh
+(:mod:`rockgrasp_drake.station.mesh_import`) also carries the convex pieces it collides with.
 :func:`add_object_to_plant` turns one spec into a free rigid body of a ``MultibodyPlant`` with
 visual geometry (illustration *and* perception roles, so an ``RgbdSensor`` sees it) and compliant
 hydroelastic collision geometry.
@@ -28,13 +29,16 @@ Design choices
   cartons/cans of 150–800 kg/m³ whose mass is kept in 50–600 g, friction 0.5 / 0.4, in bright
   colours.
 * **Mass properties** come from Drake: ``CalcSpatialInertia(TriangleSurfaceMesh, density)`` for
-  meshes (vertices are re-centred at the COM Drake reports), ``SpatialInertia.SolidBoxWithDensity``
+  meshes (vertices are re-centred at the COM Drake reports; a user's mesh: of its convex pieces),
+  ``SpatialInertia.SolidBoxWithDensity``
   / ``SolidCylinderWithDensity`` for the primitives (the exact shapes used for collision).
 * **Contact.** Every object is *compliant* hydroelastic (modulus 1e7 Pa by default: rocks come to
-  rest, point contact keeps creeping, see drake_notes.md) with Coulomb friction. Rocks and user
-  meshes collide as ``Convex``, boxes as ``Box``, cylinders as ``Cylinder`` (resolution hint
-  radius / 3). No hydroelastic margin: in drake 1.51 the margin's inflation of a ``Convex`` hull
-  throws "A mesh field element was degenerate" for most rock hulls (any margin from 1e-5 to 1e-4 m).
+  rest, point contact keeps creeping, see drake_notes.md) with Coulomb friction. Rocks collide as
+  ``Convex`` (their hull), user meshes as one ``Convex`` per piece of their convex decomposition
+  (each with the same proximity properties), boxes as ``Box``, cylinders as ``Cylinder``
+  (resolution hint radius / 3). No hydroelastic margin: in drake 1.51 the margin's inflation of a
+  ``Convex`` hull throws "A mesh field element was degenerate" for most rock hulls (any margin
+  from 1e-5 to 1e-4 m).
 * **Drake sees only in-memory OBJ.** Drake cannot read STL, so every mesh handed to it is OBJ text
   made by :func:`obj_text`, *with* per-vertex normals (the VTK renderer refuses an in-memory OBJ
   without them). Normals are area-weighted with a crease angle: smooth across gentle hull edges,
@@ -49,7 +53,6 @@ import re
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.common import MemoryFile
@@ -79,13 +82,15 @@ __all__ = [
     "ROCK_TYPES",
     "ObjectSpec",
     "add_object_to_plant",
+    "convex_hull",
     "drake_shapes",
-    "load_mesh_objects",
     "make_regular_objects",
     "make_rock",
     "make_rocks",
     "obj_text",
     "rock_from_seed",
+    "signed_volume",
+    "surface_mesh",
 ]
 
 ROCK_FRICTION: tuple[float, float] = (0.6, 0.5)
@@ -113,8 +118,6 @@ _REGULAR_COLOURS = (
     (0.90, 0.35, 0.60),
 )
 
-_MESH_SUFFIXES = (".obj", ".stl")
-_SELF_INTERSECTION_MAX_TRIANGLES = 20_000
 _CYLINDER_SEGMENTS = 48
 _CREASE_ANGLE_DEG = 30.0
 _ROCK_SUBDIVISIONS = 2
@@ -129,10 +132,13 @@ _ROCK_SUBDIVISIONS = 2
 class ObjectSpec:
     """One object of a pile, in its body frame B (origin at the centre of mass).
 
-    ``vertices``/``faces`` are a closed, outward-oriented triangle mesh (read-only arrays).
-    ``dimensions`` are (lx, ly, lz) for a box, (radius, length) for a cylinder (axis = Bz) and the
-    bounding-box extents in B for a rock or mesh. ``rgba`` is the display colour (None: a colour
-    derived from the name).
+    ``vertices``/``faces`` are the surface the camera sees (read-only arrays): closed and
+    outward-oriented for the generated objects, as the file has it for a user's mesh (it may be
+    open or self-intersecting). ``hulls`` are a user mesh's convex pieces ``(vertices, faces)``
+    in B, each closed and outward-oriented: its collision geometry and the source of its mass
+    properties (empty for the generated objects). ``dimensions`` are (lx, ly, lz) for a box,
+    (radius, length) for a cylinder (axis = Bz) and the bounding-box extents in B for a rock or
+    mesh. ``rgba`` is the display colour (None: a colour derived from the name).
     """
 
     name: str
@@ -145,6 +151,7 @@ class ObjectSpec:
     dimensions: tuple[float, ...]
     source: str
     rgba: tuple[float, float, float, float] | None = None
+    hulls: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in ("rock", "box", "cylinder", "mesh"):
@@ -162,6 +169,16 @@ class ObjectSpec:
             raise InputError(f"object {self.name!r} faces", "indices into vertices")
         vertices.setflags(write=False)
         faces.setflags(write=False)
+        hulls = []
+        for hull_vertices, hull_faces in self.hulls:
+            hv = np.array(hull_vertices, dtype=np.float64)
+            hf = np.array(hull_faces, dtype=np.int64)
+            if hv.ndim != 2 or hv.shape[1] != 3 or hf.ndim != 2 or hf.shape[1] != 3:
+                raise InputError(f"object {self.name!r} hulls", "(N, 3) vertices, (F, 3) faces")
+            hv.setflags(write=False)
+            hf.setflags(write=False)
+            hulls.append((hv, hf))
+        object.__setattr__(self, "hulls", tuple(hulls))
         object.__setattr__(self, "vertices", vertices)
         object.__setattr__(self, "faces", faces)
         object.__setattr__(self, "friction", (float(self.friction[0]), float(self.friction[1])))
@@ -177,7 +194,18 @@ class ObjectSpec:
             return SpatialInertia.SolidCylinderWithDensity(
                 self.density, radius, length, np.array([0.0, 0.0, 1.0])
             )
-        return CalcSpatialInertia(_surface_mesh(self.vertices, self.faces), self.density)
+        return CalcSpatialInertia(surface_mesh(*self.solid()), self.density)
+
+    def solid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The closed surface the mass is computed from: the convex pieces together when there
+        are any (overlaps count twice, as the physics' contacts of separate pieces do), else
+        ``vertices``/``faces``."""
+        if not self.hulls:
+            return self.vertices, self.faces
+        offsets = np.cumsum([0] + [len(v) for v, _ in self.hulls[:-1]])
+        vertices = np.concatenate([v for v, _ in self.hulls])
+        faces = np.concatenate([f + o for (_, f), o in zip(self.hulls, offsets, strict=True)])
+        return vertices, faces
 
     def bounding_radius(self) -> float:
         """Largest distance of a vertex from B's origin (the COM), in metres."""
@@ -190,7 +218,7 @@ class ObjectSpec:
         if self.kind == "cylinder":
             radius, length = self.dimensions
             return math.pi * radius**2 * length
-        return _signed_volume(self.vertices, self.faces)
+        return signed_volume(*self.solid())
 
     def display_rgba(self) -> tuple[float, float, float, float]:
         """``rgba`` if set, else a fixed colour derived from the name (stable across runs)."""
@@ -207,14 +235,14 @@ class ObjectSpec:
 # --------------------------------------------------------------------------------------------
 
 
-def _surface_mesh(vertices: np.ndarray, faces: np.ndarray) -> TriangleSurfaceMesh:
+def surface_mesh(vertices: np.ndarray, faces: np.ndarray) -> TriangleSurfaceMesh:
     return TriangleSurfaceMesh(
         [SurfaceTriangle(int(a), int(b), int(c)) for a, b, c in faces],
         [np.asarray(v, dtype=np.float64) for v in vertices],
     )
 
 
-def _signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     a, b, c = (vertices[faces[:, i]] for i in range(3))
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
@@ -227,15 +255,15 @@ def _face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def _recentre(vertices: np.ndarray, faces: np.ndarray, density: float) -> tuple[np.ndarray, float]:
     """Shift vertices so the COM (per Drake) is at the origin; return them and the mass."""
-    M = CalcSpatialInertia(_surface_mesh(vertices, faces), density)
+    M = CalcSpatialInertia(surface_mesh(vertices, faces), density)
     vertices = vertices - M.get_com()
     # One more pass removes the rounding left by the first shift (|com| ~ 1e-18 m after it).
-    M = CalcSpatialInertia(_surface_mesh(vertices, faces), density)
+    M = CalcSpatialInertia(surface_mesh(vertices, faces), density)
     vertices = vertices - M.get_com()
     return vertices, float(M.get_mass())
 
 
-def _convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Hull vertices (in input order) and outward-oriented triangles indexing them."""
     hull = ConvexHull(points)
     keep = np.sort(hull.vertices)
@@ -316,25 +344,32 @@ def obj_text(
     return "\n".join(lines) + "\n"
 
 
-def _in_memory_mesh(spec: ObjectSpec) -> InMemoryMesh:
+def _in_memory_mesh(name: str, vertices: np.ndarray, faces: np.ndarray) -> InMemoryMesh:
     mesh = InMemoryMesh()
-    text = obj_text(spec.vertices, spec.faces, crease_angle_deg=_CREASE_ANGLE_DEG)
-    mesh.mesh_file = MemoryFile(text, ".obj", spec.name)
+    text = obj_text(vertices, faces, crease_angle_deg=_CREASE_ANGLE_DEG)
+    mesh.mesh_file = MemoryFile(text, ".obj", name)
     return mesh
 
 
-def drake_shapes(spec: ObjectSpec) -> tuple[Shape, Shape]:
-    """(visual, collision) Drake shapes of ``spec``.
+def drake_shapes(spec: ObjectSpec) -> tuple[Shape, list[Shape]]:
+    """The visual Drake shape of ``spec`` and its collision shapes.
 
-    Boxes and cylinders are the exact primitives. Rocks and meshes are drawn as a ``Mesh`` and
-    collide as a ``Convex`` (their hull), both from one in-memory OBJ with normals.
+    Boxes and cylinders are the exact primitives. Rocks and meshes are drawn as a ``Mesh``; a
+    rock collides as a ``Convex`` of the same in-memory OBJ (its hull), a user's mesh as one
+    ``Convex`` per convex piece.
     """
     if spec.kind == "box":
-        return Box(*spec.dimensions), Box(*spec.dimensions)
+        return Box(*spec.dimensions), [Box(*spec.dimensions)]
     if spec.kind == "cylinder":
-        return Cylinder(*spec.dimensions), Cylinder(*spec.dimensions)
-    mesh = _in_memory_mesh(spec)
-    return Mesh(mesh), Convex(mesh)
+        return Cylinder(*spec.dimensions), [Cylinder(*spec.dimensions)]
+    mesh = _in_memory_mesh(spec.name, spec.vertices, spec.faces)
+    if not spec.hulls:
+        return Mesh(mesh), [Convex(mesh)]
+    pieces = [
+        Convex(_in_memory_mesh(f"{spec.name}_piece{i}", v, f))
+        for i, (v, f) in enumerate(spec.hulls)
+    ]
+    return Mesh(mesh), pieces
 
 
 # --------------------------------------------------------------------------------------------
@@ -465,7 +500,7 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     points = points - 0.5 * (points.max(axis=0) + points.min(axis=0))
     points = points * (target / np.ptp(points, axis=0))
 
-    vertices, faces = _convex_hull(points)
+    vertices, faces = convex_hull(points)
     vertices, mass = _recentre(vertices, faces, density)
     return ObjectSpec(
         name=name,
@@ -621,151 +656,6 @@ def make_regular_objects(
 
 
 # --------------------------------------------------------------------------------------------
-# User meshes
-# --------------------------------------------------------------------------------------------
-
-
-def _sanitise(stem: str) -> str:
-    name = re.sub(r"[^A-Za-z0-9_]+", "_", stem).strip("_")
-    if not name:
-        name = "mesh"
-    if name[0].isdigit():
-        name = f"mesh_{name}"
-    return name
-
-
-def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import open3d as o3d  # deferred: importing open3d takes ~1 s
-
-    what = f"mesh file {path}"
-    try:
-        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-            mesh = o3d.io.read_triangle_mesh(str(path))
-    except Exception as err:  # open3d raises RuntimeError for some corrupt files
-        raise InputError(what, f"a readable .obj/.stl triangle mesh ({err})") from err
-    if len(mesh.vertices) == 0 or len(mesh.triangles) == 0:
-        raise InputError(
-            what,
-            "a readable .obj/.stl triangle mesh with vertices and triangles "
-            "(it is empty or unreadable)",
-        )
-    # STL stores each triangle's corners separately: weld them before checking the topology.
-    mesh.remove_duplicated_vertices()
-    mesh.remove_duplicated_triangles()
-    mesh.remove_degenerate_triangles()
-    mesh.remove_unreferenced_vertices()
-    vertices = np.asarray(mesh.vertices, dtype=np.float64).copy()
-    faces = np.asarray(mesh.triangles, dtype=np.int64).copy()
-    if len(faces) < 4 or not np.all(np.isfinite(vertices)):
-        raise InputError(
-            what,
-            "a closed triangle mesh with finite vertices (too few triangles "
-            "or non-finite coordinates)",
-        )
-
-    extent = float(np.ptp(vertices, axis=0).max())
-    if extent > 1.0:
-        raise InputError(
-            what,
-            f"longest extent {extent:.4g} m looks like millimetres; "
-            "expected metres (an object at most 1 m long)",
-        )
-    if extent < 0.005:
-        raise InputError(
-            what,
-            f"longest extent {extent * 1000:.3g} mm is too small; expected an "
-            "object at least 5 mm long, in metres",
-        )
-    if not mesh.is_edge_manifold(allow_boundary_edges=True):
-        raise InputError(what, "an edge-manifold mesh (some edge has more than two triangles)")
-    if not mesh.is_edge_manifold(allow_boundary_edges=False):
-        raise InputError(what, "a watertight (closed) mesh; it has boundary edges (holes)")
-    if not mesh.is_vertex_manifold():
-        raise InputError(what, "a vertex-manifold mesh (some vertex joins separate sheets)")
-    if not mesh.is_orientable():
-        raise InputError(what, "an orientable mesh")
-    volume = _signed_volume(vertices, faces)
-    scale = extent**3
-    if abs(volume) <= 1e-9 * scale:
-        raise InputError(
-            what,
-            f"a solid with positive volume; its volume is {volume:.3g} m³ "
-            "(degenerate, e.g. all vertices coplanar)",
-        )
-    if volume < 0.0:
-        raise InputError(
-            what,
-            f"outward-oriented triangles; the enclosed volume is {volume:.3g} "
-            "m³ (negative: the faces point inwards)",
-        )
-    # Open3D's self-intersection test is quadratic (0.25 s at 14k triangles, 11 s at 89k): only
-    # meshes of up to _SELF_INTERSECTION_MAX_TRIANGLES triangles get it.
-    if len(faces) <= _SELF_INTERSECTION_MAX_TRIANGLES and mesh.is_self_intersecting():
-        raise InputError(what, "a watertight mesh without self-intersections")
-    return vertices, faces
-
-
-def load_mesh_objects(
-    folder: Path, density: float = 2650.0, friction: tuple[float, float] = ROCK_FRICTION
-) -> list[ObjectSpec]:
-    """Every ``.obj``/``.stl`` file (sizes in metres) directly in ``folder``, as kind "mesh".
-
-    Files are taken in filename order; names are the sanitised stems, made unique with ``_2``,
-    ``_3``, ... Each mesh is re-centred at its centre of mass; mass = enclosed volume × density.
-    Collision uses the mesh's convex hull (Drake ``Convex``); the visual is the mesh itself.
-    Checks: readable and non-empty; longest extent 5 mm – 1 m; closed, edge- and vertex-manifold,
-    orientable; positive volume; no self-intersections (meshes of up to 20,000 triangles only:
-    Open3D's test is quadratic).
-    Raises InputError naming the folder or file for anything unusable.
-    """
-    folder = Path(folder)
-    if not (isinstance(density, int | float) and math.isfinite(density) and density > 0):
-        raise InputError(f"mesh density {density!r}", "a positive density in kg/m³")
-    try:
-        mu_s, mu_k = (float(m) for m in friction)
-    except (TypeError, ValueError) as err:
-        raise InputError(f"mesh friction {friction!r}", "a (static, dynamic) pair") from err
-    if not (mu_s >= 0 and mu_k >= 0 and math.isfinite(mu_s) and math.isfinite(mu_k)):
-        raise InputError(f"mesh friction {friction!r}", "non-negative finite coefficients")
-    if mu_k > mu_s:
-        raise InputError(f"mesh friction {friction!r}", "dynamic friction <= static friction")
-    if not folder.exists():
-        raise InputError(f"mesh folder {folder}", "an existing directory of .obj/.stl meshes")
-    if not folder.is_dir():
-        raise InputError(f"mesh folder {folder}", "a directory of .obj/.stl meshes, not a file")
-    files = sorted(
-        (p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in _MESH_SUFFIXES),
-        key=lambda p: p.name,
-    )
-    if not files:
-        raise InputError(f"mesh folder {folder}", "at least one .obj or .stl file inside")
-    specs: list[ObjectSpec] = []
-    used: set[str] = set()
-    for path in files:
-        vertices, faces = _read_mesh(path)
-        vertices, mass = _recentre(vertices, faces, float(density))
-        base = _sanitise(path.stem)
-        name, k = base, 2
-        while name in used:
-            name, k = f"{base}_{k}", k + 1
-        used.add(name)
-        specs.append(
-            ObjectSpec(
-                name=name,
-                kind="mesh",
-                vertices=vertices,
-                faces=faces,
-                mass=mass,
-                density=float(density),
-                friction=(mu_s, mu_k),
-                dimensions=tuple(np.ptp(vertices, axis=0)),
-                source=str(path),
-            )
-        )
-    return specs
-
-
-# --------------------------------------------------------------------------------------------
 # Plant registration
 # --------------------------------------------------------------------------------------------
 
@@ -803,12 +693,15 @@ def add_object_to_plant(
     instance = plant.AddModelInstance(spec.name)
     body = plant.AddRigidBody(spec.name, instance, spec.spatial_inertia())
     X_BG = RigidTransform()
-    visual, collision = drake_shapes(spec)
+    visual, collisions = drake_shapes(spec)
     plant.RegisterVisualGeometry(body, X_BG, visual, f"{spec.name}_visual", colour)
 
     props = ProximityProperties()
     AddContactMaterial(props, friction=CoulombFriction(*spec.friction))
     resolution_hint = spec.dimensions[0] / 3.0 if spec.kind == "cylinder" else 0.01
     AddCompliantHydroelasticProperties(resolution_hint, hydroelastic_modulus, props)
-    plant.RegisterCollisionGeometry(body, X_BG, collision, f"{spec.name}_collision", props)
+    for i, collision in enumerate(collisions):
+        # Every piece of a decomposed mesh is a compliant hydroelastic Convex of its own.
+        name = f"{spec.name}_collision" + (f"_{i}" if len(collisions) > 1 else "")
+        plant.RegisterCollisionGeometry(body, X_BG, collision, name, props)
     return body

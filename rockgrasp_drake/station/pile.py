@@ -20,19 +20,16 @@ from pydrake.systems.analysis import Simulator
 
 from rockgrasp_drake.scenario import PileConfig
 from rockgrasp_drake.seeding import rng_for
-from rockgrasp_drake.station.objects import (
-    ObjectSpec,
-    load_mesh_objects,
-    make_regular_objects,
-    make_rocks,
-)
+from rockgrasp_drake.station.mesh_import import load_object_files
+from rockgrasp_drake.station.objects import ObjectSpec, make_regular_objects, make_rocks
 
 #: How many random spots each object's drop position is chosen from.
 _DROP_CANDIDATES = 16
 
 
 def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
-    """The objects of a pile: generated from the seed, or the user's meshes (``kind: meshes``)."""
+    """The objects of a pile: generated from the seed, or the user's object files
+    (``kind: meshes``, :mod:`~rockgrasp_drake.station.mesh_import`)."""
     rng = rng_for(seed, "pile", "objects")
     if pile.kind == "rocks":
         return make_rocks(pile.count, rng)
@@ -41,7 +38,7 @@ def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
     if pile.kind == "mixed":
         n_regular = int(rng.integers(0, pile.count // 2 + 1))
         return make_rocks(pile.count - n_regular, rng) + make_regular_objects(n_regular, rng)
-    return load_mesh_objects(Path(pile.mesh_dir), density=pile.mesh_density)
+    return load_object_files(Path(pile.mesh_dir), density=pile.mesh_density, scale=pile.mesh_scale)
 
 
 def drop_poses(objects: list[ObjectSpec], pile: PileConfig, seed: int) -> list[RigidTransform]:
