@@ -182,15 +182,32 @@ def _object_scale(text: str) -> float:
         raise argparse.ArgumentTypeError(err.expected) from None
 
 
-def _add_selector_arguments(p) -> None:
-    from rockgrasp_drake.selection import SELECTORS
+def _selector_spec(text: str) -> str:
+    """A selector name, checked now (its module imported) so a bad one costs no episode."""
+    from rockgrasp_drake.selectors import selector_class
 
+    try:
+        selector_class(text)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: {err.expected}") from None
+    return text
+
+
+_SELECTOR_HELP = (
+    "ges (Greedy Entropy Search), mces, grid, random, knn, facets (the planner on every facet, "
+    "no learning, no budget), an installed rockgrasp.selectors entry point, "
+    "package.module:Class or path/to/file.py:Class (a rockgrasp_drake.selectors.Selector; "
+    "examples/my_selector.py is one)"
+)
+
+
+def _add_selector_arguments(p) -> None:
     p.add_argument(
         "--selector",
-        choices=list(SELECTORS),
+        type=_selector_spec,
         default="ges",
-        help="how a grasp is chosen (ges: Greedy Entropy Search; facets: the planner on every "
-        "facet, no learning, no budget)",
+        metavar="SELECTOR",
+        help=f"how a grasp is chosen: {_SELECTOR_HELP}",
     )
     budget = p.add_mutually_exclusive_group()
     budget.add_argument(
@@ -229,21 +246,6 @@ def _add_starts_argument(p) -> None:
     )
 
 
-def _selector_config(args: argparse.Namespace):
-    from rockgrasp_drake.selection import SelectorConfig
-
-    if args.budget is not None:
-        return SelectorConfig(
-            selector=args.selector, budget_s=args.budget, budget_evals=None, n_starts=args.starts
-        )
-    return SelectorConfig(
-        selector=args.selector,
-        budget_s=None,
-        budget_evals=args.budget_evals or 8,
-        n_starts=args.starts,
-    )
-
-
 def _add_clear(sub) -> None:
     p = sub.add_parser(
         "clear",
@@ -271,6 +273,21 @@ def _add_clear(sub) -> None:
     p.set_defaults(func=_cmd_clear)
 
 
+def _selector_config(args: argparse.Namespace):
+    from rockgrasp_drake.selection import SelectorConfig
+
+    if args.budget is not None:
+        return SelectorConfig(
+            selector=args.selector, budget_s=args.budget, budget_evals=None, n_starts=args.starts
+        )
+    return SelectorConfig(
+        selector=args.selector,
+        budget_s=None,
+        budget_evals=args.budget_evals or 8,
+        n_starts=args.starts,
+    )
+
+
 def _cmd_clear(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.episode import run_episode
 
@@ -278,7 +295,8 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
     config = _selector_config(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_clear_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    detector = None if config.selector == "facets" else _detector(args.examples, None)
+    uses_detector = config.selector_class().uses_detector
+    detector = _detector(args.examples, None) if uses_detector else None
     return run_episode(scenario, detector, config, max_actions=args.max_actions, rrd_path=rrd)
 
 
@@ -483,6 +501,14 @@ def _add_clearing_experiments(which) -> None:
     _add_episode_options(f6, piles=5, max_actions=40)
     _add_starts_argument(f6)
     f6.add_argument(
+        "--selector",
+        type=_selector_spec,
+        action="append",
+        default=None,
+        metavar="SELECTOR",
+        help=f"a method to compare, repeatable (default: grid and ges): {_SELECTOR_HELP}",
+    )
+    f6.add_argument(
         "--budget-mode",
         choices=["evals", "time"],
         default="evals",
@@ -498,6 +524,15 @@ def _add_clearing_experiments(which) -> None:
     )
     _add_episode_options(sweep, piles=2, max_actions=8)
     _add_starts_argument(sweep)
+    sweep.add_argument(
+        "--selector",
+        type=_selector_spec,
+        action="append",
+        default=None,
+        metavar="SELECTOR",
+        help="a method to sweep, repeatable (default: ges, grid, mces, random, knn): "
+        + _SELECTOR_HELP,
+    )
     sweep.add_argument(
         "--budgets",
         type=_positive_int,
@@ -541,7 +576,7 @@ def _cmd_fig4(args: argparse.Namespace) -> dict:
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.clearing import run_fig6
+    from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "fig6", default_scenario_path())
@@ -550,12 +585,13 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
         _examples_path(args.examples),
         budget_mode=args.budget_mode,
         starts=args.starts,
+        selectors=tuple(args.selector or FIG6_SELECTORS),
         **common,
     )
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.clearing import run_budget_sweep
+    from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
@@ -564,6 +600,7 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
         _examples_path(args.examples),
         budgets=tuple(args.budgets),
         starts=args.starts,
+        selectors=tuple(args.selector or SWEEP_SELECTORS),
         **common,
     )
 

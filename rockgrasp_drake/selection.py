@@ -9,9 +9,10 @@
    Candidate 0 is the k-NN's best grasp; Grid Search walks its rotations in order, the Entropy
    Search methods may also spend evaluations on the other starting points (the GP correlates
    candidates through the contact point as well as the rotation).
-3. An anytime optimizer (Greedy ES, MC ES, Grid, Random, or none) spends the budget on planner
-   evaluations of candidates; the best evaluated grasp is executed [*Grasp optimization with
-   Entropy Search*].
+3. An anytime optimizer (Greedy ES, MC ES, Grid, Random, none, or the user's own: a selector of
+   :mod:`rockgrasp_drake.selectors`, named by ``SelectorConfig.selector``) spends the budget on
+   planner evaluations of candidates; the best evaluated grasp is executed [*Grasp optimization
+   with Entropy Search*].
 
 Everything from the depth image to the choice counts against a wall-clock budget; an evaluation
 budget counts planner calls only (deterministic, for tests and the paper's regime). Only the
@@ -33,36 +34,28 @@ from rockgrasp_drake.grasp import (
     sample_grasps,
 )
 from rockgrasp_drake.optimization.budget import Budget, RunResult, run_optimizer
-from rockgrasp_drake.optimization.gp import grasp_kernel
-from rockgrasp_drake.optimization.optimizers import (
-    GreedyEntropySearch,
-    GridSearch,
-    KnnOnly,
-    MonteCarloEntropySearch,
-    RandomSearch,
-)
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, selector_class
 
-#: The selectors a user can name (CLI ``--selector``).
-SELECTORS = ("ges", "mces", "grid", "random", "knn", "facets")
-#: Selectors that need no budget: the k-NN's best alone, and the facet planner (every facet).
-UNBUDGETED = ("knn", "facets")
 #: Contacts are not sampled this near [m] a point to avoid.
 AVOID_RADIUS = 0.03
 #: Fewer graspable points than this in a frame: nothing to grasp.
 MIN_GRASPABLE_POINTS = 10
-#: GP length scale over the contact point when candidates come from several starts [m].
-CONTACT_LENGTH_SCALE = 0.02
 #: Starting points of the candidate list: the paper's "ten best points".
 DEFAULT_STARTS = 10
 
 
 @dataclass(frozen=True)
 class SelectorConfig:
-    """How a grasp is chosen: the optimizer, its budget and the sizes of the search."""
+    """How a grasp is chosen: the optimizer, its budget and the sizes of the search.
+
+    ``selector`` names a :class:`~rockgrasp_drake.selectors.Selector`: a built-in name, an
+    installed entry point, ``package.module:Class`` or ``file.py:Class``; it stays a string (it
+    travels to worker processes) and is resolved here, so a bad name is refused at once.
+    """
 
     selector: str = "ges"
     #: Wall-clock budget [s] from the depth image to the choice; None for no time limit.
@@ -77,9 +70,8 @@ class SelectorConfig:
     n_samples: int = 1000
 
     def __post_init__(self) -> None:
-        if self.selector not in SELECTORS:
-            raise InputError(f"selector {self.selector!r}", f"one of {', '.join(SELECTORS)}")
-        if self.budget_s is None and self.budget_evals is None and self.selector not in UNBUDGETED:
+        budgeted = self.selector_class().budgeted
+        if self.budget_s is None and self.budget_evals is None and budgeted:
             raise InputError("budget", "a time (seconds) or an evaluation count")
         if self.budget_s is not None and not self.budget_s > 0:
             raise InputError(f"budget {self.budget_s} s", "a positive number of seconds")
@@ -90,6 +82,10 @@ class SelectorConfig:
                 raise InputError(f"{name} {getattr(self, name)}", "a positive count")
         if self.n_starts > self.n_random:
             raise InputError(f"n_starts {self.n_starts}", f"at most n_random ({self.n_random})")
+
+    def selector_class(self) -> type:
+        """The :class:`~rockgrasp_drake.selectors.Selector` subclass ``selector`` names."""
+        return selector_class(self.selector)
 
 
 @dataclass
@@ -142,32 +138,6 @@ class _RecentSeconds:
 _planner_seconds = _RecentSeconds()
 
 
-def candidate_parameters(candidates: GraspBatch) -> np.ndarray:
-    """GP inputs of candidates: ``[θ, c_x, c_y, c_z]`` (the kernel is periodic in θ)."""
-    return np.column_stack([candidates.rotation, candidates.contact])
-
-
-def make_optimizer(config: SelectorConfig, candidates: GraspBatch, start_value: float, rng):
-    """The configured optimizer over ``candidates`` (index 0 is the k-NN's best start)."""
-    m = len(candidates)
-    if config.selector == "knn":
-        return KnnOnly(0, start_value)
-    if config.selector == "grid":
-        return GridSearch(m, start_index=0, start_value=start_value)
-    if config.selector == "random":
-        return RandomSearch(m, rng, start_index=0, start_value=start_value)
-    kernel = grasp_kernel(other_length_scales=(CONTACT_LENGTH_SCALE,) * 3)
-    es = GreedyEntropySearch if config.selector == "ges" else MonteCarloEntropySearch
-    return es(
-        candidate_parameters(candidates),
-        kernel,
-        rng,
-        n_samples=config.n_samples,
-        start_index=0,
-        start_value=start_value,
-    )
-
-
 def select_grasp(
     perception: Perception,
     detector: GraspDetector,
@@ -186,10 +156,11 @@ def select_grasp(
     way, would be chosen again), unless that leaves nothing to grasp.
     """
     started = time.perf_counter() if started is None else started
-    if config.selector == "facets":
+    method = config.selector_class()
+    if issubclass(method, FacetPlanner):
         return select_facet_grasp(perception, rng, started=started, avoid_W=avoid_W)
     budget = None
-    if config.selector != "knn":
+    if method.budgeted:
         budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
         budget.start(at=started)
     points, normals = perception.graspable_points()
@@ -214,7 +185,16 @@ def select_grasp(
     ]
     candidates = GraspBatch.concat([rotations_about(g, config.n_rotations) for g in starts])
     start_value = float(predicted[order[0]])
-    optimizer = make_optimizer(config, candidates, start_value, rng)
+    optimizer = method.for_problem(
+        CandidateProblem(
+            candidates,
+            start_value,
+            n_starts=len(starts),
+            n_rotations=config.n_rotations,
+            rng=rng,
+            n_samples=config.n_samples,
+        )
+    )
     plans: dict[int, GraspPlan] = {}
     steps: list[dict] = []
     planner = None
@@ -251,7 +231,7 @@ def select_grasp(
         planned_quality=None if plan is None else plan.quality,
         evaluations=0 if run is None else run.evaluations,
         seconds=time.perf_counter() - started,
-        stop_reason="knn" if run is None else run.stop_reason,
+        stop_reason=method.name if run is None else run.stop_reason,
         random_grasps=random,
         random_predictions=predicted,
         candidates=candidates,

@@ -7,7 +7,8 @@ from pydrake.systems.analysis import Simulator
 from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.selection import SELECTORS, SelectorConfig
+from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.selectors import BUILTIN_SELECTORS
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 
 
@@ -55,7 +56,7 @@ def _selector(
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SELECTORS)
+@pytest.mark.parametrize("name", list(BUILTIN_SELECTORS))
 def test_selector_system_answers_within_an_evaluation_budget(
     name, small_examples, small_scenario, settled_frame
 ) -> None:

@@ -17,6 +17,7 @@ so an interrupted experiment resumes where it stopped.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +28,22 @@ from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.report import write_table
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.selection import DEFAULT_STARTS
+from rockgrasp_drake.selectors import selector_class
 
 #: Matched budgets: the paper's seconds and the planner evaluations they bought it.
 BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
+#: The methods each experiment compares unless told others (``--selector``, repeatable).
+FIG6_SELECTORS = ("grid", "ges")
 SWEEP_SELECTORS = ("ges", "grid", "mces", "random", "knn")
+
+
+def _key(selector: str) -> str:
+    """A selector's name as part of a file name (a user's may hold ``:``, ``/`` or ``.``)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "-", selector).strip("-")
+
+
+def _budgeted(selector: str) -> bool:
+    return selector_class(selector).budgeted
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -129,19 +142,22 @@ def run_fig6(
     budget_mode: str = "evals",
     max_actions: int = 40,
     starts: int = DEFAULT_STARTS,
+    selectors: tuple[str, ...] = FIG6_SELECTORS,
     executor=None,
     record: bool = True,
 ) -> dict:
-    """Figure 6: Grid vs Greedy ES, short and long budgets, on ``piles`` rock piles, with
-    ``starts`` k-NN starting points in each choice's candidate list."""
+    """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
+    :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
+    ``piles`` rock piles, with ``starts`` k-NN starting points in each choice's candidate
+    list."""
     scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
     cells = []
-    for method in ("grid", "ges"):
+    for method in selectors:
         for budget, (seconds, evals) in BUDGETS.items():
             for i in range(piles):
                 cells.append(
                     EpisodeCell(
-                        key=f"fig6_{method}_{budget}_{budget_mode}_pile{i + 1}",
+                        key=f"fig6_{_key(method)}_{budget}_{budget_mode}_pile{i + 1}",
                         scenario_path=str(scenario_path),
                         seed=pile_seed(seed, "fig6", i),
                         selector=method,
@@ -155,7 +171,7 @@ def run_fig6(
                 )
     results = run_cells(cells, out_dir, executor=executor)
     rows, summary_rows = [], []
-    for method in ("grid", "ges"):
+    for method in selectors:
         for budget, (seconds, evals) in BUDGETS.items():
             label = f"{seconds:g} s" if budget_mode == "time" else f"{evals} evaluations"
             mine = [c for c in cells if c.selector == method and f"_{budget}_" in c.key]
@@ -205,7 +221,10 @@ def run_fig6(
             color="tab:blue",
             capsize=4,
         )
-        ax.bar(x + 0.2, [float(r["success"]) for r in paper], 0.4, label="paper", color="0.6")
+        # The paper's bar beside each of its two methods; a method it did not run has none.
+        published = {(r["method"], float(r["time_limit_s"])): float(r["success"]) for r in paper}
+        heights = [published.get((r["method"], r["paper_budget_s"]), 0.0) for r in summary_rows]
+        ax.bar(x + 0.2, heights, 0.4, label="paper", color="0.6")
         ax.set_xticks(x, [f"{r['method']}\n{r['budget']}" for r in summary_rows])
         ax.set_ylabel("success rate")
         ax.set_ylim(0, 1)
@@ -230,15 +249,16 @@ def run_budget_sweep(
     executor=None,
     record: bool = False,
 ) -> dict:
-    """Success rate vs evaluation budget for each selector (``knn`` needs none: one level)."""
+    """Success rate vs evaluation budget for each selector (one that needs no budget, such as
+    ``knn``: one level)."""
     scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
     cells = []
     for selector in selectors:
-        for budget in (None,) if selector == "knn" else budgets:
+        for budget in budgets if _budgeted(selector) else (None,):
             for i in range(piles):
                 cells.append(
                     EpisodeCell(
-                        key=f"sweep_{selector}_{budget or 0}_pile{i + 1}",
+                        key=f"sweep_{_key(selector)}_{budget or 0}_pile{i + 1}",
                         scenario_path=str(scenario_path),
                         seed=pile_seed(seed, "sweep", i),
                         selector=selector,
@@ -253,7 +273,7 @@ def run_budget_sweep(
     results = run_cells(cells, out_dir, executor=executor)
     rows = []
     for selector in selectors:
-        for budget in (None,) if selector == "knn" else budgets:
+        for budget in budgets if _budgeted(selector) else (None,):
             mine = [c for c in cells if c.selector == selector and c.budget_evals == budget]
             successes = sum(results[c.key]["successes"] for c in mine)
             actions = sum(results[c.key]["actions"] for c in mine)
@@ -282,9 +302,11 @@ def run_budget_sweep(
     def draw(ax) -> None:
         for selector in selectors:
             mine = [r for r in rows if r["selector"] == selector]
-            if selector == "knn":
+            if not _budgeted(selector):
                 r = mine[0]
-                ax.axhspan(r["ci95_low"], r["ci95_high"], color="0.85", label="knn (95 % CI)")
+                ax.axhspan(
+                    r["ci95_low"], r["ci95_high"], color="0.85", label=f"{selector} (95 % CI)"
+                )
                 ax.axhline(r["success"], color="0.4")
                 continue
             x = np.array([r["budget_evals"] for r in mine], dtype=float)

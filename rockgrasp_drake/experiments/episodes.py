@@ -54,17 +54,18 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
 
     scenario = load_scenario(cell.scenario_path)
     scenario.seed = cell.seed
-    detector = None
-    if cell.selector != "facets":
-        if cell.examples_path not in _detectors:
-            _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
-        detector = _detectors[cell.examples_path]
+    # The selector travels as its name and is resolved here, in the worker's own interpreter.
     config = SelectorConfig(
         selector=cell.selector,
         budget_s=cell.budget_s,
         budget_evals=cell.budget_evals,
         n_starts=cell.starts,
     )
+    detector = None
+    if config.selector_class().uses_detector:
+        if cell.examples_path not in _detectors:
+            _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
+        detector = _detectors[cell.examples_path]
     rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
     if rrd is not None:
         rrd.parent.mkdir(parents=True, exist_ok=True)
