@@ -19,3 +19,16 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 MODELS_DIR = REPO_ROOT / "models"
 DIAGRAMS_DIR = REPO_ROOT / "diagrams"
 LOGS_DIR = REPO_ROOT / "logs"
+
+#: The Python API (rockgrasp_drake/api.py), imported on first use: importing the package stays
+#: cheap and sets the environment above before numba or Drake load.
+_API = ("EpisodeResult", "SceneResult", "run_episode", "run_scene")
+__all__ = [*_API, "DIAGRAMS_DIR", "LOGS_DIR", "MODELS_DIR", "REPO_ROOT"]
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from rockgrasp_drake import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'rockgrasp_drake' has no attribute {name!r}")

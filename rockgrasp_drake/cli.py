@@ -83,40 +83,37 @@ def _add_scene(sub) -> None:
 
 
 def _scenario_from_args(args: argparse.Namespace):
-    """The scenario of ``--scenario``, with ``--seed``, ``--objects`` and ``--count`` applied."""
-    import dataclasses
-
+    """The scenario of ``--scenario``, with ``--seed``, ``--objects``, ``--object-scale`` and
+    ``--count`` applied (:func:`rockgrasp_drake.api.scenario_with`), the flags checked here so
+    that a refusal names them."""
+    from rockgrasp_drake.api import scenario_with
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
     scenario = load_scenario(args.scenario or default_scenario_path())
-    if args.seed is not None:
-        scenario.seed = args.seed
-    if args.objects is not None:
-        if not args.objects.is_dir():
-            raise InputError(
-                f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"
-            )
-        scenario.pile = dataclasses.replace(
-            scenario.pile, kind="meshes", mesh_dir=str(args.objects)
+    if args.objects is not None and not args.objects.is_dir():
+        raise InputError(
+            f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"
         )
-    if args.object_scale is not None:
-        if scenario.pile.kind != "meshes":
-            raise InputError("--object-scale", "--objects DIR or a scenario of kind meshes")
-        scenario.pile = dataclasses.replace(scenario.pile, mesh_scale=args.object_scale)
-    if args.count is not None:
-        if args.objects is not None:
-            raise InputError("--count", "no --count with --objects (the folder sets the count)")
-        scenario.pile = dataclasses.replace(scenario.pile, count=args.count)
-    return scenario
+    if args.count is not None and args.objects is not None:
+        raise InputError("--count", "no --count with --objects (the folder sets the count)")
+    if args.object_scale is not None and args.objects is None and scenario.pile.kind != "meshes":
+        raise InputError("--object-scale", "--objects DIR or a scenario of kind meshes")
+    return scenario_with(
+        scenario,
+        seed=args.seed,
+        objects=args.objects,
+        object_scale=args.object_scale,
+        count=args.count,
+    )
 
 
 def _cmd_scene(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.scene import run_scene
+    from rockgrasp_drake.api import run_scene
 
     scenario = _scenario_from_args(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    return run_scene(scenario, rrd)
+    return run_scene(scenario, rrd=rrd).to_dict()
 
 
 def _budget_seconds(text: str) -> float:
@@ -273,31 +270,24 @@ def _add_clear(sub) -> None:
     p.set_defaults(func=_cmd_clear)
 
 
-def _selector_config(args: argparse.Namespace):
-    from rockgrasp_drake.selection import SelectorConfig
-
-    if args.budget is not None:
-        return SelectorConfig(
-            selector=args.selector, budget_s=args.budget, budget_evals=None, n_starts=args.starts
-        )
-    return SelectorConfig(
-        selector=args.selector,
-        budget_s=None,
-        budget_evals=args.budget_evals or 8,
-        n_starts=args.starts,
-    )
-
-
 def _cmd_clear(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.episode import run_episode
+    from rockgrasp_drake.api import run_episode
 
     scenario = _scenario_from_args(args)
-    config = _selector_config(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_clear_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    uses_detector = config.selector_class().uses_detector
-    detector = _detector(args.examples, None) if uses_detector else None
-    return run_episode(scenario, detector, config, max_actions=args.max_actions, rrd_path=rrd)
+    if args.examples is not None and not args.examples.is_file():
+        raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
+    return run_episode(
+        scenario,
+        selector=args.selector,
+        budget_s=args.budget,
+        budget_evals=args.budget_evals,
+        starts=args.starts,
+        max_actions=args.max_actions,
+        examples=args.examples,
+        rrd=rrd,
+    ).to_dict()
 
 
 def _add_diagram(sub) -> None:
