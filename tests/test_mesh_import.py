@@ -21,7 +21,7 @@ from test_objects import (
 
 from examples.mixed_meshes import lathe, write_mixed_meshes
 from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.station.mesh_import import load_object_files
+from rockgrasp_drake.station.mesh_import import MAX_TRIANGLES, load_object_files
 from rockgrasp_drake.station.objects import add_object_to_plant
 
 o3d = pytest.importorskip("open3d")
@@ -74,6 +74,15 @@ def test_closed_convex_meshes_are_their_own_hull(tmp_path: Path) -> None:
     )
     for obj in (brick, ball):
         assert np.linalg.norm(signed_volume_and_centroid(*obj.solid())[1]) < 1e-9
+
+
+def test_very_fine_meshes_are_simplified_first(tmp_path: Path) -> None:
+    fine = o3d.geometry.TriangleMesh.create_sphere(0.04, 120)
+    assert len(fine.triangles) > 2 * MAX_TRIANGLES
+    _write(fine, tmp_path / "fine.ply")
+    (ball,) = load_object_files(tmp_path)
+    assert len(ball.faces) <= MAX_TRIANGLES
+    assert ball.volume() == pytest.approx(4.0 / 3.0 * math.pi * 0.04**3, rel=0.02)
 
 
 def test_names_are_unique(tmp_path: Path) -> None:
