@@ -203,6 +203,35 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+def test_clear_with_twelve_mixed_object_files(tmp_path: Path, small_examples, monkeypatch) -> None:
+    """Open, self-intersecting, concave, millimetre and URDF/SDF objects settle and are grasped."""
+    from examples.mixed_meshes import write_mixed_meshes
+
+    monkeypatch.setenv("ROCKGRASP_CACHE", str(tmp_path / "cache"))  # decompositions go here
+
+    folder = tmp_path / "mixed"
+    write_mixed_meshes(folder)
+    rrd = tmp_path / "mixed.rrd"
+    done = run_cli(
+        "clear",
+        "--objects",
+        str(folder),
+        "--max-actions",
+        "1",
+        "--examples",
+        str(small_examples),
+        "--rrd",
+        str(rrd),
+        "--json",
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["objects"] == 12 and result["actions"] == 1
+    assert result["end_reason"] == "max_actions"  # settled, seen, one grasp executed
+    verify_recording(rrd)
+
+
+@pytest.mark.slow
 def test_clear_interrupted_keeps_a_valid_recording(tmp_path: Path, small_examples) -> None:
     import signal
 
