@@ -38,7 +38,7 @@ from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_fa
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, selector_class
+from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, Selector, selector_class
 
 #: Contacts are not sampled this near [m] a point to avoid.
 AVOID_RADIUS = 0.03
@@ -83,7 +83,7 @@ class SelectorConfig:
         if self.n_starts > self.n_random:
             raise InputError(f"n_starts {self.n_starts}", f"at most n_random ({self.n_random})")
 
-    def selector_class(self) -> type:
+    def selector_class(self) -> type[Selector]:
         """The :class:`~rockgrasp_drake.selectors.Selector` subclass ``selector`` names."""
         return selector_class(self.selector)
 
