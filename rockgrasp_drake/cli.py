@@ -98,37 +98,37 @@ def _add_scene(sub) -> None:
 
 
 def _scenario_from_args(args: argparse.Namespace):
-    """The scenario of ``--scenario``, with ``--seed``, ``--objects`` and ``--count`` applied
-    (and checked again with them)."""
-    import dataclasses
-
-    from rockgrasp_drake.scenario import check_scenario, default_scenario_path, load_scenario
+    """The scenario of ``--scenario``, with ``--seed``, ``--objects``, ``--object-scale`` and
+    ``--count`` applied (:func:`rockgrasp_drake.api.scenario_with`), the flags checked here so
+    that a refusal names them."""
+    from rockgrasp_drake.api import scenario_with
+    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
     scenario = load_scenario(args.scenario or default_scenario_path())
-    if args.seed is not None:
-        scenario.seed = args.seed
-    if args.objects is not None:
-        if not args.objects.is_dir():
-            raise InputError(f"--objects {args.objects}", "an existing folder of .obj/.stl meshes")
-        scenario.pile = dataclasses.replace(
-            scenario.pile, kind="meshes", mesh_dir=str(args.objects)
+    if args.objects is not None and not args.objects.is_dir():
+        raise InputError(
+            f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"
         )
-    if args.count is not None:
-        if args.objects is not None:
-            raise InputError("--count", "no --count with --objects (the folder sets the count)")
-        scenario.pile = dataclasses.replace(scenario.pile, count=args.count)
-    # --seed and --count are bounded by their parsers; what is left to check is the folder.
-    check_scenario(scenario, "--objects" if args.objects is not None else "--seed/--count")
-    return scenario
+    if args.count is not None and args.objects is not None:
+        raise InputError("--count", "no --count with --objects (the folder sets the count)")
+    if args.object_scale is not None and args.objects is None and scenario.pile.kind != "meshes":
+        raise InputError("--object-scale", "--objects DIR or a scenario of kind meshes")
+    return scenario_with(
+        scenario,
+        seed=args.seed,
+        objects=args.objects,
+        object_scale=args.object_scale,
+        count=args.count,
+    )
 
 
 def _cmd_scene(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.scene import run_scene
+    from rockgrasp_drake.api import run_scene
 
     scenario = _scenario_from_args(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    return run_scene(scenario, rrd)
+    return run_scene(scenario, rrd=rrd).to_dict()
 
 
 def _budget_seconds(text: str) -> float:
@@ -168,7 +168,16 @@ def _add_pile_arguments(p) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="a folder of .obj/.stl meshes in metres to use as the pile's objects",
+        help="a folder of .obj/.stl/.ply meshes and URDF/SDF models to use as the pile's "
+        "objects (open, self-intersecting or concave meshes too)",
+    )
+    p.add_argument(
+        "--object-scale",
+        type=_object_scale,
+        default=None,
+        metavar="SCALE",
+        help="metres per unit of the mesh files: mm, cm, m or a number (default m; a file's "
+        "entry in the folder's objects.yaml and a URDF/SDF's own scale take precedence)",
     )
     p.add_argument(
         "--count",
@@ -178,15 +187,41 @@ def _add_pile_arguments(p) -> None:
     )
 
 
-def _add_selector_arguments(p) -> None:
-    from rockgrasp_drake.selection import SELECTORS
+def _object_scale(text: str) -> float:
+    from rockgrasp_drake.station.mesh_import import parse_scale
 
+    try:
+        return parse_scale(text)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(err.expected) from None
+
+
+def _selector_spec(text: str) -> str:
+    """A selector name, checked now (its module imported) so a bad one costs no episode."""
+    from rockgrasp_drake.selectors import selector_class
+
+    try:
+        selector_class(text)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: {err.expected}") from None
+    return text
+
+
+_SELECTOR_HELP = (
+    "ges (Greedy Entropy Search), mces, grid, random, knn, facets (the planner on every facet, "
+    "no learning, no budget), an installed rockgrasp.selectors entry point, "
+    "package.module:Class or path/to/file.py:Class (a rockgrasp_drake.selectors.Selector; "
+    "examples/my_selector.py is one)"
+)
+
+
+def _add_selector_arguments(p) -> None:
     p.add_argument(
         "--selector",
-        choices=list(SELECTORS),
+        type=_selector_spec,
         default="ges",
-        help="how a grasp is chosen (ges: Greedy Entropy Search; facets: the planner on every "
-        "facet, no learning, no budget)",
+        metavar="SELECTOR",
+        help=f"how a grasp is chosen: {_SELECTOR_HELP}",
     )
     budget = p.add_mutually_exclusive_group()
     budget.add_argument(
@@ -229,21 +264,6 @@ def _add_starts_argument(p) -> None:
     )
 
 
-def _selector_config(args: argparse.Namespace):
-    from rockgrasp_drake.selection import SelectorConfig
-
-    if args.budget is not None:
-        return SelectorConfig(
-            selector=args.selector, budget_s=args.budget, budget_evals=None, n_starts=args.starts
-        )
-    return SelectorConfig(
-        selector=args.selector,
-        budget_s=None,
-        budget_evals=args.budget_evals or 8,
-        n_starts=args.starts,
-    )
-
-
 def _add_clear(sub) -> None:
     p = sub.add_parser(
         "clear",
@@ -272,23 +292,33 @@ def _add_clear(sub) -> None:
 
 
 def _cmd_clear(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.episode import run_episode
+    from rockgrasp_drake.api import run_episode
 
     scenario = _scenario_from_args(args)
-    config = _selector_config(args)
     rrd = args.rrd or LOGS_DIR / f"{scenario.name}_clear_seed{scenario.seed}.rrd"
     check_writable_output(rrd)
-    detector = None if config.selector == "facets" else _detector(args.examples, None)
-    return run_episode(scenario, detector, config, max_actions=args.max_actions, rrd_path=rrd)
+    if args.examples is not None and not args.examples.is_file():
+        raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
+    return run_episode(
+        scenario,
+        selector=args.selector,
+        budget_s=args.budget,
+        budget_evals=args.budget_evals,
+        starts=args.starts,
+        max_actions=args.max_actions,
+        examples=args.examples,
+        rrd=rrd,
+    ).to_dict()
 
 
 def _add_diagram(sub) -> None:
     p = sub.add_parser(
         "diagram",
-        help="write the episode diagram's wiring (Graphviz source, and SVG with Graphviz)",
+        help="write the episode diagram's wiring (Graphviz source, SVG and PNG)",
         description="Build the clearing-episode Diagram (station, GraspSelector, "
-        "GraspExecutor, logger) and write its GetGraphvizString() to DIR/episode.dot, and "
-        "DIR/episode.svg when the Graphviz 'dot' program is installed.",
+        "GraspExecutor, logger) and write its GetGraphvizString() to DIR/episode.dot and its "
+        "pictures DIR/episode.svg and DIR/episode.png (drawn by the graphviz-pure package; no "
+        "system Graphviz needed).",
     )
     p.add_argument(
         "--scenario",
@@ -481,6 +511,14 @@ def _add_clearing_experiments(which) -> None:
     _add_episode_options(f6, piles=5, max_actions=40)
     _add_starts_argument(f6)
     f6.add_argument(
+        "--selector",
+        type=_selector_spec,
+        action="append",
+        default=None,
+        metavar="SELECTOR",
+        help=f"a method to compare, repeatable (default: grid and ges): {_SELECTOR_HELP}",
+    )
+    f6.add_argument(
         "--budget-mode",
         choices=["evals", "time"],
         default="evals",
@@ -496,6 +534,15 @@ def _add_clearing_experiments(which) -> None:
     )
     _add_episode_options(sweep, piles=2, max_actions=8)
     _add_starts_argument(sweep)
+    sweep.add_argument(
+        "--selector",
+        type=_selector_spec,
+        action="append",
+        default=None,
+        metavar="SELECTOR",
+        help="a method to sweep, repeatable (default: ges, grid, mces, random, knn): "
+        + _SELECTOR_HELP,
+    )
     sweep.add_argument(
         "--budgets",
         type=_int_in(1, MAX_BUDGET_EVALS),
@@ -539,26 +586,36 @@ def _cmd_fig4(args: argparse.Namespace) -> dict:
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.clearing import run_fig6
+    from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "fig6", default_scenario_path())
     examples = _examples_path(args.examples)
     with OutputLock(args.out, "--out"):
         return run_fig6(
-            args.out, examples, budget_mode=args.budget_mode, starts=args.starts, **common
+            args.out,
+            examples,
+            budget_mode=args.budget_mode,
+            starts=args.starts,
+            selectors=tuple(args.selector or FIG6_SELECTORS),
+            **common,
         )
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.clearing import run_budget_sweep
+    from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
     from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
     examples = _examples_path(args.examples)
     with OutputLock(args.out, "--out"):
         return run_budget_sweep(
-            args.out, examples, budgets=tuple(args.budgets), starts=args.starts, **common
+            args.out,
+            examples,
+            budgets=tuple(args.budgets),
+            starts=args.starts,
+            selectors=tuple(args.selector or SWEEP_SELECTORS),
+            **common,
         )
 
 

@@ -38,8 +38,9 @@ class PileConfig:
 
     Objects are generated from the scenario's seed (``kind: rocks``, ``regular``, or ``mixed``: a
     seeded share of up to half household objects, the rest rocks, as in the paper's training piles
-    of "man-made and natural objects") or read from a folder of the user's meshes in metres
-    (``kind: meshes``, ``mesh_dir``). They are dropped from
+    of "man-made and natural objects") or read from a folder of the user's object files
+    (``kind: meshes``, ``mesh_dir``: .obj/.stl/.ply meshes and URDF/SDF models, open or concave
+    ones too; ``mesh_scale`` for files not in metres). They are dropped from
     above the pile area in a seeded random order and pose, and simulated until every object's speed
     is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
     """
@@ -50,6 +51,9 @@ class PileConfig:
     mesh_dir: str = ""
     #: Density used for the user's meshes (granite, robot_facts.md section 4).
     mesh_density: float = 2650.0
+    #: Metres per unit of the user's mesh files (0.001 for millimetres); a file's entry in the
+    #: folder's ``objects.yaml`` and a URDF/SDF's own scale take precedence.
+    mesh_scale: float = 1.0
     #: Centre of the pile area on the table, world frame [m].
     center: list[float] = field(default_factory=lambda: [0.75, 0.0, 0.78])
     #: Half extent of the pile area (the tray's inside) [m]: an object is "in the pile" while
@@ -341,6 +345,7 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     need(len(pile.center) == 3, "pile.center", pile.center, "three numbers [x, y, z] in metres")
     for key, value, low, high, unit in (
         ("mesh_density", pile.mesh_density, 10.0, 25000.0, "kg/m^3"),
+        ("mesh_scale", pile.mesh_scale, 0.0, 1000.0, "(metres per file unit)"),
         ("area_half_extent", pile.area_half_extent, 0.01, 1.0, "m"),
         ("drop_half_extent", pile.drop_half_extent, 0.0, pile.area_half_extent, "m"),
         ("drop_height", pile.drop_height, 0.0, 2.0, "m"),

@@ -157,6 +157,13 @@ def test_diagram_writes_the_episode_wiring(tmp_path: Path) -> None:
         "right_wam.desired_state",
     ):
         assert name in dot, name
+    # The pictures come without a system Graphviz: the packaged renderer draws every system.
+    svg = Path(result["svg"]).read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+    for name in ("grasp_selector", "grasp_executor", "station"):
+        assert name in svg, name
+    png = Path(result["png"]).read_bytes()
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 10_000
 
 
 @pytest.mark.slow
@@ -192,6 +199,35 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
     assert result["n_objects"] == 3
     assert result["settled"] is True
     assert np.isfinite(result["max_speed_end_mps"])
+    verify_recording(rrd)
+
+
+@pytest.mark.slow
+def test_clear_with_twelve_mixed_object_files(tmp_path: Path, small_examples, monkeypatch) -> None:
+    """Open, self-intersecting, concave, millimetre and URDF/SDF objects settle and are grasped."""
+    from examples.mixed_meshes import write_mixed_meshes
+
+    monkeypatch.setenv("ROCKGRASP_CACHE", str(tmp_path / "cache"))  # decompositions go here
+
+    folder = tmp_path / "mixed"
+    write_mixed_meshes(folder)
+    rrd = tmp_path / "mixed.rrd"
+    done = run_cli(
+        "clear",
+        "--objects",
+        str(folder),
+        "--max-actions",
+        "1",
+        "--examples",
+        str(small_examples),
+        "--rrd",
+        str(rrd),
+        "--json",
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["objects"] == 12 and result["actions"] == 1
+    assert result["end_reason"] == "max_actions"  # settled, seen, one grasp executed
     verify_recording(rrd)
 
 
