@@ -98,7 +98,7 @@ def clear_blueprint(scenario: Scenario) -> rrb.Blueprint:
     scene = rrb.Spatial3DView(
         origin="world",
         name="scene",
-        eye_controls=_eye(p_WP + np.array([0.50, -0.52, 0.72]), p_WP + np.array([-0.08, 0, 0.08])),
+        eye_controls=_eye(p_WP + np.array([0.52, -0.14, 0.50]), p_WP + np.array([-0.06, 0, 0.02])),
         line_grid=rrb.LineGrid3D(visible=False),
     )
     knn = rrb.Spatial3DView(

@@ -171,7 +171,8 @@ def on_close(rec: rr.RecordingStream, callback: Callable[[], None]) -> None:
 
 
 def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30.0) -> None:
-    """Flush and close ``rec`` and atomically move its partial file onto ``path``.
+    """Flush and close ``rec``, compact it (:func:`_compact`) and atomically move its partial
+    file onto ``path``.
 
     The :func:`on_close` callbacks run first. Nothing logged to ``rec`` after this reaches any
     file.
@@ -185,10 +186,36 @@ def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30
         rec.disconnect()
         if not Path(partial).exists():
             raise InputError(str(partial), "the partial recording file opened by open_recording()")
+        _compact(Path(partial))
         os.chmod(partial, new_file_mode(path))
         os.replace(partial, path)
     finally:
         _release(rec)
+
+
+def _compact(partial: Path) -> None:
+    """Rewrite ``partial`` with ``rerun rrd optimize``: the batcher still cuts a chunk per
+    entity at each flush, so a 20-action episode had 174 effective chunks against a lower bound
+    of 79 (2.2x, ``rerun rrd stats``); compacted, 80 against 80, the same entities and values,
+    in 0.3 s. Where the CLI fails, the file is kept as it was (it is complete, only larger)."""
+    output_name = partial.name.removesuffix(".partial")
+    compacted = partial.with_name(f".{output_name}.compact.partial")  # a killed run's: removed
+    try:
+        with tempfile.TemporaryDirectory(prefix="rerun-cli-") as home, open(compacted, "wb") as out:
+            done = subprocess.run(
+                [*rerun_cli(), "rrd", "optimize", str(partial)],
+                stdout=out,
+                stderr=subprocess.DEVNULL,
+                env=_cli_env(home),
+                timeout=300,
+                check=False,
+            )
+        if done.returncode == 0 and compacted.stat().st_size > 0:
+            os.replace(compacted, partial)
+    except (OSError, subprocess.TimeoutExpired):
+        pass
+    finally:
+        compacted.unlink(missing_ok=True)
 
 
 def _release(rec: rr.RecordingStream) -> None:
@@ -247,6 +274,13 @@ def rerun_cli() -> list[str]:
     return [sys.executable, "-m", "rerun"]
 
 
+def _cli_env(home: str) -> dict[str, str]:
+    """The environment of a ``rerun`` CLI call: no analytics, its config files in ``home``."""
+    env = dict(os.environ)
+    env.update(RERUN_ANALYTICS="0", XDG_CONFIG_HOME=home, XDG_DATA_HOME=home, XDG_CACHE_HOME=home)
+    return env
+
+
 def verify_recording(path: Path, timeout_sec: float = 120.0) -> None:
     """Run ``rerun rrd verify path``; raise :class:`RecordingVerifyError` if it fails.
 
@@ -261,13 +295,7 @@ def verify_recording(path: Path, timeout_sec: float = 120.0) -> None:
     if not path.is_file():
         raise InputError(str(path), "an existing .rrd file")
     with tempfile.TemporaryDirectory(prefix="rerun-cli-") as home:
-        env = dict(os.environ)
-        env.update(
-            RERUN_ANALYTICS="0",
-            XDG_CONFIG_HOME=home,
-            XDG_DATA_HOME=home,
-            XDG_CACHE_HOME=home,
-        )
+        env = _cli_env(home)
         try:
             proc = subprocess.run(
                 [*rerun_cli(), "rrd", "verify", str(path)],

@@ -146,7 +146,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise InputError(f"scenario {path}", "a YAML mapping of scenario keys (name, pile, ...)")
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
-    except (RuntimeError, ValueError, TypeError, KeyError) as err:
+    except (RuntimeError, ValueError, TypeError, KeyError, AssertionError) as err:
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         match = _UNKNOWN.search(message)
         if match:

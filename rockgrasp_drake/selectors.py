@@ -261,7 +261,7 @@ def _expected() -> str:
 def _import_module(module: str, spec: str):
     """``module`` as a dotted name (the current directory is importable, as for ``python -m``)
     or a ``.py`` file path."""
-    what = f"selector {spec!r}"
+    what = f"--selector {spec!r}"
     if module.endswith(".py") or os.sep in module or "/" in module:
         path = Path(module).resolve()
         if not path.is_file():
@@ -297,7 +297,7 @@ def selector_class(spec: str) -> type[Selector]:
     missing or it is not a Selector subclass.
     """
     if not isinstance(spec, str) or not spec.strip():
-        raise InputError(f"selector {spec!r}", _expected())
+        raise InputError(f"--selector {spec!r}", _expected())
     spec = spec.strip()
     if spec in BUILTIN_SELECTORS:
         return BUILTIN_SELECTORS[spec]
@@ -307,22 +307,22 @@ def selector_class(spec: str) -> type[Selector]:
             obj = installed[spec].load()  # type: ignore[attr-defined]
         except Exception as err:
             raise InputError(
-                f"selector {spec!r}",
+                f"--selector {spec!r}",
                 f"an entry point that loads ({type(err).__name__}: {err})",
             ) from None
     else:
         module, sep, attribute = spec.rpartition(":")
         if not sep or not module or not attribute:
-            raise InputError(f"selector {spec!r}", _expected())
+            raise InputError(f"--selector {spec!r}", _expected())
         loaded = _import_module(module, spec)
         if not hasattr(loaded, attribute):
             raise InputError(
-                f"selector {spec!r}", f"a class {attribute!r} in {module}; there is none"
+                f"--selector {spec!r}", f"a class {attribute!r} in {module}; there is none"
             )
         obj = getattr(loaded, attribute)
     if not (isinstance(obj, type) and issubclass(obj, Selector)):
         raise InputError(
-            f"selector {spec!r}",
+            f"--selector {spec!r}",
             f"a subclass of rockgrasp_drake.selectors.Selector, not {obj!r}",
         )
     return obj

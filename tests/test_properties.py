@@ -5,7 +5,9 @@ result, never another exception, a hang or a damaged file.
 - the scenario loader: one value of the rock-pile scenario replaced by a generated one; what it
   accepts must also build a station;
 - the option parsers: every integer, time and path option of every command given generated text;
-- the example-set reader: generated arrays of any dtype and shape under the names it reads.
+- the example-set reader: generated arrays of any dtype and shape under the names it reads;
+- the object-file reader: OBJ and STL files of random vertices and faces, NaN and huge values,
+  faces that name no vertex, at several scales.
 """
 
 import contextlib
@@ -218,3 +220,55 @@ def test_the_generated_scenarios_start_from_a_valid_one(tmp_path: Path) -> None:
     path.write_text(yaml.dump(DOCUMENT, Dumper=_TagKeepingDumper))
     assert load_scenario(path).pile.count == 11
     assert len(LEAVES) > 30
+
+
+_COORDS = st.one_of(
+    st.floats(min_value=-0.2, max_value=0.2),
+    st.sampled_from([0.0, 1e-12, -1e-12, 1e9, float("nan"), float("inf")]),
+)
+
+
+@st.composite
+def _mesh_text(draw) -> tuple[str, str]:
+    """An OBJ or ASCII STL file: random vertices and faces, some of them nonsense."""
+    n = draw(st.integers(0, 12))
+    vertices = [draw(st.tuples(_COORDS, _COORDS, _COORDS)) for _ in range(n)]
+    faces = draw(st.lists(st.tuples(*[st.integers(-2, n + 2)] * 3), max_size=20))
+    if draw(st.booleans()):
+        lines = [f"v {x} {y} {z}" for x, y, z in vertices]
+        lines += [f"f {a} {b} {c}" for a, b, c in faces]
+        lines += draw(
+            st.lists(st.sampled_from(["vt 0 0", "g part", "f 1", "# c", "?"]), max_size=3)
+        )
+        return "obj", "\n".join(lines) + "\n"
+    body = []
+    for a, b, c in faces:
+        corners = [vertices[i] if 0 <= i < n else (0.0, 0.0, 0.0) for i in (a, b, c)]
+        body += ["facet normal 0 0 1", "outer loop"]
+        body += [f"vertex {x} {y} {z}" for x, y, z in corners]
+        body += ["endloop", "endfacet"]
+    return "stl", "solid s\n" + "\n".join(body) + "\nendsolid s\n"
+
+
+@settings(SLOW, max_examples=40)
+@given(mesh=_mesh_text(), scale=st.sampled_from([1.0, 0.01, 0.001, 100.0]))
+def test_an_object_file_of_any_content_loads_or_is_refused_in_one_line(
+    tmp_path_factory, monkeypatch, mesh: tuple[str, str], scale: float
+) -> None:
+    from rockgrasp_drake.station.mesh_import import load_object_files
+
+    monkeypatch.setenv("ROCKGRASP_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+
+    suffix, text = mesh
+    folder = tmp_path_factory.mktemp("objects")
+    path = folder / f"thing.{suffix}"
+    path.write_text(text)
+    try:
+        specs = load_object_files(folder, scale=scale)
+    except InputError as err:
+        assert "\n" not in str(err)
+        return
+    finally:
+        assert path.read_text() == text
+    (spec,) = specs
+    assert np.all(np.isfinite(spec.vertices)) and spec.mass > 0
