@@ -125,9 +125,9 @@ def partial_files(path: Path) -> list[Path]:
     if not folder.is_dir():
         return []
     found = list(folder.glob(f".{path.name}.*{_PARTIAL}"))
-    legacy = path.with_name(path.name + _PARTIAL)  # a recording's own partial file
-    if legacy.exists():
-        found.append(legacy)
+    recording_partial = path.with_name(path.name + _PARTIAL)  # a recording streams into it
+    if recording_partial.exists():
+        found.append(recording_partial)
     return sorted(p for p in found if p.is_file() or p.is_symlink())
 
 
