@@ -161,6 +161,18 @@ class Selector:
 # --------------------------------------------------------------------------------------------
 
 
+def _entropy_search(method: type[Optimizer], problem: CandidateProblem) -> Optimizer:
+    """An entropy search over all candidates with one GP, started at the k-NN's best grasp."""
+    return method(
+        problem.parameters(),
+        grasp_kernel(other_length_scales=(CONTACT_LENGTH_SCALE,) * 3),
+        problem.rng,
+        n_samples=problem.n_samples,
+        start_index=0,
+        start_value=problem.start_value,
+    )
+
+
 class GreedyES(Selector):
     """Greedy Entropy Search (the paper's method) over all candidates with one GP."""
 
@@ -168,14 +180,7 @@ class GreedyES(Selector):
 
     @classmethod
     def for_problem(cls, problem: CandidateProblem) -> Optimizer:
-        return GreedyEntropySearch(
-            problem.parameters(),
-            grasp_kernel(other_length_scales=(CONTACT_LENGTH_SCALE,) * 3),
-            problem.rng,
-            n_samples=problem.n_samples,
-            start_index=0,
-            start_value=problem.start_value,
-        )
+        return _entropy_search(GreedyEntropySearch, problem)
 
 
 class MonteCarloES(Selector):
@@ -185,14 +190,7 @@ class MonteCarloES(Selector):
 
     @classmethod
     def for_problem(cls, problem: CandidateProblem) -> Optimizer:
-        return MonteCarloEntropySearch(
-            problem.parameters(),
-            grasp_kernel(other_length_scales=(CONTACT_LENGTH_SCALE,) * 3),
-            problem.rng,
-            n_samples=problem.n_samples,
-            start_index=0,
-            start_value=problem.start_value,
-        )
+        return _entropy_search(MonteCarloEntropySearch, problem)
 
 
 class Grid(Selector):
