@@ -434,6 +434,7 @@ def _add_experiment(sub) -> None:
     t1.add_argument("--json", action="store_true", help="print one JSON object of results")
     t1.set_defaults(func=_cmd_table1)
     _add_fig5(which)
+    _add_agreement(which)
     _add_clearing_experiments(which)
     kp = which.add_parser(
         "knn-params",
@@ -616,6 +617,59 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
             starts=args.starts,
             selectors=tuple(args.selector or SWEEP_SELECTORS),
             **common,
+        )
+
+
+def _add_agreement(which) -> None:
+    from rockgrasp_drake.experiments.agreement import POOL
+
+    ag = which.add_parser(
+        "agreement",
+        help="does the planner's quality predict the physics? grasp trials on settled piles",
+        description="On each seeded pile, settled once: grasps stratified over the deciles of "
+        f"planned quality (among {POOL} random ones), each executed in physics from the saved "
+        "state and judged. ROC AUC of the planner's objectives and of the k-NN against "
+        "physical success (bootstrap 95%% intervals), success per decile, outcome classes, "
+        "a recording of one trial of each. Blocks of trials resume when rerun.",
+    )
+    ag.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
+    ag.add_argument("--piles", type=_piles, default=5, help="piles (5)")
+    ag.add_argument(
+        "--trials",
+        type=_int_in(10, POOL, "trials are drawn from the pool"),
+        default=200,
+        help="trials per pile (200)",
+    )
+    ag.add_argument("--seed", type=_seed, default=0, help="base seed (0)")
+    ag.add_argument(
+        "--examples",
+        type=Path,
+        default=None,
+        help="k-NN examples .npz (default: the built-in set)",
+    )
+    _add_executor_options(ag, "blocks of trials")
+    ag.add_argument("--no-record", action="store_true", help="write no example recordings")
+    ag.add_argument("--out", type=Path, required=True, help="output folder")
+    ag.add_argument("--json", action="store_true", help="print one JSON object of results")
+    ag.set_defaults(func=_cmd_agreement)
+
+
+def _cmd_agreement(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.agreement import run_agreement
+
+    check_output_folder(args.out, "agreement.md")
+    scenario = _load_scenario_arg(args.scenario)
+    detector = _detector(_examples_path(args.examples), None)
+    with OutputLock(args.out, "--out"):
+        return run_agreement(
+            scenario,
+            detector,
+            args.out,
+            piles=args.piles,
+            trials=args.trials,
+            seed=args.seed,
+            executor=_executor(args),
+            record=not args.no_record,
         )
 
 

@@ -4,9 +4,15 @@ clearing of rock clutters*).
 ::
 
     station ── tof.depth_image, tof.X_WC ──► GraspSelector ── selection, served ──► GraspExecutor
-       ▲                                        ▲  request, avoid ◄───────────────────┘   │
-       │  <wam>.desired_state, <hand>.desired_state ◄───────────────────────────────────┘
-       └── body_poses ──► GraspExecutor (outcome from the physics), RerunLogger
+       ▲    ── <hand>.state ─────────────────────▲──────────────────────────────────►   │ │
+       │                                         └── request, avoid ◄─────────────────┘ │
+       │  <wam>.desired_state, <hand>.desired_state ◄───────────────────────────────────┤
+       └── body_poses ──► Referee ◄── action ───────────────────────────────────────────┘
+                    └───► RerunLogger
+
+The robot (selector and executor) reads only the depth image, the camera pose and its own
+joints; the :class:`~rockgrasp_drake.systems.referee.Referee` alone reads the physics' ground
+truth (``body_poses``) and scores what really happened, beside the robot's own judgement.
 
 The pile is dropped and settled first (the executor waits); then the executor asks for a grasp,
 the selector perceives and chooses within its budget, the executor plans and runs the action
@@ -46,14 +52,11 @@ from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
+from rockgrasp_drake.station.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.station.pile import make_pile_objects, settle
-from rockgrasp_drake.systems.grasp_executor import (
-    AT_PILE_SEGMENTS,
-    GraspExecutor,
-    PileArea,
-    in_bin,
-)
+from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
+from rockgrasp_drake.systems.referee import PileArea, Referee
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
 #: Simulated time allowed for one action before the episode is stopped as stuck [s].
@@ -74,6 +77,7 @@ class Episode:
     station: Station
     selector: LeafSystem
     executor: GraspExecutor
+    referee: Referee
     logger: RerunLogger | None
 
 
@@ -87,6 +91,16 @@ def bins_of(station: Station) -> list[np.ndarray]:
         for index in plant.GetBodyIndices(ModelInstanceIndex(instance))
     ]
     return [b.EvalPoseInWorld(context).translation() for b in bodies if b.name() == "bin"]
+
+
+def hand_proximal_indices(plant, hand_name: str) -> list[int]:
+    """Where the proximal joints (F1, F2, F3) are in the state of the hand ``hand_name``."""
+    hand = plant.GetModelInstanceByName(hand_name)
+    q_global = plant.GetPositionsFromArray(hand, np.arange(plant.num_positions(), dtype=float))
+    return [
+        int(np.flatnonzero(q_global == plant.GetJointByName(joint, hand).position_start())[0])
+        for joint in HAND_PROXIMAL_JOINTS
+    ]
 
 
 def build_episode(
@@ -126,16 +140,26 @@ def build_episode(
             recording=rec,
         )
     builder.AddNamedSystem("grasp_selector", selector)
+    plant = station.plant
+    first_hand = plant.GetModelInstanceByName(scenario.arms[0].hand)
     executor = builder.AddNamedSystem(
         "grasp_executor",
         GraspExecutor(
             ArmMotionPlanner(scenario, seed=scenario.seed),
             [(arm.wam, arm.hand) for arm in scenario.arms],
+            hand_proximal_indices(plant, scenario.arms[0].hand),
+            bins,
+            max_actions=max_actions,
+            n_hand_state=plant.num_multibody_states(first_hand),
+            recording=rec,
+        ),
+    )
+    referee = builder.AddNamedSystem(
+        "referee",
+        Referee(
             [int(body.index()) for body in station.object_bodies],
             PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent),
             bins,
-            max_actions=max_actions,
-            recording=rec,
         ),
     )
     builder.Connect(sd.GetOutputPort(f"{name}.depth_image"), selector.GetInputPort("depth_image"))
@@ -144,8 +168,11 @@ def build_episode(
     builder.Connect(executor.GetOutputPort("avoid"), selector.GetInputPort("avoid"))
     builder.Connect(selector.GetOutputPort("selection"), executor.GetInputPort("selection"))
     builder.Connect(selector.GetOutputPort("served"), executor.GetInputPort("served"))
-    builder.Connect(sd.GetOutputPort("body_poses"), executor.GetInputPort("body_poses"))
+    builder.Connect(sd.GetOutputPort("body_poses"), referee.GetInputPort("body_poses"))
+    builder.Connect(executor.GetOutputPort("action"), referee.GetInputPort("action"))
     for arm in scenario.arms:
+        port = f"{arm.hand}.state"
+        builder.Connect(sd.GetOutputPort(port), executor.GetInputPort(port))
         for part in (arm.wam, arm.hand):
             port = f"{part}.desired_state"
             builder.Connect(executor.GetOutputPort(port), sd.GetInputPort(port))
@@ -165,7 +192,7 @@ def build_episode(
         builder.Connect(sd.GetOutputPort("body_poses"), logger.GetInputPort("body_poses"))
     diagram = builder.Build()
     diagram.set_name(f"episode_{scenario.name}")
-    return Episode(diagram, station, selector, executor, logger)
+    return Episode(diagram, station, selector, executor, referee, logger)
 
 
 def write_diagram(scenario: Scenario, out: Path) -> dict:
@@ -237,7 +264,6 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     station = episode.station
     simulator = initialize_scene(episode.diagram, station, scenario)
     context = simulator.get_mutable_context()
-    plant_context = station.plant.GetMyMutableContextFromRoot(context)
     progress(
         f"clear {scenario.name}: seed {scenario.seed}, "
         f"{len(station.objects)} {scenario.pile.kind}, "
@@ -260,19 +286,16 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     wall_start = time.perf_counter()
     resting = RestingObjects.of_station(station) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
-        _loop(simulator, executor, executor_context, resting, progress, interrupted)
+        run_executor(simulator, episode, resting, progress, interrupted)
     st = executor.state(executor_context)
-    positions = np.array(
-        [b.EvalPoseInWorld(plant_context).translation() for b in station.object_bodies]
-    )
-    bins = bins_of(station)
-    in_bins = np.any([in_bin(positions, b) for b in bins], axis=0)
-    area = PileArea(tuple(scenario.pile.center), scenario.pile.area_half_extent)
+    referee_context = episode.referee.GetMyContextFromRoot(context)
+    score = episode.referee.score(referee_context)
     summary = summarize(
         st.records,
+        episode.referee.records(referee_context),
         n_objects=len(station.objects),
-        cleared=int(np.count_nonzero(in_bins)),
-        remaining=int(np.count_nonzero(area.contains(positions))),
+        cleared=score["in_bins"],
+        remaining=score["in_pile_area"],
         end_reason=st.end_reason,
         end_detail=st.end_detail,
         sim_s=context.get_time() - t_start,
@@ -307,14 +330,30 @@ def advance(simulator: Simulator, t: float) -> None:
     simulator.AdvanceTo(t)
 
 
-def _loop(simulator, executor, executor_context, resting, progress, interrupted) -> None:
-    """Advance the episode until the executor is done: wake and lock resting objects around
-    each action, stop on segment boundaries, report each finished action, end a stuck one."""
+def _episode_done(st) -> bool:
+    return st.mode == "done"
+
+
+def run_executor(
+    simulator: Simulator,
+    episode: Episode,
+    resting: RestingObjects | None,
+    progress: Callable[[str], None],
+    interrupted: Callable[[], int | None] = lambda: None,
+    until: Callable = _episode_done,
+) -> None:
+    """Advance the episode until ``until(executor state)`` (default: the executor is done): wake
+    and lock resting objects around each action, stop on segment boundaries, report each
+    finished action, end a stuck one. A grasp trial (:mod:`rockgrasp_drake.trials`) runs the
+    same loop and stops once its grasp is judged."""
     context = simulator.get_mutable_context()
+    executor = episode.executor
+    executor_context = executor.GetMyMutableContextFromRoot(context)
+    referee_context = episode.referee.GetMyContextFromRoot(context)
     reported = 0
     last_action_t = context.get_time()
     woken_for = None  # the script whose grasp neighbourhood is awake
-    while executor.state(executor_context).mode != "done":
+    while not until(executor.state(executor_context)):
         signum = interrupted()
         if signum is not None:
             raise Interrupted(signum)
@@ -329,7 +368,7 @@ def _loop(simulator, executor, executor_context, resting, progress, interrupted)
             elif not at_pile and woken_for is not None:
                 woken_for = None
                 resting.release_all()
-            resting.update(context, in_hand=set(st.lifted))
+            resting.update(context, in_hand=episode.referee.in_hand(referee_context))
         t_next = context.get_time() + CHECK_PERIOD_S
         boundary = executor.next_boundary(executor_context)
         if boundary is not None and boundary < t_next:
@@ -341,8 +380,12 @@ def _loop(simulator, executor, executor_context, resting, progress, interrupted)
             detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             executor.abort(executor_context, "physics_fault", detail)
         st = executor.state(executor_context)
+        judged = {r["action"]: r for r in episode.referee.state(referee_context).records}
+        current = episode.referee.state(referee_context).record
+        if current is not None:
+            judged[current["action"]] = current
         for record in st.records[reported:]:
-            progress(_describe(record))
+            progress(_describe(record, judged.get(record["action"])))
             last_action_t = context.get_time()
         reported = len(st.records)
         if context.get_time() - last_action_t > ACTION_TIMEOUT_S:
@@ -376,24 +419,52 @@ def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
             signal.signal(signum, old)
 
 
-def _describe(record: dict) -> str:
+def _describe(record: dict, referee: dict | None = None) -> str:
     quality = record["planned_quality"]
     planned = "-" if quality is None else f"{quality:.2f}"
     reason = f" ({record['reason']})" if record["reason"] else ""
+    truth = ""
+    if referee is not None and referee["success"] is not None:
+        said = f"lifted {referee['lifted']}" if referee["success"] else referee["reason"]
+        truth = f" [referee: {said}]"
     return (
-        f"  action {record['action']:2d} {record['arm'] or '-':>9}: {record['outcome']}{reason}, "
-        f"lifted {record['lifted']}, delivered {record['delivered']}; predicted "
-        f"{record['predicted_quality']:.2f}, planned {planned}, {record['evaluations']} "
-        f"evaluations in {record['selection_s']:.2f} s"
+        f"  action {record['action']:2d} {record['arm'] or '-':>9}: {record['outcome']}{reason}"
+        f"{truth}; predicted {record['predicted_quality']:.2f}, planned {planned}, "
+        f"{record['evaluations']} evaluations in {record['selection_s']:.2f} s"
     )
 
 
 def summarize(
-    records, *, n_objects, cleared, remaining, end_reason, sim_s, wall_s, end_detail=None
+    records,
+    referee_records,
+    *,
+    n_objects,
+    cleared,
+    remaining,
+    end_reason,
+    sim_s,
+    wall_s,
+    end_detail=None,
 ) -> dict:
-    """The episode's JSON: counts, rates, times and the per-action details."""
+    """The episode's JSON: counts, rates, times and the per-action details, the robot's own
+    judgement of each action (``outcome``, ``reason``) beside the referee's (``referee``).
+
+    The score is the referee's: ``successes`` (objects lifted, the paper's success),
+    ``cleared`` (objects in the bins), ``end_reason`` ``cleared`` when the pile area is empty
+    (else the robot's reason to stop, which ``robot_end_reason`` always gives).
+    ``robot_referee_agreement``: the share of the executed actions on whose success the robot
+    and the referee agree."""
+    truth = {r["action"]: r for r in referee_records}
+    detail = []
+    for record in records:
+        judged = truth.get(record["action"])
+        detail.append({**record, "referee": None if judged is None else dict(judged)})
+    judged = [d for d in detail if d["referee"] is not None and d["referee"]["success"] is not None]
+    agree = [(d["outcome"] == "success") == d["referee"]["success"] for d in judged]
     actions = len(records)
-    successes = sum(r["outcome"] == "success" for r in records)
+    successes = sum(bool(d["referee"]["success"]) for d in judged)
+    robot_successes = sum(r["outcome"] == "success" for r in records)
+    reasons = [d["referee"]["reason"] if d["referee"] is not None else d["reason"] for d in detail]
     return {
         "objects": n_objects,
         "cleared": cleared,
@@ -403,15 +474,17 @@ def summarize(
         "failures": actions - successes,
         "success_rate": round(successes / actions, 4) if actions else None,
         "failure_reasons": {
-            reason: sum(r["reason"] == reason for r in records)
-            for reason in sorted({r["reason"] for r in records if r["reason"]})
+            reason: reasons.count(reason) for reason in sorted({r for r in reasons if r})
         },
-        "end_reason": end_reason,
+        "robot_successes": robot_successes,
+        "robot_referee_agreement": round(sum(agree) / len(agree), 4) if agree else None,
+        "end_reason": "cleared" if remaining == 0 else end_reason,
+        "robot_end_reason": end_reason,
         "end_detail": end_detail,
         "sim_s": round(sim_s, 3),
         "wall_s": round(wall_s, 3),
         "real_time_factor": round(sim_s / wall_s, 4) if wall_s > 0 else None,
-        "actions_detail": [_rounded(r) for r in records],
+        "actions_detail": [_rounded(d) for d in detail],
     }
 
 

@@ -42,8 +42,9 @@ from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, Selector, 
 
 #: Contacts are not sampled this near [m] a point to avoid.
 AVOID_RADIUS = 0.03
-#: Fewer graspable points than this in a frame: nothing to grasp.
-MIN_GRASPABLE_POINTS = 10
+#: Fewer object points than this in a frame: the pile area looks empty (a few points are the
+#: range noise's; a 3 cm rock shows about 30 at the SR4000's resolution).
+MIN_OBJECT_POINTS = 5
 #: Starting points of the candidate list: the paper's "ten best points".
 DEFAULT_STARTS = 10
 #: Most candidates (starts x rotations) one choice may model: the GP's covariance over them
@@ -139,10 +140,24 @@ class Selection:
 
 @dataclass(frozen=True)
 class NoCandidate:
-    """Why a frame offered nothing to grasp, e.g. "perception: at least 10 graspable points
-    (nothing left to grasp?), got 8": the episode ends, and says why."""
+    """Why a frame offered nothing to grasp, e.g. "perception: at least 10 graspable points,
+    got 8": the episode ends, and says why. ``empty``: the frame shows no object in the pile
+    area (:meth:`~rockgrasp_drake.perception.perceive.Perception.object_points`), so the robot
+    believes the pile cleared."""
 
     reason: str
+    empty: bool = False
+
+
+class EmptyPileError(InputError):
+    """The frame shows fewer than :data:`MIN_OBJECT_POINTS` object points: nothing to grasp."""
+
+    def __init__(self, n_points: int) -> None:
+        super().__init__(
+            "perception",
+            f"at least {MIN_OBJECT_POINTS} object points (the pile area looks empty), "
+            f"got {n_points}",
+        )
 
 
 class _RecentSeconds:
@@ -190,14 +205,10 @@ def select_grasp(
         budget.start(at=started)
     points, normals = perception.graspable_points()
     keep = _keep_away(points, avoid_W)
-    if np.count_nonzero(keep) >= MIN_GRASPABLE_POINTS:  # else the last object would be lost
+    if np.count_nonzero(keep) >= MIN_OBJECT_POINTS:  # else the last object would be lost
         points, normals = points[keep], normals[keep]
-    if len(points) < MIN_GRASPABLE_POINTS:
-        raise InputError(
-            "perception",
-            f"at least {MIN_GRASPABLE_POINTS} graspable points (nothing left to grasp?), "
-            f"got {len(points)}",
-        )
+    if len(points) < MIN_OBJECT_POINTS:
+        raise EmptyPileError(len(points))
     random = sample_grasps(points, normals, config.n_random, rng)
     prediction = detector.predict(perception.points_W, random)
     predicted = prediction.quality
@@ -295,6 +306,8 @@ def select_facet_grasp(
         seed=int(rng.integers(0, 2**31 - 1)),
     )
     graspable_points, _ = perception.graspable_points()
+    if len(graspable_points) < MIN_OBJECT_POINTS:
+        raise EmptyPileError(len(graspable_points))
     lower, upper = graspable_points.min(axis=0), graspable_points.max(axis=0)
     planner = HandClosingPlanner(PerceivedScene(perception.points_W))
     usable = [

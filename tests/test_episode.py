@@ -17,7 +17,7 @@ from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.recording import read_text_log, verify_recording
 from rockgrasp_drake.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.selection import Selection, SelectorConfig
+from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
 from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY, RECORD_KEYS
 
@@ -104,14 +104,17 @@ def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
         max_actions=4,
         rrd_path=rrd,
         progress=lambda _: None,
-        selector=ScriptedSelector([unreachable, good]),
+        selector=ScriptedSelector([unreachable, good, NoCandidate("looked empty", empty=True)]),
     )
     first, second = summary["actions_detail"][:2]
     assert first["outcome"] == "failure" and first["reason"] == "no_ik"
     assert first["arm"] is None
     assert second["outcome"] == "success", second
-    assert second["lifted"] == 1 and second["delivered"] == 1
-    assert summary["end_reason"] == "cleared"
+    assert second["referee"] == {
+        "action": 2, "success": True, "lifted": 1, "reason": None, "delivered": 1
+    }
+    assert summary["robot_referee_agreement"] == 1.0
+    assert summary["end_reason"] == "cleared" and summary["robot_end_reason"] == "pile_empty"
     assert summary["cleared"] == 1 and summary["remaining_in_pile"] == 0
     assert summary["actions"] == 2
     assert set(RECORD_KEYS) <= set(second)

@@ -257,7 +257,7 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
     else:  # the pile is seen, but the graspable part of the workspace is above it
         top = workspace.upper[2]
         workspace = replace(workspace, grasp_lower=(*workspace.lower[:2], top - 1e-3))
-        expected = "graspable points"
+        expected = "object points"
     rrd = tmp_path / "no_candidate.rrd"
     rec = open_recording(rrd)
     system, context = _selector(
@@ -277,6 +277,7 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
     close_recording(rec, rrd)
     selection = system.GetOutputPort("selection").Eval(context)
     assert isinstance(selection, NoCandidate) and expected in selection.reason
+    assert selection.empty == (frame == "nothing_graspable")  # blind is not empty
     assert any(
         "no candidate" in line and expected in line for line in read_text_log(rrd, "log/selection")
     )

@@ -15,6 +15,13 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.perception.cloud import crop, estimate_normals, voxel_downsample
 from rockgrasp_drake.station.camera import depth_to_points_W
 
+#: A point this high [m] above the perceived floor, over the graspable square, is an object's
+#: (the ToF's range noise is about 4 mm at this distance: 3.7 σ).
+OBJECT_HEIGHT = 0.015
+#: The perceived floor is trusted this far [m] from the table's nominal height; beyond, the
+#: nominal height is used (a pile hiding the whole floor).
+FLOOR_TOLERANCE = 0.03
+
 
 @dataclass(frozen=True)
 class Workspace:
@@ -29,6 +36,8 @@ class Workspace:
     upper: tuple[float, float, float]
     grasp_lower: tuple[float, float, float] | None = None
     grasp_upper: tuple[float, float, float] | None = None
+    #: The table's height under the pile [m] (None: the box's bottom).
+    floor_height: float | None = None
 
     @staticmethod
     def around_pile(
@@ -37,7 +46,7 @@ class Workspace:
         margin: float = 0.03,
         height: float = 0.35,
         wall_clearance: float = 0.02,
-        floor_clearance: float = 0.015,
+        floor_clearance: float = OBJECT_HEIGHT,
     ):
         """The pile area's square plus a margin, from just below the table to ``height`` above;
         graspable: the square shrunk by ``wall_clearance``, from ``floor_clearance`` above the
@@ -50,6 +59,7 @@ class Workspace:
             upper=(c[0] + h, c[1] + h, c[2] + height),
             grasp_lower=(c[0] - g, c[1] - g, c[2] + floor_clearance),
             grasp_upper=(c[0] + g, c[1] + g, c[2] + height),
+            floor_height=float(c[2]),
         )
 
     def contains(self, points_W: np.ndarray) -> np.ndarray:
@@ -62,6 +72,11 @@ class Workspace:
         upper = self.upper if self.grasp_upper is None else self.grasp_upper
         inside = (points_W[:, :2] >= lower[:2]) & (points_W[:, :2] <= upper[:2])
         return np.all(inside, axis=1) & self.contains(points_W)
+
+    @property
+    def floor_z(self) -> float:
+        """The table's nominal height under the pile [m] (default: the box's bottom)."""
+        return self.lower[2] if self.floor_height is None else self.floor_height
 
     def graspable(self, points_W: np.ndarray) -> np.ndarray:
         lower = self.lower if self.grasp_lower is None else self.grasp_lower
@@ -77,7 +92,7 @@ class Perception:
     normals_W: np.ndarray
     X_WC: RigidTransform
     depth: np.ndarray
-    #: Which points grasp contacts may be sampled on (see :meth:`Workspace.graspable`).
+    #: Which points grasp contacts may be sampled on: the objects' (:func:`object_points`).
     graspable: np.ndarray | None = None
 
     def graspable_points(self) -> tuple[np.ndarray, np.ndarray]:
@@ -89,6 +104,29 @@ class Perception:
     @property
     def p_W_camera(self) -> np.ndarray:
         return self.X_WC.translation()
+
+
+def perceived_floor(points_W: np.ndarray, workspace: Workspace) -> float:
+    """The floor's height in this frame [m]: the median of the lowest centimetre of the points
+    over the graspable square (their 5th percentile and up), so a frame's range bias, which
+    moves floor and objects alike, does not move what counts as an object. Clamped to
+    :data:`FLOOR_TOLERANCE` around the table's nominal height."""
+    z = points_W[workspace.inside_walls(points_W), 2]
+    nominal = workspace.floor_z
+    if len(z) == 0:
+        return nominal
+    low = np.percentile(z, 5)
+    floor = float(np.median(z[z < low + 0.01]))
+    return float(np.clip(floor, nominal - FLOOR_TOLERANCE, nominal + FLOOR_TOLERANCE))
+
+
+def object_points(points_W: np.ndarray, workspace: Workspace) -> np.ndarray:
+    """Which points belong to objects the robot may grasp: the workspace's graspable box
+    (:meth:`Workspace.graspable`, which starts :data:`OBJECT_HEIGHT` above the table), moved up
+    or down by how far this frame's :func:`perceived_floor` is from the table's nominal height.
+    No such point: the pile area looks empty."""
+    offset = perceived_floor(points_W, workspace) - workspace.floor_z
+    return workspace.graspable(points_W - np.array([0.0, 0.0, offset]))
 
 
 def perceive(
@@ -126,5 +164,5 @@ def perceive(
         normals_W=normals,
         X_WC=X_WC,
         depth=depth,
-        graspable=workspace.graspable(points),
+        graspable=object_points(points, workspace),
     )

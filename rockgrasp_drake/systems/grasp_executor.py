@@ -13,18 +13,20 @@ with one arm, sees what happened and repeats. This LeafSystem is the executing h
    plan_action`); an unreachable or colliding grasp is recorded (``no_ik``/``collision``) and the
    next grasp requested.
 3. **acting**: it outputs the arm's desired state along the script and the hand's actuator
-   targets, which the station's inverse-dynamics and SAP PD drivers track. At the end of ``hold``
-   it judges the grasp from the physics (``body_poses``, the ground truth the selector never
-   sees): objects raised by at least :data:`LIFT_CLEAR` and near the palm are *lifted* — the
-   paper's success. Nothing raised is ``empty_grasp``; raised at the end of ``lift`` but not
-   after ``hold`` is ``slipped`` (both retreat home with the hand open). At the end of ``to_bin``
-   an object no longer near the palm is ``dropped``; after ``release`` the objects inside the bin
-   are counted as delivered.
+   targets, which the station's inverse-dynamics and SAP PD drivers track. It judges the grasp
+   from what the robot senses, its hand's joint angles (``<hand>.state``), never from the
+   physics' ground truth (that is the :class:`~rockgrasp_drake.systems.referee.Referee`'s): a
+   finger whose proximal joint stopped more than :data:`HELD_GAP` short of its limit is held open
+   by something between the fingers (:func:`senses_object`). Nothing held at the end of ``hold``
+   is ``empty_grasp``; held at the end of ``lift`` but not after ``hold`` is ``slipped`` (both
+   retreat home with the hand open); held after ``hold`` is a success, and nothing held at the
+   end of ``to_bin`` is ``dropped``.
 
 State (in the Context): one immutable :class:`ExecutorState`, replaced at each change. Outputs:
 ``<wam>.desired_state`` (q, v) and ``<hand>.desired_state`` (actuator q, v) per arm, and
-``request``, and ``avoid`` (the contact points of recent failures, for the selector). Each
-action's record is a dict (see :data:`RECORD_KEYS`).
+``request``, ``avoid`` (the contact points of recent failures, for the selector) and ``action``
+(the action in progress and its script, for the referee; None when idle). Each action's record
+is a dict (see :data:`RECORD_KEYS`).
 """
 
 from __future__ import annotations
@@ -35,21 +37,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import rerun as rr
-from pydrake.common.value import AbstractValue, Value
-from pydrake.math import RigidTransform
+from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
 from rockgrasp_drake.selection import NoCandidate, Selection
-from rockgrasp_drake.station.models import HAND_OPEN_Q
+from rockgrasp_drake.station.models import HAND_OPEN_Q, HAND_PROXIMAL_LIMITS
+from rockgrasp_drake.systems.referee import ActionInProgress
 
-#: An object counts as lifted when its centre rose this much [m] and is this near the palm.
-LIFT_CLEAR = 0.08
-NEAR_PALM = 0.20
-#: Inside half-extent and wall height of a bin (models/station/bin.sdf) [m].
-BIN_HALF_INSIDE = 0.125
-BIN_WALL_HEIGHT = 0.12
+#: A finger whose proximal joint stops this far [rad] short of its upper limit is held open
+#: by an object (an empty hand closes every finger to within a few hundredths of the limit).
+HELD_GAP = 0.15
 #: Pause at home before the next perception, for the pile to come to rest [s].
 SETTLE_S = 0.3
 #: The recording's entity with one text event per action: its outcome.
@@ -68,8 +67,6 @@ RECORD_KEYS = (
     "outcome",
     "reason",
     "detail",
-    "lifted",
-    "delivered",
     "selection_s",
     "evaluations",
     "stop_reason",
@@ -79,26 +76,10 @@ RECORD_KEYS = (
 )
 
 
-@dataclass(frozen=True)
-class PileArea:
-    """The square (world frame) the pile occupies and the robot clears [m]."""
-
-    center: tuple[float, float, float]
-    half_extent: float
-    height: float = 0.35
-
-    def contains(self, p_W: np.ndarray) -> np.ndarray:
-        p = np.atleast_2d(p_W)
-        c = np.asarray(self.center)
-        inside = np.all(np.abs(p[:, :2] - c[:2]) < self.half_extent, axis=1)
-        return inside & (p[:, 2] > c[2] - 0.05) & (p[:, 2] < c[2] + self.height)
-
-
-def in_bin(p_W: np.ndarray, p_W_bin: np.ndarray) -> np.ndarray:
-    """Whether points are inside a bin whose floor centre is ``p_W_bin``."""
-    p = np.atleast_2d(p_W)
-    inside = np.all(np.abs(p[:, :2] - np.asarray(p_W_bin)[:2]) < BIN_HALF_INSIDE, axis=1)
-    return inside & (p[:, 2] > p_W_bin[2] - 0.02) & (p[:, 2] < p_W_bin[2] + BIN_WALL_HEIGHT + 0.05)
+def senses_object(proximal_q: np.ndarray) -> bool:
+    """Whether the hand holds something, from its proximal joint angles (F1, F2, F3) alone: a
+    finger stopped :data:`HELD_GAP` short of its limit (see the module docstring)."""
+    return bool(np.any(np.asarray(proximal_q) < HAND_PROXIMAL_LIMITS[1] - HELD_GAP))
 
 
 @dataclass(frozen=True)
@@ -111,14 +92,15 @@ class ExecutorState:
     arms_q: tuple = ()
     hands_q: tuple = ()
     script: ActionScript | None = None
+    #: The action's script as planned (``script`` becomes the retreat after a failure).
+    action_script: ActionScript | None = None
     #: Index of the next script segment whose end is to be judged.
     checkpoint: int = 0
     #: The record of the action in progress, and those finished.
     action: dict | None = None
     records: tuple = ()
-    #: Object heights at the start of the action, and which were raised at the end of ``lift``.
-    z_start: np.ndarray | None = None
-    lifted: tuple = ()
+    #: Whether the hand sensed an object at the end of ``lift``.
+    held_after_lift: bool = False
     #: Simulated time from which the next request may be made.
     ready_at: float = 0.0
     end_reason: str | None = None
@@ -137,19 +119,18 @@ class GraspExecutor(LeafSystem):
         self,
         motion: ArmMotionPlanner,
         arm_names: list[tuple[str, str]],
-        object_body_indices: list[int],
-        pile_area: PileArea,
+        proximal_indices: list[int],
         bins_W: list[np.ndarray],
         *,
         max_actions: int = 40,
+        n_hand_state: int = 16,
         period: float = 0.02,
         recording: rr.RecordingStream | None = None,
     ) -> None:
         super().__init__()
         self._motion = motion
         self._arm_names = list(arm_names)
-        self._objects = list(object_body_indices)
-        self._area = pile_area
+        self._proximal = list(proximal_indices)
         self._bins = [np.asarray(b, dtype=float) for b in bins_W]
         self._max_actions = int(max_actions)
         self._recording = recording
@@ -158,9 +139,10 @@ class GraspExecutor(LeafSystem):
         self._arm_bin = [self._nearest_bin(i) for i in range(n)]
         self._selection = self.DeclareAbstractInputPort("selection", Value[object](None))
         self._served = self.DeclareVectorInputPort("served", BasicVector(1))
-        self._body_poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
+        self._hand_state = [
+            self.DeclareVectorInputPort(f"{hand}.state", BasicVector(n_hand_state))
+            for _, hand in arm_names
+        ]
         initial = ExecutorState(
             arms_q=tuple(motion.home(i) for i in range(n)),
             hands_q=tuple(HAND_OPEN_Q.copy() for _ in range(n)),
@@ -189,9 +171,22 @@ class GraspExecutor(LeafSystem):
             lambda context, out: out.set_value(self.avoid_points(self.state(context))),
             prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
+        self.DeclareAbstractOutputPort(
+            "action",
+            lambda: Value[object](None),
+            lambda context, out: out.set_value(self._in_progress(self.state(context))),
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)},
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     # ------------------------------------------------------------------ outputs --
+
+    @staticmethod
+    def _in_progress(st: ExecutorState) -> ActionInProgress | None:
+        """The action in progress with its script as planned (a retreat does not replace it)."""
+        if st.action is None or st.action_script is None:
+            return None
+        return ActionInProgress(st.action["action"], st.action_script)
 
     def state(self, context) -> ExecutorState:
         return context.get_abstract_state(self._state).get_value()
@@ -292,9 +287,9 @@ class GraspExecutor(LeafSystem):
         p = self._motion.X_WP(arm, self._motion.home(arm)).translation()
         return int(np.argmin([np.linalg.norm(p[:2] - b[:2]) for b in self._bins]))
 
-    def _object_positions(self, context) -> np.ndarray:
-        poses = self._body_poses.Eval(context)
-        return np.array([poses[i].translation() for i in self._objects])
+    def _senses_object(self, context, arm: int) -> bool:
+        q = self._hand_state[arm].Eval(context)
+        return senses_object(q[self._proximal])
 
     def _set(self, state, new: ExecutorState) -> None:
         state.get_mutable_abstract_state(self._state).set_value(new)
@@ -313,9 +308,6 @@ class GraspExecutor(LeafSystem):
                 self._set(state, new)
 
     def _request(self, context, st: ExecutorState) -> ExecutorState:
-        remaining = int(np.count_nonzero(self._area.contains(self._object_positions(context))))
-        if remaining == 0:
-            return dataclasses.replace(st, mode="done", end_reason="cleared")
         if len(st.records) >= self._max_actions:
             return dataclasses.replace(st, mode="done", end_reason="max_actions")
         return dataclasses.replace(st, mode="waiting", request=st.request + 1)
@@ -323,10 +315,11 @@ class GraspExecutor(LeafSystem):
     def _start_action(self, context, st: ExecutorState, t: float) -> ExecutorState:
         selection: Selection | NoCandidate | None = self._selection.Eval(context)
         if not isinstance(selection, Selection):
-            detail = selection.reason if isinstance(selection, NoCandidate) else None
-            return dataclasses.replace(
-                st, mode="done", end_reason="no_candidate", end_detail=detail
-            )
+            reason, detail = "no_candidate", None
+            if isinstance(selection, NoCandidate):
+                reason = "pile_empty" if selection.empty else "no_candidate"
+                detail = selection.reason
+            return dataclasses.replace(st, mode="done", end_reason=reason, end_detail=detail)
         record = {
             "action": len(st.records) + 1,
             "arm": None,
@@ -341,8 +334,6 @@ class GraspExecutor(LeafSystem):
             "outcome": None,
             "reason": None,
             "detail": None,
-            "lifted": 0,
-            "delivered": 0,
             "selection_s": selection.seconds,
             "evaluations": selection.evaluations,
             "stop_reason": selection.stop_reason,
@@ -380,10 +371,10 @@ class GraspExecutor(LeafSystem):
                 st,
                 mode="acting",
                 script=script,
+                action_script=script,
                 checkpoint=0,
                 action=record,
-                z_start=self._object_positions(context)[:, 2].copy(),
-                lifted=(),
+                held_after_lift=False,
             )
         record.update(
             outcome="failure",
@@ -395,13 +386,8 @@ class GraspExecutor(LeafSystem):
         self._log_outcome(record, str(failure), t, st.records)
         return dataclasses.replace(st, mode="request", records=(*st.records, record), ready_at=t)
 
-    def _raised_near(self, context, st: ExecutorState, X_WP: RigidTransform) -> tuple:
-        p = self._object_positions(context)
-        raised = p[:, 2] - st.z_start > LIFT_CLEAR
-        near = np.linalg.norm(p - X_WP.translation(), axis=1) < NEAR_PALM
-        return tuple(int(i) for i in np.flatnonzero(raised & near))
-
     def _judge(self, context, st: ExecutorState, t: float) -> ExecutorState:
+        """At each segment's end: what the hand senses decides (see the module docstring)."""
         script = st.script
         if st.checkpoint >= len(script.segments):
             return st
@@ -411,31 +397,23 @@ class GraspExecutor(LeafSystem):
         record = dict(st.action)
         name = segment.name
         new = dataclasses.replace(st, checkpoint=st.checkpoint + 1)
+        if script is not st.action_script:  # the retreat: only its end matters
+            if st.checkpoint == len(script.segments) - 1:
+                return self._finish(new, record, t)
+            return new
+        held = self._senses_object(context, script.arm)
         if name == "lift":
-            new = dataclasses.replace(new, lifted=self._raised_near(context, st, script.X_WP_lift))
-        elif name == "hold":
-            held = self._raised_near(context, st, script.X_WP_lift)
-            if held:
-                record.update(outcome="success", lifted=len(held))
-                self._log_event(f"action {record['action']}: lifted {len(held)} object(s)", t)
-            else:
-                reason = "slipped" if st.lifted else "empty_grasp"
+            return dataclasses.replace(new, held_after_lift=held)
+        if name == "hold":
+            if not held:
+                reason = "slipped" if st.held_after_lift else "empty_grasp"
                 record.update(outcome="failure", reason=reason)
                 return self._retreat(new, record, script, t)
-            new = dataclasses.replace(new, lifted=held)
-        elif name == "to_bin":
-            p = self._object_positions(context)
-            near = np.linalg.norm(p - script.X_WP_release.translation(), axis=1) < NEAR_PALM
-            if not np.any(near[list(st.lifted)]):
-                record.update(reason="dropped")
+            record.update(outcome="success")
+            self._log_event(f"action {record['action']}: the hand holds an object", t)
+        elif name == "to_bin" and not held:
+            record.update(reason="dropped")
         elif name == "home" and st.checkpoint == len(script.segments) - 1:
-            p = self._object_positions(context)
-            bin_W = self._bins[self._arm_bin[script.arm]]
-            record.update(
-                delivered=int(np.count_nonzero(in_bin(p[list(st.lifted)], bin_W)))
-                if st.lifted
-                else 0
-            )
             return self._finish(new, record, t)
         return dataclasses.replace(new, action=record)
 
@@ -446,16 +424,12 @@ class GraspExecutor(LeafSystem):
         q_here = script.segments[script.index_at(t)].path.q(t)
         retreat = plan_retreat(self._motion, arm, q_here, list(st.arms_q), t)
         self._log_event(f"action {record['action']}: {record['reason']}, retreating", t)
-        return dataclasses.replace(
-            st, script=retreat, checkpoint=0, action=record, lifted=(), z_start=st.z_start
-        )
+        return dataclasses.replace(st, script=retreat, checkpoint=0, action=record)
 
     def _finish(self, st: ExecutorState, record: dict, t: float) -> ExecutorState:
         record["t_end"] = t
-        text = (
-            f"action {record['action']} ({record['arm']}): {record['outcome']}"
-            + (f" ({record['reason']})" if record["reason"] else "")
-            + f", lifted {record['lifted']}, delivered {record['delivered']}"
+        text = f"action {record['action']} ({record['arm']}): {record['outcome']}" + (
+            f" ({record['reason']})" if record["reason"] else ""
         )
         self._log_outcome(record, text, t, st.records)
         arm = st.script.arm
@@ -465,10 +439,11 @@ class GraspExecutor(LeafSystem):
             st,
             mode="request",
             script=None,
+            action_script=None,
             action=None,
             records=(*st.records, record),
             arms_q=tuple(arms_q),
-            lifted=(),
+            held_after_lift=False,
             ready_at=t + SETTLE_S,
         )
 

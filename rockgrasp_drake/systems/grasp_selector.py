@@ -9,9 +9,9 @@ Ports (named):
   (the executor's recent failures).
 - ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`; None
   before the first request; a :class:`~rockgrasp_drake.selection.NoCandidate` saying why when
-  the frame holds nothing to grasp (fewer than 10 points in the workspace: the pile is gone or
-  the camera is blind; fewer than 10 graspable ones: what is left lies against a wall or flat
-  on the floor).
+  the frame holds nothing to grasp: ``empty`` when it shows fewer than
+  :data:`~rockgrasp_drake.selection.MIN_OBJECT_POINTS` object points (the robot believes the
+  pile cleared); not empty when the camera sees fewer than 10 points in the workspace (blind).
 - ``served`` (1-vector): the last request served, so a client knows when ``selection`` is new.
 
 State (in the Context): the last request served and its selection. When ``request`` exceeds the
@@ -39,7 +39,13 @@ from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.seeding import rng_for
-from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig, select_grasp
+from rockgrasp_drake.selection import (
+    NoCandidate,
+    EmptyPileError,
+    Selection,
+    SelectorConfig,
+    select_grasp,
+)
 
 _SERVED, _SELECTION = 0, 1
 
@@ -239,6 +245,8 @@ class GraspSelector(LeafSystem):
             avoid = self._avoid.Eval(context) if self._avoid.HasValue(context) else None
             try:
                 selection = self._select(perception, request, started, avoid)
+            except EmptyPileError as err:  # no object left in sight: the robot believes it done
+                selection = NoCandidate(str(err), empty=True)
             except InputError as err:  # nothing graspable left: no candidate
                 selection = NoCandidate(str(err))
         state.get_mutable_abstract_state(self._served).set_value(request)
