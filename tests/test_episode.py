@@ -111,7 +111,11 @@ def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
     assert first["arm"] is None
     assert second["outcome"] == "success", second
     assert second["referee"] == {
-        "action": 2, "success": True, "lifted": 1, "reason": None, "delivered": 1
+        "action": 2,
+        "success": True,
+        "lifted": 1,
+        "reason": None,
+        "delivered": 1,
     }
     assert summary["robot_referee_agreement"] == 1.0
     assert summary["end_reason"] == "cleared" and summary["robot_end_reason"] == "pile_empty"

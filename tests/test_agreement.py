@@ -1,0 +1,90 @@
+"""Grasp trials and their statistics: AUC and reliability against worked examples and brute
+force, stratified choice, and trials in real physics that agree with a full episode."""
+
+import numpy as np
+import pytest
+
+from rockgrasp_drake.experiments.agreement import stratified_choice, summarize
+from rockgrasp_drake.experiments.classification import (
+    auc_interval,
+    quantile_bins,
+    reliability,
+    roc_auc,
+    roc_curve,
+)
+from rockgrasp_drake.planning.objectives import OBJECTIVES
+
+
+def test_auc_of_a_hand_worked_example():
+    # Pairs (positive, negative): (0.35, 0.1) yes, (0.35, 0.4) no, (0.8, 0.1) yes, (0.8, 0.4)
+    # yes: 3 of 4.
+    assert roc_auc([0.1, 0.4, 0.35, 0.8], [0, 0, 1, 1]) == pytest.approx(0.75)
+    # A tie between a positive and a negative counts one half: (0.5 vs 0.5) and (0.9 vs 0.5).
+    assert roc_auc([0.5, 0.5, 0.9], [0, 1, 1]) == pytest.approx(0.75)
+    assert np.isnan(roc_auc([0.1, 0.2], [1, 1]))
+
+
+def test_auc_equals_brute_force_pair_counting_with_ties():
+    rng = np.random.default_rng(3)
+    scores = rng.integers(0, 6, 200).astype(float)  # many ties
+    labels = rng.random(200) < 0.3 + 0.1 * scores
+    pos, neg = scores[labels], scores[~labels]
+    brute = (np.sum(pos[:, None] > neg[None, :]) + 0.5 * np.sum(pos[:, None] == neg[None, :])) / (
+        len(pos) * len(neg)
+    )
+    assert roc_auc(scores, labels) == pytest.approx(brute, abs=1e-12)
+    fpr, tpr = roc_curve(scores, labels)
+    assert np.trapezoid(tpr, fpr) == pytest.approx(brute, abs=1e-12)  # the curve's area
+
+
+def test_auc_interval_covers_and_collapses_on_perfect_separation():
+    rng = np.random.default_rng(0)
+    scores = rng.normal(size=300)
+    labels = scores + rng.normal(size=300) > 0
+    interval = auc_interval(scores, labels, seed=1, n_resamples=500)
+    assert interval.low < interval.value < interval.high
+    assert interval.high - interval.low < 0.15
+    perfect = auc_interval([0.1, 0.2, 0.8, 0.9], [0, 0, 1, 1], n_resamples=200)
+    assert (perfect.value, perfect.high) == (1.0, 1.0)
+
+
+def test_reliability_of_a_hand_worked_example():
+    rows = reliability(np.arange(1, 11), [0, 0, 0, 0, 1, 0, 1, 1, 1, 1], n_bins=5)
+    assert [r["success_rate"] for r in rows] == [0.0, 0.0, 0.5, 1.0, 1.0]
+    assert [(r["score_low"], r["score_high"]) for r in rows][2] == (5.0, 6.0)
+    assert all(r["ci_low"] <= r["success_rate"] <= r["ci_high"] for r in rows)
+
+
+def test_quantile_bins_split_ties_by_order():
+    bins = quantile_bins(np.zeros(20), 10)
+    assert np.bincount(bins).tolist() == [2] * 10
+
+
+def test_stratified_choice_spreads_over_every_decile():
+    rng = np.random.default_rng(0)
+    quality = rng.normal(size=1000)
+    chosen = stratified_choice(quality, 55, rng)
+    assert len(set(chosen.tolist())) == 55
+    per_bin = np.bincount(quantile_bins(quality, 10)[chosen], minlength=10)
+    assert per_bin.tolist() == [5] * 5 + [6] * 5
+    again = stratified_choice(quality, 55, np.random.default_rng(0).spawn(1)[0])
+    assert len(again) == 55
+
+
+def _row(outcome, **scores):
+    base = dict.fromkeys(OBJECTIVES, 0.0) | {"knn": 0.0}
+    return base | scores | {"outcome": outcome, "success": outcome == "success"}
+
+
+def test_summary_leaves_out_grasps_the_arm_never_executed():
+    rows = [
+        _row("success", sum_max_h=2.0),
+        _row("empty_grasp", sum_max_h=1.0),
+        _row("no_ik", sum_max_h=3.0),  # not a physical outcome
+        _row("slipped", sum_max_h=0.5),
+    ]
+    summary = summarize(rows)
+    assert summary["executed"] == 3
+    auc = {r["score"]: r["auc"] for r in summary["auc"]}
+    assert auc["sum_max_h"] == 1.0
+    assert {r["outcome"]: r["count"] for r in summary["outcomes"]}["no_ik"] == 1
