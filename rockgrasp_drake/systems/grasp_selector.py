@@ -40,8 +40,8 @@ from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.seeding import rng_for
 from rockgrasp_drake.selection import (
-    NoCandidate,
     EmptyPileError,
+    NoCandidate,
     Selection,
     SelectorConfig,
     select_grasp,
