@@ -305,6 +305,28 @@ def sample_grasps(
     return GraspBatch(approach, theta, d, pts[idx].copy())
 
 
+def tilt_from_walls(
+    grasps: GraspBatch, lower_xy, upper_xy, *, near: float, tilt_rad: float
+) -> GraspBatch:
+    """``grasps`` with every other one whose contact lies within ``near`` of a side of the
+    square ``[lower_xy, upper_xy]`` (the walls beyond it) tilted by ``tilt_rad`` toward that
+    side (both, in a corner): the palm then comes from the open side, and the fingers on the
+    wall's side reach down beside the object instead of landing on the wall. The others are
+    left as they are, for the planner to compare. Rotation, opening and contact are kept."""
+    lo, hi = np.asarray(lower_xy, dtype=float), np.asarray(upper_xy, dtype=float)
+    c = grasps.contact[:, :2]
+    toward = (c > hi - near).astype(float) - (c < lo + near).astype(float)
+    chosen = np.any(toward != 0, axis=1) & (np.arange(len(grasps)) % 2 == 0)
+    if not chosen.any():
+        return grasps
+    horizontal = toward[chosen] / np.linalg.norm(toward[chosen], axis=1, keepdims=True)
+    a = grasps.approach[chosen]
+    tilted = a + np.tan(tilt_rad) * np.column_stack([horizontal, np.zeros(len(a))])
+    approach = grasps.approach.copy()
+    approach[chosen] = tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
+    return GraspBatch(approach, grasps.rotation, grasps.opening, grasps.contact)
+
+
 def rotations_about(grasp: Grasp, m: int) -> GraspBatch:
     """``m`` copies of ``grasp`` with rotations ``θ + 2π j / m``, j = 0 … m−1.
 

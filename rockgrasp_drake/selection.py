@@ -32,6 +32,7 @@ from rockgrasp_drake.grasp import (
     reference_axes,
     rotations_about,
     sample_grasps,
+    tilt_from_walls,
 )
 from rockgrasp_drake.optimization.budget import Budget, RunResult, run_optimizer
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
@@ -44,9 +45,14 @@ from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, Selector, 
 AVOID_RADIUS = 0.03
 #: Fewer object points than this in a frame: the pile area looks empty (a few points are the
 #: range noise's; a 3 cm rock shows about 30 at the SR4000's resolution).
-MIN_OBJECT_POINTS = 5
+MIN_OBJECT_POINTS = 8
 #: Starting points of the candidate list: the paper's "ten best points".
 DEFAULT_STARTS = 10
+#: Contacts this near [m] a side of the graspable square get approaches tilted by
+#: :data:`WALL_TILT_RAD` toward the wall (half of them; :func:`~rockgrasp_drake.grasp.
+#: tilt_from_walls`), so a rock against a wall can be grasped from the open side.
+WALL_NEAR = 0.05
+WALL_TILT_RAD = 0.45
 #: Most candidates (starts x rotations) one choice may model: the GP's covariance over them
 #: grows with the square (2,000 candidates: 32 MB a matrix; 200,000 would need 300 GiB).
 MAX_CANDIDATES = 2000
@@ -210,6 +216,15 @@ def select_grasp(
     if len(points) < MIN_OBJECT_POINTS:
         raise EmptyPileError(len(points))
     random = sample_grasps(points, normals, config.n_random, rng)
+    workspace = perception.workspace
+    if workspace is not None and workspace.grasp_lower is not None:
+        random = tilt_from_walls(
+            random,
+            workspace.grasp_lower[:2],
+            workspace.grasp_upper[:2],
+            near=WALL_NEAR,
+            tilt_rad=WALL_TILT_RAD,
+        )
     prediction = detector.predict(perception.points_W, random)
     predicted = prediction.quality
     order = np.argsort(-predicted, kind="stable")[: config.n_starts]

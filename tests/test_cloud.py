@@ -130,3 +130,26 @@ def test_workspace_regions_known_points() -> None:
     )
     assert ws.inside_walls(points).tolist() == [False, True, True, False]
     assert ws.graspable(points).tolist() == [False, False, True, False]
+
+
+@pytest.mark.parametrize("bias", [-0.012, 0.0, 0.012])
+def test_object_points_follow_the_frames_floor(bias) -> None:
+    """A noisy floor (σ 4 mm) shifted by a frame's range bias, with one 3 cm rock on it: the
+    rock's points and no floor point are the object's; without the rock, nothing is (the pile
+    area looks empty), whichever way the bias moved the frame."""
+    from rockgrasp_drake.perception.perceive import Workspace, object_points, perceived_floor
+    from rockgrasp_drake.selection import MIN_OBJECT_POINTS
+
+    rng = np.random.default_rng(7)
+    ws = Workspace.around_pile((0.0, 0.0, 0.78), 0.2)
+    xy = rng.uniform(-0.19, 0.19, size=(4000, 2))
+    floor = np.column_stack([xy, 0.78 + bias + rng.normal(0.0, 0.004, 4000)])
+    rock_xy = rng.uniform(-0.015, 0.015, size=(40, 2)) + [0.1, -0.05]
+    rock = np.column_stack([rock_xy, np.full(40, 0.78 + bias + 0.03)])
+    cloud = np.vstack([floor, rock])
+    assert perceived_floor(cloud, ws) == pytest.approx(0.78 + bias, abs=0.003)
+    objects = object_points(cloud, ws)
+    assert objects[len(floor) :].all()
+    # A 3.7 σ tail of 4,000 floor points: about one, fewer than the selector's least object.
+    assert objects[: len(floor)].sum() < MIN_OBJECT_POINTS
+    assert object_points(floor, ws).sum() < MIN_OBJECT_POINTS

@@ -148,3 +148,24 @@ def test_rotations_about() -> None:
     thumbs = rot.R_WH()[:, :, 0]
     # Regular over the full circle: consecutive thumbs 3.6° apart, and they sum to zero.
     np.testing.assert_allclose(np.linalg.norm(thumbs.sum(axis=0)), 0.0, atol=1e-9)
+
+
+def test_tilt_from_walls_turns_every_other_near_wall_approach_toward_the_wall():
+    from rockgrasp_drake.grasp import tilt_from_walls
+
+    contacts = np.array([[0.17, 0.0, 0.1], [0.17, 0.0, 0.1], [0.0, 0.0, 0.1], [-0.17, -0.17, 0.1]])
+    down = np.tile([0.0, 0.0, -1.0], (4, 1))
+    batch = GraspBatch(down, np.zeros(4), np.full(4, 0.1), contacts)
+    out = tilt_from_walls(batch, (-0.18, -0.18), (0.18, 0.18), near=0.05, tilt_rad=0.4)
+    a = out.approach
+    np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0)
+    # Index 0 at the +x wall: tilted toward +x by 0.4 rad.
+    assert a[0][0] > 0 and a[0][1] == 0
+    assert math.acos(-a[0][2]) == pytest.approx(0.4)
+    np.testing.assert_array_equal(a[1], down[1])  # odd index: kept for comparison
+    np.testing.assert_array_equal(a[2], down[2])  # the middle: not near a wall
+    # Index 2 is even but in the middle; index 3 is odd: kept. A corner contact at index 0
+    # of another batch is tilted toward both walls.
+    corner = tilt_from_walls(batch[3:4], (-0.18, -0.18), (0.18, 0.18), near=0.05, tilt_rad=0.4)
+    assert corner.approach[0][0] < 0 and corner.approach[0][1] < 0
+    np.testing.assert_array_equal(out.contact, contacts)

@@ -94,6 +94,8 @@ class Perception:
     depth: np.ndarray
     #: Which points grasp contacts may be sampled on: the objects' (:func:`object_points`).
     graspable: np.ndarray | None = None
+    #: The workspace the frame was cropped to (its walls bound the graspable square).
+    workspace: Workspace | None = None
 
     def graspable_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The points (and their normals) grasps may be sampled on."""
@@ -108,8 +110,9 @@ class Perception:
 
 def perceived_floor(points_W: np.ndarray, workspace: Workspace) -> float:
     """The floor's height in this frame [m]: the median of the lowest centimetre of the points
-    over the graspable square (their 5th percentile and up), so a frame's range bias, which
-    moves floor and objects alike, does not move what counts as an object. Clamped to
+    over the graspable square (their 5th percentile and up), refined to the median of the
+    points within 8 mm of it; so a frame's range bias, which moves floor and objects alike,
+    does not move what counts as an object. Clamped to
     :data:`FLOOR_TOLERANCE` around the table's nominal height."""
     z = points_W[workspace.inside_walls(points_W), 2]
     nominal = workspace.floor_z
@@ -117,6 +120,8 @@ def perceived_floor(points_W: np.ndarray, workspace: Workspace) -> float:
         return nominal
     low = np.percentile(z, 5)
     floor = float(np.median(z[z < low + 0.01]))
+    near = z[np.abs(z - floor) < 0.008]  # symmetric about it: the noise's median, unbiased
+    floor = float(np.median(near)) if len(near) else floor
     return float(np.clip(floor, nominal - FLOOR_TOLERANCE, nominal + FLOOR_TOLERANCE))
 
 
@@ -165,4 +170,5 @@ def perceive(
         X_WC=X_WC,
         depth=depth,
         graspable=object_points(points, workspace),
+        workspace=workspace,
     )
