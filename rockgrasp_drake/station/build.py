@@ -16,8 +16,11 @@ outputs
   ``tof.point_cloud``       the noisy depth as a world-frame ``PointCloud`` (invalid pixels NaN/inf)
   ``body_poses``, ``query_object``, ``contact_results``   the plant's and scene graph's
 
-Only ``tof.*`` (and the robot's own state) are meant for the grasp selector; the object poses are
-ground truth for the physics, the recording and the episode's success check.
+The robot's ports are ``tof.depth_image``, ``tof.X_WC`` and the arms' and hands' ``.state``: what
+a real robot senses. The rest (:func:`referee_ports`: object poses, contacts, the scene query, the
+ideal depth) is ground truth, for the physics, the recording and the episode's
+:class:`~rockgrasp_drake.systems.referee.Referee`; ``tests/test_walls.py`` checks that no system
+of the robot is connected to them.
 
 The camera renders its own copy of the scene (:mod:`.render_scene`), so the physics
 ``SceneGraph`` holds no render engine and its steps pay nothing for the camera.
@@ -245,6 +248,17 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         object_bodies=object_bodies,
         camera_info=camera_info,
         arms=list(scenario.arms),
+    )
+
+
+def referee_ports(camera_name: str) -> tuple[str, ...]:
+    """The station's ground-truth outputs: for the physics, the recording and the referee, never
+    for the robot (the selector and the executor)."""
+    return (
+        "body_poses",
+        "query_object",
+        "contact_results",
+        f"{camera_name}.depth_image_ideal",
     )
 
 
