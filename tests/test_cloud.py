@@ -144,7 +144,7 @@ def test_object_points_follow_the_frames_floor(bias) -> None:
     ws = Workspace.around_pile((0.0, 0.0, 0.78), 0.2)
     xy = rng.uniform(-0.19, 0.19, size=(4000, 2))
     floor = np.column_stack([xy, 0.78 + bias + rng.normal(0.0, 0.004, 4000)])
-    rock_xy = rng.uniform(-0.015, 0.015, size=(40, 2)) + [0.1, -0.05]
+    rock_xy = rng.uniform(-0.015, 0.015, size=(40, 2)) + np.array([0.1, -0.05])
     rock = np.column_stack([rock_xy, np.full(40, 0.78 + bias + 0.03)])
     cloud = np.vstack([floor, rock])
     assert perceived_floor(cloud, ws) == pytest.approx(0.78 + bias, abs=0.003)
