@@ -1,6 +1,8 @@
 """Grasp trials and their statistics: AUC and reliability against worked examples and brute
 force, stratified choice, and trials in real physics that agree with a full episode."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -88,3 +90,44 @@ def test_summary_leaves_out_grasps_the_arm_never_executed():
     auc = {r["score"]: r["auc"] for r in summary["auc"]}
     assert auc["sum_max_h"] == 1.0
     assert {r["outcome"]: r["count"] for r in summary["outcomes"]}["no_ik"] == 1
+
+
+def test_experiment_agreement_small_writes_its_report_and_resumes(tmp_path, small_examples):
+    """One 5-rock pile, 10 trials, through the CLI: the tables, the plots, one recording per
+    outcome class, all readable; a rerun reads the stored block back instead of simulating."""
+    import json
+    import subprocess
+    import sys
+
+    from rockgrasp_drake.recording import verify_recording
+
+    scenario = tmp_path / "five.yaml"
+    scenario.write_text(
+        (Path(__file__).parent.parent / "diagrams" / "rock_pile.yaml")
+        .read_text()
+        .replace("count: 11", "count: 5")
+    )
+    out = tmp_path / "agreement"
+    command = [
+        sys.executable, "-m", "rockgrasp_drake.cli", "experiment", "agreement",
+        "--scenario", str(scenario), "--examples", str(small_examples),
+        "--piles", "1", "--trials", "10", "--seed", "3", "--out", str(out), "--json",
+    ]  # fmt: skip
+    first = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stderr[-2000:]
+    result = json.loads(first.stdout.strip().splitlines()[-1])
+    assert result["trials"] == 10
+    counted = sum(row["count"] for row in result["outcomes"])
+    assert counted == 10
+    for name in ("agreement.md", "agreement_trials.csv", "agreement_auc.csv"):
+        assert (out / name).stat().st_size > 0
+    assert (out / "agreement_roc.png").read_bytes()[:4] == b"\x89PNG"
+    for outcome, recording in result["recordings"].items():
+        verify_recording(Path(recording["rrd"]))
+        assert recording["outcome_again"] == outcome  # the same pile, the same trial
+    stored = {p: p.stat().st_mtime_ns for p in (out / "items").glob("*.json")}
+    assert len(stored) == 1
+    again = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert json.loads(again.stdout.strip().splitlines()[-1])["outcomes"] == result["outcomes"]
+    assert {p: p.stat().st_mtime_ns for p in stored} == stored  # read back, not run again
