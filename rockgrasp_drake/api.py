@@ -89,13 +89,20 @@ class EpisodeResult(_Result):
     failures: int
     success_rate: float | None
     failure_reasons: dict[str, int]
+    #: The robot's own count of successes (from its hand's joints), and on how many of the
+    #: executed actions it agreed with the referee (the physics' ground truth).
+    robot_successes: int
+    robot_referee_agreement: float | None
+    #: ``cleared`` when the referee sees the pile area empty, else the robot's reason to stop.
     end_reason: str
+    #: Why the robot stopped: ``pile_empty``, ``max_actions``, ``no_candidate``, ...
+    robot_end_reason: str
     end_detail: str | None
     sim_s: float
     wall_s: float
     real_time_factor: float | None
-    #: Per action: arm, grasp, predicted and planned quality, outcome, reason, selection time,
-    #: planner evaluations.
+    #: Per action: arm, grasp, predicted and planned quality, the robot's outcome and reason,
+    #: the ``referee``'s judgement, selection time, planner evaluations.
     actions_detail: list[dict]
     scenario: str
     seed: int
