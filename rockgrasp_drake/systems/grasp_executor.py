@@ -3,12 +3,12 @@
 Seed, *Autonomous clearing of rock clutters*: the robot perceives, chooses a grasp, executes it
 with one arm, sees what happened and repeats. This LeafSystem is the executing half:
 
-1. **request**: it ends the episode when no object is left in the pile area or the action
-   budget is spent; otherwise it increments its ``request`` output, which makes the
+1. **request**: it ends the episode when the action budget is spent (``max_actions``);
+   otherwise it increments its ``request`` output, which makes the
    :class:`~rockgrasp_drake.systems.grasp_selector.GraspSelector` perceive and choose.
 2. **waiting**: when the selector's ``served`` count reaches the request, it reads the
-   ``selection``. No candidate ends the episode (``end_reason`` ``no_candidate``, the
-   selector's reason in ``end_detail``). It picks the arm (the one on the grasp's side
+   ``selection``. No candidate ends the episode: ``pile_empty`` when the camera showed no object
+   left in the pile area, else ``no_candidate``, the selector's reason in ``end_detail``. It picks the arm (the one on the grasp's side
    first, then the other) and plans the action (:func:`~rockgrasp_drake.execution.script.
    plan_action`); an unreachable or colliding grasp is recorded (``no_ik``/``collision``) and the
    next grasp requested.
