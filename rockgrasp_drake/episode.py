@@ -16,10 +16,11 @@ truth (``body_poses``) and scores what really happened, beside the robot's own j
 
 The pile is dropped and settled first (the executor waits); then the executor asks for a grasp,
 the selector perceives and chooses within its budget, the executor plans and runs the action
-in physics and judges it from its hand's joints, and so on until the camera shows no object left
-in the pile area, ``max_actions`` actions were made, or the selector finds no candidate. Between simulator steps the runner locks
-the resting objects away from the grasp (a change of the plant's context that a LeafSystem cannot
-make), and turns a failing step into a failed action. The hands hold what they grasp with their
+in physics and judges it from its hand's joints, and so on until the camera shows no object
+left in the pile area, ``max_actions`` actions were made, or the selector finds no candidate.
+Between simulator steps the runner locks the resting objects away from the grasp (a change of
+the plant's context that a LeafSystem cannot make), and turns a failing step into a failed
+action. The hands hold what they grasp with their
 torque-limited actuators: every finger joint is SAP PD-actuated (TorqueSwitch), and Drake cannot
 lock a PD-actuated joint.
 """

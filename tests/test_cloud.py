@@ -114,7 +114,7 @@ def test_bad_inputs_raise_input_error(call, name):
 
 
 def test_workspace_regions_known_points() -> None:
-    """The pile square (0.2 m half side) at the origin, walls 2 cm in, floor clearance 1.5 cm:
+    """The pile square (0.2 m half side) at the origin, walls 1 cm in, floor clearance 1.5 cm:
     a point on a wall top is neither graspable nor inside the walls; a point on the support
     surface is inside the walls but not graspable; a point on a rock is both."""
     from rockgrasp_drake.perception.perceive import Workspace
@@ -122,7 +122,7 @@ def test_workspace_regions_known_points() -> None:
     ws = Workspace.around_pile((0.0, 0.0, 0.0), 0.2)
     points = np.array(
         [
-            [0.19, 0.0, 0.03],  # wall top (outside the 0.18 m graspable square)
+            [0.205, 0.0, 0.03],  # wall top (outside the 0.19 m graspable square)
             [0.0, 0.10, 0.002],  # support surface
             [0.05, 0.05, 0.06],  # a rock
             [0.0, 0.0, 0.50],  # above the workspace
@@ -153,3 +153,30 @@ def test_object_points_follow_the_frames_floor(bias) -> None:
     # A 3.7 σ tail of 4,000 floor points: about one, fewer than the selector's least object.
     assert objects[: len(floor)].sum() < MIN_OBJECT_POINTS
     assert object_points(floor, ws).sum() < MIN_OBJECT_POINTS
+
+
+@pytest.mark.parametrize("bias", [-0.015, 0.01])
+def test_range_bias_is_measured_on_the_table_and_undone(bias) -> None:
+    """A frame whose every range is off by ``bias`` (the SR4000's per-frame offset): the table's
+    points give it back, and undoing it puts the far wall's face where it is (it had moved by
+    about ``bias`` toward or away from the camera)."""
+    from rockgrasp_drake.perception.perceive import (
+        Workspace,
+        range_bias,
+        without_range_bias,
+    )
+
+    rng = np.random.default_rng(1)
+    ws = Workspace.around_pile((0.75, 0.0, 0.78), 0.2)
+    camera = np.array([0.18, 0.0, 1.78])
+    xy = rng.uniform(-0.19, 0.19, size=(3000, 2)) + np.array([0.75, 0.0])
+    floor = np.column_stack([xy, np.full(3000, 0.78) + rng.normal(0.0, 0.004, 3000)])
+    face = np.array([[0.95, 0.0, 0.80], [0.95, 0.1, 0.805]])  # the far wall's inner face
+    truth = np.vstack([floor, face])
+    rays = truth - camera
+    seen = truth + bias * rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    measured = range_bias(seen, camera, ws)
+    assert measured == pytest.approx(bias, abs=0.0015)
+    restored = without_range_bias(seen, camera, measured)
+    np.testing.assert_allclose(restored[-2:], face, atol=0.0015)
+    assert range_bias(truth, camera, ws) == pytest.approx(0.0, abs=0.0015)

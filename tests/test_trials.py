@@ -105,3 +105,40 @@ def test_executor_judges_a_slip_from_the_hand_alone(one_rock):
     st = executor.state(context)
     assert (st.action["outcome"], st.action["reason"]) == ("failure", "slipped")
     assert [s.name for s in st.script.segments] == ["release", "home"]  # the retreat
+
+
+def _lone_rock_at_a_wall():
+    """A scenario whose pile is one rock dropped within 1.5 cm of a tray wall."""
+    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.station.pile import drop_poses, make_pile_objects
+
+    scenario = load_scenario(default_scenario_path())
+    scenario.pile.count = 1
+    center = np.asarray(scenario.pile.center)
+    for seed in range(500):
+        rock = make_pile_objects(scenario.pile, seed)[0]
+        r = rock.bounding_radius()
+        gap = np.abs(drop_poses([rock], scenario.pile, seed)[0].translation()[:2] - center[:2])
+        if 0.03 < r < 0.05 and gap.max() > scenario.pile.area_half_extent - r - 0.015:
+            scenario.seed = seed
+            return scenario
+    raise AssertionError("no rock dropped at a wall in 500 seeds")
+
+
+def test_a_lone_rock_against_a_wall_is_cleared(small_examples):
+    """The last-rock case: one rock at a wall, the real selector and executor; the robot keeps
+    trying while its camera sees the rock, and stops when it sees the pile area empty."""
+    from rockgrasp_drake.detector import GraspDetector
+
+    scenario = _lone_rock_at_a_wall()
+    summary = run_episode(
+        scenario,
+        GraspDetector.from_file(small_examples),
+        SelectorConfig(selector="ges", budget_s=None, budget_evals=8),
+        max_actions=8,
+        progress=lambda _: None,
+    )
+    assert summary["end_reason"] == "cleared", summary["actions_detail"]
+    assert summary["robot_end_reason"] == "pile_empty"
+    assert summary["cleared"] == 1
+    assert summary["robot_referee_agreement"] == 1.0

@@ -21,6 +21,9 @@ OBJECT_HEIGHT = 0.015
 #: The perceived floor is trusted this far [m] from the table's nominal height; beyond, the
 #: nominal height is used (a pile hiding the whole floor).
 FLOOR_TOLERANCE = 0.03
+#: The largest per-frame range bias [m] a frame is corrected for (the SR4000's is about 7.5 mm,
+#: 1 σ); a larger estimate means the floor is hidden, and the frame is left as it is.
+MAX_RANGE_BIAS = 0.04
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,7 @@ class Workspace:
         half_extent: float,
         margin: float = 0.03,
         height: float = 0.35,
-        wall_clearance: float = 0.02,
+        wall_clearance: float = 0.01,
         floor_clearance: float = OBJECT_HEIGHT,
     ):
         """The pile area's square plus a margin, from just below the table to ``height`` above;
@@ -125,6 +128,34 @@ def perceived_floor(points_W: np.ndarray, workspace: Workspace) -> float:
     return float(np.clip(floor, nominal - FLOOR_TOLERANCE, nominal + FLOOR_TOLERANCE))
 
 
+def range_bias(points_W: np.ndarray, p_W_camera: np.ndarray, workspace: Workspace) -> float:
+    """The frame's range bias [m]: how far along their rays the floor's points lie beyond the
+    table's nominal height. A time-of-flight frame has one range offset for all its pixels (the
+    SR4000's per-frame bias); the table under the pile is a plane at a known height, so the
+    points of :func:`perceived_floor` measure it: ``Δz = b · u_z`` for a ray of unit direction
+    ``u``. Zero when there is no floor in sight or the estimate exceeds
+    :data:`MAX_RANGE_BIAS`."""
+    z = points_W[:, 2]
+    floor = workspace.inside_walls(points_W) & (
+        np.abs(z - perceived_floor(points_W, workspace)) < 0.008
+    )
+    if not floor.any():
+        return 0.0
+    rays = points_W[floor] - np.asarray(p_W_camera)
+    u_z = rays[:, 2] / np.linalg.norm(rays, axis=1)
+    usable = u_z < -0.1  # rays that reach the floor from above
+    if not usable.any():
+        return 0.0
+    bias = float(np.median((z[floor][usable] - workspace.floor_z) / u_z[usable]))
+    return bias if abs(bias) <= MAX_RANGE_BIAS else 0.0
+
+
+def without_range_bias(points_W: np.ndarray, p_W_camera: np.ndarray, bias: float) -> np.ndarray:
+    """``points_W`` moved back along their rays by ``bias`` [m] (see :func:`range_bias`)."""
+    rays = points_W - np.asarray(p_W_camera)
+    return points_W - bias * rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+
 def object_points(points_W: np.ndarray, workspace: Workspace) -> np.ndarray:
     """Which points belong to objects the robot may grasp: the workspace's graspable box
     (:meth:`Workspace.graspable`, which starts :data:`OBJECT_HEIGHT` above the table), moved up
@@ -144,8 +175,9 @@ def perceive(
     normal_radius_m: float = 0.015,
     normal_max_nn: int = 30,
 ) -> Perception:
-    """Back-project ``depth`` (H, W), crop it to ``workspace``, optionally downsample, and
-    estimate normals oriented toward the camera.
+    """Back-project ``depth`` (H, W), correct the frame's :func:`range_bias` against the table,
+    crop it to ``workspace``, optionally downsample, and estimate normals oriented toward the
+    camera.
 
     Raises :class:`InputError` when the image holds no valid pixel inside the workspace (an all-NaN,
     all-zero or all-inf frame, or a camera looking elsewhere).
@@ -156,6 +188,11 @@ def perceive(
     points = depth_to_points_W(depth, camera_info, X_WC)
     if len(points) == 0:
         raise InputError("depth image", "at least one valid pixel (finite, > 0)")
+    reach = np.array([MAX_RANGE_BIAS] * 3)
+    points = crop(points, np.asarray(workspace.lower) - reach, np.asarray(workspace.upper) + reach)
+    if len(points):
+        p_W_camera = X_WC.translation()
+        points = without_range_bias(points, p_W_camera, range_bias(points, p_W_camera, workspace))
     points = crop(points, workspace.lower, workspace.upper)
     if len(points) < 10:
         raise InputError(

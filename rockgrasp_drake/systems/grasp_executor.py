@@ -8,10 +8,10 @@ with one arm, sees what happened and repeats. This LeafSystem is the executing h
    :class:`~rockgrasp_drake.systems.grasp_selector.GraspSelector` perceive and choose.
 2. **waiting**: when the selector's ``served`` count reaches the request, it reads the
    ``selection``. No candidate ends the episode: ``pile_empty`` when the camera showed no object
-   left in the pile area, else ``no_candidate``, the selector's reason in ``end_detail``. It picks the arm (the one on the grasp's side
-   first, then the other) and plans the action (:func:`~rockgrasp_drake.execution.script.
-   plan_action`); an unreachable or colliding grasp is recorded (``no_ik``/``collision``) and the
-   next grasp requested.
+   left in the pile area, else ``no_candidate``, the selector's reason in ``end_detail``. It
+   picks the arm (the one on the grasp's side first, then the other) and plans the action
+   (:func:`~rockgrasp_drake.execution.script.plan_action`); an unreachable or colliding grasp
+   is recorded (``no_ik``/``collision``) and the next grasp requested.
 3. **acting**: it outputs the arm's desired state along the script and the hand's actuator
    targets, which the station's inverse-dynamics and SAP PD drivers track. It judges the grasp
    from what the robot senses, its hand's joint angles (``<hand>.state``), never from the
