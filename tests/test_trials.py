@@ -108,7 +108,8 @@ def test_executor_judges_a_slip_from_the_hand_alone(one_rock):
 
 
 def _lone_rock_at_a_wall():
-    """A scenario whose pile is one rock dropped within 1.5 cm of a tray wall."""
+    """A scenario whose pile is one rock dropped within 1.5 cm of a tray wall, away from the
+    corners (a corner rock is harder: the note of the issue *Grasps that hold* says why)."""
     from rockgrasp_drake.scenario import default_scenario_path, load_scenario
     from rockgrasp_drake.station.pile import drop_poses, make_pile_objects
 
@@ -119,7 +120,8 @@ def _lone_rock_at_a_wall():
         rock = make_pile_objects(scenario.pile, seed)[0]
         r = rock.bounding_radius()
         gap = np.abs(drop_poses([rock], scenario.pile, seed)[0].translation()[:2] - center[:2])
-        if 0.03 < r < 0.05 and gap.max() > scenario.pile.area_half_extent - r - 0.015:
+        at_wall = gap.max() > scenario.pile.area_half_extent - r - 0.015
+        if 0.03 < r < 0.05 and at_wall and gap.min() < 0.08:
             scenario.seed = seed
             return scenario
     raise AssertionError("no rock dropped at a wall in 500 seeds")
