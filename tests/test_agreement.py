@@ -75,7 +75,15 @@ def test_stratified_choice_spreads_over_every_decile():
 
 def _row(outcome, **scores):
     base = dict.fromkeys(OBJECTIVES, 0.0) | {"knn": 0.0}
-    return base | scores | {"outcome": outcome, "success": outcome == "success"}
+    return (
+        base
+        | scores
+        | {
+            "outcome": outcome,
+            "success": outcome == "success",
+            "robot_outcome": "success" if outcome in ("success", "slipped") else outcome,
+        }
+    )
 
 
 def test_summary_leaves_out_grasps_the_arm_never_executed():
@@ -87,6 +95,7 @@ def test_summary_leaves_out_grasps_the_arm_never_executed():
     ]
     summary = summarize(rows)
     assert summary["executed"] == 3
+    assert summary["robot_referee_agreement"] == pytest.approx(2 / 3)  # the slip seen as held
     auc = {r["score"]: r["auc"] for r in summary["auc"]}
     assert auc["sum_max_h"] == 1.0
     assert {r["outcome"]: r["count"] for r in summary["outcomes"]}["no_ik"] == 1

@@ -168,10 +168,12 @@ def summarize(rows: list[dict], *, seed: int = 0) -> dict:
     outcome_rows = [
         {"outcome": k, "count": v, "share": v / len(rows)} for k, v in sorted(outcomes.items())
     ]
+    robot = [(r["robot_outcome"] == "success") == r["success"] for r in executed]
     return {
         "trials": len(rows),
         "executed": len(executed),
         "success_rate": float(y.mean()) if len(y) else float("nan"),
+        "robot_referee_agreement": float(np.mean(robot)) if robot else float("nan"),
         "auc": auc_rows,
         "reliability": {name: reliability(scores[name], y) for name in scores if len(y) >= N_BINS},
         "outcomes": outcome_rows,
@@ -299,7 +301,9 @@ def run_agreement(
         f"physics, {summary['success_rate']:.1%} of them held. Trials are stratified over the "
         f"deciles of the planner's quality among {POOL} random grasps a pile, so this success "
         "rate is not an episode's. AUC: probability that a held grasp scores above a failed "
-        "one (bootstrap 95 % interval)."
+        "one (bootstrap 95 % interval). The robot's own judgement (from its hand's joints) "
+        f"agreed with the referee's on {summary['robot_referee_agreement']:.1%} of the executed "
+        "trials."
     )
     md = [f"# Planner and physics agreement\n\n{notes}\n\n## ROC AUC against physical success\n"]
     md.append(markdown_table(summary["auc"]))
@@ -320,6 +324,7 @@ def run_agreement(
         "trials": summary["trials"],
         "executed": summary["executed"],
         "success_rate": summary["success_rate"],
+        "robot_referee_agreement": summary["robot_referee_agreement"],
         "auc": summary["auc"],
         "reliability": summary["reliability"],
         "outcomes": summary["outcomes"],
