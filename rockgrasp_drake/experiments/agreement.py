@@ -190,9 +190,9 @@ def _plot(out_dir: Path, summary: dict, default: str) -> list[Path]:
 
     paths = []
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for name in (default, "sum_max_h", "knn"):
+    for name in dict.fromkeys((default, "sum_max_h", "knn")):  # the default first, once
         table = summary["reliability"].get(name)
-        if not table or (name == "sum_max_h" and default == "sum_max_h"):
+        if not table:
             continue
         x = [r["bin"] for r in table]
         rate = np.array([r["success_rate"] for r in table])
