@@ -146,10 +146,10 @@ class Selection:
 
 @dataclass(frozen=True)
 class NoCandidate:
-    """Why a frame offered nothing to grasp, e.g. "perception: at least 10 graspable points,
-    got 8": the episode ends, and says why. ``empty``: the frame shows no object in the pile
-    area (:meth:`~rockgrasp_drake.perception.perceive.Perception.object_points`), so the robot
-    believes the pile cleared."""
+    """Why a frame offered nothing to grasp, e.g. "perception: at least 8 object points (the
+    pile area looks empty), got 1": the episode ends, and says why. ``empty``: the frame shows
+    no object in the pile area (:func:`~rockgrasp_drake.perception.perceive.object_points`), so
+    the robot believes the pile cleared."""
 
     reason: str
     empty: bool = False

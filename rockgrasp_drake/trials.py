@@ -32,10 +32,9 @@ from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig
 from rockgrasp_drake.station.pile import settle
 
-#: The physical outcome classes of a trial (the executor's judgement at the end of ``hold``),
-#: and the classes of a grasp the arm could not execute (not a physical outcome).
+#: The physical outcome classes of a trial (judged at the end of ``hold``); a grasp the arm
+#: could not execute is ``no_ik`` or ``collision`` instead, not a physical outcome.
 PHYSICAL_OUTCOMES = ("success", "empty_grasp", "slipped", "physics_fault")
-UNEXECUTED = ("no_ik", "collision")
 
 
 class FixedSelector(LeafSystem):
@@ -106,10 +105,6 @@ class TrialOutcome:
     detail: str | None
     hand_q: np.ndarray
     sim_s: float
-
-    @property
-    def executed(self) -> bool:
-        return self.outcome not in UNEXECUTED
 
     @property
     def success(self) -> bool:
