@@ -136,7 +136,7 @@ def test_experiment_agreement_small_writes_its_report_and_resumes(tmp_path, smal
         assert recording["outcome_again"] == outcome  # the same pile, the same trial
     stored = {p: p.stat().st_mtime_ns for p in (out / "items").glob("*.json")}
     assert len(stored) == 1
-    again = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    again = subprocess.run([*command, "--no-record"], capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads(again.stdout.strip().splitlines()[-1])["outcomes"] == result["outcomes"]
     assert {p: p.stat().st_mtime_ns for p in stored} == stored  # read back, not run again
