@@ -416,7 +416,7 @@ def _add_experiment(sub) -> None:
         help="k-NN vs planner on unseen piles (Table 1, Figure 5b/c)",
         description="On piles never used for training: planner time for 2,000 grasps, k-NN "
         "time (features included), std of the planner's values, RMSE and the rate of overlap "
-        "of the top 5 %%; quality maps as PNG and in a recording.",
+        "of the top 5 %; quality maps as PNG and in a recording.",
     )
     t1.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
     t1.add_argument("--piles", type=_piles, default=5, help="unseen piles (5)")
@@ -440,7 +440,7 @@ def _add_experiment(sub) -> None:
         "knn-params",
         help="choose the collision-surface cell size and k on held-out piles",
         description="Recompute a collection's features on several grids (from its stored "
-        "clouds) and score k by leave-one-pile-out: RMSE and rate of overlap of the top 5 %%.",
+        "clouds) and score k by leave-one-pile-out: RMSE and rate of overlap of the top 5 %.",
     )
     kp.add_argument("--examples", type=Path, required=True, help="a collection (.npz)")
     _add_executor_options(kp, "cell sizes")
@@ -530,7 +530,7 @@ def _add_clearing_experiments(which) -> None:
         "budget-sweep",
         help="success rate vs evaluation budget for every selector, with 95%% intervals",
         description="Episodes on seeded rock piles for ges, grid, mces, random (each at every "
-        "--budgets value) and knn: success rate over the first --max-actions actions, 95%% "
+        "--budgets value) and knn: success rate over the first --max-actions actions, 95 % "
         "Wilson intervals, a plot.",
     )
     _add_episode_options(sweep, piles=2, max_actions=8)
@@ -629,7 +629,7 @@ def _add_agreement(which) -> None:
         description="On each seeded pile, settled once: grasps stratified over the deciles of "
         f"planned quality (among {POOL} random ones), each executed in physics from the saved "
         "state and judged. ROC AUC of the planner's objectives and of the k-NN against "
-        "physical success (bootstrap 95%% intervals), success per decile, outcome classes, "
+        "physical success (bootstrap 95 % intervals), success per decile, outcome classes, "
         "a recording of one trial of each. Blocks of trials resume when rerun.",
     )
     ag.add_argument("--scenario", type=Path, default=None, help="scenario YAML (rock pile)")
