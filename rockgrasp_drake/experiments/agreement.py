@@ -6,8 +6,9 @@ comparison is only as good as the objective they optimise: the planner's quality
 Here both are checked against the physics, grasp by grasp:
 
 1. Each pile (seeded, unseen) is settled and seen once by the camera (:class:`~rockgrasp_drake.
-   trials.TrialBench`). A pool of random grasps is drawn on its graspable points as the selector
-   draws them, planned on the perceived cloud and predicted by the k-NN.
+   trials.TrialBench`). A pool of random grasps is drawn on its object points with the
+   selector's sampler (:func:`~rockgrasp_drake.grasp.sample_grasps`, without the selector's
+   wall tilts), planned on the perceived cloud and predicted by the k-NN.
 2. Trial grasps are chosen spread over the whole range of planned quality: the pool is split
    into ten equal-count bins of quality and the same number drawn from each (stratified).
 3. Each is executed in physics from the saved settled state (:meth:`TrialBench.try_grasp`) and
