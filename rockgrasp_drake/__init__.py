@@ -5,7 +5,6 @@ Autonomous Robotic Manipulation of Natural Objects" (AAAI 2014).
 """
 
 import os
-from pathlib import Path
 
 # The compiled kernels that run in parallel (k-NN selection, collision surfaces) use numba's
 # OpenMP layer. Without a preference numba probes TBB first and warns on every first launch
@@ -14,11 +13,7 @@ os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
 __version__ = "0.1.0"
 
-#: Repository root when run from a checkout (models/ and diagrams/ live there).
-REPO_ROOT = Path(__file__).resolve().parent.parent
-MODELS_DIR = REPO_ROOT / "models"
-DIAGRAMS_DIR = REPO_ROOT / "diagrams"
-LOGS_DIR = REPO_ROOT / "logs"
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR, LOGS_DIR, MODELS_DIR, REPO_ROOT
 
 #: The Python API (rockgrasp_drake/api.py), imported on first use: importing the package stays
 #: cheap and sets the environment above before numba or Drake load.

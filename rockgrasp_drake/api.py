@@ -11,7 +11,7 @@ layer over these two functions (their ``--json`` is ``result.to_json()``)::
     print(episode.success_rate, episode.end_reason)
     episode.to_dict()  # the same fields, in the same order, as `rockgrasp clear --json`
 
-Bad input raises :class:`~rockgrasp_drake.errors.InputError` naming the parameter.
+Bad input raises :class:`~rockgrasp_drake.core.errors.InputError` naming the parameter.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 __all__ = ["EpisodeResult", "SceneResult", "run_episode", "run_scene", "scenario_with"]
 
@@ -123,10 +123,10 @@ def scenario_with(
     object_scale: float | str | None = None,
     count: int | None = None,
 ):
-    """A :class:`~rockgrasp_drake.scenario.Scenario`: ``scenario`` (a Scenario, a YAML path,
-    or None for ``diagrams/rock_pile.yaml``) with the pile's seed, object folder, object scale
-    and count replaced where given."""
-    from rockgrasp_drake.scenario import (
+    """A :class:`~rockgrasp_drake.description.scenario.Scenario`: ``scenario`` (a Scenario, a
+    YAML path, or None for ``diagrams/rock_pile.yaml``) with the pile's seed, object folder,
+    object scale and count replaced where given."""
+    from rockgrasp_drake.description.scenario import (
         Scenario,
         check_scenario,
         default_scenario_path,
@@ -174,7 +174,7 @@ def run_scene(
     ``rrd``: the recording (default ``logs/<scenario>_seed<seed>.rrd``). ``progress`` gets one
     line per half second of settling (None: silent).
     """
-    from rockgrasp_drake import LOGS_DIR
+    from rockgrasp_drake.core.paths import LOGS_DIR
     from rockgrasp_drake.scene import run_scene as settle_and_record
 
     scenario = scenario_with(

@@ -11,13 +11,13 @@ import time
 import numpy as np
 
 from rockgrasp_drake.collect import settle_and_perceive
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.grasp import sample_grasps
+from rockgrasp_drake.learning.collision_surface import collision_surfaces
 from rockgrasp_drake.learning.knn import EXAMPLE_BLOCK, KnnRegressor
-from rockgrasp_drake.perception.collision_surface import collision_surfaces
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.scenario import Scenario
-from rockgrasp_drake.seeding import rng_for
 
 
 def _settled_cloud(scenario: Scenario, seed: int):
@@ -227,7 +227,7 @@ def bench_executors(
     from pathlib import Path
 
     from rockgrasp_drake.collect import collect
-    from rockgrasp_drake.executors import LocalExecutor, RayExecutor
+    from rockgrasp_drake.core.executors import LocalExecutor, RayExecutor
     from rockgrasp_drake.learning.dataset import load_dataset
 
     runs = {}

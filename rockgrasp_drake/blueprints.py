@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import rerun.blueprint as rrb
 
-from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.systems.grasp_selector import DECISION_ENTITY as DECISION
 
 __all__ = [

@@ -18,10 +18,11 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from rockgrasp_drake import LOGS_DIR, snapshot
-from rockgrasp_drake.errors import IncompleteWorkError, InputError, Interrupted, one_line
-from rockgrasp_drake.outputs import OutputLock, atomic_write_text, check_output
-from rockgrasp_drake.scenario import MAX_PILE_OBJECTS, MAX_SEED
+from rockgrasp_drake import snapshot
+from rockgrasp_drake.core.errors import IncompleteWorkError, InputError, Interrupted, one_line
+from rockgrasp_drake.core.outputs import OutputLock, atomic_write_text, check_output
+from rockgrasp_drake.core.paths import LOGS_DIR
+from rockgrasp_drake.description.scenario import MAX_PILE_OBJECTS, MAX_SEED
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
@@ -61,7 +62,7 @@ _max_actions = _int_in(1, 1000)
 
 def check_writable_output(path: Path, what: str = "--rrd") -> Path:
     """Fail early (before a long job) when ``path`` may not be written; nothing is created
-    (the policy of :func:`rockgrasp_drake.outputs.check_output`)."""
+    (the policy of :func:`rockgrasp_drake.core.outputs.check_output`)."""
     return check_output(path, what)
 
 
@@ -102,7 +103,7 @@ def _scenario_from_args(args: argparse.Namespace):
     ``--count`` applied (:func:`rockgrasp_drake.api.scenario_with`), the flags checked here so
     that a refusal names them."""
     from rockgrasp_drake.api import scenario_with
-    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
     scenario = load_scenario(args.scenario or default_scenario_path())
     if args.objects is not None and not args.objects.is_dir():
@@ -353,7 +354,7 @@ def _add_view(sub) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> None:
-    from rockgrasp_drake.recording import check_recording
+    from rockgrasp_drake.core.recording import check_recording
 
     check_recording(args.path)  # refused here, not inside the viewer
     rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
@@ -366,7 +367,7 @@ def _cmd_view(args: argparse.Namespace) -> None:
 
 
 def _load_scenario_arg(path: Path | None):
-    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
     return load_scenario(path or default_scenario_path())
 
@@ -464,7 +465,7 @@ def _add_executor_options(p, what: str) -> None:
 
 
 def _executor(args: argparse.Namespace):
-    from rockgrasp_drake.executors import make_executor
+    from rockgrasp_drake.core.executors import make_executor
 
     return make_executor(args.executor, workers=args.workers, address=args.address)
 
@@ -578,7 +579,7 @@ def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: P
 
 
 def _cmd_fig4(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake import DIAGRAMS_DIR
+    from rockgrasp_drake.core.paths import DIAGRAMS_DIR
     from rockgrasp_drake.experiments.clearing import run_fig4
 
     common = _episode_experiment(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
@@ -587,8 +588,8 @@ def _cmd_fig4(args: argparse.Namespace) -> dict:
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.description.scenario import default_scenario_path
     from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
-    from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "fig6", default_scenario_path())
     examples = _examples_path(args.examples)
@@ -604,8 +605,8 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
 
 
 def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.description.scenario import default_scenario_path
     from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
-    from rockgrasp_drake.scenario import default_scenario_path
 
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
     examples = _examples_path(args.examples)

@@ -11,10 +11,11 @@ collection resumes where it stopped; when every pile is there, they are merged i
 (the examples) and ``<out stem>.clouds.npz`` (each pile's perceived cloud, so features can be
 recomputed on another grid: ``rockgrasp experiment knn-params``), and the parts are removed.
 
-A collection holds its output's lock while it runs (:class:`~rockgrasp_drake.outputs.OutputLock`:
-a second run on the same ``out`` is refused), and its parts folder records the parameters a pile
-depends on (scenario, grasps per pile, seed, grid): a resumed run with other ones is refused
-instead of mixing piles of two runs; one with more piles reuses the piles it shares.
+A collection holds its output's lock while it runs
+(:class:`~rockgrasp_drake.core.outputs.OutputLock`: a second run on the same ``out`` is
+refused), and its parts folder records the parameters a pile depends on (scenario, grasps per
+pile, seed, grid): a resumed run with other ones is refused instead of mixing piles of two runs;
+one with more piles reuses the piles it shares.
 """
 
 import dataclasses
@@ -29,25 +30,25 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.executors import LocalExecutor, gather
-from rockgrasp_drake.grasp import GraspBatch, sample_grasps
-from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
-from rockgrasp_drake.outputs import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.executors import LocalExecutor, gather
+from rockgrasp_drake.core.outputs import (
     OutputLock,
     atomic_write,
     atomic_write_text,
     check_output,
     refuse_other_run,
 )
-from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
+from rockgrasp_drake.core.progress import Progress
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
+from rockgrasp_drake.grasp import GraspBatch, sample_grasps
+from rockgrasp_drake.learning.collision_surface import GridSpec, collision_surfaces
+from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.progress import Progress
-from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
-from rockgrasp_drake.seeding import rng_for
 from rockgrasp_drake.station.pile import settle
 
 

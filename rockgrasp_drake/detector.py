@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.grasp import GraspBatch
+from rockgrasp_drake.learning.collision_surface import GridSpec, collision_surfaces
 from rockgrasp_drake.learning.dataset import (
     SCHEMA_VERSION,
     Dataset,
@@ -24,8 +26,6 @@ from rockgrasp_drake.learning.dataset import (
     load_dataset,
 )
 from rockgrasp_drake.learning.knn import KnnRegressor
-from rockgrasp_drake.outputs import OutputLock
-from rockgrasp_drake.perception.collision_surface import GridSpec, collision_surfaces
 
 #: k of the k-NN regression, chosen with the grid by leave-one-pile-out (``rockgrasp experiment
 #: knn-params``): at the 4 cm default grid k = 10 gave RMSE 0.659 and 48 % top-5 % overlap; k = 5
@@ -81,8 +81,8 @@ def ensure_default_examples(spec: GridSpec | None = None) -> Path:
 
 def _build_default_examples(path: Path, spec: GridSpec) -> None:
     from rockgrasp_drake.collect import collect, refeaturize
-    from rockgrasp_drake.executors import LocalExecutor
-    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.core.executors import LocalExecutor
+    from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
     other = _same_collection_on_another_grid(path)
     if other is not None:

@@ -44,16 +44,16 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from rockgrasp_drake.blueprints import clear_blueprint
 from rockgrasp_drake.collect import workspace_of
+from rockgrasp_drake.core.errors import InputError, Interrupted
+from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
+from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.errors import InputError, Interrupted
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
 from rockgrasp_drake.execution.resting import RestingObjects
-from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
-from rockgrasp_drake.scenario import Scenario
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
-from rockgrasp_drake.station.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
@@ -198,10 +198,10 @@ def build_episode(
 
 def write_diagram(scenario: Scenario, out: Path) -> dict:
     """Write the episode diagram's Graphviz source to ``out/episode.dot`` and its pictures
-    ``episode.svg`` and ``episode.png`` beside it (:mod:`rockgrasp_drake.graphviz_render`: no
+    ``episode.svg`` and ``episode.png`` beside it (:mod:`rockgrasp_drake.core.graphviz_render`: no
     system Graphviz needed)."""
-    from rockgrasp_drake.graphviz_render import render_dot
-    from rockgrasp_drake.outputs import atomic_write_text
+    from rockgrasp_drake.core.graphviz_render import render_dot
+    from rockgrasp_drake.core.outputs import atomic_write_text
 
     episode = build_episode(scenario, None, SelectorConfig(budget_s=None, budget_evals=8))
     out.mkdir(parents=True, exist_ok=True)

@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import (
     as_finite_array,
     as_points,
     non_negative,

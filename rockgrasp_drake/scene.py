@@ -16,8 +16,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from rockgrasp_drake.blueprints import scene_blueprint
-from rockgrasp_drake.recording import abandon_recording, close_recording, open_recording
-from rockgrasp_drake.scenario import Scenario
+from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
 from rockgrasp_drake.systems.rerun_logger import RerunLogger

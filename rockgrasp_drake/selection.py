@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.grasp import (
     Grasp,
     GraspBatch,

@@ -42,7 +42,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.optimization.gp import grasp_kernel
 from rockgrasp_drake.optimization.optimizers import (

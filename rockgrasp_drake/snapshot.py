@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.outputs import OutputLock, atomic_write_bytes, check_output
-from rockgrasp_drake.recording import check_recording
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import OutputLock, atomic_write_bytes, check_output
+from rockgrasp_drake.core.recording import check_recording
 
 __all__ = ["RenderError", "add_command", "snapshot"]
 
@@ -70,7 +70,7 @@ def _env(home: Path) -> dict[str, str]:
 
 def _rerun(args: list[str], env: dict[str, str], what: str) -> None:
     """Run ``rerun <args>``; a failure is ``what``'s fault (named in the one-line error)."""
-    from rockgrasp_drake.recording import rerun_cli
+    from rockgrasp_drake.core.recording import rerun_cli
 
     proc = subprocess.run(
         [*rerun_cli(), *args], capture_output=True, text=True, env=env, timeout=TIMEOUT_S
@@ -139,7 +139,7 @@ class _VirtualDisplay:
 
 
 def _screenshot(rrd: Path, out: Path, size: tuple[int, int], env: dict[str, str]) -> None:
-    from rockgrasp_drake.recording import rerun_cli
+    from rockgrasp_drake.core.recording import rerun_cli
 
     width, height = size
     command = [*rerun_cli(), "--screenshot-to", str(out), "--window-size", f"{width}x{height}"]

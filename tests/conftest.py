@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
 # CI runs the property tests on a fixed sequence of examples (a red CI names a real failure, not
 # a lucky draw); elsewhere each run draws new ones.

@@ -108,7 +108,7 @@ def test_experiment_agreement_small_writes_its_report_and_resumes(tmp_path, smal
     import subprocess
     import sys
 
-    from rockgrasp_drake.recording import verify_recording
+    from rockgrasp_drake.core.recording import verify_recording
 
     scenario = tmp_path / "five.yaml"
     scenario.write_text(

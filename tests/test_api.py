@@ -7,7 +7,7 @@ import pytest
 from test_cli import run_cli
 
 from rockgrasp_drake import EpisodeResult, SceneResult, run_episode, run_scene
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 #: Fields that measure the machine, not the simulation (of the summary, of each action).
 TIMINGS = {"settle_wall_s", "wall_s", "total_wall_s", "real_time_factor", "rrd"}

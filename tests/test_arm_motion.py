@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.execution.arm_motion import (
     ORIENTATION_TOL,
     POSITION_TOL,
@@ -16,7 +17,6 @@ from rockgrasp_drake.execution.arm_motion import (
 )
 from rockgrasp_drake.execution.script import plan_action
 from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
 
 @pytest.fixture(scope="module")

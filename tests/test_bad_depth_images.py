@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.collect import workspace_of
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.perception.perceive import perceive
 
 

@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rockgrasp_drake.episode import build_episode
-from rockgrasp_drake.recording import (
+from rockgrasp_drake.core.recording import (
     blueprint_time_panel,
     blueprint_views,
     close_recording,
     open_recording,
 )
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.episode import build_episode
 from rockgrasp_drake.scene import build_scene_diagram
 from rockgrasp_drake.selection import SelectorConfig
 

@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import ApplyLcmBusConfig
 from pydrake.systems.sensors import ApplyCameraConfig, CameraConfig, ImageDepth32F
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.camera import (
     RENDER_PIXEL_CENTER_OFFSET,
     SR4000_HEIGHT,

@@ -5,8 +5,8 @@ from dataclasses import asdict
 
 import pytest
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.executors import LocalExecutor, ResultStore
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.executors import LocalExecutor, ResultStore
 from rockgrasp_drake.experiments.clearing import wilson_interval
 from rockgrasp_drake.experiments.episodes import (
     EpisodeCell,

@@ -12,8 +12,8 @@ import pytest
 from test_dataset import _dataset, _rewrite
 
 from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.core.recording import entity_paths, read_text_log, verify_recording
 from rockgrasp_drake.learning.dataset import save_dataset
-from rockgrasp_drake.recording import entity_paths, read_text_log, verify_recording
 
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

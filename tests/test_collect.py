@@ -16,11 +16,11 @@ from rockgrasp_drake.collect import (
     refeaturize,
     run_parameters,
 )
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.learning.collision_surface import GridSpec
 from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
-from rockgrasp_drake.outputs import OutputLock
-from rockgrasp_drake.perception.collision_surface import GridSpec
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +112,7 @@ def test_a_collection_another_run_is_writing_is_refused(tmp_path: Path, scenario
         [
             sys.executable,
             "-c",
-            "import sys, time; from rockgrasp_drake.outputs import OutputLock; "
+            "import sys, time; from rockgrasp_drake.core.outputs import OutputLock; "
             f"lock = OutputLock({str(out)!r}, '--out').acquire(); print('held', flush=True); "
             "sys.stdin.read()",
         ],

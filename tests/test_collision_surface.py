@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch
-from rockgrasp_drake.perception.collision_surface import (
+from rockgrasp_drake.learning.collision_surface import (
     GridSpec,
     _kd_blocks,
     collision_surface_reference,

@@ -1,4 +1,4 @@
-"""Thread limits (rockgrasp_drake.cores) in fresh interpreters, as a worker process starts."""
+"""Thread limits (rockgrasp_drake.core.cores) in fresh interpreters, as a worker process starts."""
 
 import json
 import subprocess
@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from rockgrasp_drake.cores import usable_cores
+from rockgrasp_drake.core.cores import usable_cores
 
 
 def _run(code: str) -> list[int]:
@@ -21,7 +21,7 @@ def test_single_threaded_blas_also_holds_scipys_blas_when_first_used_before_scip
     later run on SciPy's own copy, which must be on one thread too."""
     threads = _run(
         "import json\n"
-        "from rockgrasp_drake.cores import single_threaded_blas\n"
+        "from rockgrasp_drake.core.cores import single_threaded_blas\n"
         "with single_threaded_blas():\n"
         "    pass\n"
         "import scipy.linalg\n"
@@ -37,7 +37,7 @@ def test_limit_compute_threads_holds_libraries_loaded_later() -> None:
     """A worker limits its threads when it starts, before SciPy is imported."""
     threads = _run(
         "import json\n"
-        "from rockgrasp_drake.cores import compute_threads, limit_compute_threads\n"
+        "from rockgrasp_drake.core.cores import compute_threads, limit_compute_threads\n"
         "limit_compute_threads(1)\n"
         "import scipy.linalg\n"
         "from threadpoolctl import threadpool_info\n"

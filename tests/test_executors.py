@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.collect import collect, parts_dir
-from rockgrasp_drake.cores import usable_cores
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, RayExecutor
+from rockgrasp_drake.core.cores import usable_cores
+from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, RayExecutor
 from rockgrasp_drake.learning.dataset import load_dataset
 
 
@@ -67,7 +67,7 @@ def threads_in_use(_: int) -> tuple[int, list[int], int]:
     import numba
     from threadpoolctl import threadpool_info
 
-    from rockgrasp_drake.cores import compute_threads
+    from rockgrasp_drake.core.cores import compute_threads
 
     blas = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
     return compute_threads(), blas, numba.get_num_threads()
@@ -147,7 +147,7 @@ def test_collect_killed_midway_resumes_with_every_pile_exactly_once(tmp_path):
 
 
 def _small_scenario_file(tmp_path: Path) -> Path:
-    from rockgrasp_drake.scenario import default_scenario_path
+    from rockgrasp_drake.description.scenario import default_scenario_path
 
     text = default_scenario_path().read_text().replace("count: 11", "count: 4")
     path = tmp_path / "small.yaml"

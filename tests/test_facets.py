@@ -11,7 +11,7 @@ import numpy as np
 import open3d as o3d
 import pytest
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.perception.facets import (
     Facet,
     facet_grasp_candidates,

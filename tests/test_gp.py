@@ -9,8 +9,8 @@ import pytest
 from scipy.linalg import cho_factor
 from threadpoolctl import threadpool_limits
 
-from rockgrasp_drake.cores import usable_cores
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.cores import usable_cores
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.optimization.gp import (
     TWO_PI,
     GaussianProcess,

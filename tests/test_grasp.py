@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
 
 

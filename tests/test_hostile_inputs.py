@@ -18,8 +18,8 @@ from test_dataset import _dataset, _rewrite
 
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.cli import main
+from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.learning.dataset import save_dataset
-from rockgrasp_drake.recording import close_recording, open_recording
 
 SCENARIO = (DIAGRAMS_DIR / "rock_pile.yaml").read_text()
 
@@ -387,7 +387,7 @@ def test_a_directives_file_that_includes_itself_is_refused_in_a_real_process(
 
 def test_an_unexpected_error_is_one_line_with_exit_1(capsys, monkeypatch) -> None:
     """A bug is reported in one line, not a traceback; ROCKGRASP_TRACEBACK=1 shows it."""
-    import rockgrasp_drake.scenario as scenario_module
+    import rockgrasp_drake.description.scenario as scenario_module
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("injected fault")
@@ -414,7 +414,7 @@ def test_a_run_killed_without_warning_leaves_nothing_the_next_run_trips_on(
         [
             sys.executable,
             "-c",
-            "import sys; from rockgrasp_drake.recording import open_recording; "
+            "import sys; from rockgrasp_drake.core.recording import open_recording; "
             f"rec = open_recording({str(rrd)!r}); import rerun as rr; "
             "rec.log('x', rr.Points3D([[0, 0, 0]])); rec.flush(); print('open', flush=True); "
             "sys.stdin.read()",
@@ -428,7 +428,7 @@ def test_a_run_killed_without_warning_leaves_nothing_the_next_run_trips_on(
     child.kill()
     child.wait(timeout=30)
     assert (tmp_path / "scene.rrd.partial").exists() and not rrd.exists()
-    from rockgrasp_drake.recording import close_recording, open_recording, verify_recording
+    from rockgrasp_drake.core.recording import close_recording, open_recording, verify_recording
 
     rec = open_recording(rrd)
     close_recording(rec, rrd)

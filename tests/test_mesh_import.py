@@ -20,7 +20,7 @@ from test_objects import (
 )
 
 from examples.mixed_meshes import lathe, write_mixed_meshes
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.mesh_import import MAX_TRIANGLES, load_object_files
 from rockgrasp_drake.station.objects import add_object_to_plant
 

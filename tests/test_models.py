@@ -23,7 +23,7 @@ from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rockgrasp_drake.station import models
+from rockgrasp_drake.description import models
 from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 # Standard DH table written out again from robot_facts §1.1 (independent of models.WAM_DH).

@@ -37,7 +37,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from scipy.spatial import ConvexHull
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.mesh_import import load_object_files
 from rockgrasp_drake.station.objects import (
     ObjectSpec,

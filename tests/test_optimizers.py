@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.optimization import (
     Budget,
     GreedyEntropySearch,

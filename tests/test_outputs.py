@@ -1,4 +1,4 @@
-"""The output policy (rockgrasp_drake.outputs): what may be written, how, by whom, and what a
+"""The output policy (rockgrasp_drake.core.outputs): what may be written, how, by whom, and what a
 killed run leaves. Real files, real locks, real child processes."""
 
 import os
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.outputs import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import (
     OutputLock,
     atomic_write,
     atomic_write_text,
@@ -123,7 +123,7 @@ def _hold_lock_in_child(path: Path) -> subprocess.Popen:
         [
             sys.executable,
             "-c",
-            "import sys; from rockgrasp_drake.outputs import OutputLock; "
+            "import sys; from rockgrasp_drake.core.outputs import OutputLock; "
             f"OutputLock({str(path)!r}, '--out').acquire(); print('held', flush=True); "
             "sys.stdin.read()",
         ],

@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
-from rockgrasp_drake.station.models import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.models import (
     HAND_DISTAL_JOINTS,
     HAND_PALM_FRAME,
     HAND_PROXIMAL_JOINTS,
     add_bh8,
 )
+from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
 
 DOWN = (0.0, 0.0, -1.0)
 

@@ -23,15 +23,15 @@ from hypothesis.extra import numpy as hnp
 
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.cli import make_parser
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.learning.dataset import load_dataset
-from rockgrasp_drake.scenario import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.scenario import (
     Scenario,
     _Tagged,
     _TagKeepingDumper,
     _TagKeepingLoader,
     load_scenario,
 )
+from rockgrasp_drake.learning.dataset import load_dataset
 
 SLOW = settings(
     deadline=None,

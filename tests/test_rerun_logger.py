@@ -30,8 +30,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ApplyCameraConfig, CameraConfig
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.recording import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.recording import (
     RecordingVerifyError,
     close_recording,
     entity_paths,

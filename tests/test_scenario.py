@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 
 from rockgrasp_drake import DIAGRAMS_DIR
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.scenario import Scenario, load_scenario
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.scenario import Scenario, load_scenario
 
 
 @pytest.mark.parametrize("name", ["rock_pile", "regular_objects"])

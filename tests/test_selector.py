@@ -6,8 +6,8 @@ import rerun as rr
 from pydrake.systems.analysis import Simulator
 
 from rockgrasp_drake.collect import workspace_of
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.selectors import BUILTIN_SELECTORS
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
@@ -151,7 +151,7 @@ def test_wall_clock_budget_is_respected(small_examples, small_scenario, settled_
 
 @pytest.mark.slow
 def test_selector_recording(tmp_path, small_examples, small_scenario, settled_frame) -> None:
-    from rockgrasp_drake.recording import (
+    from rockgrasp_drake.core.recording import (
         close_recording,
         entity_paths,
         open_recording,
@@ -204,8 +204,8 @@ def test_selector_recording(tmp_path, small_examples, small_scenario, settled_fr
 def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(
     small_examples, small_scenario, settled_frame
 ):
+    from rockgrasp_drake.core.seeding import rng_for
     from rockgrasp_drake.perception.perceive import perceive
-    from rockgrasp_drake.seeding import rng_for
     from rockgrasp_drake.selection import AVOID_RADIUS, select_grasp
 
     depth, X_WC, camera_info = settled_frame
@@ -224,8 +224,8 @@ def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(
 
 
 def test_facets_selector_plans_every_facet_and_keeps_the_best(small_scenario, settled_frame):
+    from rockgrasp_drake.core.seeding import rng_for
     from rockgrasp_drake.perception.perceive import perceive
-    from rockgrasp_drake.seeding import rng_for
     from rockgrasp_drake.selection import select_grasp
 
     depth, X_WC, camera_info = settled_frame
@@ -245,7 +245,7 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
 
     from pydrake.systems.sensors import ImageDepth32F
 
-    from rockgrasp_drake.recording import close_recording, open_recording, read_text_log
+    from rockgrasp_drake.core.recording import close_recording, open_recording, read_text_log
     from rockgrasp_drake.selection import NoCandidate
 
     depth, workspace = None, workspace_of(small_scenario)

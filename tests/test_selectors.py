@@ -9,7 +9,7 @@ from test_cli import run_cli
 
 from examples.my_selector import RotationHillClimb
 from rockgrasp_drake import DIAGRAMS_DIR, REPO_ROOT
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.selection import SelectorConfig

@@ -14,9 +14,9 @@ import pytest
 import rerun as rr
 import rerun.blueprint as rrb
 
-from rockgrasp_drake import recording as recording_module
 from rockgrasp_drake.cli import main
-from rockgrasp_drake.recording import blueprint_views, entity_paths, recording
+from rockgrasp_drake.core import recording as recording_module
+from rockgrasp_drake.core.recording import blueprint_views, entity_paths, recording
 from rockgrasp_drake.snapshot import _cut, _env
 
 CAN_RENDER = shutil.which("Xvfb") is not None or bool(os.environ.get("DISPLAY"))

@@ -13,7 +13,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import RgbdSensor
 
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.build import add_station, build_station, set_object_poses
 from rockgrasp_drake.station.camera import valid_depth_mask

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.collect import collect
+from rockgrasp_drake.core.recording import blueprint_views, entity_paths, verify_recording
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.table1 import rate_of_overlap, run_table1
 from rockgrasp_drake.perception.perceive import Workspace
-from rockgrasp_drake.recording import blueprint_views, entity_paths, verify_recording
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 
 
 def test_rate_of_overlap_known_answers() -> None:

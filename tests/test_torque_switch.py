@@ -7,7 +7,7 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from rockgrasp_drake.station import models
+from rockgrasp_drake.description import models
 from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 PERIOD = 0.002

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from rockgrasp_drake.description.models import HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.episode import bins_of, hand_proximal_indices, run_episode
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.selection import NoCandidate, SelectorConfig
-from rockgrasp_drake.station.models import HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.systems.grasp_executor import HELD_GAP, GraspExecutor, senses_object
 from rockgrasp_drake.trials import TrialBench
 from tests.test_episode import ScriptedSelector, _one_rock_scenario, _top_down_grasp
@@ -110,7 +110,7 @@ def test_executor_judges_a_slip_from_the_hand_alone(one_rock):
 def _lone_rock_at_a_wall():
     """A scenario whose pile is one rock dropped within 1.5 cm of a tray wall, away from the
     corners (a corner rock is harder: the note of the issue *Grasps that hold* says why)."""
-    from rockgrasp_drake.scenario import default_scenario_path, load_scenario
+    from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
     from rockgrasp_drake.station.pile import drop_poses, make_pile_objects
 
     scenario = load_scenario(default_scenario_path())

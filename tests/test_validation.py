@@ -1,5 +1,5 @@
-"""Table-driven tests of rockgrasp_drake.validation: accepted inputs, and the InputError of each
-rejected one (its ``what`` and a substring of its expectation)."""
+"""Table-driven tests of rockgrasp_drake.core.validation: accepted inputs, and the InputError of
+each rejected one (its ``what`` and a substring of its expectation)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import (
     angle_deg,
     as_finite_array,
     as_matrix,
@@ -268,7 +268,7 @@ def test_input_error_is_a_value_error():
 
 def test_pure_numpy():
     code = (
-        "import sys, rockgrasp_drake.validation; "
+        "import sys, rockgrasp_drake.core.validation; "
         "assert not any(m.startswith(('pydrake', 'open3d')) for m in sys.modules)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

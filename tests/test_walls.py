@@ -1,8 +1,8 @@
 """The wall between the robot and the world: in the episode diagram, no system of the robot (the
 selector, the executor) reads a ground-truth port of the station; the referee does."""
 
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.episode import build_episode
-from rockgrasp_drake.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import referee_ports
 

@@ -35,14 +35,14 @@ from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.solvers import Solve
 from pydrake.trajectories import PiecewisePolynomial
 
-from rockgrasp_drake.scenario import Scenario
-from rockgrasp_drake.seeding import rng_for
-from rockgrasp_drake.station.models import (
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.models import (
     HAND_PALM_FRAME,
     MODELS_PACKAGE_NAME,
     MODELS_PACKAGE_XML,
     WAM_JOINTS,
 )
+from rockgrasp_drake.description.scenario import Scenario
 
 #: IK tolerances on the palm-surface frame: position [m] and orientation [rad].
 POSITION_TOL = 0.002

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from rockgrasp_drake.description.models import HAND_CLOSED_Q, HAND_OPEN_Q
 from rockgrasp_drake.execution.arm_motion import (
     ArmMotionPlanner,
     JointPath,
@@ -30,7 +31,6 @@ from rockgrasp_drake.execution.arm_motion import (
 )
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.planning.hand_closing import GraspPlan, preshape_angle
-from rockgrasp_drake.station.models import HAND_CLOSED_Q, HAND_OPEN_Q
 
 #: Pre-grasp stand-off along ``-a`` from the grasp's palm pose [m].
 PREGRASP_DISTANCE = 0.10

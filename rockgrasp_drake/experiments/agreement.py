@@ -33,8 +33,12 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.outputs import atomic_write_text
+from rockgrasp_drake.core.progress import Progress
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.classification import (
     auc_interval,
     quantile_bins,
@@ -43,13 +47,9 @@ from rockgrasp_drake.experiments.classification import (
 )
 from rockgrasp_drake.experiments.report import markdown_table, save_png, write_table
 from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.outputs import atomic_write_text
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.objectives import OBJECTIVES, objective_values
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.progress import Progress
-from rockgrasp_drake.scenario import Scenario
-from rockgrasp_drake.seeding import rng_for
 from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
 
 #: Trials per work item (one pile's block).
@@ -231,7 +231,7 @@ def record_examples(
 ) -> dict[str, str]:
     """A recording of the first trial of every outcome class: its pile settled again (the same
     seed gives the same pile) with a recorder attached, and the trial run again."""
-    from rockgrasp_drake.recording import close_recording, open_recording
+    from rockgrasp_drake.core.recording import close_recording, open_recording
 
     recordings = {}
     first = {}

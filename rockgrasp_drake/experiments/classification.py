@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import bootstrap, rankdata
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 
 def _check(scores, labels) -> tuple[np.ndarray, np.ndarray]:

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper

@@ -6,7 +6,7 @@ already done (an interrupted experiment resumes) and an experiment's tables can 
 rebuilt from those files. A stored summary of the same cell made with other parameters (another
 ``--max-actions``, a changed scenario or example set) is refused, naming the folder to remove to
 start afresh, rather than overwritten or mixed in. Cells run on an
-:mod:`~rockgrasp_drake.executors` executor (local processes or Ray), each with its own Drake
+:mod:`~rockgrasp_drake.core.executors` executor (local processes or Ray), each with its own Drake
 diagram; the results do not depend on what ran them (every random draw comes from the cell's
 seed).
 """
@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from rockgrasp_drake.executors import ItemFailure, LocalExecutor, incomplete
-from rockgrasp_drake.outputs import atomic_write_text, refuse_other_run
+from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
+from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.selection import DEFAULT_STARTS
 
 
@@ -51,9 +51,9 @@ _detectors: dict = {}
 
 def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
     """Run one cell's episode (in this process) and write its summary; returns it."""
+    from rockgrasp_drake.description.scenario import load_scenario
     from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.episode import run_episode
-    from rockgrasp_drake.scenario import load_scenario
     from rockgrasp_drake.selection import SelectorConfig
 
     scenario = load_scenario(cell.scenario_path)
@@ -140,7 +140,7 @@ def run_cells(
 ) -> dict[str, dict]:
     """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
     ``executor`` (default: this process). Progress: one line per finished cell. Raises
-    :class:`~rockgrasp_drake.errors.IncompleteWorkError` after the rest finished if some cells
+    :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` after the rest finished if some cells
     kept failing."""
     out_dir = Path(out_dir)
     executor = executor or LocalExecutor(1)

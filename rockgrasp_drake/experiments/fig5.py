@@ -20,8 +20,13 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.blueprints import fig5_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.outputs import atomic_write_text
+from rockgrasp_drake.core.progress import Progress
+from rockgrasp_drake.core.recording import close_recording, open_recording
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
@@ -32,13 +37,8 @@ from rockgrasp_drake.optimization.optimizers import (
     MonteCarloEntropySearch,
     RandomSearch,
 )
-from rockgrasp_drake.outputs import atomic_write_text
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.progress import Progress
-from rockgrasp_drake.recording import close_recording, open_recording
-from rockgrasp_drake.scenario import Scenario
-from rockgrasp_drake.seeding import rng_for
 
 METHODS = ("grid", "greedy_es", "mc_es", "random")
 _LABELS = {"grid": "Grid Search", "greedy_es": "Greedy ES", "mc_es": "MC ES", "random": "Random"}

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
-from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
 from rockgrasp_drake.learning.knn import KnnRegressor
-from rockgrasp_drake.progress import Progress
 
 CELLS_M = (0.005, 0.01, 0.02)
 KS = (1, 3, 5, 10, 20, 40)

@@ -4,7 +4,7 @@ import csv
 import io
 from pathlib import Path
 
-from rockgrasp_drake.outputs import atomic_write, atomic_write_text
+from rockgrasp_drake.core.outputs import atomic_write, atomic_write_text
 
 
 def save_png(fig, path: Path, dpi: int = 110) -> Path:

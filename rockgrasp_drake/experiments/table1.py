@@ -27,17 +27,17 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.blueprints import table1_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
+from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.progress import Progress
+from rockgrasp_drake.core.recording import close_recording, open_recording
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.progress import Progress
-from rockgrasp_drake.recording import close_recording, open_recording
-from rockgrasp_drake.scenario import Scenario
-from rockgrasp_drake.seeding import rng_for
 
 #: The share of the ranking compared by the rate of overlap (the paper's top 5 %).
 TOP_FRACTION = 0.05

@@ -5,11 +5,11 @@ evaluated in simulation." One file holds, for N examples: ``features`` (N, F) fl
 surfaces, ``labels`` (N,) float64 qualities, the grasp parameters ``approach`` (N, 3),
 ``rotation`` (N,), ``opening`` (N,), ``contact`` (N, 3) (world frame, SI), ``pile_id`` (N,) int64,
 plus ``schema_version`` (int, :data:`SCHEMA_VERSION`) and ``grid_spec`` (the
-:class:`~rockgrasp_drake.perception.collision_surface.GridSpec` as JSON text), so features from a
+:class:`~rockgrasp_drake.learning.collision_surface.GridSpec` as JSON text), so features from a
 different grid are refused instead of silently compared.
 
 Only plain arrays are stored (no pickle) and files are read with ``allow_pickle=False``. Writes
-are atomic (:func:`rockgrasp_drake.outputs.atomic_write`), so an interrupted
+are atomic (:func:`rockgrasp_drake.core.outputs.atomic_write`), so an interrupted
 collection leaves either the old file or the new one, never a torn one; :meth:`Dataset.concat`
 appends the examples of one more pile when a collection resumes.
 """
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import atomic_write
 from rockgrasp_drake.grasp import GraspBatch
-from rockgrasp_drake.outputs import atomic_write
-from rockgrasp_drake.perception.collision_surface import GridSpec
+from rockgrasp_drake.learning.collision_surface import GridSpec
 
 SCHEMA_VERSION = 1
 _ARRAYS = ("features", "labels", "approach", "rotation", "opening", "contact", "pile_id")

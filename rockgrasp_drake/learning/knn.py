@@ -37,9 +37,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
-from rockgrasp_drake.cores import compute_threads, single_threaded_blas
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import as_matrix, positive_int
+from rockgrasp_drake.core.cores import compute_threads, single_threaded_blas
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import as_matrix, positive_int
 
 #: Bytes allowed for one chunk's query × training distance buffer (each search thread has one).
 #: Smaller chunks stay in cache: on one thread, 2,000 queries × 32,000 examples × 18 features
@@ -114,7 +114,7 @@ class KnnRegressor:
     ``fit(features, labels)`` then ``predict(queries, k)`` or ``kneighbors(queries, k)``.
     ``reduce_dim`` switches on PCA + exact re-rank (see the module docstring). The exact search
     runs on ``threads`` threads (default: the process's share of the cores,
-    :func:`rockgrasp_drake.cores.compute_threads`; 1: one thread and BLAS's own threads); the
+    :func:`rockgrasp_drake.core.cores.compute_threads`; 1: one thread and BLAS's own threads); the
     answers do not depend on it.
     """
 
@@ -142,7 +142,7 @@ class KnnRegressor:
 
     @property
     def threads(self) -> int:
-        """Threads of the exact search (default: :func:`rockgrasp_drake.cores.compute_threads`,
+        """Threads of the exact search (default: :func:`rockgrasp_drake.core.cores.compute_threads`,
         looked up at each search)."""
         return compute_threads() if self._threads is None else self._threads
 
@@ -223,7 +223,7 @@ class KnnRegressor:
 
         With ``threads`` > 1 the chunks of queries are dealt out to that many threads, each with
         its own buffer and a single-threaded BLAS
-        (:func:`~rockgrasp_drake.cores.single_threaded_blas`), so the products and the scans of
+        (:func:`~rockgrasp_drake.core.cores.single_threaded_blas`), so the products and the scans of
         different chunks run at once. Every chunk is the same computation as in one thread, so
         the answers are the same bit for bit."""
         x, xn = self._x, self._x_norm2

@@ -23,9 +23,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import finite, positive, positive_int
 from rockgrasp_drake.optimization.optimizers import Optimizer
-from rockgrasp_drake.validation import finite, positive, positive_int
 
 #: Multiplier on the largest step time seen, when deciding whether one more step fits.
 DEFAULT_SAFETY = 1.2

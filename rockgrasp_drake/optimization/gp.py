@@ -22,8 +22,8 @@ of a fresh solve, and the result is the same factor (tested against ``cho_factor
 
 **Threads.** LAPACK's Cholesky and triangular solves with many right-hand sides block their work
 by the number of BLAS threads, so their rounding depends on it; they run on one BLAS thread
-(:func:`rockgrasp_drake.cores.single_threaded_blas`), so the same seed makes the same choices in
-a process on every core and in a worker with one.
+(:func:`rockgrasp_drake.core.cores.single_threaded_blas`), so the same seed makes the same
+choices in a process on every core and in a worker with one.
 
 **Prior mean.** A constant ``μ₀``: either given (e.g. the k-NN prediction for the start grasp,
 which is the learnt estimate of the local quality level) or, with ``empirical_mean=True``, the
@@ -64,9 +64,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy.linalg import cho_factor, solve_triangular
 
-from rockgrasp_drake.cores import single_threaded_blas
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import finite, positive, positive_int
+from rockgrasp_drake.core.cores import single_threaded_blas
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import finite, positive, positive_int
 
 TWO_PI = 2.0 * math.pi
 #: Default θ length scale (rad), about five spacings of 100 rotations over [0, 2π).

@@ -29,7 +29,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import finite, positive_int
 from rockgrasp_drake.optimization.gp import (
     DEFAULT_NOISE,
     GaussianProcess,
@@ -40,7 +41,6 @@ from rockgrasp_drake.optimization.gp import (
     entropy_terms,
     p_max_from_samples,
 )
-from rockgrasp_drake.validation import finite, positive_int
 
 #: Bytes allowed for one chunk of MC ES's fantasised samples (candidates × fantasies × S × m).
 DEFAULT_MC_MEMORY_BYTES = 4 * 2**20

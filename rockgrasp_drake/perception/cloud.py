@@ -1,7 +1,7 @@
 """Point-cloud helpers on numpy arrays (Open3D inside): crop, voxel downsample, normals, outliers.
 
 Every function takes and returns plain ``numpy`` arrays of shape (N, 3) (float64 out) and checks
-its inputs, raising :class:`rockgrasp_drake.errors.InputError` that names the bad argument.
+its inputs, raising :class:`rockgrasp_drake.core.errors.InputError` that names the bad argument.
 Clouds from a depth image contain non-finite points for invalid pixels; drop them first (e.g.
 ``points[np.isfinite(points).all(axis=1)]``, or use ``camera.depth_to_points_W``).
 """
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import as_points, as_vec3, positive, positive_int
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import as_points, as_vec3, positive, positive_int
 
 try:  # Open3D needs libusb-1.0 on a bare Debian image (see drake_notes.md, Install).
     import open3d as o3d

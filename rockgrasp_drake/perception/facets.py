@@ -59,8 +59,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import (
     angle_deg,
     as_points,
     as_vec3,

@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraInfo
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.perception.cloud import crop, estimate_normals, voxel_downsample
 from rockgrasp_drake.station.camera import depth_to_points_W
 

@@ -122,10 +122,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.planning import compiled, sat
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.station.models import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.models import (
     HAND_BASE_BODY,
     HAND_DISTAL_JOINTS,
     HAND_DISTAL_LIMITS,
@@ -135,6 +133,8 @@ from rockgrasp_drake.station.models import (
     HAND_TIP_FRAMES,
     add_bh8,
 )
+from rockgrasp_drake.planning import compiled, sat
+from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 
 __all__ = [
     "GraspPlan",

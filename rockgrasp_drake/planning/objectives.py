@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 
 #: Index of the thumb (F3) among the plan's fingers.

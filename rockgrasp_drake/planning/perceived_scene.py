@@ -55,7 +55,7 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 __all__ = ["HeightFieldSpec", "PerceivedScene"]
 

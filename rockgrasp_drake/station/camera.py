@@ -76,8 +76,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.validation import as_vec3
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import as_vec3
 
 # --- SR4000 constants (robot_facts.md §3.1) -------------------------------------------------------
 SR4000_WIDTH = 176

@@ -39,8 +39,8 @@ import numpy as np
 import yaml
 from scipy.spatial import QhullError
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.outputs import atomic_write
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import atomic_write
 from rockgrasp_drake.station.objects import (
     ROCK_FRICTION,
     ObjectSpec,

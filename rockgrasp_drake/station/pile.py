@@ -18,8 +18,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RigidBody
 from pydrake.systems.analysis import Simulator
 
-from rockgrasp_drake.scenario import PileConfig
-from rockgrasp_drake.seeding import rng_for
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import PileConfig
 from rockgrasp_drake.station.mesh_import import load_object_files
 from rockgrasp_drake.station.objects import ObjectSpec, make_regular_objects, make_rocks
 

@@ -39,7 +39,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from rockgrasp_drake.station.models import (
+from rockgrasp_drake.description.models import (
     HAND_COMMANDED,
     HAND_COUPLER_RATIO,
     HAND_DISTAL_JOINTS,

@@ -35,10 +35,10 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.errors import InputError
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
-from rockgrasp_drake.seeding import rng_for
 from rockgrasp_drake.selection import (
     EmptyPileError,
     NoCandidate,

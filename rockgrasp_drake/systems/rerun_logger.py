@@ -20,9 +20,9 @@ Moving bodies' poses are kept per body and sent as columns (``send_columns``: on
 :data:`POSE_ROWS_PER_CHUNK` rows per body), not one ``log`` call each: a logged row becomes a
 chunk of its own each time the stream's batcher flushes (every 200 ms of wall time), and a
 20-action episode wrote thousands of chunks of one to three rows (60 MB, each chunk carrying its
-own schema). :meth:`RerunLogger.flush` sends what is kept; :func:`~rockgrasp_drake.recording.
+own schema). :meth:`RerunLogger.flush` sends what is kept; :func:`~rockgrasp_drake.core.recording.
 close_recording` calls it for a logger on a stream from
-:func:`~rockgrasp_drake.recording.open_recording`. Column rows carry only ``sim_time`` (no
+:func:`~rockgrasp_drake.core.recording.open_recording`. Column rows carry only ``sim_time`` (no
 ``log_time``: the wall clock of a pose is not what the recording is about).
 """
 
@@ -60,7 +60,7 @@ from pydrake.perception import PointCloud
 from pydrake.systems.framework import Context, InputPort, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
-from rockgrasp_drake.recording import on_close
+from rockgrasp_drake.core.recording import on_close
 
 __all__ = [
     "POSE_ROWS_PER_CHUNK",
@@ -458,7 +458,7 @@ class RerunLogger(LeafSystem):
 
     def flush(self) -> None:
         """Send every body's kept poses (call before the stream is closed, unless it is closed
-        by :func:`~rockgrasp_drake.recording.close_recording`, which calls it)."""
+        by :func:`~rockgrasp_drake.core.recording.close_recording`, which calls it)."""
         for index in list(self._pending):
             self._send_poses(index)
 

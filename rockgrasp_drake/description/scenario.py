@@ -6,7 +6,7 @@ Drake's own config structs (:class:`MultibodyPlantConfig`, :class:`SimulatorConf
 noise, the arms). It is loaded with Drake's ``yaml_load_typed``, which refuses unknown keys and
 mistyped values by itself (it needs real type objects, so this module must not use
 ``from __future__ import annotations``); :func:`load_scenario` turns those refusals into one-line
-:class:`~rockgrasp_drake.errors.InputError` messages that name the file and the key.
+:class:`~rockgrasp_drake.core.errors.InputError` messages that name the file and the key.
 """
 
 import dataclasses
@@ -24,8 +24,8 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from pydrake.systems.sensors import CameraConfig
 
-from rockgrasp_drake import DIAGRAMS_DIR
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.station.camera import ToFNoiseConfig
 
 #: The object kinds a pile can be made of.
@@ -457,7 +457,7 @@ def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
     can handle, and model directives that include themselves."""
     _check_finite(scenario, where)
     _check_ranges(scenario, where)
-    from rockgrasp_drake.station.directives import check_directive_includes
+    from rockgrasp_drake.description.directives import check_directive_includes
 
     check_directive_includes(scenario.directives, where)
 

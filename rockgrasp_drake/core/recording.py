@@ -4,7 +4,7 @@ Every recording in this project is a *non-global* :class:`rerun.RecordingStream`
 temporary sibling file ``<path>.partial`` and is renamed onto ``path`` only by
 :func:`close_recording`. A crash therefore never leaves a half-written ``path`` behind: either the
 old file (or nothing) is there, or the complete new one. The output follows the policy of
-:mod:`rockgrasp_drake.outputs`: only a new path or a writable regular file is accepted, and the
+:mod:`rockgrasp_drake.core.outputs`: only a new path or a writable regular file is accepted, and the
 recording holds the output's lock from :func:`open_recording` to :func:`close_recording` (a second
 run on the same file is refused; a partial file left by a killed run is removed).
 
@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.outputs import OutputLock, check_output, new_file_mode
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import OutputLock, check_output, new_file_mode
 
 __all__ = [
     "RecordingVerifyError",
@@ -125,7 +125,7 @@ def open_recording(
             (the deterministic option; row/chunk ids remain time-based).
 
     Raises:
-        InputError: ``path`` is not an output :func:`rockgrasp_drake.outputs.check_output`
+        InputError: ``path`` is not an output :func:`rockgrasp_drake.core.outputs.check_output`
             allows (a directory, a device, a read-only file, a parent that is a file ...), or
             another run is writing it.
     """

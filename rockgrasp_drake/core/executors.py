@@ -13,8 +13,8 @@ draw comes from the item's seed and key.
   local one started for the job (``pip install 'rockgrasp-drake[ray]'``).
 
 Each worker's BLAS, numba kernels and k-NN search use its share of the cores (a Ray task: the one
-CPU Ray reserves for it), not every core (:mod:`rockgrasp_drake.cores`, which also says why that
-changes no result).
+CPU Ray reserves for it), not every core (:mod:`rockgrasp_drake.core.cores`, which also says
+why that changes no result).
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.cores import limit_compute_threads, share_of_cores
-from rockgrasp_drake.errors import IncompleteWorkError, InputError
-from rockgrasp_drake.outputs import atomic_write_text, refuse_other_run
+from rockgrasp_drake.core.cores import limit_compute_threads, share_of_cores
+from rockgrasp_drake.core.errors import IncompleteWorkError, InputError
+from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 
 EXECUTORS = ("local", "ray")
 #: CPUs a Ray task reserves (Ray's default), and so the threads its kernels use.

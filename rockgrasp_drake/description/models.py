@@ -30,7 +30,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from rockgrasp_drake import MODELS_DIR
+from rockgrasp_drake.core.paths import MODELS_DIR
 
 #: The package manifest that maps ``package://rockgrasp_models/`` onto ``models/``.
 MODELS_PACKAGE_XML = MODELS_DIR / "package.xml"

@@ -44,9 +44,9 @@ from typing import Any
 import numba
 import numpy as np
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.validation import as_points, finite, positive, positive_int
 from rockgrasp_drake.grasp import Grasp, GraspBatch
-from rockgrasp_drake.validation import as_points, finite, positive, positive_int
 
 #: Points per block of the cloud's candidate index; affects speed only, never the result.
 #: Measured on a real 7,400-point ToF cloud, 2,000 grasps (2 cores): 8 → 0.15 s, 16 → 0.11 s,

@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 __all__ = [
     "OutputLock",

@@ -1,7 +1,7 @@
 """Shared checks for user-supplied arguments: point clouds, vectors, matrices and scalars.
 
 Each function converts its input to the type the caller works with, or raises
-:class:`rockgrasp_drake.errors.InputError` whose ``what`` is the argument's name (passed by the
+:class:`rockgrasp_drake.core.errors.InputError` whose ``what`` is the argument's name (passed by the
 caller) and whose ``expected`` says what was wanted, e.g.
 ``points_W: an (N, 3) array of points, got shape (4, 2)``.
 
@@ -22,7 +22,7 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike
 
-from rockgrasp_drake.errors import InputError
+from rockgrasp_drake.core.errors import InputError
 
 __all__ = [
     "angle_deg",

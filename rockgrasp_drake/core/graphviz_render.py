@@ -15,8 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.outputs import atomic_write_bytes
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import atomic_write_bytes
 
 #: The picture formats written beside a ``.dot`` file.
 PICTURE_FORMATS = ("svg", "png")

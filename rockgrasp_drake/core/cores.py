@@ -2,7 +2,7 @@
 k-NN search (:class:`rockgrasp_drake.learning.knn.KnnRegressor`).
 
 A process alone on the machine uses every core it may run on. One of several worker processes
-(:mod:`rockgrasp_drake.executors`) gets its share instead, set once when the worker starts by
+(:mod:`rockgrasp_drake.core.executors`) gets its share instead, set once when the worker starts by
 :func:`limit_compute_threads`, as joblib does for its workers: otherwise 2 workers on 2 cores
 would each run a BLAS, a numba and a k-NN thread per core, which take turns, and OpenBLAS's idle
 threads spin while they wait for work. (A 4-pile ``collect`` on 2 workers spends little time in
@@ -25,7 +25,7 @@ from functools import cache
 import numba
 from threadpoolctl import ThreadpoolController, threadpool_limits
 
-from rockgrasp_drake.validation import positive_int
+from rockgrasp_drake.core.validation import positive_int
 
 _threads: int | None = None
 #: What BLAS and OpenMP libraries read when they load.

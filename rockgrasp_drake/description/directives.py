@@ -13,8 +13,8 @@ from pathlib import Path
 
 from pydrake.multibody.parsing import LoadModelDirectives, ModelDirective, PackageMap
 
-from rockgrasp_drake.errors import InputError
-from rockgrasp_drake.station.models import MODELS_PACKAGE_NAME, MODELS_PACKAGE_XML
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.models import MODELS_PACKAGE_NAME, MODELS_PACKAGE_XML
 
 #: Deepest chain of ``add_directives`` includes accepted (the station uses one level).
 MAX_INCLUDE_DEPTH = 16
