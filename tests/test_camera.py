@@ -21,23 +21,24 @@ from pydrake.systems.lcm import ApplyLcmBusConfig
 from pydrake.systems.sensors import ApplyCameraConfig, CameraConfig, ImageDepth32F
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.station.camera import (
+from rockgrasp_drake.description.camera import (
     RENDER_PIXEL_CENTER_OFFSET,
     SR4000_HEIGHT,
     SR4000_WIDTH,
     SR4000_Z_FAR_M,
-    ToFNoise,
     ToFNoiseConfig,
+    look_at,
+    sr4000_camera_config,
+    sr4000_camera_info,
+)
+from rockgrasp_drake.perception.depth import (
     backprojection_camera_info,
     depth_to_points_W,
     incidence_cosine,
-    look_at,
     pixel_rays_C,
-    sr4000_camera_config,
-    sr4000_camera_info,
-    tof_range_sigma_m,
     valid_depth_mask,
 )
+from rockgrasp_drake.station.camera import ToFNoise, tof_range_sigma_m
 
 OFF = ToFNoiseConfig(enabled=False)
 

@@ -26,7 +26,7 @@ from pydrake.systems.sensors import CameraConfig
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
-from rockgrasp_drake.station.camera import ToFNoiseConfig
+from rockgrasp_drake.description.camera import ToFNoiseConfig
 
 #: The object kinds a pile can be made of.
 OBJECT_KINDS = ("rocks", "regular", "mixed", "meshes")

@@ -13,7 +13,7 @@ from pydrake.systems.sensors import CameraInfo
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.perception.cloud import crop, estimate_normals, voxel_downsample
-from rockgrasp_drake.station.camera import depth_to_points_W
+from rockgrasp_drake.perception.depth import depth_to_points_W
 
 #: A point this high [m] above the perceived floor, over the graspable square, is an object's
 #: (the ToF's range noise is about 4 mm at this distance: 3.7 σ).
