@@ -212,7 +212,8 @@ def run_episode(
     ``rrd``: a recording of the whole episode (None: none). ``progress`` gets one line per
     action (None: silent).
     """
-    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector, ensure_default_examples
+    from rockgrasp_drake.default_examples import ensure_default_examples
+    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector
     from rockgrasp_drake.episode import run_episode as clear_pile
     from rockgrasp_drake.selection import DEFAULT_STARTS, SelectorConfig
 

@@ -556,7 +556,7 @@ def _add_clearing_experiments(which) -> None:
 
 
 def _examples_path(examples: Path | None) -> Path:
-    from rockgrasp_drake.detector import ensure_default_examples
+    from rockgrasp_drake.default_examples import ensure_default_examples
 
     path = examples or ensure_default_examples()
     _detector(path, None)  # a bad set is refused now, not in every worker
@@ -726,7 +726,8 @@ def _cmd_knn_params(args: argparse.Namespace) -> dict:
 
 
 def _detector(examples: Path | None, k: int | None):
-    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector, ensure_default_examples
+    from rockgrasp_drake.default_examples import ensure_default_examples
+    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector
 
     path = examples or ensure_default_examples()
     if not path.is_file():
