@@ -301,9 +301,9 @@ def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int =
 def _robot_alone_rtf(scenario: Scenario, renderer_in_physics: bool, simulated_s: float) -> float:
     from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
 
-    from rockgrasp_drake.execution.resting import RestingObjects
     from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
     from rockgrasp_drake.station.pile import settle
+    from rockgrasp_drake.station.resting import RestingObjects
 
     diagram, station, _ = build_scene_diagram(scenario)
     simulator = initialize_scene(diagram, station, scenario)

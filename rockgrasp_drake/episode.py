@@ -50,11 +50,11 @@ from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
-from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
 from rockgrasp_drake.station.pile import make_pile_objects, settle
+from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 from rockgrasp_drake.systems.referee import PileArea, Referee
@@ -225,7 +225,7 @@ def run_episode(
     :func:`summarize`). With ``rrd_path`` the whole episode is recorded there (atomically).
 
     ``rest_objects`` locks objects at rest away from the action
-    (:class:`~rockgrasp_drake.execution.resting.RestingObjects`): several times faster; False
+    (:class:`~rockgrasp_drake.station.resting.RestingObjects`): several times faster; False
     simulates every object all the time (the reference). ``selector``: see
     :func:`build_episode`."""
     rec = None

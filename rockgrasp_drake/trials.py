@@ -24,13 +24,13 @@ from pydrake.systems.sensors import ImageDepth32F
 from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.episode import build_episode, run_executor
-from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.perception.perceive import Perception, perceive
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig
 from rockgrasp_drake.station.pile import settle
+from rockgrasp_drake.station.resting import RestingObjects
 
 #: The physical outcome classes of a trial (judged at the end of ``hold``); a grasp the arm
 #: could not execute is ``no_ik`` or ``collision`` instead, not a physical outcome.

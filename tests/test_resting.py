@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from rockgrasp_drake.execution.resting import RestingObjects
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
+from rockgrasp_drake.station.resting import RestingObjects
 
 
 def _contacts_with(plant, plant_context, bodies) -> int:
