@@ -16,14 +16,15 @@
 
 Everything from the depth image to the choice counts against a wall-clock budget; an evaluation
 budget counts planner calls only (deterministic, for tests and the paper's regime). Only the
-perceived cloud is used here (DESIGN.md, the wall): no object pose or mesh.
+perceived cloud is used here (docs/design.md, the wall): no object pose or mesh.
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from rockgrasp_drake.choice import Selection
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.grasp import (
@@ -34,7 +35,7 @@ from rockgrasp_drake.grasp import (
     sample_grasps,
     tilt_from_walls,
 )
-from rockgrasp_drake.optimization.budget import Budget, RunResult, run_optimizer
+from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
@@ -118,41 +119,6 @@ class SelectorConfig:
     def selector_class(self) -> type[Selector]:
         """The :class:`~rockgrasp_drake.selectors.Selector` subclass ``selector`` names."""
         return selector_class(self.selector)
-
-
-@dataclass
-class Selection:
-    """A chosen grasp and how it was chosen (for execution, the recording and the episode log)."""
-
-    grasp: Grasp
-    plan: GraspPlan | None
-    predicted_quality: float
-    planned_quality: float | None
-    evaluations: int
-    seconds: float
-    stop_reason: str
-    random_grasps: GraspBatch
-    random_predictions: np.ndarray
-    candidates: GraspBatch
-    run: RunResult | None
-    #: Optimizer diagnostics (GP mean, std, P_max, entropy) after each evaluation.
-    steps: list[dict] = field(default_factory=list)
-
-    def __deepcopy__(self, memo) -> "Selection":
-        # Treated as immutable once made: a Context holding it (the GraspSelector's state) is
-        # copied at every update event, and a deep copy of 2,000 grasps each time is waste.
-        return self
-
-
-@dataclass(frozen=True)
-class NoCandidate:
-    """Why a frame offered nothing to grasp, e.g. "perception: at least 8 object points (the
-    pile area looks empty), got 1": the episode ends, and says why. ``empty``: the frame shows
-    no object in the pile area (:func:`~rockgrasp_drake.perception.perceive.object_points`), so
-    the robot believes the pile cleared."""
-
-    reason: str
-    empty: bool = False
 
 
 class EmptyPileError(InputError):

@@ -9,6 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
+from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.collect import settle_and_perceive
 from rockgrasp_drake.core.recording import read_text_log, verify_recording
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
@@ -17,7 +18,7 @@ from rockgrasp_drake.episode import run_episode
 from rockgrasp_drake.grasp import Grasp, GraspBatch
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.selection import NoCandidate, Selection, SelectorConfig
+from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
 from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY, RECORD_KEYS
 

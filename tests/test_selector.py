@@ -245,8 +245,8 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
 
     from pydrake.systems.sensors import ImageDepth32F
 
+    from rockgrasp_drake.choice import NoCandidate
     from rockgrasp_drake.core.recording import close_recording, open_recording, read_text_log
-    from rockgrasp_drake.selection import NoCandidate
 
     depth, workspace = None, workspace_of(small_scenario)
     if frame == "blind":  # every pixel out of range

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from rockgrasp_drake.choice import NoCandidate
 from rockgrasp_drake.description.models import HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.episode import bins_of, hand_proximal_indices, run_episode
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
 from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.selection import NoCandidate, SelectorConfig
+from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.systems.grasp_executor import HELD_GAP, GraspExecutor, senses_object
 from rockgrasp_drake.trials import TrialBench
 from tests.test_episode import ScriptedSelector, _one_rock_scenario, _top_down_grasp

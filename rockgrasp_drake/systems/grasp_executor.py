@@ -40,10 +40,10 @@ import rerun as rr
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.description.models import HAND_OPEN_Q, HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
-from rockgrasp_drake.selection import NoCandidate, Selection
 from rockgrasp_drake.systems.referee import ActionInProgress
 
 #: A finger whose proximal joint stops this far [rad] short of its upper limit is held open

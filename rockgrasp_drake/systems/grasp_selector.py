@@ -35,17 +35,12 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
+from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
-from rockgrasp_drake.selection import (
-    EmptyPileError,
-    NoCandidate,
-    Selection,
-    SelectorConfig,
-    select_grasp,
-)
+from rockgrasp_drake.selection import EmptyPileError, SelectorConfig, select_grasp
 
 _SERVED, _SELECTION = 0, 1
 
