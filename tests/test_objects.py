@@ -38,16 +38,10 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from scipy.spatial import ConvexHull
 
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.station.household import make_regular_objects
 from rockgrasp_drake.station.mesh_import import load_object_files
-from rockgrasp_drake.station.objects import (
-    ObjectSpec,
-    add_object_to_plant,
-    make_regular_objects,
-    make_rock,
-    make_rocks,
-    obj_text,
-    rock_from_seed,
-)
+from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant, obj_text
+from rockgrasp_drake.station.rocks import make_rock, make_rocks, rock_from_seed
 
 o3d = pytest.importorskip("open3d")
 

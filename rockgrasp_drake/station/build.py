@@ -1,6 +1,6 @@
 """Build the station diagram from a scenario: plant, arms and their drivers, the pile, the camera.
 
-The station is a Drake ``Diagram`` with named ports (DESIGN.md, "The diagram"):
+The station is a Drake ``Diagram`` with named ports (``docs/design.md``, "The diagram"):
 
 inputs
   ``<wam>.desired_state``   14-vector (q, v) the arm's inverse-dynamics driver tracks
@@ -150,12 +150,8 @@ def _add_camera(
     return sensor, depth_camera.core().intrinsics()
 
 
-def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[ObjectSpec]) -> Station:
-    """Add the station's systems to ``builder`` (for an enclosing diagram) and export its ports.
-
-    The returned :class:`Station` has ``diagram=None`` until the caller builds; use
-    :func:`build_station` for a stand-alone station diagram.
-    """
+def _add_plant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPlant, SceneGraph]:
+    """The scenario's plant and scene graph with the models of its directives (not finalised)."""
     try:
         plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     except RuntimeError as err:  # a value the scenario's checks let through, refused by Drake
@@ -169,10 +165,13 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         raise InputError(
             f"scenario {scenario.name}: directives", f"loadable models ({str(err).splitlines()[0]})"
         ) from None
-    object_bodies = [
-        add_object_to_plant(plant, obj, hydroelastic_modulus=scenario.pile.hydroelastic_modulus)
-        for obj in objects
-    ]
+    return plant, scene_graph
+
+
+def _arm_instances(
+    plant: MultibodyPlant, scenario: Scenario
+) -> list[tuple[ModelInstanceIndex, ModelInstanceIndex]]:
+    """The (WAM, hand) model instances of each of the scenario's arms."""
     arm_instances = []
     for arm in scenario.arms:
         for name in (arm.wam, arm.hand):
@@ -183,41 +182,52 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
         arm_instances.append(
             (plant.GetModelInstanceByName(arm.wam), plant.GetModelInstanceByName(arm.hand))
         )
-    plant.Finalize()
-    for wam, hand in arm_instances:
-        # An arm and its hand never collide with themselves in this model (drake_notes.md).
-        exclude_collisions_between(plant, scene_graph, [wam, hand])
+    return arm_instances
 
-    for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
-        lower = plant.GetPositionsFromArray(wam, plant.GetPositionLowerLimits())
-        upper = plant.GetPositionsFromArray(wam, plant.GetPositionUpperLimits())
-        for i, (q, lo, hi) in enumerate(zip(arm.home, lower, upper, strict=True)):
-            if not lo <= q <= hi:
-                raise InputError(
-                    f"scenario {scenario.name}: arms[{arm.wam}].home[{i}] {q}",
-                    f"an angle within joint {i + 1}'s limits [{lo:.3f}, {hi:.3f}] rad",
-                )
-        control_plant = _make_arm_control_plant(*_arm_mount_and_hand(plant, wam, hand))
-        driver = builder.AddNamedSystem(
-            f"{arm.wam}.driver",
-            InverseDynamicsController(
-                control_plant, _gains(arm.kp), _gains(arm.ki), _gains(arm.kd), False
-            ),
-        )
-        builder.Connect(plant.get_state_output_port(wam), driver.get_input_port_estimated_state())
-        builder.Connect(driver.get_output_port_control(), plant.get_actuation_input_port(wam))
-        builder.ExportInput(driver.get_input_port_desired_state(), f"{arm.wam}.desired_state")
-        switch = builder.AddNamedSystem(
-            f"{arm.hand}.torque_switch", TorqueSwitch(plant, hand, plant.time_step())
-        )
-        builder.Connect(plant.get_state_output_port(hand), switch.GetInputPort("hand_state"))
-        builder.Connect(
-            switch.GetOutputPort("desired_state"), plant.get_desired_state_input_port(hand)
-        )
-        builder.ExportInput(switch.GetInputPort("command"), f"{arm.hand}.desired_state")
-        builder.ExportOutput(plant.get_state_output_port(wam), f"{arm.wam}.state")
-        builder.ExportOutput(plant.get_state_output_port(hand), f"{arm.hand}.state")
 
+def _add_arm(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    scenario: Scenario,
+    arm: ArmConfig,
+    wam: ModelInstanceIndex,
+    hand: ModelInstanceIndex,
+) -> None:
+    """One arm's inverse-dynamics driver and its hand's TorqueSwitch, with their ports exported
+    (``<wam>.desired_state``, ``<hand>.desired_state``, ``<wam>.state``, ``<hand>.state``)."""
+    lower = plant.GetPositionsFromArray(wam, plant.GetPositionLowerLimits())
+    upper = plant.GetPositionsFromArray(wam, plant.GetPositionUpperLimits())
+    for i, (q, lo, hi) in enumerate(zip(arm.home, lower, upper, strict=True)):
+        if not lo <= q <= hi:
+            raise InputError(
+                f"scenario {scenario.name}: arms[{arm.wam}].home[{i}] {q}",
+                f"an angle within joint {i + 1}'s limits [{lo:.3f}, {hi:.3f}] rad",
+            )
+    control_plant = _make_arm_control_plant(*_arm_mount_and_hand(plant, wam, hand))
+    driver = builder.AddNamedSystem(
+        f"{arm.wam}.driver",
+        InverseDynamicsController(
+            control_plant, _gains(arm.kp), _gains(arm.ki), _gains(arm.kd), False
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(wam), driver.get_input_port_estimated_state())
+    builder.Connect(driver.get_output_port_control(), plant.get_actuation_input_port(wam))
+    builder.ExportInput(driver.get_input_port_desired_state(), f"{arm.wam}.desired_state")
+    switch = builder.AddNamedSystem(
+        f"{arm.hand}.torque_switch", TorqueSwitch(plant, hand, plant.time_step())
+    )
+    builder.Connect(plant.get_state_output_port(hand), switch.GetInputPort("hand_state"))
+    builder.Connect(switch.GetOutputPort("desired_state"), plant.get_desired_state_input_port(hand))
+    builder.ExportInput(switch.GetInputPort("command"), f"{arm.hand}.desired_state")
+    builder.ExportOutput(plant.get_state_output_port(wam), f"{arm.wam}.state")
+    builder.ExportOutput(plant.get_state_output_port(hand), f"{arm.hand}.state")
+
+
+def _add_tof(
+    builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph, scenario: Scenario
+) -> CameraInfo:
+    """The camera, its ToF noise and the noisy depth's point cloud, with their ports exported
+    (``depth_image``, ``depth_image_ideal``, ``X_WC``, ``point_cloud``); the intrinsics."""
     sensor, camera_info = _add_camera(builder, plant, scene_graph, scenario)
     noise = builder.AddNamedSystem(
         f"{scenario.camera.name}.tof_noise", ToFNoise(scenario.tof_noise, camera_info)
@@ -238,6 +248,28 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
     builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{name}.depth_image_ideal")
     builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{name}.X_WC")
     builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{name}.point_cloud")
+    return camera_info
+
+
+def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[ObjectSpec]) -> Station:
+    """Add the station's systems to ``builder`` (for an enclosing diagram) and export its ports.
+
+    The returned :class:`Station` has ``diagram=None`` until the caller builds; use
+    :func:`build_station` for a stand-alone station diagram.
+    """
+    plant, scene_graph = _add_plant(builder, scenario)
+    object_bodies = [
+        add_object_to_plant(plant, obj, hydroelastic_modulus=scenario.pile.hydroelastic_modulus)
+        for obj in objects
+    ]
+    arm_instances = _arm_instances(plant, scenario)
+    plant.Finalize()
+    for wam, hand in arm_instances:
+        # An arm and its hand never collide with themselves in this model (docs/drake_notes.md).
+        exclude_collisions_between(plant, scene_graph, [wam, hand])
+    for arm, (wam, hand) in zip(scenario.arms, arm_instances, strict=True):
+        _add_arm(builder, plant, scenario, arm, wam, hand)
+    camera_info = _add_tof(builder, plant, scene_graph, scenario)
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")

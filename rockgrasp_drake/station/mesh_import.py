@@ -18,45 +18,34 @@ What a folder may hold (files directly in it, taken in filename order):
 Each surface is repaired (welded duplicate vertices, degenerate and duplicate triangles and
 unreferenced vertices removed; a closed inside-out mesh is turned outwards) and, above
 :data:`MAX_TRIANGLES`, simplified. The camera sees that surface. The physics uses its convex
-decomposition: one hull when the mesh is closed and nearly convex (its volume at least
-:data:`CONVEX_FILL` of its hull's), else V-HACD's pieces (:class:`DecompositionParams`, at most
-12), cached under ``<cache>/convex/`` by a hash of the scaled surface and the parameters, so a
-folder is decomposed once per machine. Mass = the pieces' volume × density, or the mass the
+decomposition (:mod:`.convex_decomposition`: one hull when the mesh is closed and nearly convex,
+else V-HACD's pieces, cached per machine). Mass = the pieces' volume × density, or the mass the
 file gives; the inertia is the pieces'.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
 import re
 import xml.etree.ElementTree as ET
-import zipfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy.spatial import QhullError
+from pydrake.multibody.tree import CalcSpatialInertia
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.core.outputs import atomic_write
-from rockgrasp_drake.station.objects import (
-    ROCK_FRICTION,
-    ObjectSpec,
-    convex_hull,
-    signed_volume,
-    surface_mesh,
-)
+from rockgrasp_drake.station.convex_decomposition import DecompositionParams, convex_pieces
+from rockgrasp_drake.station.materials import ROCK_FRICTION
+from rockgrasp_drake.station.mesh_geometry import signed_volume, surface_mesh
+from rockgrasp_drake.station.objects import ObjectSpec
 
 __all__ = [
-    "CONVEX_FILL",
     "MAX_TRIANGLES",
     "MESH_SUFFIXES",
     "MODEL_SUFFIXES",
     "SETTINGS_FILE",
-    "DecompositionParams",
-    "convex_pieces",
     "load_object_files",
     "parse_scale",
 ]
@@ -67,29 +56,8 @@ MODEL_SUFFIXES = (".urdf", ".sdf")
 SETTINGS_FILE = "objects.yaml"
 #: Surfaces with more triangles are simplified (quadric decimation) to this many first.
 MAX_TRIANGLES = 20_000
-#: A closed mesh filling at least this share of its convex hull is its own hull (one piece).
-CONVEX_FILL = 0.97
-#: Pieces smaller than this share of the pieces' total volume are dropped (slivers).
-MIN_PIECE_SHARE = 1e-3
 #: Named units for ``--object-scale``.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-_CACHE_VERSION = 1
-
-
-@dataclass(frozen=True)
-class DecompositionParams:
-    """V-HACD's settings for non-convex meshes (``vhacdx.compute_vhacd``).
-
-    ``max_hulls`` bounds the pieces (each is one compliant-hydroelastic contact geometry, so
-    the physics' cost grows with them); ``resolution`` is the voxel count of the mesh's
-    bounding box (50,000: about 1/40 of the longest side, ~2-3 mm for a 10 cm object);
-    ``max_hull_vertices`` bounds each piece's vertices.
-    """
-
-    max_hulls: int = 12
-    resolution: int = 50_000
-    max_hull_vertices: int = 32
-    volume_error_percent: float = 3.0
 
 
 def parse_scale(text: str | float) -> float:
@@ -307,105 +275,12 @@ def _read_surface(item: _ObjectFile) -> tuple[np.ndarray, np.ndarray, bool]:
 
 
 # --------------------------------------------------------------------------------------------
-# Convex pieces
-# --------------------------------------------------------------------------------------------
-
-
-def _cache_path(vertices: np.ndarray, faces: np.ndarray, params: DecompositionParams) -> Path:
-    from rockgrasp_drake.detector import cache_dir
-
-    digest = hashlib.sha256()
-    digest.update(f"v{_CACHE_VERSION} {sorted(asdict(params).items())}".encode())
-    digest.update(np.ascontiguousarray(vertices, dtype="<f8").tobytes())
-    digest.update(np.ascontiguousarray(faces, dtype="<i8").tobytes())
-    return cache_dir() / "convex" / f"{digest.hexdigest()[:32]}.npz"
-
-
-def _hull_or_none(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    try:
-        return convex_hull(points)
-    except (QhullError, ValueError):  # flat or too few points: no solid piece
-        return None
-
-
-def _vhacd(
-    vertices: np.ndarray, faces: np.ndarray, params: DecompositionParams
-) -> list[np.ndarray]:
-    """V-HACD's pieces' points (it works on a unit-sized copy, for its voxel grid)."""
-    import vhacdx
-
-    centre = 0.5 * (vertices.max(axis=0) + vertices.min(axis=0))
-    size = float(np.ptp(vertices, axis=0).max())
-    parts = vhacdx.compute_vhacd(
-        (vertices - centre) / size,
-        faces.astype(np.uint32),
-        maxConvexHulls=params.max_hulls,
-        resolution=params.resolution,
-        minimumVolumePercentErrorAllowed=params.volume_error_percent,
-        maxNumVerticesPerCH=params.max_hull_vertices,
-    )
-    return [np.asarray(points, dtype=np.float64) * size + centre for points, _ in parts]
-
-
-def convex_pieces(
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    closed: bool,
-    params: DecompositionParams | None = None,
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Closed, outward-oriented convex pieces ``(vertices, faces)`` covering the surface.
-
-    One piece, the hull, when the surface is ``closed`` and fills at least
-    :data:`CONVEX_FILL` of it; else V-HACD's (cached: see :func:`_cache_path`). Slivers
-    (less than :data:`MIN_PIECE_SHARE` of the volume) and flat pieces are dropped. An empty
-    list means nothing solid could be made.
-    """
-    params = params or DecompositionParams()
-    hull = _hull_or_none(vertices)
-    if hull is None:
-        return []
-    if closed and signed_volume(vertices, faces) >= CONVEX_FILL * signed_volume(*hull):
-        return [hull]
-    cache = _cache_path(vertices, faces, params)
-    cached = _read_cached_pieces(cache)
-    if cached is not None:
-        return cached
-    pieces = [p for p in map(_hull_or_none, _vhacd(vertices, faces, params)) if p is not None]
-    volumes = np.array([signed_volume(*p) for p in pieces])
-    if len(pieces):
-        pieces = [
-            p for p, v in zip(pieces, volumes, strict=True) if v > MIN_PIECE_SHARE * volumes.sum()
-        ]
-    arrays = {f"v{i}": v for i, (v, _) in enumerate(pieces)}
-    arrays.update({f"f{i}": f for i, (_, f) in enumerate(pieces)})
-    atomic_write(cache, lambda f: np.savez(f, count=len(pieces), **arrays))
-    return pieces
-
-
-def _read_cached_pieces(cache: Path) -> list[tuple[np.ndarray, np.ndarray]] | None:
-    """The pieces stored in ``cache``, or None when there are none or the file is damaged (a
-    cache is only a cache: it is computed again, never trusted or fatal)."""
-    if not cache.is_file():
-        return None
-    try:
-        with np.load(cache, allow_pickle=False) as stored:
-            pieces = [
-                (np.asarray(stored[f"v{i}"], float), np.asarray(stored[f"f{i}"], np.int64))
-                for i in range(int(stored["count"]))
-            ]
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        return None
-    if not all(np.all(np.isfinite(v)) and v.ndim == 2 and v.shape[1] == 3 for v, _ in pieces):
-        return None
-    return pieces
-
-
-# --------------------------------------------------------------------------------------------
 # Objects
 # --------------------------------------------------------------------------------------------
 
 
 def _sanitise(stem: str) -> str:
+    """A file stem as an object name (an identifier, as :func:`.objects.check_name` wants)."""
     name = re.sub(r"[^A-Za-z0-9_]+", "_", stem).strip("_")
     if not name:
         name = "mesh"
@@ -421,8 +296,8 @@ def _import(
     friction: tuple[float, float],
     params: DecompositionParams,
 ) -> ObjectSpec:
-    from pydrake.multibody.tree import CalcSpatialInertia
-
+    """``item`` as an object: its repaired surface and convex pieces, both in the body frame B
+    whose origin is the pieces' centre of mass (the density follows from the file's mass)."""
     vertices, faces, closed = _read_surface(item)
     pieces = convex_pieces(vertices, faces, closed, params)
     if not pieces:

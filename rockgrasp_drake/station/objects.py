@@ -1,44 +1,26 @@
-"""The objects of a pile: procedural rocks, household boxes and cylinders, and user meshes.
+"""What every object of a pile is, whatever its kind, and how it enters the plant.
 
 Each object is an :class:`ObjectSpec`: a triangle surface mesh in its body frame B (origin at the
-centre of mass), plus material (density, friction) and a colour; a user's mesh
-(:mod:`rockgrasp_drake.station.mesh_import`) also carries the convex pieces it collides with.
-:func:`add_object_to_plant` turns one spec into a free rigid body of a ``MultibodyPlant`` with
-visual geometry (illustration *and* perception roles, so an ``RgbdSensor`` sees it) and compliant
-hydroelastic collision geometry.
+centre of mass), plus material (density, friction) and a colour; a user's mesh also carries the
+convex pieces it collides with. The kinds are made elsewhere: procedural rocks
+(:mod:`.rocks`), household boxes and cylinders (:mod:`.household`) and the user's object files
+(:mod:`.mesh_import`). :func:`add_object_to_plant` turns one spec into a free rigid body of a
+``MultibodyPlant`` with visual geometry (illustration *and* perception roles, so an
+``RgbdSensor`` sees it) and compliant hydroelastic collision geometry.
 
 Design choices
 --------------
-* **Rock shape.** An icosphere (2 subdivisions, 162 vertices) is deformed by a few random-direction
-  Gaussian radial bumps and dents (low-frequency noise) plus ±4 % per-vertex roughness, "chipped" on
-  2–5 random sides (the cap beyond a random plane is squashed to a gently curved facet; the first,
-  deeper chip is a face to rest on) and scaled per axis so that the bounding-box extents in B are
-  exactly ``(L, a L, b L)`` with ``L ~ U(5, 12) cm`` and ``a, b ~ U(0.5, 0.9)`` (x is the longest
-  axis). The **convex hull** of that (Qhull via ``scipy.spatial.ConvexHull``; ~130–160 vertices,
-  ~250–320 triangles) *is* the rock: the same hull is the collision ``Convex``, the
-  visual/perception ``Mesh`` and the ``vertices``/``faces`` of the spec, so what the camera sees is
-  exactly what the fingers touch and what the inertia is computed from (dents only show up as
-  flatter regions of the hull).
-* **Reproducibility.** Every generated object draws one 63-bit seed from the caller's generator
-  and builds itself from a private ``np.random.default_rng(seed)``; the seed is recorded in
-  ``source`` ("generated(seed=…, type=…)"), and :func:`rock_from_seed` rebuilds the same rock from
-  it. The same generator state gives byte-identical arrays.
-* **Materials.** A rock draws a type (granite, limestone, sandstone, basalt) that sets its density
-  range (robot_facts §4: 2200–3000 kg/m³) and a natural grey/brown base colour, jittered per rock.
-  Rock friction is the suggested rock–rock value μs 0.6 / μk 0.5. Household objects are
-  cartons/cans of 150–800 kg/m³ whose mass is kept in 50–600 g, friction 0.5 / 0.4, in bright
-  colours.
 * **Mass properties** come from Drake: ``CalcSpatialInertia(TriangleSurfaceMesh, density)`` for
   meshes (vertices are re-centred at the COM Drake reports; a user's mesh: of its convex pieces),
   ``SpatialInertia.SolidBoxWithDensity``
   / ``SolidCylinderWithDensity`` for the primitives (the exact shapes used for collision).
 * **Contact.** Every object is *compliant* hydroelastic (modulus 1e7 Pa by default: rocks come to
-  rest, point contact keeps creeping, see drake_notes.md) with Coulomb friction. Rocks collide as
-  ``Convex`` (their hull), user meshes as one ``Convex`` per piece of their convex decomposition
-  (each with the same proximity properties), boxes as ``Box``, cylinders as ``Cylinder``
-  (resolution hint radius / 3). No hydroelastic margin: in drake 1.51 the margin's inflation of a
-  ``Convex`` hull throws "A mesh field element was degenerate" for most rock hulls (any margin
-  from 1e-5 to 1e-4 m).
+  rest, point contact keeps creeping, see ``docs/drake_notes.md``, Physics) with Coulomb
+  friction. Rocks collide as ``Convex`` (their hull), user meshes as one ``Convex`` per piece of
+  their convex decomposition (each with the same proximity properties), boxes as ``Box``,
+  cylinders as ``Cylinder`` (resolution hint radius / 3). No hydroelastic margin: in drake 1.51
+  the margin's inflation of a ``Convex`` hull throws "A mesh field element was degenerate" for
+  most rock hulls (any margin from 1e-5 to 1e-4 m).
 * **Drake sees only in-memory OBJ.** Drake cannot read STL, so every mesh handed to it is OBJ text
   made by :func:`obj_text`, *with* per-vertex normals (the VTK renderer refuses an in-memory OBJ
   without them). Normals are area-weighted with a crease angle: smooth across gentle hull edges,
@@ -47,7 +29,6 @@ Design choices
 
 from __future__ import annotations
 
-import functools
 import math
 import re
 import zlib
@@ -66,61 +47,26 @@ from pydrake.geometry import (
     Mesh,
     ProximityProperties,
     Shape,
-    SurfaceTriangle,
-    TriangleSurfaceMesh,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import CalcSpatialInertia, RigidBody, SpatialInertia
-from scipy.spatial import ConvexHull
 
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.station.materials import ROCK_TYPES, regular_colour, rock_colour
+from rockgrasp_drake.station.mesh_geometry import face_normals, signed_volume, surface_mesh
 
 __all__ = [
-    "REGULAR_FRICTION",
-    "ROCK_FRICTION",
-    "ROCK_TYPES",
     "ObjectSpec",
     "add_object_to_plant",
-    "convex_hull",
+    "check_count",
+    "check_name",
+    "check_rng",
     "drake_shapes",
-    "make_regular_objects",
-    "make_rock",
-    "make_rocks",
     "obj_text",
-    "rock_from_seed",
-    "signed_volume",
-    "surface_mesh",
 ]
 
-ROCK_FRICTION: tuple[float, float] = (0.6, 0.5)
-"""Rock–rock (static, dynamic) friction, robot_facts §4 "Suggested Drake values"."""
-
-REGULAR_FRICTION: tuple[float, float] = (0.5, 0.4)
-"""Cardboard/plastic household objects (static, dynamic)."""
-
-# Rock type -> (density range kg/m^3 [robot_facts §4], base RGB).
-ROCK_TYPES: dict[str, tuple[tuple[float, float], tuple[float, float, float]]] = {
-    "granite": ((2600.0, 2700.0), (0.58, 0.55, 0.53)),
-    "limestone": ((2300.0, 2700.0), (0.74, 0.71, 0.63)),
-    "sandstone": ((2200.0, 2800.0), (0.70, 0.56, 0.40)),
-    "basalt": ((2800.0, 3000.0), (0.30, 0.30, 0.31)),
-}
-
-_REGULAR_COLOURS = (
-    (0.85, 0.15, 0.15),
-    (0.10, 0.45, 0.85),
-    (0.95, 0.75, 0.10),
-    (0.15, 0.65, 0.30),
-    (0.90, 0.45, 0.10),
-    (0.60, 0.25, 0.75),
-    (0.10, 0.70, 0.75),
-    (0.90, 0.35, 0.60),
-)
-
-_CYLINDER_SEGMENTS = 48
 _CREASE_ANGLE_DEG = 30.0
-_ROCK_SUBDIVISIONS = 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -226,55 +172,42 @@ class ObjectSpec:
             return tuple(float(c) for c in self.rgba)  # type: ignore[return-value]
         rng = np.random.default_rng(zlib.crc32(self.name.encode()))
         if self.kind in ("rock", "mesh"):
-            return _rock_colour(rng, ROCK_TYPES["granite"][1])
-        return _regular_colour(rng)
+            return rock_colour(rng, ROCK_TYPES["granite"][1])
+        return regular_colour(rng)
 
 
 # --------------------------------------------------------------------------------------------
-# Mesh helpers
+# The generators' arguments (rocks and household objects)
 # --------------------------------------------------------------------------------------------
 
 
-def surface_mesh(vertices: np.ndarray, faces: np.ndarray) -> TriangleSurfaceMesh:
-    return TriangleSurfaceMesh(
-        [SurfaceTriangle(int(a), int(b), int(c)) for a, b, c in faces],
-        [np.asarray(v, dtype=np.float64) for v in vertices],
-    )
+def check_name(name: object) -> str:
+    """``name`` if it is an identifier (it names the model instance, body and geometries)."""
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise InputError(
+            f"object name {name!r}",
+            "a non-empty identifier of letters, digits and '_' (not leading digit)",
+        )
+    return name
 
 
-def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+def check_rng(rng: object) -> np.random.Generator:
+    """``rng`` if it is a numpy ``Generator``, else InputError."""
+    if not isinstance(rng, np.random.Generator):
+        raise InputError(f"rng {rng!r}", "a numpy.random.Generator (np.random.default_rng(seed))")
+    return rng
 
 
-def _face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Unnormalised face normals (length = 2 × area)."""
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    return np.cross(b - a, c - a)
+def check_count(count: object) -> int:
+    """``count`` as an int if it is a non-negative integer, else InputError."""
+    if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
+        raise InputError(f"object count {count!r}", "a non-negative integer")
+    return int(count)
 
 
-def _recentre(vertices: np.ndarray, faces: np.ndarray, density: float) -> tuple[np.ndarray, float]:
-    """Shift vertices so the COM (per Drake) is at the origin; return them and the mass."""
-    M = CalcSpatialInertia(surface_mesh(vertices, faces), density)
-    vertices = vertices - M.get_com()
-    # One more pass removes the rounding left by the first shift (|com| ~ 1e-18 m after it).
-    M = CalcSpatialInertia(surface_mesh(vertices, faces), density)
-    vertices = vertices - M.get_com()
-    return vertices, float(M.get_mass())
-
-
-def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hull vertices (in input order) and outward-oriented triangles indexing them."""
-    hull = ConvexHull(points)
-    keep = np.sort(hull.vertices)
-    remap = np.full(len(points), -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    faces = remap[hull.simplices]
-    vertices = points[keep]
-    normals = _face_normals(vertices, faces)
-    inward = np.einsum("ij,ij->i", normals, hull.equations[:, :3]) < 0.0
-    faces[inward] = faces[inward][:, ::-1]
-    return np.ascontiguousarray(vertices), np.ascontiguousarray(faces)
+# --------------------------------------------------------------------------------------------
+# Drake's shapes
+# --------------------------------------------------------------------------------------------
 
 
 def obj_text(
@@ -288,7 +221,7 @@ def obj_text(
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
-    fn = _face_normals(vertices, faces)
+    fn = face_normals(vertices, faces)
     unit = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
     if crease_angle_deg is None:
         vn = np.zeros_like(vertices)
@@ -372,287 +305,6 @@ def drake_shapes(spec: ObjectSpec) -> tuple[Shape, list[Shape]]:
     return Mesh(mesh), pieces
 
 
-# --------------------------------------------------------------------------------------------
-# Rocks
-# --------------------------------------------------------------------------------------------
-
-
-@functools.cache
-def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    t = (1.0 + math.sqrt(5.0)) / 2.0
-    v = np.array(
-        [
-            [-1, t, 0],
-            [1, t, 0],
-            [-1, -t, 0],
-            [1, -t, 0],
-            [0, -1, t],
-            [0, 1, t],
-            [0, -1, -t],
-            [0, 1, -t],
-            [t, 0, -1],
-            [t, 0, 1],
-            [-t, 0, -1],
-            [-t, 0, 1],
-        ],
-        dtype=np.float64,
-    )
-    f = np.array(
-        [
-            [0, 11, 5],
-            [0, 5, 1],
-            [0, 1, 7],
-            [0, 7, 10],
-            [0, 10, 11],
-            [1, 5, 9],
-            [5, 11, 4],
-            [11, 10, 2],
-            [10, 7, 6],
-            [7, 1, 8],
-            [3, 9, 4],
-            [3, 4, 2],
-            [3, 2, 6],
-            [3, 6, 8],
-            [3, 8, 9],
-            [4, 9, 5],
-            [2, 4, 11],
-            [6, 2, 10],
-            [8, 6, 7],
-            [9, 8, 1],
-        ],
-        dtype=np.int64,
-    )
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    for _ in range(subdivisions):
-        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        mid = v[unique[:, 0]] + v[unique[:, 1]]
-        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
-        m = len(f)
-        m01, m12, m20 = (inverse[i * m : (i + 1) * m] + len(v) for i in range(3))
-        a, b, c = f[:, 0], f[:, 1], f[:, 2]
-        f = np.concatenate(
-            [
-                np.stack([a, m01, m20], axis=1),
-                np.stack([b, m12, m01], axis=1),
-                np.stack([c, m20, m12], axis=1),
-                np.stack([m01, m12, m20], axis=1),
-            ]
-        )
-        v = np.concatenate([v, mid])
-    v.setflags(write=False)
-    f.setflags(write=False)
-    return v, f
-
-
-def _unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
-    d = rng.normal(size=(n, 3))
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
-def _rock_colour(rng: np.random.Generator, base: Sequence[float]) -> tuple[float, ...]:
-    brightness = rng.uniform(0.85, 1.15)
-    tint = rng.uniform(-0.03, 0.03, size=3)
-    rgb = np.clip(np.asarray(base) * brightness + tint, 0.05, 0.95)
-    return (float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0)
-
-
-def _regular_colour(rng: np.random.Generator) -> tuple[float, ...]:
-    base = np.asarray(_REGULAR_COLOURS[int(rng.integers(len(_REGULAR_COLOURS)))])
-    rgb = np.clip(base + rng.uniform(-0.05, 0.05, size=3), 0.0, 1.0)
-    return (float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0)
-
-
-def rock_from_seed(seed: int, name: str) -> ObjectSpec:
-    """The rock that :func:`make_rock` records as ``generated(seed=<seed>, ...)``."""
-    if not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"rock seed {seed!r}", "a non-negative integer")
-    rng = np.random.default_rng(int(seed))
-    rock_type = sorted(ROCK_TYPES)[int(rng.integers(len(ROCK_TYPES)))]
-    (rho_lo, rho_hi), base_rgb = ROCK_TYPES[rock_type]
-    density = float(rng.uniform(rho_lo, rho_hi))
-    rgba = _rock_colour(rng, base_rgb)
-
-    sphere, _ = _icosphere(_ROCK_SUBDIVISIONS)
-    # Low-frequency radial noise: a few broad Gaussian bumps (+) and dents (-), plus a little
-    # per-vertex roughness that gives the hull its irregular facets.
-    n_bumps = int(rng.integers(4, 9))
-    directions = _unit_vectors(rng, n_bumps)
-    amplitudes = rng.uniform(-0.22, 0.30, size=n_bumps)
-    widths = rng.uniform(0.35, 0.9, size=n_bumps)  # radians
-    angles = np.arccos(np.clip(sphere @ directions.T, -1.0, 1.0))
-    radius = 1.0 + (amplitudes * np.exp(-0.5 * (angles / widths) ** 2)).sum(axis=1)
-    radius = radius * (1.0 + rng.uniform(-0.04, 0.04, size=len(sphere)))
-    points = sphere * np.maximum(radius, 0.45)[:, None]
-    # Chipped faces: squash the cap beyond a random plane into a gently curved facet (the first,
-    # deeper one is a face to rest on).
-    n_chips = int(rng.integers(2, 6))
-    for k, normal in enumerate(_unit_vectors(rng, n_chips)):
-        h = points @ normal
-        depth = rng.uniform(0.12, 0.25) if k == 0 else rng.uniform(0.03, 0.12)
-        cut = h.max() - depth * (h.max() - h.min())
-        excess = np.maximum(h - cut, 0.0)
-        points = points - (rng.uniform(0.8, 0.95) * excess)[:, None] * normal
-    # Anisotropic scale: extents (L, aL, bL), L ~ U(5, 12) cm, a, b ~ U(0.5, 0.9).
-    longest = rng.uniform(0.05, 0.12)
-    target = longest * np.array([1.0, rng.uniform(0.5, 0.9), rng.uniform(0.5, 0.9)])
-    points = points - 0.5 * (points.max(axis=0) + points.min(axis=0))
-    points = points * (target / np.ptp(points, axis=0))
-
-    vertices, faces = convex_hull(points)
-    vertices, mass = _recentre(vertices, faces, density)
-    return ObjectSpec(
-        name=name,
-        kind="rock",
-        vertices=vertices,
-        faces=faces,
-        mass=mass,
-        density=density,
-        friction=ROCK_FRICTION,
-        dimensions=tuple(np.ptp(vertices, axis=0)),
-        source=f"generated(seed={int(seed)}, type={rock_type})",
-        rgba=rgba,
-    )
-
-
-def _check_name(name: object) -> str:
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        raise InputError(
-            f"object name {name!r}",
-            "a non-empty identifier of letters, digits and '_' (not leading digit)",
-        )
-    return name
-
-
-def _check_rng(rng: object) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise InputError(f"rng {rng!r}", "a numpy.random.Generator (np.random.default_rng(seed))")
-    return rng
-
-
-def _check_count(count: object) -> int:
-    if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
-        raise InputError(f"object count {count!r}", "a non-negative integer")
-    return int(count)
-
-
-def make_rock(rng: np.random.Generator, name: str) -> ObjectSpec:
-    """A procedural irregular rock (convex hull of a noisy, squashed, scaled icosphere).
-
-    Draws one seed from ``rng`` (so the same generator state gives the same rock) and records it in
-    ``source``; :func:`rock_from_seed` rebuilds the rock from it.
-    """
-    _check_rng(rng)
-    _check_name(name)
-    return rock_from_seed(int(rng.integers(0, 2**63 - 1)), name)
-
-
-def make_rocks(count: int, rng: np.random.Generator, prefix: str = "rock") -> list[ObjectSpec]:
-    """``count`` rocks named ``<prefix>_00``, ``<prefix>_01``, ..."""
-    count = _check_count(count)
-    _check_rng(rng)
-    width = max(2, len(str(count - 1)))
-    return [make_rock(rng, _check_name(f"{prefix}_{i:0{width}d}")) for i in range(count)]
-
-
-# --------------------------------------------------------------------------------------------
-# Household boxes and cylinders
-# --------------------------------------------------------------------------------------------
-
-
-def _box_mesh(lx: float, ly: float, lz: float) -> tuple[np.ndarray, np.ndarray]:
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-    vertices = corners * (0.5 * np.array([lx, ly, lz]))
-    # Index = 4 * (x > 0) + 2 * (y > 0) + (z > 0); two outward triangles per side.
-    faces = np.array(
-        [
-            [0, 1, 3],
-            [0, 3, 2],
-            [4, 6, 7],
-            [4, 7, 5],  # -x, +x
-            [0, 4, 5],
-            [0, 5, 1],
-            [2, 3, 7],
-            [2, 7, 6],  # -y, +y
-            [0, 2, 6],
-            [0, 6, 4],
-            [1, 5, 7],
-            [1, 7, 3],  # -z, +z
-        ],
-        dtype=np.int64,
-    )
-    return vertices, faces
-
-
-def _cylinder_mesh(
-    radius: float, length: float, segments: int = _CYLINDER_SEGMENTS
-) -> tuple[np.ndarray, np.ndarray]:
-    """Closed cylinder about Bz: rim vertices on the true circle, a centre vertex per cap."""
-    theta = 2.0 * math.pi * np.arange(segments) / segments
-    ring = np.stack([radius * np.cos(theta), radius * np.sin(theta)], axis=1)
-    half = 0.5 * length
-    bottom = np.column_stack([ring, np.full(segments, -half)])
-    top = np.column_stack([ring, np.full(segments, half)])
-    vertices = np.concatenate([bottom, top, [[0.0, 0.0, -half], [0.0, 0.0, half]]])
-    i = np.arange(segments)
-    j = (i + 1) % segments
-    cb, ct = 2 * segments, 2 * segments + 1
-    faces = np.concatenate(
-        [
-            np.stack([i, j, segments + j], axis=1),
-            np.stack([i, segments + j, segments + i], axis=1),
-            np.stack([np.full(segments, cb), j, i], axis=1),
-            np.stack([np.full(segments, ct), segments + i, segments + j], axis=1),
-        ]
-    ).astype(np.int64)
-    return vertices, faces
-
-
-def _regular_from_seed(seed: int, name: str) -> ObjectSpec:
-    rng = np.random.default_rng(seed)
-    kind = "box" if rng.random() < 0.5 else "cylinder"
-    if kind == "box":
-        dims = tuple(float(d) for d in rng.uniform(0.04, 0.12, size=3))
-        vertices, faces = _box_mesh(*dims)
-        volume = float(np.prod(dims))
-    else:
-        dims = (float(rng.uniform(0.025, 0.045)), float(rng.uniform(0.06, 0.14)))
-        vertices, faces = _cylinder_mesh(*dims)
-        volume = math.pi * dims[0] ** 2 * dims[1]
-    # Density 150–800 kg/m^3 restricted so that the mass is 50–600 g (always feasible here).
-    lo, hi = max(150.0, 0.05 / volume), min(800.0, 0.6 / volume)
-    density = float(rng.uniform(lo, hi))
-    return ObjectSpec(
-        name=name,
-        kind=kind,
-        vertices=vertices,
-        faces=faces,
-        mass=density * volume,
-        density=density,
-        friction=REGULAR_FRICTION,
-        dimensions=dims,
-        source=f"generated(seed={seed}, type={kind})",
-        rgba=_regular_colour(rng),
-    )
-
-
-def make_regular_objects(
-    count: int, rng: np.random.Generator, prefix: str = "object"
-) -> list[ObjectSpec]:
-    """``count`` household boxes (4–12 cm sides) and cylinders (r 2.5–4.5 cm, 6–14 cm long).
-
-    Each is a box or a cylinder with equal probability; 50–600 g at 150–800 kg/m³, friction
-    0.5 / 0.4. ``vertices``/``faces`` tessellate the primitive (48 segments for a cylinder); the
-    inertia and the collision shape are the exact primitive.
-    """
-    count = _check_count(count)
-    _check_rng(rng)
-    width = max(2, len(str(count - 1)))
-    return [
-        _regular_from_seed(int(rng.integers(0, 2**63 - 1)), _check_name(f"{prefix}_{i:0{width}d}"))
-        for i in range(count)
-    ]
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,8 +1,9 @@
 """Piles: which objects, where they are dropped, and settling them until they are at rest.
 
 A pile is made the way a real one is: the objects are dropped over the pile area and the physics
-lets them fall and come to rest (DESIGN.md, "Scene"). Contact is compliant hydroelastic on the
-objects, which, unlike point contact, actually comes to rest (drake_notes.md, "Physics").
+lets them fall and come to rest (``docs/design.md``, "Scene"). Contact is compliant hydroelastic
+on the objects, which, unlike point contact, actually comes to rest (``docs/drake_notes.md``,
+"Physics").
 """
 
 from __future__ import annotations
@@ -20,16 +21,19 @@ from pydrake.systems.analysis import Simulator
 
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import PileConfig
+from rockgrasp_drake.station.household import make_regular_objects
 from rockgrasp_drake.station.mesh_import import load_object_files
-from rockgrasp_drake.station.objects import ObjectSpec, make_regular_objects, make_rocks
+from rockgrasp_drake.station.objects import ObjectSpec
+from rockgrasp_drake.station.rocks import make_rocks
 
 #: How many random spots each object's drop position is chosen from.
 _DROP_CANDIDATES = 16
 
 
 def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
-    """The objects of a pile: generated from the seed, or the user's object files
-    (``kind: meshes``, :mod:`~rockgrasp_drake.station.mesh_import`)."""
+    """The objects of a pile: generated from the seed (:mod:`~rockgrasp_drake.station.rocks`,
+    :mod:`~rockgrasp_drake.station.household`), or the user's object files (``kind: meshes``,
+    :mod:`~rockgrasp_drake.station.mesh_import`)."""
     rng = rng_for(seed, "pile", "objects")
     if pile.kind == "rocks":
         return make_rocks(pile.count, rng)
