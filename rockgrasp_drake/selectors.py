@@ -44,7 +44,7 @@ import numpy as np
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import GraspBatch
-from rockgrasp_drake.optimization.gp import grasp_kernel
+from rockgrasp_drake.optimization import grasp_kernel
 from rockgrasp_drake.optimization.optimizers import (
     GreedyEntropySearch,
     GridSearch,

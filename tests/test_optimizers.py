@@ -18,10 +18,10 @@ from rockgrasp_drake.optimization import (
     Optimizer,
     RandomSearch,
     grasp_kernel,
+    robust_cholesky,
     rotation_candidates,
     run_optimizer,
 )
-from rockgrasp_drake.optimization.gp import robust_cholesky
 
 M = 100
 X = rotation_candidates(M)

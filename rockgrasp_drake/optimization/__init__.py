@@ -3,23 +3,30 @@
 A GP over the candidate grasps around a k-NN start (Eq. 1, incremental Cholesky updates), joint
 samples (Eq. 2) and ``P_max`` by Monte Carlo; Greedy ES, MC ES, Grid, Random and k-NN-only
 optimizers behind one interface; budgets (seconds or evaluations) and the anytime loop.
-Pure numerics: no Drake imports.
+Pure numerics: no Drake imports. Import the public names from here:
+
+* :mod:`~rockgrasp_drake.optimization.kernels` — covariance functions over grasps;
+* :mod:`~rockgrasp_drake.optimization.candidates` — the candidate set (rotations θ);
+* :mod:`~rockgrasp_drake.optimization.gp` — the GP posterior with incremental Cholesky (Eq. 1);
+* :mod:`~rockgrasp_drake.optimization.sampling` — incremental joint samples (Eq. 2);
+* :mod:`~rockgrasp_drake.optimization.entropy` — ``P_max`` and its entropy;
+* :mod:`~rockgrasp_drake.optimization.hyperparameters` — kernel fitting by marginal likelihood;
+* :mod:`~rockgrasp_drake.optimization.optimizers` — the anytime optimizers;
+* :mod:`~rockgrasp_drake.optimization.budget` — budgets and the anytime loop.
 """
 
 from rockgrasp_drake.optimization.budget import Budget, RunResult, Step, run_optimizer
-from rockgrasp_drake.optimization.gp import (
-    GaussianProcess,
+from rockgrasp_drake.optimization.candidates import as_candidates, rotation_candidates
+from rockgrasp_drake.optimization.entropy import entropy, entropy_terms, p_max_from_samples
+from rockgrasp_drake.optimization.gp import GaussianProcess, RankOneUpdate, robust_cholesky
+from rockgrasp_drake.optimization.hyperparameters import fit_hyperparameters
+from rockgrasp_drake.optimization.kernels import (
+    TWO_PI,
     Kernel,
-    PathwiseSampler,
     PeriodicKernel,
     ProductKernel,
     RBFKernel,
-    entropy,
-    entropy_terms,
-    fit_hyperparameters,
     grasp_kernel,
-    p_max_from_samples,
-    rotation_candidates,
 )
 from rockgrasp_drake.optimization.optimizers import (
     GreedyEntropySearch,
@@ -29,8 +36,10 @@ from rockgrasp_drake.optimization.optimizers import (
     Optimizer,
     RandomSearch,
 )
+from rockgrasp_drake.optimization.sampling import PathwiseSampler
 
 __all__ = [
+    "TWO_PI",
     "Budget",
     "GaussianProcess",
     "GreedyEntropySearch",
@@ -44,13 +53,16 @@ __all__ = [
     "ProductKernel",
     "RBFKernel",
     "RandomSearch",
+    "RankOneUpdate",
     "RunResult",
     "Step",
+    "as_candidates",
     "entropy",
     "entropy_terms",
     "fit_hyperparameters",
     "grasp_kernel",
     "p_max_from_samples",
+    "robust_cholesky",
     "rotation_candidates",
     "run_optimizer",
 ]

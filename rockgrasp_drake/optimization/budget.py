@@ -55,11 +55,6 @@ class Budget:
         if self._t0 is None:
             self._t0 = time.perf_counter() if at is None else float(at)
 
-    @property
-    def started(self) -> bool:
-        """Whether the clock has started."""
-        return self._t0 is not None
-
     def elapsed(self) -> float:
         """Seconds since :meth:`start` (0 before)."""
         return 0.0 if self._t0 is None else time.perf_counter() - self._t0
@@ -124,10 +119,43 @@ class RunResult:
     stop_reason: str  #: "done", "evaluations", "time", or "no_time_for_next_step"
     trace: list[Step] = field(default_factory=list)
 
-    @property
-    def decision_overhead(self) -> float:
-        """Total seconds spent choosing (propose + observe), planner excluded."""
-        return sum(s.propose_time + s.observe_time for s in self.trace)
+
+@dataclass
+class _LongestSeen:
+    """The longest propose, evaluate and observe times (s) of the loop so far."""
+
+    propose: float = 0.0
+    evaluate: float = 0.0
+    observe: float = 0.0
+
+
+def _reason_to_stop(
+    optimizer: Optimizer,
+    budget: Budget,
+    longest: _LongestSeen,
+    hint: Callable[[], float] | None,
+    est0: float,
+    safety: float,
+) -> str | None:
+    """Why the loop stops before the next step (see :func:`run_optimizer`), or None to go on."""
+    if optimizer.done():
+        return "done"
+    if budget.remaining_evaluations() <= 0:
+        return "evaluations"
+    if budget.remaining_seconds() <= 0.0:
+        return "time"
+    if budget.seconds is not None:
+        propose_est = longest.propose if hint is None else max(longest.propose, float(hint()))
+        rest = longest.evaluate + longest.observe
+        if not budget.fits(max(est0, safety * (propose_est + rest))):
+            return "no_time_for_next_step"
+    return None
+
+
+def _entropy_now(optimizer: Optimizer) -> float | None:
+    """``H(P_max)`` the optimizer reports after its last observation (None if it has none)."""
+    e = optimizer.diagnostics().get("entropy")
+    return None if e is None else float(e)
 
 
 def run_optimizer(
@@ -160,44 +188,25 @@ def run_optimizer(
         raise InputError("step_cost_estimate", f"≥ 0 seconds, got {step_cost_estimate}")
     safety = positive(safety, "safety")
     budget.start()
-    longest_propose = longest_evaluate = longest_observe = 0.0
+    longest = _LongestSeen()
     hint = getattr(optimizer, "propose_cost_hint", None)
     trace: list[Step] = []
-    reason = "done"
-    while True:
-        if optimizer.done():
-            reason = "done"
-            break
-        if budget.remaining_evaluations() <= 0:
-            reason = "evaluations"
-            break
-        if budget.remaining_seconds() <= 0.0:
-            reason = "time"
-            break
-        if budget.seconds is not None:
-            propose_est = longest_propose if hint is None else max(longest_propose, float(hint()))
-            rest = longest_evaluate + longest_observe
-            if not budget.fits(max(est0, safety * (propose_est + rest))):
-                reason = "no_time_for_next_step"
-                break
+    while (reason := _reason_to_stop(optimizer, budget, longest, hint, est0, safety)) is None:
         t0 = time.perf_counter()
         index = optimizer.propose()
         t1 = time.perf_counter()
-        longest_propose = max(longest_propose, t1 - t0)
-        if trace and not budget.fits(safety * (longest_evaluate + longest_observe)):
+        longest.propose = max(longest.propose, t1 - t0)
+        if trace and not budget.fits(safety * (longest.evaluate + longest.observe)):
             reason = "no_time_for_next_step"
             break
         value = evaluate(index)
         budget.charge_evaluation()
         t2 = time.perf_counter()
         optimizer.observe(index, value)
-        h = None
-        if record_entropy:
-            e = optimizer.diagnostics().get("entropy")
-            h = None if e is None else float(e)
+        h = _entropy_now(optimizer) if record_entropy else None
         t3 = time.perf_counter()
-        longest_evaluate = max(longest_evaluate, t2 - t1)
-        longest_observe = max(longest_observe, t3 - t2)
+        longest.evaluate = max(longest.evaluate, t2 - t1)
+        longest.observe = max(longest.observe, t3 - t2)
         bi, bv = optimizer.best()
         trace.append(
             Step(

@@ -8,9 +8,10 @@ the ``m`` candidates ``X̃`` are jointly Gaussian with (Eq. 1)::
     Σ_X̃X̃ = K_X̃X̃ − K_X̃X (K_XX + σ²I)⁻¹ K_XX̃
 
 The paper prints ``(I + σ²K_XX)⁻¹``; that is a typo for the standard ``(K_XX + σ²I)⁻¹`` of
-Rasmussen & Williams (2006, Eq. 2.22-2.24), which is what is implemented here. Joint samples are
-``f = μ + L z`` with ``L`` a Cholesky factor of ``Σ`` and ``z ~ N(0, I)`` (Eq. 2; the paper's
-upper factor ``C`` is ``Lᵀ``).
+Rasmussen & Williams (2006, Eq. 2.22-2.24), which is what is implemented here. Joint samples
+(Eq. 2) are drawn by :meth:`GaussianProcess.sample` and, incrementally, by
+:class:`rockgrasp_drake.optimization.sampling.PathwiseSampler`; the kernels are in
+:mod:`rockgrasp_drake.optimization.kernels`.
 
 **Incremental updates.** With ``A = K_XX + σ²I = L Lᵀ``, ``V = L⁻¹ K_XX̃`` (t × m) and
 ``a = L⁻¹ (Y − μ₀)``, Eq. 1 is ``μ = μ₀ + Vᵀa`` and ``Σ = K_X̃X̃ − VᵀV``. A new observation at
@@ -31,20 +32,8 @@ mean of the values observed so far (``μ₀`` given until the first observation)
 incrementally because ``μ = μ₀ + Vᵀ L⁻¹ Y − μ₀ Vᵀ L⁻¹ 1``: the two vectors ``Vᵀ L⁻¹ Y`` and
 ``Vᵀ L⁻¹ 1`` are updated separately, so ``μ₀`` can change at no cost.
 
-**Hyperparameters and noise.** Candidates are rows of a parameter array; for the paper's set-up
-the first column is the hand rotation θ (m rotations over [0, 2π)) and any further columns are
-other grasp parameters (opening d, contact offset, approach tilt). The kernel must be periodic in
-θ (a grasp at θ and at θ + 2π is the same grasp): :class:`PeriodicKernel` on θ, multiplied by an
-:class:`RBFKernel` with per-dimension length scales over the other columns
-(:func:`grasp_kernel`). Defaults, and why:
+**Noise and jitter.** Defaults, and why:
 
-* θ length scale 0.3 rad (≈ 5 spacings of the paper's 100 rotations): the planner's quality
-  varies smoothly with rotation over a few candidate spacings (nearby rotations touch the same
-  rock faces) but decorrelates across a quarter turn.
-* variance 1.0: the planner quality ``Σ_i max_p a·(p−c)/‖p−c‖`` ranges over roughly −3 … 3, so a
-  prior standard deviation of 1 spans it. When values are at hand, :func:`fit_hyperparameters`
-  chooses length scale and variance on a small grid by the log marginal likelihood
-  (Rasmussen & Williams Eq. 2.30).
 * noise σ = 0.01: the planner is deterministic, so σ is only a nugget that keeps
   ``K_XX + σ²I`` well conditioned when evaluated rotations are close, and absorbs the small
   non-smoothness of a piecewise-differentiable quality.
@@ -57,9 +46,7 @@ Pure numerics (NumPy / SciPy), no Drake imports.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 from scipy.linalg import cho_factor, solve_triangular
@@ -67,197 +54,13 @@ from scipy.linalg import cho_factor, solve_triangular
 from rockgrasp_drake.core.cores import single_threaded_blas
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.validation import finite, positive, positive_int
+from rockgrasp_drake.optimization.candidates import as_candidates
+from rockgrasp_drake.optimization.kernels import TWO_PI, Kernel, grasp_kernel
 
-TWO_PI = 2.0 * math.pi
-#: Default θ length scale (rad), about five spacings of 100 rotations over [0, 2π).
-DEFAULT_THETA_LENGTH_SCALE = 0.3
-#: Default prior variance of the planner quality (quality units²).
-DEFAULT_VARIANCE = 1.0
 #: Default observation noise σ (quality units): a nugget, the planner is deterministic.
 DEFAULT_NOISE = 0.01
 #: Relative jitter tried first when factorising a candidate covariance.
 DEFAULT_JITTER = 1e-10
-
-
-# --------------------------------------------------------------------------------------------
-# Input checks
-# --------------------------------------------------------------------------------------------
-
-
-def as_candidates(candidates, what: str = "candidates") -> np.ndarray:
-    """Candidates as an ``(m, n)`` float64 array; a 1-D array is ``m`` rotations θ (n = 1)."""
-    try:
-        arr = np.array(candidates, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(what, "an array of floats, shape (m,) or (m, n)") from err
-    if arr.ndim == 1:
-        arr = arr[:, None]
-    if arr.ndim != 2:
-        raise InputError(what, f"shape (m,) or (m, n), got {arr.shape}")
-    if arr.shape[0] < 1 or arr.shape[1] < 1:
-        raise InputError(what, f"at least one candidate with one parameter, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(what, "finite values (no NaN/inf)")
-    return arr
-
-
-def _dims(dims: Iterable[int] | None) -> tuple[int, ...] | None:
-    if dims is None:
-        return None
-    out = tuple(int(d) for d in dims)
-    if not out or any(d < 0 for d in out):
-        raise InputError("kernel dims", f"non-negative column indices, got {out}")
-    return out
-
-
-def _columns(A: np.ndarray, dims: tuple[int, ...] | None, what: str) -> np.ndarray:
-    A = np.asarray(A, dtype=np.float64)
-    if A.ndim == 1:
-        A = A[:, None]
-    if dims is None:
-        return A
-    if max(dims) >= A.shape[1]:
-        raise InputError(what, f"at least {max(dims) + 1} columns, got {A.shape[1]}")
-    return A[:, list(dims)]
-
-
-# --------------------------------------------------------------------------------------------
-# Kernels
-# --------------------------------------------------------------------------------------------
-
-
-@runtime_checkable
-class Kernel(Protocol):
-    """Covariance function over candidate grasps (rows of a parameter array)."""
-
-    @property
-    def variance(self) -> float:
-        """Prior variance ``k(x, x)`` (stationary kernels)."""
-        ...
-
-    def __call__(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Gram matrix ``K[i, j] = k(A[i], B[j])``, shape ``(len(A), len(B))``."""
-        ...
-
-
-@dataclass(frozen=True)
-class PeriodicKernel:
-    """Exp-sine-squared kernel ``v · exp(−2 Σ_d sin²(π |a_d − b_d| / p) / ℓ²)`` (R&W Eq. 4.31).
-
-    Periodic with period ``p`` in every selected column, so ``k(θ, θ + 2π) = k(θ, θ)`` for the
-    hand rotation. For small differences ``sin(πΔ/p) ≈ πΔ/p`` and, with ``p = 2π``, the kernel
-    is ``v · exp(−Δ² / (2ℓ²))``: ``ℓ`` is a length scale in radians like an RBF's.
-    ``dims`` selects the columns it acts on (default: column 0, the rotation θ).
-    """
-
-    length_scale: float = DEFAULT_THETA_LENGTH_SCALE
-    period: float = TWO_PI
-    variance: float = DEFAULT_VARIANCE
-    dims: tuple[int, ...] | None = (0,)
-
-    def __post_init__(self) -> None:
-        positive(self.length_scale, "PeriodicKernel length_scale")
-        positive(self.period, "PeriodicKernel period")
-        positive(self.variance, "PeriodicKernel variance")
-        object.__setattr__(self, "dims", _dims(self.dims))
-
-    def __call__(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Gram matrix between the rows of ``A`` and ``B``."""
-        a = _columns(A, self.dims, "PeriodicKernel A")
-        b = _columns(B, self.dims, "PeriodicKernel B")
-        s = np.sin((math.pi / self.period) * (a[:, None, :] - b[None, :, :]))
-        r = np.einsum("ijk,ijk->ij", s, s)
-        return self.variance * np.exp((-2.0 / self.length_scale**2) * r)
-
-
-@dataclass(frozen=True)
-class RBFKernel:
-    """Squared-exponential kernel ``v · exp(−½ Σ_d ((a_d − b_d) / ℓ_d)²)`` (R&W Eq. 5.1).
-
-    ``length_scales`` is one value for all selected columns or one per column (automatic
-    relevance determination: opening, contact offset and tilt have different units and scales).
-    ``dims`` selects the columns (default: all).
-    """
-
-    length_scales: float | Sequence[float] = 1.0
-    variance: float = DEFAULT_VARIANCE
-    dims: tuple[int, ...] | None = None
-
-    def __post_init__(self) -> None:
-        ls = np.atleast_1d(np.asarray(self.length_scales, dtype=np.float64))
-        if ls.ndim != 1 or ls.size < 1 or not np.all(np.isfinite(ls)) or np.any(ls <= 0):
-            raise InputError("RBFKernel length_scales", "positive finite numbers")
-        positive(self.variance, "RBFKernel variance")
-        dims = _dims(self.dims)
-        if dims is not None and ls.size not in (1, len(dims)):
-            raise InputError("RBFKernel length_scales", f"1 or {len(dims)} values")
-        object.__setattr__(self, "length_scales", tuple(float(v) for v in ls))
-        object.__setattr__(self, "dims", dims)
-
-    def __call__(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Gram matrix between the rows of ``A`` and ``B``."""
-        a = _columns(A, self.dims, "RBFKernel A")
-        b = _columns(B, self.dims, "RBFKernel B")
-        ls = np.asarray(self.length_scales)
-        if ls.size not in (1, a.shape[1]):
-            raise InputError("RBFKernel length_scales", f"1 or {a.shape[1]} values")
-        a = a / ls
-        b = b / ls
-        d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * (a @ b.T)
-        return self.variance * np.exp(-0.5 * np.maximum(d2, 0.0))
-
-
-@dataclass(frozen=True)
-class ProductKernel:
-    """Product ``k(a, b) = Π_i k_i(a, b)`` of kernels (each on its own columns).
-
-    A product of valid kernels is a valid kernel (Schur product theorem); its variance is the
-    product of the factors' variances. Used for periodic-in-θ × RBF-in-the-rest.
-    """
-
-    kernels: tuple[Kernel, ...]
-
-    def __post_init__(self) -> None:
-        ks = tuple(self.kernels)
-        if not ks:
-            raise InputError("ProductKernel kernels", "at least one kernel")
-        object.__setattr__(self, "kernels", ks)
-
-    @property
-    def variance(self) -> float:
-        """Product of the factors' variances."""
-        return float(np.prod([k.variance for k in self.kernels]))
-
-    def __call__(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Elementwise product of the factors' Gram matrices."""
-        out = self.kernels[0](A, B)
-        for k in self.kernels[1:]:
-            out = out * k(A, B)
-        return out
-
-
-def grasp_kernel(
-    theta_length_scale: float = DEFAULT_THETA_LENGTH_SCALE,
-    other_length_scales: Sequence[float] = (),
-    variance: float = DEFAULT_VARIANCE,
-) -> Kernel:
-    """Kernel over grasps ``[θ, p_1, …, p_k]``: periodic on θ (column 0) × RBF on the others.
-
-    With no other parameters it is the periodic kernel on θ alone (the paper's rotation-only
-    candidates). The variance sits on the periodic factor; the RBF factor has unit variance.
-    """
-    periodic = PeriodicKernel(theta_length_scale, TWO_PI, variance, (0,))
-    if len(other_length_scales) == 0:
-        return periodic
-    dims = tuple(range(1, 1 + len(other_length_scales)))
-    return ProductKernel((periodic, RBFKernel(tuple(other_length_scales), 1.0, dims)))
-
-
-def rotation_candidates(m: int, theta0: float = 0.0) -> np.ndarray:
-    """``m`` regular rotations ``θ0 + 2π i / m`` as an ``(m, 1)`` array (the paper: m = 100)."""
-    m = positive_int(m, "m")
-    theta0 = finite(theta0, "theta0")
-    return (theta0 + TWO_PI * np.arange(m) / m)[:, None]
 
 
 def robust_cholesky(
@@ -283,14 +86,9 @@ def robust_cholesky(
                 raise
 
 
-# --------------------------------------------------------------------------------------------
-# The Gaussian process
-# --------------------------------------------------------------------------------------------
-
-
 @dataclass(frozen=True)
 class RankOneUpdate:
-    """What one observation added to the factorisation (consumed by :class:`PathwiseSampler`).
+    """What one observation added to the factorisation (consumed by the ``PathwiseSampler``).
 
     ``index`` is the candidate observed (``None`` for a point outside the candidate set),
     ``l = L⁻¹ k_Xx`` (length t, the previous observations), ``d`` the new diagonal of ``L`` and
@@ -311,7 +109,8 @@ class GaussianProcess:
     candidates:
         ``(m, n)`` parameters of the candidate grasps (or ``(m,)`` rotations θ).
     kernel:
-        Covariance function (:class:`Kernel`); see :func:`grasp_kernel`.
+        Covariance function (:class:`~rockgrasp_drake.optimization.kernels.Kernel`); see
+        :func:`~rockgrasp_drake.optimization.kernels.grasp_kernel`.
     noise:
         Observation noise standard deviation σ (quality units), > 0; a nugget for a
         deterministic planner (see the module docstring).
@@ -373,13 +172,6 @@ class GaussianProcess:
         return self._t
 
     @property
-    def candidates(self) -> np.ndarray:
-        """``(m, n)`` candidate parameters (read-only view)."""
-        v = self._X.view()
-        v.flags.writeable = False
-        return v
-
-    @property
     def prior_covariance(self) -> np.ndarray:
         """``K_X̃X̃`` (read-only view)."""
         v = self._K.view()
@@ -387,9 +179,9 @@ class GaussianProcess:
         return v
 
     @property
-    def observed_values(self) -> np.ndarray:
-        """``Y_t`` in observation order."""
-        return np.asarray(self._y, dtype=np.float64)
+    def jitter_scale(self) -> float:
+        """The largest prior variance ``max_i k(x̃_i, x̃_i)``: the unit of the relative jitter."""
+        return self._scale
 
     @property
     def observed_points(self) -> np.ndarray:
@@ -442,20 +234,25 @@ class GaussianProcess:
         """The current lower factor ``L`` of ``K_XX + σ²I`` (t × t copy)."""
         return self._L[: self._t, : self._t].copy()
 
+    def factors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Read-only views of ``L`` (t × t) and ``V = L⁻¹ K_XX̃`` (t × m), for the sampler."""
+        L = self._L[: self._t, : self._t]
+        V = self._V[: self._t]
+        L.flags.writeable = False
+        V.flags.writeable = False
+        return L, V
+
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` joint posterior samples at the candidates, ``μ + L_Σ z`` (Eq. 2), shape (n, m).
 
-        Factorises the posterior covariance afresh (O(m³)); :class:`PathwiseSampler` is the
-        incremental alternative the optimizers use.
+        Factorises the posterior covariance afresh (O(m³));
+        :class:`~rockgrasp_drake.optimization.sampling.PathwiseSampler` is the incremental
+        alternative the optimizers use.
         """
         n = positive_int(n, "n")
         L, _ = robust_cholesky(self.covariance(), self._scale, self.jitter)
         z = rng.standard_normal((n, self.m))
         return self.mean[None, :] + z @ L.T
-
-    def predictive_variance(self, indices) -> np.ndarray:
-        """Variance of a noisy observation ``y = f(x̃_i) + ε`` at candidates ``indices``."""
-        return self.variance[np.asarray(indices, dtype=np.intp)] + self.noise**2
 
     # ---- observations ---------------------------------------------------------------------
     def _grow(self) -> None:
@@ -540,189 +337,14 @@ class GaussianProcess:
         return -0.5 * float(r @ r) - 0.5 * logdet - 0.5 * t * math.log(TWO_PI)
 
 
-# --------------------------------------------------------------------------------------------
-# Incremental joint samples (Matheron's rule)
-# --------------------------------------------------------------------------------------------
 
-
-class PathwiseSampler:
-    """``S`` joint posterior samples at the candidates, kept current by rank-one updates.
-
-    Eq. 2 draws ``μ + L_Σ z`` with a fresh Cholesky of the posterior covariance at every step:
-    O(m³ + S m²) per step, ≈ 1 GFLOP at m = S = 1000. Here the prior samples ``g_s ~ N(0, K)``
-    are drawn once, at the beginning (the paper: the covariance "is calculated only once"), and
-    conditioned by Matheron's rule (Wilson et al. 2020, "Efficiently sampling functions from GP
-    posteriors")::
-
-        f_s = μ + g_s − K_X̃X (K_XX + σ²I)⁻¹ (g_s(X) + ε_s) = μ + g_s − Vᵀ β_s,
-        β_s = L⁻¹ (g_s(X) + ε_s),   ε_s ~ N(0, σ² I),
-
-    which has exactly the posterior distribution ``N(μ, Σ)`` of Eq. 1. Each observation appends
-    one entry to every ``β_s`` (O(S t)) and subtracts the rank-one term ``β_new vᵀ`` from the
-    stored residuals ``g_s − Vᵀβ_s`` (O(S m)). The same base draws serve every step (common random
-    numbers: successive ``P_max`` estimates differ only through the data); :meth:`redraw` takes
-    fresh ones. Storage is ``float32`` by default (halves the memory traffic; the residuals are
-    O(1) and the round-off, ~1e-7, is far below the nugget σ).
-    """
-
-    def __init__(
-        self,
-        gp: GaussianProcess,
-        n_samples: int,
-        rng: np.random.Generator,
-        *,
-        dtype: type = np.float32,
-    ) -> None:
-        self.gp = gp
-        self.n_samples = positive_int(n_samples, "n_samples")
-        self.rng = rng
-        self.dtype = np.dtype(dtype)
-        self._Lk, _ = robust_cholesky(gp.prior_covariance, gp._scale, gp.jitter)
-        self.redraw()
-
-    def redraw(self) -> None:
-        """Draw fresh prior samples and condition them on all observations so far (O(S m²))."""
-        gp = self.gp
-        if any(i is None for i in gp.observed_indices):
-            raise InputError("PathwiseSampler", "observations at candidate indices only")
-        S, m, t = self.n_samples, gp.m, gp.t
-        z = self.rng.standard_normal((S, m))
-        self._G = np.ascontiguousarray((z @ self._Lk.T).astype(self.dtype))
-        self._cap = max(8, t)
-        self._B = np.zeros((S, self._cap))
-        self._H = self._G.copy()
-        if t:
-            idx = np.asarray(gp.observed_indices, dtype=np.intp)
-            eps = gp.noise * self.rng.standard_normal((S, t))
-            rhs = self._G[:, idx].astype(np.float64) + eps
-            L = gp._L[:t, :t]
-            with single_threaded_blas():  # as in robust_cholesky
-                B = solve_triangular(L, rhs.T, lower=True, check_finite=False).T
-            self._B[:, :t] = B
-            self._H -= (B @ gp._V[:t]).astype(self.dtype)
-        self._t = t
-
-    def apply(self, update: RankOneUpdate) -> None:
-        """Condition the samples on the observation that produced ``update``."""
-        if update.index is None:
-            raise InputError("PathwiseSampler", "observations at candidate indices only")
-        t = self._t
-        if t != self.gp.t - 1:
-            raise InputError("PathwiseSampler.apply", "each GP update exactly once, in order")
-        if t == self._cap:
-            B = np.zeros((self.n_samples, 2 * self._cap))
-            B[:, :t] = self._B
-            self._B, self._cap = B, 2 * self._cap
-        eps = self.gp.noise * self.rng.standard_normal(self.n_samples)
-        g = self._G[:, update.index].astype(np.float64)
-        beta = (g + eps - self._B[:, :t] @ update.l) / update.d
-        self._B[:, t] = beta
-        self._H -= np.outer(beta.astype(self.dtype), update.v.astype(self.dtype))
-        self._t = t + 1
-
-    def samples(self) -> np.ndarray:
-        """``(S, m)`` joint posterior samples ``μ + g_s − Vᵀβ_s`` at the candidates."""
-        return self._H + self.gp.mean.astype(self.dtype)[None, :]
-
-    @property
-    def residuals(self) -> np.ndarray:
-        """``(S, m)`` zero-mean parts ``g_s − Vᵀβ_s`` (read-only view)."""
-        v = self._H.view()
-        v.flags.writeable = False
-        return v
-
-
-# --------------------------------------------------------------------------------------------
-# P_max, entropy and hyperparameters
-# --------------------------------------------------------------------------------------------
-
-
-def p_max_from_samples(samples: np.ndarray) -> np.ndarray:
-    """Monte Carlo ``P_max``: the fraction of sample rows in which each column is the largest.
-
-    The paper's estimate of ``P(x = argmax f)`` over the discretised domain ``X_t ∪ X̃``.
-    """
-    s = np.asarray(samples)
-    if s.ndim != 2 or s.shape[0] < 1 or s.shape[1] < 1:
-        raise InputError("samples", f"a non-empty (S, m) array, got shape {s.shape}")
-    winners = np.argmax(s, axis=1)
-    return np.bincount(winners, minlength=s.shape[1]) / s.shape[0]
-
-
-def entropy(p: np.ndarray, axis: int = -1) -> np.ndarray | float:
-    """Shannon entropy ``H(P) = −Σ P log P`` (nats), with ``0 log 0 = 0``.
-
-    Lies in ``[0, log m]`` for a distribution over ``m`` points.
-    """
-    h = entropy_terms(p).sum(axis=axis)
-    return float(h) if np.ndim(h) == 0 else h
-
-
-def entropy_terms(p: np.ndarray) -> np.ndarray:
-    """Per-point contributions ``−P log P`` (0 where P = 0): the Greedy ES score."""
-    p = np.asarray(p, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(p > 0.0, -p * np.log(np.where(p > 0.0, p, 1.0)), 0.0)
-
-
-def fit_hyperparameters(
-    make_kernel: Callable[..., Kernel],
-    grid: Iterable[dict],
-    candidates,
-    indices: Sequence[int],
-    values: Sequence[float],
-    *,
-    noise: float = DEFAULT_NOISE,
-    prior_mean: float = 0.0,
-    empirical_mean: bool = True,
-) -> tuple[dict, Kernel, float]:
-    """Pick kernel hyperparameters on a small grid by the log marginal likelihood.
-
-    ``make_kernel(**params)`` builds a kernel for each ``params`` in ``grid`` (e.g.
-    ``{"theta_length_scale": 0.2, "variance": 1.0}`` with :func:`grasp_kernel`); the data are
-    the values observed at candidate ``indices``. Returns ``(params, kernel, log_ml)`` of the
-    best. A grid (not gradient ascent) because only a handful of evaluations are available
-    within one planning cycle and the likelihood surface is then flat and multi-modal.
-    """
-    idx = list(indices)
-    vals = [finite(v, "values") for v in values]
-    if len(idx) != len(vals) or not idx:
-        raise InputError("indices/values", "equal, non-zero numbers of indices and values")
-    best: tuple[dict, Kernel, float] | None = None
-    for params in grid:
-        kernel = make_kernel(**params)
-        gp = GaussianProcess(
-            candidates, kernel, noise=noise, prior_mean=prior_mean, empirical_mean=empirical_mean
-        )
-        for i, y in zip(idx, vals, strict=True):
-            gp.observe(i, y)
-        lml = gp.log_marginal_likelihood()
-        if best is None or lml > best[2]:
-            best = (dict(params), kernel, lml)
-    if best is None:
-        raise InputError("grid", "at least one hyperparameter setting")
-    return best
-
-
+# ``grasp_kernel`` is re-exported for the modules that still import it from here; its home is
+# optimization.kernels, and every public name is importable from rockgrasp_drake.optimization.
 __all__ = [
     "DEFAULT_JITTER",
     "DEFAULT_NOISE",
-    "DEFAULT_THETA_LENGTH_SCALE",
-    "DEFAULT_VARIANCE",
-    "TWO_PI",
     "GaussianProcess",
-    "Kernel",
-    "PathwiseSampler",
-    "PeriodicKernel",
-    "ProductKernel",
-    "RBFKernel",
     "RankOneUpdate",
-    "as_candidates",
-    "entropy",
-    "entropy_terms",
-    "fit_hyperparameters",
     "grasp_kernel",
-    "p_max_from_samples",
     "robust_cholesky",
-    "rotation_candidates",
 ]

@@ -31,16 +31,11 @@ import numpy as np
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.validation import finite, positive_int
-from rockgrasp_drake.optimization.gp import (
-    DEFAULT_NOISE,
-    GaussianProcess,
-    Kernel,
-    PathwiseSampler,
-    as_candidates,
-    entropy,
-    entropy_terms,
-    p_max_from_samples,
-)
+from rockgrasp_drake.optimization.candidates import as_candidates
+from rockgrasp_drake.optimization.entropy import entropy, entropy_terms, p_max_from_samples
+from rockgrasp_drake.optimization.gp import DEFAULT_NOISE, GaussianProcess
+from rockgrasp_drake.optimization.kernels import Kernel
+from rockgrasp_drake.optimization.sampling import PathwiseSampler
 
 #: Bytes allowed for one chunk of MC ES's fantasised samples (candidates × fantasies × S × m).
 DEFAULT_MC_MEMORY_BYTES = 4 * 2**20
@@ -48,7 +43,7 @@ DEFAULT_MC_MEMORY_BYTES = 4 * 2**20
 
 @runtime_checkable
 class Optimizer(Protocol):
-    """The interface every anytime optimizer shares (DESIGN.md piece 6)."""
+    """The interface every anytime optimizer shares (``docs/design.md``, piece 6)."""
 
     name: str
 

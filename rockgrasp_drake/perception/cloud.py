@@ -13,7 +13,7 @@ import numpy as np
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.validation import as_points, as_vec3, positive, positive_int
 
-try:  # Open3D needs libusb-1.0 on a bare Debian image (see drake_notes.md, Install).
+try:  # Open3D needs libusb-1.0 on a bare Debian image (see docs/drake_notes.md, Install).
     import open3d as o3d
 except OSError as _err:  # pragma: no cover - depends on the machine
     raise ImportError(

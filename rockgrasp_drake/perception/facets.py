@@ -4,7 +4,8 @@ The paper (Boularias, Bagnell, Stentz, AAAI 2014, *Planning* and the Figure 4 ex
 grasps of regular objects from *facets*, "curved 3-D rectangles defined by their centers and
 principal and secondary axis". For every facet the hand approaches along the surface normal, rotated
 so that the thumb lies along the principal or the secondary axis, and the planner tries openings
-from the facet's length (or width) + 0.5 cm up to 20 cm in 0.5 cm steps (DESIGN.md, piece 4).
+from the facet's length (or width) + 0.5 cm up to 20 cm in 0.5 cm steps (``docs/design.md``,
+piece 4).
 
 Segmentation method (:func:`segment_facets`)
 --------------------------------------------
@@ -29,11 +30,11 @@ A normal-aware RANSAC, run iteratively, followed by a connectivity split:
    become different facets. Pieces of at least ``min_points`` points become facets.
 
 Why this and not Open3D's ``segment_plane`` or region growing: ``segment_plane`` scores planes by
-distance only, so with the 5–10 mm noise of a ToF camera (``robot_facts.md`` §3) a plane through a
-box's top also collects the strips of the side faces (and of neighbouring boxes) within the
-threshold, and the largest "plane" found can cut across several faces; its random draws also come
-from Open3D's own global generator. Region growing on normals follows the smoothed normals across a
-box edge and leaks from face to face. The normal test in the inlier definition removes both
+distance only, so with the 5–10 mm noise of a ToF camera (``docs/robot_facts.md`` §3) a plane
+through a box's top also collects the strips of the side faces (and of neighbouring boxes) within
+the threshold, and the largest "plane" found can cut across several faces; its random draws also
+come from Open3D's own global generator. Region growing on normals follows the smoothed normals
+across a box edge and leaks from face to face. The normal test in the inlier definition removes both
 problems; our own sampling uses a ``numpy`` generator seeded by ``seed``, so the same input gives
 the same facets.
 
@@ -70,7 +71,7 @@ from rockgrasp_drake.core.validation import (
     positive_int,
 )
 
-try:  # Open3D needs libusb-1.0 on a bare Debian image (see drake_notes.md, Install).
+try:  # Open3D needs libusb-1.0 on a bare Debian image (see docs/drake_notes.md, Install).
     import open3d as o3d
 except OSError as _err:  # pragma: no cover - depends on the machine
     raise ImportError(
@@ -215,6 +216,27 @@ class _PlaneFinder:
             n = evecs[:, 0]
         return n, p0
 
+    def support(self, pool: np.ndarray, cos_tilt: float, min_points: int) -> np.ndarray | None:
+        """The points of the support plane (step 2 of the module docstring), or None.
+
+        ``pool`` is every point of the cloud (``arange(N)``). The support is the best plane of
+        the horizontal hypotheses when it is itself within the tilt of horizontal and takes at
+        least ``min_points`` points.
+        """
+        horizontal = pool[np.abs(self.normals @ _UP_W) >= cos_tilt]
+        plane = self.best_plane(pool, horizontal)
+        if plane is None or not abs(plane[0] @ _UP_W) >= cos_tilt:
+            return None
+        support = self.inliers(pool, *plane, _ABSORB_FACTOR)
+        if support.size < min_points:
+            return None
+        # The table also takes its points whose normals the noise has spoiled, but not those of
+        # the faces standing on it (normals within the angle of horizontal).
+        n_s, p_s = plane
+        spoiled = np.abs(self.normals[pool] @ n_s) > math.sin(math.acos(self.cos_normal))
+        near = pool[(np.abs((self.points[pool] - p_s) @ n_s) <= self.threshold) & spoiled]
+        return np.union1d(support, near)
+
 
 def _dbscan_labels(points: np.ndarray, eps: float) -> np.ndarray:
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
@@ -273,6 +295,139 @@ def _make_facet(
     )
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """The checked parameters of :func:`segment_facets` (angles as their cosines)."""
+
+    threshold: float
+    cos_normal: float
+    normal_radius: float
+    min_points: int
+    min_width: float
+    max_facets: int
+    cluster_eps: float
+    cos_tilt: float
+    n_hypotheses: int
+    n_score_points: int
+    seed: int
+    exclude_support: bool
+    percentiles: tuple[float, float]
+    camera: np.ndarray | None
+
+
+def _checked_settings(
+    *,
+    distance_threshold,
+    normal_angle_deg,
+    normal_radius,
+    min_points,
+    min_width,
+    max_facets,
+    cluster_eps,
+    exclude_support,
+    support_max_tilt_deg,
+    extent_percentiles,
+    n_hypotheses,
+    n_score_points,
+    seed,
+    p_W_camera,
+) -> _Settings:
+    """:func:`segment_facets`'s parameters checked (in this order, so the first bad one is
+    named), or InputError."""
+    thr = positive(distance_threshold, "distance_threshold", " in m")
+    cos_normal = math.cos(math.radians(angle_deg(normal_angle_deg, "normal_angle_deg")))
+    radius = positive(normal_radius, "normal_radius", " in m")
+    min_pts = positive_int(min_points, "min_points")
+    min_w = non_negative(min_width, "min_width", " in m")
+    max_f = positive_int(max_facets, "max_facets")
+    eps = positive(cluster_eps, "cluster_eps", " in m")
+    cos_tilt = math.cos(math.radians(angle_deg(support_max_tilt_deg, "support_max_tilt_deg")))
+    n_hyp = positive_int(n_hypotheses, "n_hypotheses")
+    n_score = positive_int(n_score_points, "n_score_points")
+    seed = non_negative_int(seed, "seed")
+    if not isinstance(exclude_support, bool):
+        raise InputError("exclude_support", f"True or False, got {exclude_support!r}")
+    try:
+        lo_q, hi_q = (float(q) for q in extent_percentiles)
+    except (TypeError, ValueError) as err:
+        raise InputError("extent_percentiles", "a pair (low, high) of percentiles") from err
+    if not (0.0 <= lo_q < hi_q <= 100.0):
+        raise InputError(
+            "extent_percentiles", f"0 <= low < high <= 100, got {extent_percentiles!r}"
+        )
+    camera = None if p_W_camera is None else as_vec3(p_W_camera, "p_W_camera")
+    return _Settings(
+        thr, cos_normal, radius, min_pts, min_w, max_f, eps, cos_tilt, n_hyp, n_score, seed,
+        exclude_support, (lo_q, hi_q), camera,
+    )
+
+
+def _unit_normals(points: np.ndarray, normals_W, radius: float) -> tuple[np.ndarray, bool]:
+    """Unit normals of ``points``: the given ``normals_W`` normalised (checked), or estimated
+    by local PCA within ``radius``; and whether they were given."""
+    if normals_W is None:
+        return _estimate_normals(points, radius), False
+    given = as_points(normals_W, "normals_W", allow_empty=False)
+    if given.shape != points.shape:
+        raise InputError(
+            "normals_W", f"one normal per point, shape {points.shape}, got {given.shape}"
+        )
+    norms = np.linalg.norm(given, axis=1, keepdims=True)
+    if np.any(norms < 1e-9):
+        raise InputError("normals_W", "non-zero normals")
+    return given / norms, True
+
+
+def _normal_orienter(
+    points: np.ndarray, normals: np.ndarray, normals_given: bool, camera: np.ndarray | None
+):
+    """``orient(n, centroid, idx)``: the unit ``±n`` of a facet, turned toward the camera when
+    known, else along the facet's mean given normal, else away from the cloud's centroid."""
+    cloud_centroid = points.mean(axis=0)
+
+    def orient_normal(n: np.ndarray, centroid: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        if camera is not None:
+            ref = camera - centroid
+        elif normals_given:
+            ref = normals[idx].sum(axis=0)
+        else:
+            ref = centroid - cloud_centroid
+        n = n / np.linalg.norm(n)
+        return -n if n @ ref < 0 else n.copy()
+
+    return orient_normal
+
+
+def _plane_facets(
+    finder: _PlaneFinder, pool: np.ndarray, orient_normal, settings: _Settings
+) -> list[Facet]:
+    """Steps 3 and 4 of the module docstring: planes largest first, each split into connected
+    pieces, the wide enough pieces of ``min_points`` points or more becoming facets."""
+    s = settings
+    pts = finder.points
+    facets: list[Facet] = []
+    failed = 0
+    while len(facets) < s.max_facets and pool.size >= s.min_points and failed < _MAX_FAILED_ROUNDS:
+        plane = finder.best_plane(pool, pool)
+        inl = np.empty(0, dtype=np.int64) if plane is None else finder.inliers(pool, *plane)
+        if inl.size < s.min_points:
+            failed += 1
+            continue
+        failed = 0
+        inl = finder.inliers(pool, *plane, _ABSORB_FACTOR)
+        pool = np.setdiff1d(pool, inl, assume_unique=True)
+        labels = _dbscan_labels(pts[inl], s.cluster_eps)
+        sizes = np.bincount(labels[labels >= 0]) if np.any(labels >= 0) else np.zeros(0, int)
+        for label in np.argsort(-sizes, kind="stable"):
+            if sizes[label] < s.min_points or len(facets) >= s.max_facets:
+                break
+            piece = inl[labels == label]  # inl is ascending, so is piece
+            facet = _make_facet(pts, piece, orient_normal, s.percentiles)
+            if facet.width >= s.min_width:
+                facets.append(facet)
+    return facets
+
+
 # --------------------------------------------------------------------------- public API
 
 
@@ -302,7 +457,7 @@ def segment_facets(
         normals_W: optional (N, 3) normals of those points (any sign); estimated if None.
         p_W_camera: the camera position in W; facet normals are turned toward it.
         distance_threshold: largest point-to-plane distance of an inlier (m). The default suits
-            the SR4000's 4–10 mm depth noise at about 1 m (``robot_facts.md`` §3).
+            the SR4000's 4–10 mm depth noise at about 1 m (``docs/robot_facts.md`` §3).
         normal_angle_deg: largest angle between a point's normal and its plane's normal.
         normal_radius: neighbourhood radius of the normal estimate (m), when normals_W is None.
         min_points: fewest points of a facet (smaller connected pieces are dropped).
@@ -325,94 +480,26 @@ def segment_facets(
         InputError: for an empty or non-finite cloud, mismatched normals or bad parameters.
     """
     pts = as_points(points_W, "points_W", allow_empty=False)
-    n_pts = pts.shape[0]
-    thr = positive(distance_threshold, "distance_threshold", " in m")
-    cos_normal = math.cos(math.radians(angle_deg(normal_angle_deg, "normal_angle_deg")))
-    radius = positive(normal_radius, "normal_radius", " in m")
-    min_pts = positive_int(min_points, "min_points")
-    min_w = non_negative(min_width, "min_width", " in m")
-    max_f = positive_int(max_facets, "max_facets")
-    eps = positive(cluster_eps, "cluster_eps", " in m")
-    cos_tilt = math.cos(math.radians(angle_deg(support_max_tilt_deg, "support_max_tilt_deg")))
-    n_hyp = positive_int(n_hypotheses, "n_hypotheses")
-    n_score = positive_int(n_score_points, "n_score_points")
-    seed = non_negative_int(seed, "seed")
-    if not isinstance(exclude_support, bool):
-        raise InputError("exclude_support", f"True or False, got {exclude_support!r}")
-    try:
-        lo_q, hi_q = (float(q) for q in extent_percentiles)
-    except (TypeError, ValueError) as err:
-        raise InputError("extent_percentiles", "a pair (low, high) of percentiles") from err
-    if not (0.0 <= lo_q < hi_q <= 100.0):
-        raise InputError(
-            "extent_percentiles", f"0 <= low < high <= 100, got {extent_percentiles!r}"
-        )
-    camera = None if p_W_camera is None else as_vec3(p_W_camera, "p_W_camera")
-
-    if normals_W is None:
-        normals = _estimate_normals(pts, radius)
-        given_normals = None
-    else:
-        given_normals = as_points(normals_W, "normals_W", allow_empty=False)
-        if given_normals.shape != pts.shape:
-            raise InputError(
-                "normals_W", f"one normal per point, shape {pts.shape}, got {given_normals.shape}"
-            )
-        norms = np.linalg.norm(given_normals, axis=1, keepdims=True)
-        if np.any(norms < 1e-9):
-            raise InputError("normals_W", "non-zero normals")
-        normals = given_normals / norms
-    cloud_centroid = pts.mean(axis=0)
-
-    def orient_normal(n: np.ndarray, centroid: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        if camera is not None:
-            ref = camera - centroid
-        elif given_normals is not None:
-            ref = normals[idx].sum(axis=0)
-        else:
-            ref = centroid - cloud_centroid
-        n = n / np.linalg.norm(n)
-        return -n if n @ ref < 0 else n.copy()
-
-    finder = _PlaneFinder(
-        pts, normals, thr, cos_normal, n_hyp, n_score, np.random.default_rng(seed)
+    s = _checked_settings(
+        distance_threshold=distance_threshold, normal_angle_deg=normal_angle_deg,
+        normal_radius=normal_radius, min_points=min_points, min_width=min_width,
+        max_facets=max_facets, cluster_eps=cluster_eps, exclude_support=exclude_support,
+        support_max_tilt_deg=support_max_tilt_deg, extent_percentiles=extent_percentiles,
+        n_hypotheses=n_hypotheses, n_score_points=n_score_points, seed=seed,
+        p_W_camera=p_W_camera,
     )
-    pool = np.arange(n_pts, dtype=np.int64)
-
-    if exclude_support:
-        horizontal = pool[np.abs(normals @ _UP_W) >= cos_tilt]
-        plane = finder.best_plane(pool, horizontal)
-        if plane is not None and abs(plane[0] @ _UP_W) >= cos_tilt:
-            support = finder.inliers(pool, *plane, _ABSORB_FACTOR)
-            if support.size >= min_pts:
-                # The table also takes its points whose normals the noise has spoiled, but not
-                # those of the faces standing on it (normals within the angle of horizontal).
-                n_s, p_s = plane
-                spoiled = np.abs(normals[pool] @ n_s) > math.sin(math.acos(cos_normal))
-                near = pool[(np.abs((pts[pool] - p_s) @ n_s) <= thr) & spoiled]
-                support = np.union1d(support, near)
-                pool = np.setdiff1d(pool, support, assume_unique=True)
-
-    facets: list[Facet] = []
-    failed = 0
-    while len(facets) < max_f and pool.size >= min_pts and failed < _MAX_FAILED_ROUNDS:
-        plane = finder.best_plane(pool, pool)
-        inl = np.empty(0, dtype=np.int64) if plane is None else finder.inliers(pool, *plane)
-        if inl.size < min_pts:
-            failed += 1
-            continue
-        failed = 0
-        inl = finder.inliers(pool, *plane, _ABSORB_FACTOR)
-        pool = np.setdiff1d(pool, inl, assume_unique=True)
-        labels = _dbscan_labels(pts[inl], eps)
-        sizes = np.bincount(labels[labels >= 0]) if np.any(labels >= 0) else np.zeros(0, int)
-        for label in np.argsort(-sizes, kind="stable"):
-            if sizes[label] < min_pts or len(facets) >= max_f:
-                break
-            piece = inl[labels == label]  # inl is ascending, so is piece
-            facet = _make_facet(pts, piece, orient_normal, (lo_q, hi_q))
-            if facet.width >= min_w:
-                facets.append(facet)
+    normals, normals_given = _unit_normals(pts, normals_W, s.normal_radius)
+    orient_normal = _normal_orienter(pts, normals, normals_given, s.camera)
+    rng = np.random.default_rng(s.seed)
+    finder = _PlaneFinder(
+        pts, normals, s.threshold, s.cos_normal, s.n_hypotheses, s.n_score_points, rng
+    )
+    pool = np.arange(pts.shape[0], dtype=np.int64)
+    if s.exclude_support:
+        support = finder.support(pool, s.cos_tilt, s.min_points)
+        if support is not None:
+            pool = np.setdiff1d(pool, support, assume_unique=True)
+    facets = _plane_facets(finder, pool, orient_normal, s)
     order = sorted(range(len(facets)), key=lambda i: -facets[i].n_points)
     return [facets[i] for i in order]
 
@@ -448,7 +535,7 @@ def facet_grasp_candidates(
     max_opening: float = DEFAULT_MAX_OPENING,
     margin: float = DEFAULT_OPENING_MARGIN,
 ) -> list[FacetGraspCandidate]:
-    """The facet grasps of the geometric planner [paper, *Planning*; DESIGN.md piece 4].
+    """The facet grasps of the geometric planner [paper, *Planning*; ``docs/design.md`` piece 4].
 
     For each facet, two candidates in this order: thumb along the principal axis, then thumb
     along the secondary axis. The hand approaches the centre against the normal. The fingers
