@@ -27,7 +27,7 @@ On real collision surfaces the reduction does not pay: 16 principal axes hold 86
 variance and 64 hold 94 %, so the certificate rarely holds (2–20 % of queries at r = 32–64,
 k' = 40–80), and at 32,000 examples every measured setting was slower than exact brute force
 (r = 64, k' = 80 approximate: 0.45 s, 99.8 % identical neighbour sets). Exact search is the
-default; ``benchmarks/knn_indexes.py`` compares the indexes.
+default; ``python -m rockgrasp_drake.benchmarks.knn_indexes`` compares the indexes.
 """
 
 from __future__ import annotations

@@ -1,10 +1,13 @@
 """Planner timings: median ms per grasp (with the opening sweep), vectorized vs stepped, agreement.
 
-Boularias, Bagnell, Stentz (AAAI 2014), *Planning*: their PCL planner took 80–145 ms per grasp.
-The cloud is a synthetic pile (ellipsoidal "rocks" on a table, 2.5 mm sampling, ≈ 20k points)
-seen from above; grasps are sampled with :func:`rockgrasp_drake.grasp.sample_grasps`.
+[paper, *Planning*]: their PCL planner took 80–145 ms per grasp. Beside ``rockgrasp bench
+planner`` (a settled pile, the stepped reference on 20 grasps), this times the planner's parts
+(the perceived scene, the planner's SceneGraph and context), the p90 and the queries per grasp,
+and compares the two methods on every grasp and every opening of the sweep. The cloud is a
+synthetic pile (ellipsoidal "rocks" on a table, 2.8 mm sampling, ≈ 20k points) seen from above,
+so no simulation runs; grasps are sampled with :func:`rockgrasp_drake.grasp.sample_grasps`.
 
-    .venv/bin/python benchmarks/planner.py [--grasps 200] [--seed 0]
+    .venv/bin/python -m rockgrasp_drake.benchmarks.planner_parts [--grasps 200] [--seed 0]
 """
 
 from __future__ import annotations

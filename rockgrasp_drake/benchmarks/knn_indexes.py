@@ -1,16 +1,18 @@
 """Compare k-NN indexes on synthetic data shaped like the grasp-quality problem.
 
-Paper, *Learning the grasp quality*: k-NN regression (k = 10 here) over collision surfaces with
+[paper, *Learning the grasp quality*]: k-NN regression (k = 10 here) over collision surfaces with
 the distance Σ (S_i − S_j)², 2,000 query grasps per decision, training sets of tens to hundreds of
-thousands of examples; the paper used a cover tree. This script times, on N = 32,000 and 320,000
-examples of 288 features (a 36 × 8 grid), the exact float32 BLAS brute force, PCA + re-rank at a
+thousands of examples; the paper used a cover tree. This benchmark times, on N = 32,000 and
+320,000 examples of the collision surface's features (``GridSpec()``: a 9 × 2 grid, 18
+features), the exact float32 BLAS brute force, PCA + re-rank at a
 few reduced dimensions (approximate, and certified-exact with fallback), and scipy's exact
 ``cKDTree``; faiss and scikit-learn are tried only if already importable (nothing is installed).
 
 The synthetic features are smooth random height maps (low-frequency cosine modes with decaying
 amplitudes, a few rock-like bumps, sensor noise), so they are correlated like real surfaces; the
 labels are a nonlinear function of the surface plus noise. Run:
-``.venv/bin/python benchmarks/knn_indexes.py [--sizes 32000 320000] [--queries 2000]``.
+``.venv/bin/python -m rockgrasp_drake.benchmarks.knn_indexes [--sizes 32000 320000]
+[--queries 2000]``.
 """
 
 from __future__ import annotations
@@ -97,7 +99,12 @@ def compare(n: int, n_queries: int, kdtree_queries: int, rng: np.random.Generato
         return float(same), rmse
 
     rows: list[Row] = [(n, "exact brute force (float32 BLAS)", build, tq, 1.0, 0.0, "")]
-    for r, certify in ((16, False), (32, False), (64, False), (32, True), (64, True)):
+    # Reduced dimensions as shares of the feature count (18 on the default 4 cm grid).
+    d = x.shape[1]
+    half, three_quarters = max(1, d // 2), max(1, 3 * d // 4)
+    settings = [(max(1, d // 4), False), (half, False), (three_quarters, False)]
+    settings += [(half, True), (three_quarters, True)]
+    for r, certify in settings:
         t = time.perf_counter()
         model = KnnRegressor(reduce_dim=r, candidate_factor=4, certify=certify).fit(x, y)
         build = time.perf_counter() - t
@@ -125,7 +132,7 @@ def main() -> None:
         "--kdtree-queries",
         type=int,
         default=200,
-        help="cKDTree is timed on this many queries and scaled (it is slow in 288-D)",
+        help="cKDTree is timed on this many queries and scaled (it is slow on these features)",
     )
     args = parser.parse_args()
     rng = np.random.default_rng(0)

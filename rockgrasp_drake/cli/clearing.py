@@ -1,0 +1,128 @@
+"""``rockgrasp experiment fig4 | fig6 | budget-sweep``: clearing episodes on seeded piles, in
+worker processes, resumable; every option they share is checked before the first episode
+starts."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rockgrasp_drake.cli.inputs import (
+    check_output_folder,
+    examples_path,
+    executor,
+    load_scenario_arg,
+)
+from rockgrasp_drake.cli.options import (
+    add_episode_options,
+    add_selectors_argument,
+    add_starts_argument,
+    int_in,
+)
+from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.selection import MAX_BUDGET_EVALS
+
+
+def add_clearing_experiments(which) -> None:
+    f4 = which.add_parser(
+        "fig4",
+        help="the planner alone on facet grasps, piles of regular objects (Figure 4)",
+        description="Clear piles of 10 regular objects with the geometric planner on facet "
+        "grasps (no learning): objects, actions, failures and success per pile and in total, "
+        "the paper's beside. Episodes resume when rerun.",
+    )
+    add_episode_options(f4, piles=5, max_actions=20, examples=False)
+    f4.set_defaults(func=_cmd_fig4)
+    f6 = which.add_parser(
+        "fig6",
+        help="rock clearing, Grid vs Greedy ES, short and long budgets (Figure 6)",
+        description="Clear rock piles with Grid search and Greedy ES under a short and a long "
+        "budget: success mean +- std over piles, the paper's beside, a bar plot. Budgets "
+        "as matched planner evaluations (8 / 40, default) or the paper's 1 s / 5 s.",
+    )
+    add_episode_options(f6, piles=5, max_actions=40)
+    add_starts_argument(f6)
+    add_selectors_argument(f6, "compare", "grid and ges")
+    f6.add_argument(
+        "--budget-mode",
+        choices=["evals", "time"],
+        default="evals",
+        help="evals: 8 / 40 planner evaluations (deterministic); time: 1 s / 5 s",
+    )
+    f6.set_defaults(func=_cmd_fig6)
+    sweep = which.add_parser(
+        "budget-sweep",
+        help="success rate vs evaluation budget for every selector, with 95%% intervals",
+        description="Episodes on seeded rock piles for ges, grid, mces, random (each at every "
+        "--budgets value) and knn: success rate over the first --max-actions actions, 95 % "
+        "Wilson intervals, a plot.",
+    )
+    add_episode_options(sweep, piles=2, max_actions=8)
+    add_starts_argument(sweep)
+    add_selectors_argument(sweep, "sweep", "ges, grid, mces, random, knn")
+    sweep.add_argument(
+        "--budgets",
+        type=int_in(1, MAX_BUDGET_EVALS),
+        nargs="+",
+        default=[2, 8, 32],
+        help="evaluation budgets (2 8 32)",
+    )
+    sweep.set_defaults(func=_cmd_budget_sweep)
+
+
+def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: Path) -> dict:
+    """The options every clearing experiment shares, checked before any episode starts."""
+    check_output_folder(args.out, f"{name}.md")
+    scenario = args.scenario or default_scenario
+    load_scenario_arg(scenario)  # refuse a bad file now, not in a worker
+    return {
+        "scenario_path": scenario,
+        "piles": args.piles,
+        "seed": args.seed,
+        "max_actions": args.max_actions,
+        "executor": executor(args),
+        "record": not args.no_record,
+    }
+
+
+def _cmd_fig4(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.core.paths import DIAGRAMS_DIR
+    from rockgrasp_drake.experiments.clearing import run_fig4
+
+    common = _episode_experiment(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
+    with OutputLock(args.out, "--out"):
+        return run_fig4(args.out, **common)
+
+
+def _cmd_fig6(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.description.scenario import default_scenario_path
+    from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
+
+    common = _episode_experiment(args, "fig6", default_scenario_path())
+    examples = examples_path(args.examples)
+    with OutputLock(args.out, "--out"):
+        return run_fig6(
+            args.out,
+            examples,
+            budget_mode=args.budget_mode,
+            starts=args.starts,
+            selectors=tuple(args.selector or FIG6_SELECTORS),
+            **common,
+        )
+
+
+def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.description.scenario import default_scenario_path
+    from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
+
+    common = _episode_experiment(args, "budget_sweep", default_scenario_path())
+    examples = examples_path(args.examples)
+    with OutputLock(args.out, "--out"):
+        return run_budget_sweep(
+            args.out,
+            examples,
+            budgets=tuple(args.budgets),
+            starts=args.starts,
+            selectors=tuple(args.selector or SWEEP_SELECTORS),
+            **common,
+        )
