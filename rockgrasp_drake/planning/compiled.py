@@ -1,12 +1,13 @@
 """The vectorised planner's per-grasp arithmetic besides the overlap tests, compiled.
 
-:mod:`.hand_closing` did these steps in numpy, as a few hundred calls on small arrays per grasp,
-where the per-call cost dominated. The kernels here are numba (plain loops, no fast-math, cached
-on disk by ``cache=True``) and perform the same element-wise operations in the same order, so
-their floats are the numpy code's, bit for bit. They use no matrix products: numpy hands those
-to BLAS, whose rounding (fused multiply-adds, summation order) a loop does not reproduce, so
-any product stays with the caller. The one exception is :func:`near_columns`, a conservative
-filter with a 1e-6 m margin, whose rounding cannot change an answer (see there).
+In numpy, the vectorised method (:mod:`.vectorized`) would take these steps as a few hundred
+calls on small arrays per grasp, where the per-call cost dominates. The kernels here are numba
+(plain loops, no fast-math, cached on disk by ``cache=True``) and perform the same element-wise
+operations in the same order, so their floats are the numpy code's, bit for bit. They use no
+matrix products: numpy hands those to BLAS, whose rounding (fused multiply-adds, summation
+order) a loop does not reproduce, so any product stays with the caller. The one exception is
+:func:`near_columns`, a conservative filter with a 1e-6 m margin, whose rounding cannot change an
+answer (see there).
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 The paper's planner [Boularias, Bagnell, Stentz, AAAI 2014, *Planning*] checks the simulated hand
 against the point cloud ("Collisions with the clutter are checked at every time-step"). Here the
 cloud becomes Drake collision geometry so the checks go through a SceneGraph ``QueryObject``
-(DESIGN.md, piece 4). Only what the camera saw enters: the input is an (N, 3) cloud in the world
-frame W, never the pile's ground truth.
+(docs/design.md, piece 4). Only what the camera saw enters: the input is an (N, 3) cloud in the
+world frame W, never the pile's ground truth.
 
 Representation: **height-field columns** (a 2.5-D map of a single top-down view).
 
@@ -36,8 +36,9 @@ fixed pool of 1,000 dynamic boxes, poses updated   0.010 s            550 / 446 
 
 A fixed pool of dynamic geometry is cheap to re-pose but every query then pays for re-posing the
 whole pool in the broadphase; one box per voxel of a 20k-point cloud (thousands of pieces) is
-ruled out by the quadratic registration cost (drake_notes.md). Merged columns keep the piece count
-in the hundreds, so a fresh registration per scene stays cheap and queries stay at the floor cost.
+ruled out by the quadratic registration cost (docs/drake_notes.md). Merged columns keep the piece
+count in the hundreds, so a fresh registration per scene stays cheap and queries stay at the floor
+cost.
 """
 
 from __future__ import annotations
@@ -199,15 +200,6 @@ class PerceivedScene:
     def __len__(self) -> int:
         """The number of column boxes."""
         return int(self.box_centers.shape[0])
-
-    def top_corners(self) -> np.ndarray:
-        """(4M, 3) top corners of all boxes in W: a conservative sample of the surface."""
-        c, s = self.box_centers, self.box_sizes
-        corners = []
-        for sx in (-0.5, 0.5):
-            for sy in (-0.5, 0.5):
-                corners.append(c + s * np.array([sx, sy, 0.5]))
-        return np.concatenate(corners)
 
     def column_instance(self, k: int) -> GeometryInstance:
         """Box ``k`` as a proximity geometry instance posed in W (to register anchored)."""

@@ -1,23 +1,17 @@
-"""Exact overlap tests between hand parts and the perceived scene's column boxes, compiled.
+"""Exact overlap tests between hand boxes and the perceived scene's column boxes, compiled.
 
-Used by the planner's ``method="vectorized"`` (:mod:`.hand_closing`) to reproduce the answers of
-its time-stepped QueryObject reference without a query per step.
+Used by the planner's ``method="vectorized"`` (:mod:`.vectorized`) to reproduce the answers of
+its time-stepped QueryObject reference (:mod:`.stepped_reference`) without a query per step.
 
-* **Boxes against boxes** by the separating-axis theorem: two boxes are disjoint iff one of 15
-  axes (the 3 + 3 face normals and the 9 cross products of edge directions) separates their
-  projections. All boxes of one set share their axes here (the columns are axis-aligned in W), so
-  the axes are built per hand part. Along a straight-line motion ``x(s) = x0 + s·a`` each axis
-  gives the interval of ``s`` on which the projections overlap, and the 15 intersected give the
-  exact interval of travel over which the two boxes touch (:func:`box_bands`, widened and
-  narrowed by a tolerance in one pass). The columns' own 3 axes alone give an interval that
-  holds the exact one: the broad phase's test (:func:`approach_pairs`, :func:`chunk_pairs`),
-  which also forms the pairs.
-* **The palm's motor housing** (a cylinder whose axis is the approach direction) against a box:
-  the box meets the cylinder iff the part of the box above the housing's disk, ``B ∩ (D × ℝ)``,
-  overlaps it in height, so :func:`disk_column_z_range` gives the lowest and highest points of
-  ``B ∩ (D × ℝ)``: the minimum of a linear function over that convex set is at a box vertex
-  inside the disk, at an edge crossing the disk's rim, or at the lowest / highest point of a face
-  over the rim (the extreme points of the intersection), so those candidates are exhaustive.
+Boxes against boxes by the separating-axis theorem: two boxes are disjoint iff one of 15 axes
+(the 3 + 3 face normals and the 9 cross products of edge directions) separates their
+projections. All boxes of one set share their axes here (the columns are axis-aligned in W), so
+the axes are built per hand part. Along a straight-line motion ``x(s) = x0 + s·a`` each axis gives
+the interval of ``s`` on which the projections overlap, and the 15 intersected give the exact
+interval of travel over which the two boxes touch (:func:`box_bands`, widened and narrowed by a
+tolerance in one pass). The columns' own 3 axes alone give an interval that holds the exact one:
+the broad phase's test (:func:`approach_pairs`, :func:`chunk_pairs`), which also forms the pairs.
+The palm's motor housing, a cylinder, is tested in :mod:`.housing`.
 
 Near exact contact the reference's floating-point arithmetic (FCL's box–box routine, libccd for
 the cylinder) decides, so every test also reports a band: "surely" colliding or free beyond
@@ -25,11 +19,9 @@ the cylinder) decides, so every test also reports a band: "surely" colliding or 
 Rounding in these tests is far below ``tol`` (and the broad phase's margin), so it cannot turn a
 grid step from one side of a band edge to the other in a way that changes an answer.
 
-The box tests are numba kernels (plain loops, no fast-math, compiled on first use and cached on
-disk by ``cache=True``): a planner query meets a few thousand pairs, where numpy's per-call cost
-over many small arrays dominated. The housing test, rarely needed, forms its matrix products in
-numpy (BLAS, whose rounding a loop does not reproduce) and its element-wise candidates in a
-kernel.
+The tests are numba kernels (plain loops, no fast-math, compiled on first use and cached on disk
+by ``cache=True``): a planner query meets a few thousand pairs, where numpy's per-call cost over
+many small arrays would dominate.
 """
 
 from __future__ import annotations
@@ -48,7 +40,6 @@ __all__ = [
     "box_bands",
     "chunk_pairs",
     "closing_pairs",
-    "disk_column_z_range",
     "first_contacts",
 ]
 
@@ -396,30 +387,9 @@ def chunk_pairs(
 
 
 @numba.njit(cache=True)
-def closing_pairs(
-    boxes, chunks, near, queries, centers_W, half_B, W, margin
-):  # pragma: no cover - compiled
-    """The finger closing's (box, column) pairs that may touch, in :func:`first_contacts`'
-    order: ((box, column, grid index, W-axis lo, hi) per pair, (first, end) per query).
-
-    ``boxes`` = (centres, axes, half-sizes, finger, series, grid index) per box; ``chunks`` =
-    (first box, end, middle box, axes, half-sizes) per bounding box of consecutive boxes of one
-    series; ``near`` (fingers, M): the columns each finger may reach; ``queries`` = (series,
-    palm offset, first grid index). A series' boxes are paired by :func:`chunk_pairs` (the
-    middle box's centre and finger standing for its chunk's) for the offsets between the
-    smallest and largest of its queries', and the pairs sorted by (series, index), stably (a
-    counting sort): a query's pairs are then those from its series' first index on.
-    """
-    center, axis, half, finger, series, index = boxes
-    start, end, mid, A, c_half = chunks
-    q_series, q_s, q_start = queries
-    n_series = max(series.max(), q_series.max()) + 1
-    s_lo = np.full(n_series, np.inf)
-    s_hi = np.full(n_series, -np.inf)
-    for q in range(q_series.size):
-        g = q_series[q]
-        s_lo[g] = min(s_lo[g], q_s[q])
-        s_hi[g] = max(s_hi[g], q_s[q])
+def _near_lists(near) -> tuple:  # pragma: no cover - compiled
+    """The columns ``near[f]`` holds, as lists: finger ``f``'s are
+    ``near_col[near_ptr[f]:near_ptr[f + 1]]``, in column order."""
     n_f, n_m = near.shape
     near_ptr = np.zeros(n_f + 1, np.int64)
     for f in range(n_f):
@@ -431,6 +401,64 @@ def closing_pairs(
             if near[f, m]:
                 near_col[n] = m
                 n += 1
+    return near_ptr, near_col
+
+
+@numba.njit(cache=True)
+def _sorted_pairs(ids, spans, series, index, n_series, stride) -> tuple:  # pragma: no cover
+    """The pairs ``ids``/``spans`` (:func:`chunk_pairs`) as (box, column, grid index, W-axis
+    lo, hi), sorted by key ``series·stride + index`` of their box, stably (a counting sort), and
+    ``below[key]``: the number of pairs with a smaller key."""
+    below = np.zeros(n_series * stride + 1, np.int64)
+    for t in range(ids.shape[1]):
+        b = ids[0, t]
+        below[series[b] * stride + index[b] + 1] += 1
+    for key in range(1, below.size):
+        below[key] += below[key - 1]
+    n_pair = ids.shape[1]
+    p_box, p_col, p_index = (
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+        np.empty(n_pair, np.int64),
+    )
+    p_lo, p_hi = np.empty(n_pair), np.empty(n_pair)
+    slot = below[:-1].copy()
+    for t in range(n_pair):
+        b = ids[0, t]
+        key = series[b] * stride + index[b]
+        p = slot[key]
+        slot[key] += 1
+        p_box[p], p_col[p], p_index[p] = b, ids[1, t], index[b]
+        p_lo[p], p_hi[p] = spans[0, t], spans[1, t]
+    return (p_box, p_col, p_index, p_lo, p_hi), below
+
+
+@numba.njit(cache=True)
+def closing_pairs(
+    boxes, chunks, near, queries, centers_W, half_B, W, margin
+):  # pragma: no cover - compiled
+    """The finger closing's (box, column) pairs that may touch, in :func:`first_contacts`'
+    order: ((box, column, grid index, W-axis lo, hi) per pair, (first, end) per query).
+
+    ``boxes`` = (centres, axes, half-sizes, finger, series, grid index) per box; ``chunks`` =
+    (first box, end, middle box, axes, half-sizes) per bounding box of consecutive boxes of one
+    series; ``near`` (fingers, M): the columns each finger may reach; ``queries`` = (series,
+    palm offset, first grid index). A series' boxes are paired by :func:`chunk_pairs` (the
+    middle box's centre and finger standing for its chunk's) for the offsets between the
+    smallest and largest of its queries', and the pairs sorted by (series, index)
+    (:func:`_sorted_pairs`): a query's pairs are then those from its series' first index on.
+    """
+    center, axis, half, finger, series, index = boxes
+    start, end, mid, A, c_half = chunks
+    q_series, q_s, q_start = queries
+    n_series = max(series.max(), q_series.max()) + 1
+    s_lo = np.full(n_series, np.inf)
+    s_hi = np.full(n_series, -np.inf)
+    for q in range(q_series.size):
+        g = q_series[q]
+        s_lo[g] = min(s_lo[g], q_s[q])
+        s_hi[g] = max(s_hi[g], q_s[q])
+    near_ptr, near_col = _near_lists(near)
     n_chunk = start.size
     c_center = np.empty((n_chunk, 3))
     c_group = np.empty(n_chunk, np.int64)
@@ -453,33 +481,13 @@ def closing_pairs(
         margin,
     )
     stride = max(index.max(), q_start.max()) + 1
-    below = np.zeros(n_series * stride + 1, np.int64)  # below[key]: pairs with a smaller key
-    for t in range(ids.shape[1]):
-        b = ids[0, t]
-        below[series[b] * stride + index[b] + 1] += 1
-    for key in range(1, below.size):
-        below[key] += below[key - 1]
-    n_pair = ids.shape[1]
-    p_box, p_col, p_index = (
-        np.empty(n_pair, np.int64),
-        np.empty(n_pair, np.int64),
-        np.empty(n_pair, np.int64),
-    )
-    p_lo, p_hi = np.empty(n_pair), np.empty(n_pair)
-    slot = below[:-1].copy()
-    for t in range(n_pair):
-        b = ids[0, t]
-        key = series[b] * stride + index[b]
-        p = slot[key]
-        slot[key] += 1
-        p_box[p], p_col[p], p_index[p] = b, ids[1, t], index[b]
-        p_lo[p], p_hi[p] = spans[0, t], spans[1, t]
+    pairs, below = _sorted_pairs(ids, spans, series, index, n_series, stride)
     first = np.empty(q_series.size, np.int64)
     last = np.empty(q_series.size, np.int64)
     for q in range(q_series.size):
         first[q] = below[q_series[q] * stride + q_start[q]]
         last[q] = below[(q_series[q] + 1) * stride]
-    return (p_box, p_col, p_index, p_lo, p_hi), (first, last)
+    return pairs, (first, last)
 
 
 @numba.njit(cache=True)
@@ -520,113 +528,3 @@ def approach_pairs(
                 ids[0, n], ids[1, n], spans[0, n], spans[1, n] = p, m, lo, hi
                 n += 1
     return ids[:, :n], spans[:, :n]
-
-
-_SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
-_EDGE_SIGNS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.float64)
-
-
-def disk_column_z_range(centers: np.ndarray, half: np.ndarray, W: np.ndarray, radii) -> tuple:
-    """Lowest and highest z of each box's part above the disk ``x² + y² ≤ radius²``, per radius.
-
-    ``centers``/``half`` (n, 3): boxes with the shared axes ``W`` (rows), in a frame whose z is the
-    disk's axis. Returns ``(z_lo, z_hi)`` (len(radii), n), ``(inf, −inf)`` where a box misses the
-    disk's prism. Candidates: vertices inside, edges ∩ rim, and each face's extreme points over the
-    rim (plus the disk's centre, for faces level in z) that lie on the face.
-
-    The vertices (and each edge direction's edge origins) are matrix products, which numpy hands
-    to BLAS with its own rounding: they do not depend on the radius, so they are formed here once
-    for all radii, and the element-wise rest runs in :func:`_disk_candidates`.
-    """
-    V = centers[:, None, :] + (_SIGNS[None] * half[:, None, :]) @ W  # (n, 8, 3)
-    edge_j, edge_a, v0s = [], [], []
-    for j in range(3):
-        u = W[j]
-        a = u[0] ** 2 + u[1] ** 2
-        if a < 1e-18:  # edges along the disk's axis: their extremes are vertices
-            continue
-        others = [i for i in range(3) if i != j]
-        edge_j.append(j)
-        edge_a.append(a)
-        v0s.append(centers[:, None, :] + (_EDGE_SIGNS[None] * half[:, None, others]) @ W[others])
-    n_e = len(edge_j)
-    v0 = np.stack(v0s) if n_e else np.empty((0, centers.shape[0], 4, 3))
-    z_lo = np.empty((len(radii), centers.shape[0]))
-    z_hi = np.empty_like(z_lo)
-    for r, radius in enumerate(radii):
-        faces = []  # (face axis j, g (2), point over the disk (2)) per face candidate
-        for j in range(3):
-            nrm = W[j]
-            if abs(nrm[2]) < 1e-9:  # faces along the axis: extremes lie on their edges
-                continue
-            g = nrm[:2] / nrm[2]
-            gn = float(np.hypot(*g))
-            points = [np.zeros(2)]
-            if gn > 1e-12:
-                points += [radius * g / gn, -radius * g / gn]
-            faces += [(j, *g, *xy) for xy in points]
-        _disk_candidates(
-            V,
-            v0,
-            np.array(edge_j, dtype=np.int64),
-            np.array(edge_a, dtype=np.float64),
-            np.array(faces, dtype=np.float64).reshape(-1, 5),
-            centers,
-            half,
-            W,
-            radius * radius,
-            z_lo[r],
-            z_hi[r],
-        )
-    return z_lo, z_hi
-
-
-@numba.njit(cache=True)
-def _disk_candidates(
-    V, v0, edge_j, edge_a, faces, centers, half, W, r2, z_lo, z_hi
-) -> None:  # pragma: no cover - compiled
-    """The candidates of :func:`disk_column_z_range` for one radius (``r2`` its square), their
-    extremes written to ``z_lo``/``z_hi`` (n,). ``V``: the boxes' vertices (n, 8, 3); ``v0[e]``
-    the origins (n, 4, 3) of the edges along ``W[edge_j[e]]`` (``edge_a[e]`` its squared length
-    across the axis); ``faces`` rows (j, g, point): the faces ±``W[j]``, of slope ``g``, over
-    ``point``. The same element-wise operations as in numpy, in the same order."""
-    for i in range(V.shape[0]):
-        lo, hi = np.inf, -np.inf
-        for v in range(8):
-            x, y = V[i, v, 0], V[i, v, 1]
-            if x * x + y * y <= r2:
-                lo, hi = min(lo, V[i, v, 2]), max(hi, V[i, v, 2])
-        for e in range(edge_j.size):
-            j, a = edge_j[e], edge_a[e]
-            u0, u1, u2 = W[j, 0], W[j, 1], W[j, 2]
-            for k in range(4):
-                x, y, z0 = v0[e, i, k, 0], v0[e, i, k, 1], v0[e, i, k, 2]
-                b = x * u0 + y * u1
-                c = x * x + y * y - r2
-                disc = b * b - a * c
-                if not disc >= 0:
-                    continue
-                root = math.sqrt(max(disc, 0.0))
-                for sign in (-1.0, 1.0):
-                    lam = (-b + sign * root) / a
-                    if abs(lam) <= half[i, j]:
-                        z = z0 + lam * u2
-                        lo, hi = min(lo, z), max(hi, z)
-        for t in range(faces.shape[0]):
-            j = int(faces[t, 0])
-            g0, g1, px, py = faces[t, 1], faces[t, 2], faces[t, 3], faces[t, 4]
-            for sign in (-1.0, 1.0):
-                sh = sign * half[i, j]
-                f0 = centers[i, 0] + sh * W[j, 0]
-                f1 = centers[i, 1] + sh * W[j, 1]
-                f2 = centers[i, 2] + sh * W[j, 2]
-                z = f2 - ((px - f0) * g0 + (py - f1) * g1)
-                d0, d1, d2 = px - centers[i, 0], py - centers[i, 1], z - centers[i, 2]
-                inside = True
-                for o in range(3):  # the point's coordinates on the face's own two axes
-                    if o != j:
-                        local = d0 * W[o, 0] + d1 * W[o, 1] + d2 * W[o, 2]
-                        inside = inside and abs(local) <= half[i, o] * (1 + 1e-12)
-                if inside:
-                    lo, hi = min(lo, z), max(hi, z)
-        z_lo[i], z_hi[i] = lo, hi
