@@ -1,7 +1,7 @@
 """Does the planner's judgement predict the physics? Grasp trials on settled piles.
 
 The product compares grasp-selection strategies by how often the grasp they choose holds. That
-comparison is only as good as the objective they optimise: the planner's quality (the seed's
+comparison is only as good as the objective they optimise: the planner's quality (the paper's
 *Planning*, ``Σ_i max_p h_i(p)``) and the k-NN's prediction of it (*Learning the grasp quality*).
 Here both are checked against the physics, grasp by grasp:
 

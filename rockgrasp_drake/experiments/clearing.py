@@ -1,8 +1,8 @@
 """The paper's clearing experiments, in physics: Figure 4, Figure 6 and a budget sweep.
 
-* **Figure 4** (seed, *Planning* experiments): the geometric planner alone on facet grasps, five
+* **Figure 4** (paper, *Planning* experiments): the geometric planner alone on facet grasps, five
   piles of ten regular objects: objects, actions, failures and success per pile and in total.
-* **Figure 6** (seed, *Autonomous clearing of rock clutters*): five rock piles cleared with Grid
+* **Figure 6** (paper, *Autonomous clearing of rock clutters*): five rock piles cleared with Grid
   search and Greedy ES under a short and a long budget, success mean ± std over the piles.
   Budgets are given as planner evaluations matched to the paper's regime by default (its planner
   took ≈ 0.1 s a call, so 1 s ≈ 8 and 5 s ≈ 40 evaluations after perception and the k-NN), or as
@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -130,6 +132,57 @@ def run_fig4(
     return {"rows": rows, "success": total["success"], "out": str(out_dir)}
 
 
+@dataclass(frozen=True)
+class _Level:
+    """A point of a clearing experiment: one selector at one budget, run on every pile.
+    ``tag`` names the budget in the cells' keys."""
+
+    selector: str
+    tag: str
+    budget_s: float | None
+    budget_evals: int | None
+
+
+def _run_levels(
+    experiment: str,
+    levels: list[_Level],
+    out_dir: Path,
+    examples_path: Path,
+    *,
+    scenario_path: Path,
+    piles: int,
+    seed: int,
+    max_actions: int,
+    starts: int,
+    executor,
+    record: bool,
+) -> list[list[dict]]:
+    """Each level's episode summaries, one a pile in pile order; every level's piles are the
+    same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together."""
+    planned = [
+        (
+            level,
+            EpisodeCell(
+                key=f"{experiment}_{_key(level.selector)}_{level.tag}_pile{i + 1}",
+                scenario_path=str(scenario_path),
+                seed=pile_seed(seed, experiment, i),
+                selector=level.selector,
+                budget_s=level.budget_s,
+                budget_evals=level.budget_evals,
+                max_actions=max_actions,
+                examples_path=str(examples_path),
+                record=record,
+                starts=starts,
+            ),
+        )
+        for level in levels
+        for i in range(piles)
+    ]
+    results = run_cells([cell for _, cell in planned], out_dir, executor=executor)
+    # A level named twice (the same selector and budget) gets the cells of both.
+    return [[results[cell.key] for lv, cell in planned if lv == level] for level in levels]
+
+
 def run_fig6(
     out_dir: Path,
     examples_path: Path,
@@ -148,47 +201,41 @@ def run_fig6(
     :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
     ``piles`` rock piles, with ``starts`` k-NN starting points in each choice's candidate
     list."""
-    scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
-    cells = []
-    for method in selectors:
-        for budget, (seconds, evals) in BUDGETS.items():
-            for i in range(piles):
-                cells.append(
-                    EpisodeCell(
-                        key=f"fig6_{_key(method)}_{budget}_{budget_mode}_pile{i + 1}",
-                        scenario_path=str(scenario_path),
-                        seed=pile_seed(seed, "fig6", i),
-                        selector=method,
-                        budget_s=seconds if budget_mode == "time" else None,
-                        budget_evals=evals if budget_mode == "evals" else None,
-                        max_actions=max_actions,
-                        examples_path=str(examples_path),
-                        record=record,
-                        starts=starts,
-                    )
-                )
-    results = run_cells(cells, out_dir, executor=executor)
+    in_time = budget_mode == "time"
+    plan = [
+        (method, budget, seconds, evals)
+        for method in selectors
+        for budget, (seconds, evals) in BUDGETS.items()
+    ]
+    levels = [
+        _Level(
+            method,
+            f"{budget}_{budget_mode}",
+            seconds if in_time else None,
+            evals if budget_mode == "evals" else None,
+        )
+        for method, budget, seconds, evals in plan
+    ]
+    summaries = _run_levels(
+        "fig6",
+        levels,
+        out_dir,
+        examples_path,
+        scenario_path=scenario_path or DIAGRAMS_DIR / "rock_pile.yaml",
+        piles=piles,
+        seed=seed,
+        max_actions=max_actions,
+        starts=starts,
+        executor=executor,
+        record=record,
+    )
     rows, summary_rows = [], []
-    for method in selectors:
-        for budget, (seconds, evals) in BUDGETS.items():
-            label = f"{seconds:g} s" if budget_mode == "time" else f"{evals} evaluations"
-            mine = [c for c in cells if c.selector == method and f"_{budget}_" in c.key]
-            pile_rows = [_pile_row(results[c.key]) for c in mine]
-            for i, row in enumerate(pile_rows):
-                rows.append({"method": method, "budget": label, "pile": i + 1, **row})
-            success = np.array([r["success"] for r in pile_rows], dtype=float)
-            summary_rows.append(
-                {
-                    "method": method,
-                    "budget": label,
-                    "paper_budget_s": seconds,
-                    "success_mean": round(float(np.nanmean(success)), 3),
-                    "success_std": round(float(np.nanstd(success)), 3),
-                    "actions_mean": round(float(np.mean([r["actions"] for r in pile_rows])), 1),
-                    "cleared": sum(r["cleared"] for r in pile_rows),
-                    "objects": sum(r["objects"] for r in pile_rows),
-                }
-            )
+    for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
+        label = f"{seconds:g} s" if in_time else f"{evals} evaluations"
+        pile_rows = [_pile_row(summary) for summary in pile_summaries]
+        for i, row in enumerate(pile_rows):
+            rows.append({"method": method, "budget": label, "pile": i + 1, **row})
+        summary_rows.append(_fig6_summary_row(method, label, seconds, pile_rows))
     write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
     paper = [r for r in read_paper("figure6_rock_clearing") if r["pile"] == "avg"]
     write_table(
@@ -200,37 +247,53 @@ def run_fig6(
         "actions that lifted a rock / actions, mean ± std over the piles. Budgets as "
         + (
             "the paper's wall-clock seconds (machine-dependent)."
-            if budget_mode == "time"
+            if in_time
             else "planner evaluations matched to the paper's regime (its planner took about "
             "0.1 s a call: 1 s ≈ 8 evaluations, 5 s ≈ 40)."
         ),
         paper_rows=paper,
         paper_title="The paper's averages (Figure 6)",
     )
-
-    def draw(ax) -> None:
-        x = np.arange(len(summary_rows))
-        ax.bar(
-            x - 0.2,
-            [r["success_mean"] for r in summary_rows],
-            0.4,
-            yerr=[r["success_std"] for r in summary_rows],
-            label="this product",
-            color="tab:blue",
-            capsize=4,
-        )
-        # The paper's bar beside each of its two methods; a method it did not run has none.
-        published = {(r["method"], float(r["time_limit_s"])): float(r["success"]) for r in paper}
-        heights = [published.get((r["method"], r["paper_budget_s"]), 0.0) for r in summary_rows]
-        ax.bar(x + 0.2, heights, 0.4, label="paper", color="0.6")
-        ax.set_xticks(x, [f"{r['method']}\n{r['budget']}" for r in summary_rows])
-        ax.set_ylabel("success rate")
-        ax.set_ylim(0, 1)
-        ax.set_title("Figure 6: rock clearing, mean ± std over piles")
-        ax.legend()
-
-    _plot(Path(out_dir) / "fig6.png", draw)
+    _plot(Path(out_dir) / "fig6.png", partial(_draw_fig6, summary_rows=summary_rows, paper=paper))
     return {"rows": summary_rows, "out": str(out_dir)}
+
+
+def _fig6_summary_row(method: str, label: str, seconds: float, pile_rows: list[dict]) -> dict:
+    """A method at a budget over the piles: success mean ± std, actions, objects cleared."""
+    success = np.array([r["success"] for r in pile_rows], dtype=float)
+    return {
+        "method": method,
+        "budget": label,
+        "paper_budget_s": seconds,
+        "success_mean": round(float(np.nanmean(success)), 3),
+        "success_std": round(float(np.nanstd(success)), 3),
+        "actions_mean": round(float(np.mean([r["actions"] for r in pile_rows])), 1),
+        "cleared": sum(r["cleared"] for r in pile_rows),
+        "objects": sum(r["objects"] for r in pile_rows),
+    }
+
+
+def _draw_fig6(ax, *, summary_rows: list[dict], paper: list[dict]) -> None:
+    """Each method and budget's success bar (± std) beside the paper's."""
+    x = np.arange(len(summary_rows))
+    ax.bar(
+        x - 0.2,
+        [r["success_mean"] for r in summary_rows],
+        0.4,
+        yerr=[r["success_std"] for r in summary_rows],
+        label="this product",
+        color="tab:blue",
+        capsize=4,
+    )
+    # The paper's bar beside each of its two methods; a method it did not run has none.
+    published = {(r["method"], float(r["time_limit_s"])): float(r["success"]) for r in paper}
+    heights = [published.get((r["method"], r["paper_budget_s"]), 0.0) for r in summary_rows]
+    ax.bar(x + 0.2, heights, 0.4, label="paper", color="0.6")
+    ax.set_xticks(x, [f"{r['method']}\n{r['budget']}" for r in summary_rows])
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1)
+    ax.set_title("Figure 6: rock clearing, mean ± std over piles")
+    ax.legend()
 
 
 def run_budget_sweep(
@@ -249,44 +312,40 @@ def run_budget_sweep(
 ) -> dict:
     """Success rate vs evaluation budget for each selector (one that needs no budget, such as
     ``knn``: one level)."""
-    scenario_path = scenario_path or DIAGRAMS_DIR / "rock_pile.yaml"
-    cells = []
-    for selector in selectors:
-        for budget in budgets if _budgeted(selector) else (None,):
-            for i in range(piles):
-                cells.append(
-                    EpisodeCell(
-                        key=f"sweep_{_key(selector)}_{budget or 0}_pile{i + 1}",
-                        scenario_path=str(scenario_path),
-                        seed=pile_seed(seed, "sweep", i),
-                        selector=selector,
-                        budget_s=None,
-                        budget_evals=budget,
-                        max_actions=max_actions,
-                        examples_path=str(examples_path),
-                        record=record,
-                        starts=starts,
-                    )
-                )
-    results = run_cells(cells, out_dir, executor=executor)
+    levels = [
+        _Level(selector, f"{budget or 0}", None, budget)
+        for selector in selectors
+        for budget in (budgets if _budgeted(selector) else (None,))
+    ]
+    summaries = _run_levels(
+        "sweep",
+        levels,
+        out_dir,
+        examples_path,
+        scenario_path=scenario_path or DIAGRAMS_DIR / "rock_pile.yaml",
+        piles=piles,
+        seed=seed,
+        max_actions=max_actions,
+        starts=starts,
+        executor=executor,
+        record=record,
+    )
     rows = []
-    for selector in selectors:
-        for budget in budgets if _budgeted(selector) else (None,):
-            mine = [c for c in cells if c.selector == selector and c.budget_evals == budget]
-            successes = sum(results[c.key]["successes"] for c in mine)
-            actions = sum(results[c.key]["actions"] for c in mine)
-            lo, hi = wilson_interval(successes, actions)
-            rows.append(
-                {
-                    "selector": selector,
-                    "budget_evals": budget or 0,
-                    "actions": actions,
-                    "successes": successes,
-                    "success": round(successes / actions, 3) if actions else float("nan"),
-                    "ci95_low": round(lo, 3),
-                    "ci95_high": round(hi, 3),
-                }
-            )
+    for level, pile_summaries in zip(levels, summaries, strict=True):
+        successes = sum(summary["successes"] for summary in pile_summaries)
+        actions = sum(summary["actions"] for summary in pile_summaries)
+        lo, hi = wilson_interval(successes, actions)
+        rows.append(
+            {
+                "selector": level.selector,
+                "budget_evals": level.budget_evals or 0,
+                "actions": actions,
+                "successes": successes,
+                "success": round(successes / actions, 3) if actions else float("nan"),
+                "ci95_low": round(lo, 3),
+                "ci95_high": round(hi, 3),
+            }
+        )
     write_table(
         out_dir,
         "budget_sweep",
@@ -296,32 +355,34 @@ def run_budget_sweep(
         "Wilson intervals over the pooled actions. knn executes the k-NN's best grasp (no "
         "planner call).",
     )
-
-    def draw(ax) -> None:
-        for selector in selectors:
-            mine = [r for r in rows if r["selector"] == selector]
-            if not _budgeted(selector):
-                r = mine[0]
-                ax.axhspan(
-                    r["ci95_low"], r["ci95_high"], color="0.85", label=f"{selector} (95 % CI)"
-                )
-                ax.axhline(r["success"], color="0.4")
-                continue
-            x = np.array([r["budget_evals"] for r in mine], dtype=float)
-            y = np.array([r["success"] for r in mine])
-            err = np.array(
-                [
-                    [r["success"] - r["ci95_low"] for r in mine],
-                    [r["ci95_high"] - r["success"] for r in mine],
-                ]
-            )
-            ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=selector)
-        ax.set_xscale("log", base=2)
-        ax.set_xlabel("planner evaluations per choice")
-        ax.set_ylabel("success rate")
-        ax.set_ylim(0, 1)
-        ax.set_title("Success rate vs budget")
-        ax.legend()
-
-    _plot(Path(out_dir) / "budget_sweep.png", draw)
+    _plot(
+        Path(out_dir) / "budget_sweep.png", partial(_draw_sweep, rows=rows, selectors=selectors)
+    )
     return {"rows": rows, "out": str(out_dir)}
+
+
+def _draw_sweep(ax, *, rows: list[dict], selectors: tuple[str, ...]) -> None:
+    """Each budgeted selector's success against its budget (95 % error bars); one without a
+    budget as a band."""
+    for selector in selectors:
+        mine = [r for r in rows if r["selector"] == selector]
+        if not _budgeted(selector):
+            r = mine[0]
+            ax.axhspan(r["ci95_low"], r["ci95_high"], color="0.85", label=f"{selector} (95 % CI)")
+            ax.axhline(r["success"], color="0.4")
+            continue
+        x = np.array([r["budget_evals"] for r in mine], dtype=float)
+        y = np.array([r["success"] for r in mine])
+        err = np.array(
+            [
+                [r["success"] - r["ci95_low"] for r in mine],
+                [r["ci95_high"] - r["success"] for r in mine],
+            ]
+        )
+        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=selector)
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("planner evaluations per choice")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1)
+    ax.set_title("Success rate vs budget")
+    ax.legend()

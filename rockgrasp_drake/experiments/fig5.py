@@ -10,9 +10,9 @@ step costs its decision overhead plus the planner time of the candidate it evalu
 """
 
 import dataclasses
-import hashlib
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -20,14 +20,14 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.blueprints import fig5_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import atomic_write_text
-from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.report import save_png, write_table
+from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.optimization.gp import grasp_kernel
@@ -35,35 +35,60 @@ from rockgrasp_drake.optimization.optimizers import (
     GreedyEntropySearch,
     GridSearch,
     MonteCarloEntropySearch,
+    Optimizer,
     RandomSearch,
 )
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 
-METHODS = ("grid", "greedy_es", "mc_es", "random")
-_LABELS = {"grid": "Grid Search", "greedy_es": "Greedy ES", "mc_es": "MC ES", "random": "Random"}
-_COLORS = {
-    "grid": "tab:blue",
-    "greedy_es": "tab:orange",
-    "mc_es": "tab:green",
-    "random": "tab:gray",
+
+def _entropy_search(cls) -> Callable[[int, float, np.random.Generator], Optimizer]:
+    """``cls`` (an Entropy Search) over the ``m`` regular rotations from 0 to 2π, the GP's
+    inputs ``(m, 1)``, with the grasp kernel."""
+
+    def make(m: int, start_value: float, rng: np.random.Generator) -> Optimizer:
+        theta = np.arange(m, dtype=float)[:, None] * 2 * np.pi / m
+        return cls(theta, grasp_kernel(), rng, start_index=0, start_value=start_value)
+
+    return make
+
+
+@dataclasses.dataclass(frozen=True)
+class _Method:
+    """A method of the figure: its legend label, its colour, and its optimizer over ``m``
+    rotations started at rotation 0 with the k-NN's value, drawing from ``rng``."""
+
+    label: str
+    color: str
+    make: Callable[[int, float, np.random.Generator], Optimizer]
+    #: Whether it estimates P_max (then its entropy is plotted in 5(e)).
+    has_entropy: bool = False
+
+
+_METHODS = {
+    "grid": _Method(
+        "Grid Search", "tab:blue", lambda m, v, rng: GridSearch(m, start_index=0, start_value=v)
+    ),
+    "greedy_es": _Method(
+        "Greedy ES", "tab:orange", _entropy_search(GreedyEntropySearch), has_entropy=True
+    ),
+    "mc_es": _Method(
+        "MC ES", "tab:green", _entropy_search(MonteCarloEntropySearch), has_entropy=True
+    ),
+    "random": _Method(
+        "Random",
+        "tab:gray",
+        lambda m, v, rng: RandomSearch(m, rng, start_index=0, start_value=v),
+    ),
 }
-
-
-def _optimizer(method: str, m: int, start_value: float, rng):
-    theta = np.arange(m, dtype=float)[:, None] * 2 * np.pi / m
-    if method == "grid":
-        return GridSearch(m, start_index=0, start_value=start_value)
-    if method == "random":
-        return RandomSearch(m, rng, start_index=0, start_value=start_value)
-    cls = GreedyEntropySearch if method == "greedy_es" else MonteCarloEntropySearch
-    return cls(theta, grasp_kernel(), rng, start_index=0, start_value=start_value)
+#: The methods compared, in the figure's order.
+METHODS = tuple(_METHODS)
 
 
 def run_start(values: np.ndarray, plan_seconds: np.ndarray, start_value: float, method: str, rng):
     """One optimizer run to completion on known values; per step: regret, entropy, time."""
     m = len(values)
-    optimizer = _optimizer(method, m, start_value, rng)
+    optimizer = _METHODS[method].make(m, start_value, rng)
     run = run_optimizer(optimizer, lambda i: float(values[i]), Budget(evaluations=m))
     f_star = float(values.max())
     regret = np.array([f_star - s.best_value for s in run.trace])
@@ -142,21 +167,22 @@ def run_fig5(
 
     Each pile is a work item of ``executor`` (default: this process, one pile at a time: the
     time axis of 5(f) is measured planner time)."""
-    import rerun as rr
-
+    unknown = [m for m in methods if m not in _METHODS]
+    if unknown:
+        raise InputError(f"method {unknown[0]!r}", f"one of {', '.join(METHODS)}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    executor = executor or LocalExecutor(1)
     scenario_yaml = yaml_dump_typed(scenario)
-    items = [
-        (f"pile {p}", (scenario_yaml, detector, seed, p, starts, rotations, n_random, methods))
-        for p in range(piles)
-    ]
-    store = ResultStore(
-        out_dir / "items",
+    done = run_items(
+        "fig5",
+        fig5_pile,
+        [
+            (f"pile {p}", (scenario_yaml, detector, seed, p, starts, rotations, n_random, methods))
+            for p in range(piles)
+        ],
+        out_dir,
         {
-            "experiment": "fig5",
-            "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
+            "scenario": scenario_digest(scenario_yaml),
             "detector": detector.fingerprint(),
             "seed": seed,
             "starts": starts,
@@ -164,100 +190,66 @@ def run_fig5(
             "n_random": n_random,
             "methods": list(methods),
         },
+        executor=executor,
+        what="pile",
+        describe=lambda key, r: f"{key}: f* = {max(r['best']):.3f} over {starts} starts",
     )
-    with Progress(piles, "fig5") as bar:
-        done = gather(
-            run_stored(executor, fig5_pile, items, store),
-            bar,
-            "pile",
-            lambda key, r: f"{key}: f* = {max(r['best']):.3f} over {starts} starts",
-        )
     curves = {m: {"regret": [], "entropy": [], "time": []} for m in methods}
     for p in range(piles):  # in pile order, whatever finished first
         for method in methods:
             for name in ("regret", "entropy", "time"):
                 curves[method][name] += done[f"pile {p}"]["curves"][method][name]
-    return _write_outputs(out_dir, curves, rotations, piles * starts, seed, rr)
+    return _write_outputs(out_dir, curves, rotations, piles * starts, seed)
 
 
-def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr) -> dict:
-    import matplotlib
+@dataclasses.dataclass(frozen=True)
+class _MeanCurves:
+    """One method's curves averaged over the runs: regret and entropy (None if it has none)
+    per evaluation, regret on the time grid, and the median run's total time [s]."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    regret: np.ndarray
+    entropy: np.ndarray | None
+    regret_t: np.ndarray
+    median_time_s: float
 
-    evals = np.arange(1, m + 1)
+
+def _mean_curves(method: str, c: dict, t_grid: np.ndarray) -> _MeanCurves:
+    regret = np.mean(c["regret"], axis=0)
+    entropy = np.nanmean(np.array(c["entropy"]), axis=0) if _METHODS[method].has_entropy else None
+    initial = float(np.mean([r[0] for r in c["regret"]]))
+    regret_t = np.mean(
+        [_regret_at(t, r, t_grid, initial) for t, r in zip(c["time"], c["regret"], strict=True)],
+        axis=0,
+    )
+    return _MeanCurves(regret, entropy, regret_t, float(np.median([t[-1] for t in c["time"]])))
+
+
+def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int) -> dict:
+    """The figure, its recording, the summary (JSON and table) and the per-evaluation curves."""
     t_max = max(float(np.median([t[-1] for t in c["time"]])) for c in curves.values())
     t_grid = np.linspace(0, t_max, 200)
-    rows, summary = [], {}
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    means = {method: _mean_curves(method, c, t_grid) for method, c in curves.items()}
     rrd = out_dir / "fig5.rrd"
-    rec = open_recording(rrd, recording_id=f"fig5-seed{seed}")
-    try:
-        rec.send_blueprint(fig5_blueprint())
-        for method, c in curves.items():
-            regret = np.mean(c["regret"], axis=0)
-            entropy = np.nanmean(np.array(c["entropy"]), axis=0) if method.endswith("es") else None
-            initial = float(np.mean([r[0] for r in c["regret"]]))
-            regret_t = np.mean(
-                [
-                    _regret_at(t, r, t_grid, initial)
-                    for t, r in zip(c["time"], c["regret"], strict=True)
-                ],
-                axis=0,
-            )
-            style = {"label": _LABELS[method], "color": _COLORS[method]}
-            axes[0].plot(evals, regret, **style)
-            if entropy is not None:
-                axes[1].plot(evals, entropy, **style)
-            axes[2].plot(t_grid, regret_t, **style)
-            zero = np.flatnonzero(regret <= 1e-12)
-            summary[method] = {
-                "mean_regret_after_10_evals": float(regret[min(9, m - 1)]),
-                "mean_regret_after_20_evals": float(regret[min(19, m - 1)]),
-                "evals_to_zero_mean_regret": int(zero[0] + 1) if len(zero) else None,
-                "median_total_time_s": float(np.median([t[-1] for t in c["time"]])),
+    _record_curves(rrd, means, m, seed)
+    _plot(out_dir / "fig5.png", means, t_grid, m, runs)
+    summary, rows = {}, []
+    for method, mean in means.items():
+        zero = np.flatnonzero(mean.regret <= 1e-12)
+        summary[method] = {
+            "mean_regret_after_10_evals": float(mean.regret[min(9, m - 1)]),
+            "mean_regret_after_20_evals": float(mean.regret[min(19, m - 1)]),
+            "evals_to_zero_mean_regret": int(zero[0] + 1) if len(zero) else None,
+            "median_total_time_s": mean.median_time_s,
+        }
+        rows += [
+            {
+                "method": method,
+                "evaluations": n + 1,
+                "mean_regret": float(mean.regret[n]),
+                "mean_entropy": "" if mean.entropy is None else float(mean.entropy[n]),
             }
-            for n in range(m):
-                rows.append(
-                    {
-                        "method": method,
-                        "evaluations": n + 1,
-                        "mean_regret": float(regret[n]),
-                        "mean_entropy": "" if entropy is None else float(entropy[n]),
-                    }
-                )
-            for n in range(m):
-                rec.set_time("evaluations", sequence=n + 1)
-                rec.log(f"fig5/regret/{method}", rr.Scalars(float(regret[n])))
-                if entropy is not None:
-                    rec.log(f"fig5/entropy/{method}", rr.Scalars(float(entropy[n])))
-    finally:
-        close_recording(rec, rrd)
-    for ax, title, ylabel in zip(
-        axes,
-        ("(d) regret vs evaluations", "(e) entropy of P_max vs evaluations", "(f) regret vs time"),
-        ("|f* - f(best so far)|", "H(P_max) [nats]", "|f* - f(best so far)|"),
-        strict=True,
-    ):
-        ax.set_title(title)
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-        ax.legend()
-    axes[0].set_xlabel("evaluations")
-    axes[1].set_xlabel("evaluations")
-    axes[2].set_xlabel("time [s] (decision overhead + planner)")
-    # Where the methods differ: up to the time Grid Search needs to evaluate every rotation.
-    axes[2].set_xlim(
-        0,
-        1.2 * float(np.median([t[-1] for t in curves["grid"]["time"]]))
-        if "grid" in curves
-        else None,
-    )
-    fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
-    fig.tight_layout()
-    save_png(fig, out_dir / "fig5.png")
-    plt.close(fig)
+            for n in range(m)
+        ]
     atomic_write_text(out_dir / "fig5_summary.json", json.dumps(summary, indent=2))
     write_table(
         out_dir,
@@ -273,3 +265,58 @@ def _write_outputs(out_dir: Path, curves: dict, m: int, runs: int, seed: int, rr
     )
     write_table(out_dir, "fig5_curves", rows, title="Figure 5(d, e) curves")
     return {"out": str(out_dir), "summary": summary, "rrd": str(rrd)}
+
+
+def _record_curves(rrd: Path, means: dict[str, _MeanCurves], m: int, seed: int) -> None:
+    """Each method's mean regret and entropy against the evaluations, in ``rrd``."""
+    import rerun as rr
+
+    rec = open_recording(rrd, recording_id=f"fig5-seed{seed}")
+    try:
+        rec.send_blueprint(fig5_blueprint())
+        for method, mean in means.items():
+            for n in range(m):
+                rec.set_time("evaluations", sequence=n + 1)
+                rec.log(f"fig5/regret/{method}", rr.Scalars(float(mean.regret[n])))
+                if mean.entropy is not None:
+                    rec.log(f"fig5/entropy/{method}", rr.Scalars(float(mean.entropy[n])))
+    finally:
+        close_recording(rec, rrd)
+
+
+def _plot(
+    path: Path, means: dict[str, _MeanCurves], t_grid: np.ndarray, m: int, runs: int
+) -> None:
+    """Figure 5(d, e, f) side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    evals = np.arange(1, m + 1)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    for method, mean in means.items():
+        style = {"label": _METHODS[method].label, "color": _METHODS[method].color}
+        axes[0].plot(evals, mean.regret, **style)
+        if mean.entropy is not None:
+            axes[1].plot(evals, mean.entropy, **style)
+        axes[2].plot(t_grid, mean.regret_t, **style)
+    for ax, title, ylabel in zip(
+        axes,
+        ("(d) regret vs evaluations", "(e) entropy of P_max vs evaluations", "(f) regret vs time"),
+        ("|f* - f(best so far)|", "H(P_max) [nats]", "|f* - f(best so far)|"),
+        strict=True,
+    ):
+        ax.set_title(title)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    axes[0].set_xlabel("evaluations")
+    axes[1].set_xlabel("evaluations")
+    axes[2].set_xlabel("time [s] (decision overhead + planner)")
+    # Where the methods differ: up to the time Grid Search needs to evaluate every rotation.
+    axes[2].set_xlim(0, 1.2 * means["grid"].median_time_s if "grid" in means else None)
+    fig.suptitle(f"Figure 5(d-f): averages over {runs} starting points, m = {m} rotations")
+    fig.tight_layout()
+    save_png(fig, path)
+    plt.close(fig)

@@ -13,9 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
-from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.experiments.report import save_png, write_table
+from rockgrasp_drake.experiments.stored_items import run_items
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
 from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
 from rockgrasp_drake.learning.knn import KnnRegressor
@@ -76,23 +75,16 @@ def run_knn_params(
     out_dir.mkdir(parents=True, exist_ok=True)
     examples = load_dataset(examples_path)  # refused here, before any work, if bad
     labels = examples.labels
-    executor = executor or LocalExecutor(1)
-    items = [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells]
-    store = ResultStore(
-        out_dir / "items",
-        {
-            "experiment": "knn-params",
-            "examples": dataset_fingerprint(examples),
-            "ks": list(ks),
-        },
+    done = run_items(
+        "knn-params",
+        knn_params_cell,
+        [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells],
+        out_dir,
+        {"examples": dataset_fingerprint(examples), "ks": list(ks)},
+        executor=executor,
+        what="cell",
+        describe=lambda key, r: f"cell {r[0]['cell_m'] * 100:g} cm",
     )
-    with Progress(len(cells), "knn-params") as bar:
-        done = gather(
-            run_stored(executor, knn_params_cell, items, store),
-            bar,
-            "cell",
-            lambda key, r: f"cell {r[0]['cell_m'] * 100:g} cm",
-        )
     rows = [row for cell in cells for row in done[f"cell {cell}"]]
     best = max(rows, key=lambda r: (r["rate_of_overlap"], -r["rmse"]))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))

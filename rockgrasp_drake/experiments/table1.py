@@ -18,7 +18,6 @@ top of that ranking is flat (60–125 of the ~700 pile grasps lie within 0.1 of 
 """
 
 import dataclasses
-import hashlib
 import time
 from pathlib import Path
 
@@ -27,13 +26,12 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.blueprints import table1_blueprint
 from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
-from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.report import save_png, write_table
+from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
@@ -153,80 +151,41 @@ def run_table1(
 
     Each pile is a work item of ``executor`` (default: this process, one pile at a time, which
     keeps the timings comparable with the paper's single CPU)."""
-    import rerun as rr
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    executor = executor or LocalExecutor(1)
     scenario_yaml = yaml_dump_typed(scenario)
-    items = [(f"pile {i}", (scenario_yaml, detector, seed, i, grasps)) for i in range(piles)]
-    store = ResultStore(
-        out_dir / "items",
+    done = run_items(
+        "table1",
+        table1_pile,
+        [(f"pile {i}", (scenario_yaml, detector, seed, i, grasps)) for i in range(piles)],
+        out_dir,
         {
-            "experiment": "table1",
-            "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
+            "scenario": scenario_digest(scenario_yaml),
             "detector": detector.fingerprint(),
             "seed": seed,
             "grasps": grasps,
             "centres": "inside the walls, support surface included",
         },
+        executor=executor,
+        what="pile",
+        describe=lambda key, r: f"{key}: r.o. {r['row']['rate_of_overlap']:.0%}",
     )
-    with Progress(piles, "table1") as bar:
-        done = gather(
-            run_stored(executor, table1_pile, items, store),
-            bar,
-            "pile",
-            lambda key, r: f"{key}: r.o. {r['row']['rate_of_overlap']:.0%}",
+    results = [done[f"pile {i}"] for i in range(piles)]  # in pile order
+    for result in results:
+        row = result["row"]
+        _plot_maps(
+            out_dir / f"table1_pile_{row['pile']}.png",
+            result["points"],
+            result["contacts"],
+            result["predicted"],
+            result["true"],
+            f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
+            f"RMSE {row['rmse']:.3f}, std {row['data_std']:.3f}",
         )
     rrd = out_dir / "table1.rrd"
-    rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
-    rows = []
-    try:
-        rec.send_blueprint(
-            table1_blueprint(scenario, [done[f"pile {i}"]["row"]["pile"] for i in range(piles)])
-        )
-        rec.log("table1", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for index in range(piles):
-            result = done[f"pile {index}"]
-            row = result["row"]
-            rows.append(row)
-            _plot_maps(
-                out_dir / f"table1_pile_{row['pile']}.png",
-                result["points"],
-                result["contacts"],
-                result["predicted"],
-                result["true"],
-                f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
-                f"RMSE {row['rmse']:.3f}, std {row['data_std']:.3f}",
-            )
-            lo, hi = np.percentile(result["true"], [2, 98])
-            base = f"table1/pile_{row['pile']}"
-            rec.log(
-                f"{base}/cloud",
-                rr.Points3D(result["points"], radii=0.002, colors=[180, 180, 180]),
-                static=True,
-            )
-            for name in ("predicted", "true"):
-                rec.log(
-                    f"{base}/{'knn' if name == 'predicted' else 'planner'}",
-                    rr.Points3D(
-                        result["contacts"], radii=0.003, colors=_colors(result[name], lo, hi)
-                    ),
-                    static=True,
-                )
-    finally:
-        close_recording(rec, rrd)
-    mean = {
-        "pile": "mean",
-        "seed": "",
-        "grasps": grasps,
-        **{
-            key: float(np.mean([r[key] for r in rows]))
-            for key in ("planner_s", "knn_s", "data_std", "rmse", "rate_of_overlap", "pile_share")
-        },
-        "rate_of_overlap_pile": float(np.nanmean([r["rate_of_overlap_pile"] for r in rows])),
-    }
-    rows.append(mean)
+    _record_maps(rrd, scenario, results, seed)
+    rows = [result["row"] for result in results]
+    rows.append(_mean_row(rows, grasps))
     write_table(
         out_dir,
         "table1",
@@ -244,3 +203,46 @@ def run_table1(
         paper_title="The paper's Table 1 (2014 single-core CPU; the quality scale differs)",
     )
     return {"out": str(out_dir), "rows": rows, "rrd": str(rrd)}
+
+
+def _record_maps(rrd: Path, scenario: Scenario, results: list[dict], seed: int) -> None:
+    """The piles' clouds and both quality maps (k-NN and planner, coloured alike) in ``rrd``."""
+    import rerun as rr
+
+    rec = open_recording(rrd, recording_id=f"table1-seed{seed}")
+    try:
+        rec.send_blueprint(table1_blueprint(scenario, [r["row"]["pile"] for r in results]))
+        rec.log("table1", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for result in results:
+            lo, hi = np.percentile(result["true"], [2, 98])
+            base = f"table1/pile_{result['row']['pile']}"
+            rec.log(
+                f"{base}/cloud",
+                rr.Points3D(result["points"], radii=0.002, colors=[180, 180, 180]),
+                static=True,
+            )
+            for name in ("predicted", "true"):
+                rec.log(
+                    f"{base}/{'knn' if name == 'predicted' else 'planner'}",
+                    rr.Points3D(
+                        result["contacts"], radii=0.003, colors=_colors(result[name], lo, hi)
+                    ),
+                    static=True,
+                )
+    finally:
+        close_recording(rec, rrd)
+
+
+def _mean_row(rows: list[dict], grasps: int) -> dict:
+    """The table's last row: each measure's mean over the piles (the pile-only r.o. over the
+    piles that have grasps on the pile)."""
+    return {
+        "pile": "mean",
+        "seed": "",
+        "grasps": grasps,
+        **{
+            key: float(np.mean([r[key] for r in rows]))
+            for key in ("planner_s", "knn_s", "data_std", "rmse", "rate_of_overlap", "pile_share")
+        },
+        "rate_of_overlap_pile": float(np.nanmean([r["rate_of_overlap_pile"] for r in rows])),
+    }
