@@ -14,6 +14,17 @@ from rockgrasp_drake.optimization.budget import RunResult
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 
 
+@dataclass(frozen=True)
+class SelectionStep:
+    """One planner evaluation of a choice: the candidate's ``index``, its planned ``value``, and
+    the optimizer's ``diagnostics`` after it (e.g. GP ``mean``, ``std``, ``p_max``, ``entropy``:
+    whatever :meth:`~rockgrasp_drake.selectors.Selector.diagnostics` reports, for the recording)."""
+
+    index: int
+    value: float
+    diagnostics: dict
+
+
 @dataclass
 class Selection:
     """A chosen grasp and how it was chosen (for execution, the recording and the episode log)."""
@@ -29,8 +40,8 @@ class Selection:
     random_predictions: np.ndarray
     candidates: GraspBatch
     run: RunResult | None
-    #: Optimizer diagnostics (GP mean, std, P_max, entropy) after each evaluation.
-    steps: list[dict] = field(default_factory=list)
+    #: The evaluations in order, each with the optimizer's diagnostics after it.
+    steps: list[SelectionStep] = field(default_factory=list)
 
     def __deepcopy__(self, memo) -> "Selection":
         # Treated as immutable once made: a Context holding it (the GraspSelector's state) is

@@ -1,4 +1,4 @@
-"""The main job: a clearing episode, closed loop, in one Drake Diagram (seed, *Autonomous
+"""The main job: a clearing episode, closed loop, in one Drake Diagram (paper, *Autonomous
 clearing of rock clutters*).
 
 ::
@@ -40,7 +40,7 @@ import numpy as np
 import rerun as rr
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
 
 from rockgrasp_drake.blueprints import clear_blueprint
 from rockgrasp_drake.collect import workspace_of
@@ -55,14 +55,13 @@ from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.station.resting import RestingObjects
-from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
+from rockgrasp_drake.systems.grasp_executor import GraspExecutor
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
+from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus, RefereeRecord
 from rockgrasp_drake.systems.referee import PileArea, Referee
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
-#: Simulated time allowed for one action before the episode is stopped as stuck [s].
-ACTION_TIMEOUT_S = 60.0
-#: Simulated time advanced between progress checks [s].
+#: Simulated time between the runner's looks at the resting objects and the progress [s].
 CHECK_PERIOD_S = 0.1
 
 
@@ -130,7 +129,6 @@ def build_episode(
     builder = DiagramBuilder()
     builder.AddSystem(station.diagram)
     sd = station.diagram
-    name = scenario.camera.name
     if selector is None:
         selector = GraspSelector(
             detector,
@@ -163,20 +161,7 @@ def build_episode(
             bins,
         ),
     )
-    builder.Connect(sd.GetOutputPort(f"{name}.depth_image"), selector.GetInputPort("depth_image"))
-    builder.Connect(sd.GetOutputPort(f"{name}.X_WC"), selector.GetInputPort("X_WC"))
-    builder.Connect(executor.GetOutputPort("request"), selector.GetInputPort("request"))
-    builder.Connect(executor.GetOutputPort("avoid"), selector.GetInputPort("avoid"))
-    builder.Connect(selector.GetOutputPort("selection"), executor.GetInputPort("selection"))
-    builder.Connect(selector.GetOutputPort("served"), executor.GetInputPort("served"))
-    builder.Connect(sd.GetOutputPort("body_poses"), referee.GetInputPort("body_poses"))
-    builder.Connect(executor.GetOutputPort("action"), referee.GetInputPort("action"))
-    for arm in scenario.arms:
-        port = f"{arm.hand}.state"
-        builder.Connect(sd.GetOutputPort(port), executor.GetInputPort(port))
-        for part in (arm.wam, arm.hand):
-            port = f"{part}.desired_state"
-            builder.Connect(executor.GetOutputPort(port), sd.GetInputPort(port))
+    _connect(builder, scenario, sd, selector, executor, referee)
     logger = None
     if rec is not None:
         logger = builder.AddNamedSystem(
@@ -194,6 +179,26 @@ def build_episode(
     diagram = builder.Build()
     diagram.set_name(f"episode_{scenario.name}")
     return Episode(diagram, station, selector, executor, referee, logger)
+
+
+def _connect(builder, scenario: Scenario, sd, selector, executor, referee) -> None:
+    """The episode's wiring: the selector sees the depth image and the camera pose, the executor
+    the selection and the hands' states, the referee alone the plant's body poses."""
+    name = scenario.camera.name
+    builder.Connect(sd.GetOutputPort(f"{name}.depth_image"), selector.GetInputPort("depth_image"))
+    builder.Connect(sd.GetOutputPort(f"{name}.X_WC"), selector.GetInputPort("X_WC"))
+    builder.Connect(executor.GetOutputPort("request"), selector.GetInputPort("request"))
+    builder.Connect(executor.GetOutputPort("avoid"), selector.GetInputPort("avoid"))
+    builder.Connect(selector.GetOutputPort("selection"), executor.GetInputPort("selection"))
+    builder.Connect(selector.GetOutputPort("served"), executor.GetInputPort("served"))
+    builder.Connect(sd.GetOutputPort("body_poses"), referee.GetInputPort("body_poses"))
+    builder.Connect(executor.GetOutputPort("action"), referee.GetInputPort("action"))
+    for arm in scenario.arms:
+        port = f"{arm.hand}.state"
+        builder.Connect(sd.GetOutputPort(port), executor.GetInputPort(port))
+        for part in (arm.wam, arm.hand):
+            port = f"{part}.desired_state"
+            builder.Connect(executor.GetOutputPort(port), sd.GetInputPort(port))
 
 
 def write_diagram(scenario: Scenario, out: Path) -> dict:
@@ -288,7 +293,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     resting = RestingObjects.of_station(station) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
         run_executor(simulator, episode, resting, progress, interrupted)
-    st = executor.state(executor_context)
+    st = executor.GetOutputPort("status").Eval(executor_context)
     referee_context = episode.referee.GetMyContextFromRoot(context)
     score = episode.referee.score(referee_context)
     summary = summarize(
@@ -331,8 +336,8 @@ def advance(simulator: Simulator, t: float) -> None:
     simulator.AdvanceTo(t)
 
 
-def _episode_done(st) -> bool:
-    return st.mode == "done"
+def _episode_done(status: ExecutorStatus) -> bool:
+    return status.done
 
 
 def run_executor(
@@ -341,56 +346,71 @@ def run_executor(
     resting: RestingObjects | None,
     progress: Callable[[str], None],
     interrupted: Callable[[], int | None] = lambda: None,
-    until: Callable = _episode_done,
+    until: Callable[[ExecutorStatus], bool] = _episode_done,
 ) -> None:
-    """Advance the episode until ``until(executor state)`` (default: the executor is done): wake
-    and lock resting objects around each action, stop on segment boundaries, report each
-    finished action, end a stuck one. A grasp trial (:mod:`rockgrasp_drake.trials`) runs the
-    same loop and stops once its grasp is judged."""
+    """Advance the episode until ``until(status)`` holds for the executor's ``status`` output
+    (default: the executor is done; a grasp trial, :mod:`rockgrasp_drake.trials`, stops once its
+    grasp is judged).
+
+    The end is Drake's: a Simulator monitor returns ``ReachedTermination`` at the first step at
+    which ``until`` holds. The runner does only what events inside the systems cannot: it wakes
+    the objects near the grasp and locks them again once they rest (joint locks and collision
+    filters, :class:`~rockgrasp_drake.station.resting.RestingObjects`), turns a failing physics
+    step into the executor's ``physics_fault``, and reports each finished action. It reads the
+    executor through its ``status`` port and writes to it only through ``abort``."""
     context = simulator.get_mutable_context()
     executor = episode.executor
     executor_context = executor.GetMyMutableContextFromRoot(context)
+    status_port = executor.GetOutputPort("status")
     referee_context = episode.referee.GetMyContextFromRoot(context)
+
+    def status() -> ExecutorStatus:
+        return status_port.Eval(executor_context)
+
+    def monitor(root_context) -> EventStatus:
+        if until(status_port.Eval(executor.GetMyContextFromRoot(root_context))):
+            return EventStatus.ReachedTermination(executor, "the episode is over")
+        return EventStatus.DidNothing()
+
     reported = 0
-    last_action_t = context.get_time()
-    woken_for = None  # the script whose grasp neighbourhood is awake
-    while not until(executor.state(executor_context)):
-        signum = interrupted()
-        if signum is not None:
-            raise Interrupted(signum)
-        st = executor.state(executor_context)
-        if resting is not None:
-            # Objects near the grasp are simulated while the hand is at the pile; afterwards
-            # they are locked again as soon as they rest.
-            at_pile = executor.current_segment(executor_context) in AT_PILE_SEGMENTS
-            if at_pile and woken_for is not st.script:
-                woken_for = st.script
-                resting.wake_near(context, st.script.X_WP_grasp.translation())
-            elif not at_pile and woken_for is not None:
-                woken_for = None
-                resting.release_all()
-            resting.update(context, in_hand=episode.referee.in_hand(referee_context))
-        t_next = context.get_time() + CHECK_PERIOD_S
-        boundary = executor.next_boundary(executor_context)
-        if boundary is not None and boundary < t_next:
-            # Stop on a segment boundary (plus one executor period, for the switch to happen).
-            t_next = boundary + executor.period + 1e-6
-        try:
-            advance(simulator, t_next)
-        except RuntimeError as err:  # a diverging or failing step (e.g. SAP not converging)
-            detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-            executor.abort(executor_context, "physics_fault", detail)
-        st = executor.state(executor_context)
-        judged = {r["action"]: r for r in episode.referee.state(referee_context).records}
-        current = episode.referee.state(referee_context).record
-        if current is not None:
-            judged[current["action"]] = current
-        for record in st.records[reported:]:
-            progress(_describe(record, judged.get(record["action"])))
-            last_action_t = context.get_time()
-        reported = len(st.records)
-        if context.get_time() - last_action_t > ACTION_TIMEOUT_S:
-            executor.stop(executor_context, "stuck")
+    woken_for = None  # the action whose grasp neighbourhood is awake
+    simulator.set_monitor(monitor)
+    try:
+        while not until(status()):
+            signum = interrupted()
+            if signum is not None:
+                raise Interrupted(signum)
+            now = status()
+            if resting is not None:
+                # Objects near the grasp are simulated while the hand is at the pile; afterwards
+                # they are locked again as soon as they rest.
+                if now.at_pile and woken_for != now.action_number:
+                    woken_for = now.action_number
+                    resting.wake_near(context, np.asarray(now.grasp_point_W))
+                elif not now.at_pile and woken_for is not None:
+                    woken_for = None
+                    resting.release_all()
+                resting.update(context, in_hand=episode.referee.in_hand(referee_context))
+            t_next = context.get_time() + CHECK_PERIOD_S
+            if now.next_boundary is not None and now.next_boundary < t_next:
+                # Stop on a segment boundary (plus one executor period, for the switch).
+                t_next = now.next_boundary + executor.period + 1e-6
+            try:
+                advance(simulator, t_next)
+            except RuntimeError as err:  # a diverging or failing step (e.g. SAP not converging)
+                text = str(err).strip()
+                detail = text.splitlines()[0] if text else type(err).__name__
+                executor.abort(executor_context, "physics_fault", detail)
+            records = status().records
+            judged = {r.action: r for r in episode.referee.state(referee_context).records}
+            current = episode.referee.state(referee_context).record
+            if current is not None:
+                judged[current.action] = current
+            for record in records[reported:]:
+                progress(_describe(record, judged.get(record.action)))
+            reported = len(records)
+    finally:
+        simulator.clear_monitor()
 
 
 @contextmanager
@@ -420,18 +440,18 @@ def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
             signal.signal(signum, old)
 
 
-def _describe(record: dict, referee: dict | None = None) -> str:
-    quality = record["planned_quality"]
+def _describe(record: ActionRecord, referee: RefereeRecord | None = None) -> str:
+    quality = record.planned_quality
     planned = "-" if quality is None else f"{quality:.2f}"
-    reason = f" ({record['reason']})" if record["reason"] else ""
+    reason = f" ({record.reason})" if record.reason else ""
     truth = ""
-    if referee is not None and referee["success"] is not None:
-        said = f"lifted {referee['lifted']}" if referee["success"] else referee["reason"]
+    if referee is not None and referee.success is not None:
+        said = f"lifted {referee.lifted}" if referee.success else referee.reason
         truth = f" [referee: {said}]"
     return (
-        f"  action {record['action']:2d} {record['arm'] or '-':>9}: {record['outcome']}{reason}"
-        f"{truth}; predicted {record['predicted_quality']:.2f}, planned {planned}, "
-        f"{record['evaluations']} evaluations in {record['selection_s']:.2f} s"
+        f"  action {record.action:2d} {record.arm or '-':>9}: {record.outcome}{reason}"
+        f"{truth}; predicted {record.predicted_quality:.2f}, planned {planned}, "
+        f"{record.evaluations} evaluations in {record.selection_s:.2f} s"
     )
 
 
@@ -454,8 +474,9 @@ def summarize(
     ``cleared`` (objects in the bins), ``end_reason`` ``cleared`` when the pile area is empty
     (else the robot's reason to stop, which ``robot_end_reason`` always gives).
     ``robot_referee_agreement``: the share of the executed actions on whose success the robot
-    and the referee agree."""
-    truth = {r["action"]: r for r in referee_records}
+    and the referee agree. The records are the systems' typed ones, serialised here."""
+    records = [r.to_json() for r in records]
+    truth = {r.action: r.to_json() for r in referee_records}
     detail = []
     for record in records:
         judged = truth.get(record["action"])

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockgrasp_drake.choice import Selection
+from rockgrasp_drake.choice import Selection, SelectionStep
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.grasp import (
@@ -175,33 +175,11 @@ def select_grasp(
     if method.budgeted:
         budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
         budget.start(at=started)
-    points, normals = perception.graspable_points()
-    keep = _keep_away(points, avoid_W)
-    if np.count_nonzero(keep) >= MIN_OBJECT_POINTS:  # else the last object would be lost
-        points, normals = points[keep], normals[keep]
-    if len(points) < MIN_OBJECT_POINTS:
-        raise EmptyPileError(len(points))
-    random = sample_grasps(points, normals, config.n_random, rng)
-    workspace = perception.workspace
-    if workspace is not None and workspace.grasp_lower is not None:
-        random = tilt_from_walls(
-            random,
-            workspace.grasp_lower[:2],
-            workspace.grasp_upper[:2],
-            near=WALL_NEAR,
-            tilt_rad=WALL_TILT_RAD,
-        )
+    random = _random_grasps(perception, config, rng, avoid_W)
     prediction = detector.predict(perception.points_W, random)
     predicted = prediction.quality
-    order = np.argsort(-predicted, kind="stable")[: config.n_starts]
-    # Until the planner says otherwise, a start's opening is its neighbours' planned one.
-    starts = [random[int(i)] for i in order]
-    starts = [
-        Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
-        for g, i in zip(starts, order, strict=True)
-    ]
+    starts, start_value = _starts(random, prediction, config.n_starts)
     candidates = GraspBatch.concat([rotations_about(g, config.n_rotations) for g in starts])
-    start_value = float(predicted[order[0]])
     optimizer = method.for_problem(
         CandidateProblem(
             candidates,
@@ -213,7 +191,7 @@ def select_grasp(
         )
     )
     plans: dict[int, GraspPlan] = {}
-    steps: list[dict] = []
+    steps: list[SelectionStep] = []
     planner = None
     if budget is not None:  # built once per frame, before the loop: not a per-step cost
         planner = HandClosingPlanner(PerceivedScene(perception.points_W))
@@ -223,7 +201,7 @@ def select_grasp(
         return plans[index].quality
 
     def record(step) -> None:
-        steps.append({"index": step.index, "value": step.value, **optimizer.diagnostics()})
+        steps.append(SelectionStep(step.index, step.value, optimizer.diagnostics()))
 
     run = None
     if budget is not None:
@@ -257,6 +235,44 @@ def select_grasp(
     )
 
 
+def _random_grasps(
+    perception: Perception,
+    config: SelectorConfig,
+    rng: np.random.Generator,
+    avoid_W: np.ndarray | None,
+) -> GraspBatch:
+    """``config.n_random`` grasps on the graspable points away from ``avoid_W``; near a wall,
+    every other approach tilts toward it (:func:`~rockgrasp_drake.grasp.tilt_from_walls`)."""
+    points, normals = perception.graspable_points()
+    keep = _keep_away(points, avoid_W)
+    if np.count_nonzero(keep) >= MIN_OBJECT_POINTS:  # else the last object would be lost
+        points, normals = points[keep], normals[keep]
+    if len(points) < MIN_OBJECT_POINTS:
+        raise EmptyPileError(len(points))
+    random = sample_grasps(points, normals, config.n_random, rng)
+    workspace = perception.workspace
+    if workspace is not None and workspace.grasp_lower is not None:
+        random = tilt_from_walls(
+            random,
+            workspace.grasp_lower[:2],
+            workspace.grasp_upper[:2],
+            near=WALL_NEAR,
+            tilt_rad=WALL_TILT_RAD,
+        )
+    return random
+
+
+def _starts(random: GraspBatch, prediction, n_starts: int) -> tuple[list[Grasp], float]:
+    """The k-NN's ``n_starts`` best grasps, best first, and the best one's predicted quality.
+    Until the planner says otherwise, a start's opening is its neighbours' planned one."""
+    order = np.argsort(-prediction.quality, kind="stable")[:n_starts]
+    starts = [
+        Grasp(g.approach, g.rotation, float(prediction.opening[i]), g.contact)
+        for g, i in ((random[int(i)], i) for i in order)
+    ]
+    return starts, float(prediction.quality[order[0]])
+
+
 def _keep_away(points: np.ndarray, avoid_W: np.ndarray | None) -> np.ndarray:
     """Which points are farther than :data:`AVOID_RADIUS` from every point of ``avoid_W``."""
     if avoid_W is None or len(avoid_W) == 0:
@@ -272,7 +288,7 @@ def select_facet_grasp(
     started: float | None = None,
     avoid_W: np.ndarray | None = None,
 ) -> Selection:
-    """The geometric planner alone (seed, *Planning* and Figure 4): segment the cloud into
+    """The geometric planner alone (paper, *Planning* and Figure 4): segment the cloud into
     facets, try every facet grasp (thumb along either axis, each opening from the facet's extent
     to 20 cm) with the planner, and keep the best. No learning, no budget.
 

@@ -32,6 +32,7 @@ from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.resting import RestingObjects
+from rockgrasp_drake.systems.records import ExecutorStatus
 
 #: The physical outcome classes of a trial (judged at the end of ``hold``); a grasp the arm
 #: could not execute is ``no_ik`` or ``collision`` instead, not a physical outcome.
@@ -112,12 +113,12 @@ class TrialOutcome:
         return self.outcome == "success"
 
 
-def _judged(st) -> bool:
+def _judged(status: ExecutorStatus) -> bool:
     """The trial's grasp is judged: the action has an outcome, or it ended before acting."""
     return (
-        st.mode == "done"
-        or bool(st.records)
-        or (st.action is not None and st.action["outcome"] is not None)
+        status.done
+        or bool(status.records)
+        or (status.action is not None and status.action.outcome is not None)
     )
 
 
@@ -174,23 +175,23 @@ class TrialBench:
         t0 = context.get_time()
         resting = RestingObjects.of_station(self.station) if self._rest_objects else None
         run_executor(self.simulator, self.episode, resting, lambda _: None, until=_judged)
-        st = executor.state(executor_context)
-        record = st.records[0] if st.records else st.action
-        robot = "success" if record["outcome"] == "success" else record["reason"]
+        status = executor.GetOutputPort("status").Eval(executor_context)
+        record = status.records[0] if status.records else status.action
+        robot = "success" if record.outcome == "success" else record.reason
         truth = self.episode.referee.state(
             self.episode.referee.GetMyContextFromRoot(context)
         ).record
-        if truth is None or truth["success"] is None:  # not executed (or a physics fault)
+        if truth is None or truth.success is None:  # not executed (or a physics fault)
             outcome, lifted = robot, 0
         else:
-            outcome = "success" if truth["success"] else truth["reason"]
-            lifted = int(truth["lifted"])
-        arm = self.scenario.arms[0].hand if record["arm"] is None else record["arm"]
+            outcome = "success" if truth.success else truth.reason
+            lifted = int(truth.lifted)
+        arm = self.scenario.arms[0].hand if record.arm is None else record.arm
         return TrialOutcome(
             outcome=outcome,
             robot_outcome=robot,
             lifted=lifted,
-            detail=record["detail"],
+            detail=record.detail,
             hand_q=self.hand_positions(arm, context),
             sim_s=context.get_time() - t0,
         )

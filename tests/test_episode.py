@@ -1,5 +1,6 @@
 """Clearing episodes in physics: the executor alone on one rock, and short closed-loop episodes."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -20,7 +21,8 @@ from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
-from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY, RECORD_KEYS
+from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY
+from rockgrasp_drake.systems.records import ActionRecord
 
 #: Keys of an episode's JSON that measure the machine, not the episode.
 TIMING_KEYS = ("wall_s", "real_time_factor", "total_wall_s", "selection_s", "planning_s")
@@ -122,7 +124,7 @@ def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
     assert summary["end_reason"] == "cleared" and summary["robot_end_reason"] == "pile_empty"
     assert summary["cleared"] == 1 and summary["remaining_in_pile"] == 0
     assert summary["actions"] == 2
-    assert set(RECORD_KEYS) <= set(second)
+    assert {f.name for f in dataclasses.fields(ActionRecord)} == set(second) - {"referee"}
     verify_recording(rrd)
     outcomes = read_text_log(rrd, OUTCOME_ENTITY)
     assert len(outcomes) == 2 and "no_ik" in outcomes[0] and "success" in outcomes[1]

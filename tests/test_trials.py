@@ -104,7 +104,7 @@ def test_executor_judges_a_slip_from_the_hand_alone(one_rock):
     hand_closed_on(False)
     simulator.AdvanceTo(ends["hold"] + 0.05)
     st = executor.state(context)
-    assert (st.action["outcome"], st.action["reason"]) == ("failure", "slipped")
+    assert (st.action.outcome, st.action.reason) == ("failure", "slipped")
     assert [s.name for s in st.script.segments] == ["release", "home"]  # the retreat
 
 

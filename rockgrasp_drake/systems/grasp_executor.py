@@ -1,6 +1,6 @@
 """``GraspExecutor``: the trajectory controller of a clearing episode, as a state machine.
 
-Seed, *Autonomous clearing of rock clutters*: the robot perceives, chooses a grasp, executes it
+Paper, *Autonomous clearing of rock clutters*: the robot perceives, chooses a grasp, executes it
 with one arm, sees what happened and repeats. This LeafSystem is the executing half:
 
 1. **request**: it ends the episode when the action budget is spent (``max_actions``);
@@ -24,9 +24,11 @@ with one arm, sees what happened and repeats. This LeafSystem is the executing h
 
 State (in the Context): one immutable :class:`ExecutorState`, replaced at each change. Outputs:
 ``<wam>.desired_state`` (q, v) and ``<hand>.desired_state`` (actuator q, v) per arm, and
-``request``, ``avoid`` (the contact points of recent failures, for the selector) and ``action``
-(the action in progress and its script, for the referee; None when idle). Each action's record
-is a dict (see :data:`RECORD_KEYS`).
+``request``, ``avoid`` (the contact points of recent failures, for the selector), ``action``
+(the action in progress and its script, for the referee; None when idle) and ``status`` (an
+:class:`~rockgrasp_drake.systems.records.ExecutorStatus`, the episode runner's one window on the
+executor). Each action's record is an :class:`~rockgrasp_drake.systems.records.ActionRecord`.
+An action that takes longer than :data:`ACTION_TIMEOUT_S` ends the episode as ``stuck``.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.description.models import HAND_OPEN_Q, HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
+from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus
 from rockgrasp_drake.systems.referee import ActionInProgress
 
 #: A finger whose proximal joint stops this far [rad] short of its upper limit is held open
@@ -57,23 +60,8 @@ OUTCOME_ENTITY = "episode/outcomes"
 AVOID_LAST = 3
 #: Segments during which the hand is at the pile (the objects near the grasp are simulated).
 AT_PILE_SEGMENTS = ("approach", "close", "lift", "hold")
-#: The keys of an action record.
-RECORD_KEYS = (
-    "action",
-    "arm",
-    "grasp",
-    "predicted_quality",
-    "planned_quality",
-    "outcome",
-    "reason",
-    "detail",
-    "selection_s",
-    "evaluations",
-    "stop_reason",
-    "planning_s",
-    "t_start",
-    "t_end",
-)
+#: Simulated time allowed for one action before the episode is stopped as stuck [s].
+ACTION_TIMEOUT_S = 60.0
 
 
 def senses_object(proximal_q: np.ndarray) -> bool:
@@ -97,12 +85,14 @@ class ExecutorState:
     #: Index of the next script segment whose end is to be judged.
     checkpoint: int = 0
     #: The record of the action in progress, and those finished.
-    action: dict | None = None
-    records: tuple = ()
+    action: ActionRecord | None = None
+    records: tuple[ActionRecord, ...] = ()
     #: Whether the hand sensed an object at the end of ``lift``.
     held_after_lift: bool = False
     #: Simulated time from which the next request may be made.
     ready_at: float = 0.0
+    #: When the episode started or the last action ended (for :data:`ACTION_TIMEOUT_S`).
+    since: float = 0.0
     end_reason: str | None = None
     #: What ended it, in words (the selector's reason for no candidate, the physics fault).
     end_detail: str | None = None
@@ -177,6 +167,12 @@ class GraspExecutor(LeafSystem):
             lambda context, out: out.set_value(self._in_progress(self.state(context))),
             prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
+        self.DeclareAbstractOutputPort(
+            "status",
+            lambda: Value[object](None),
+            lambda context, out: out.set_value(self._status(context)),
+            prerequisites_of_calc=ticket,
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     # ------------------------------------------------------------------ outputs --
@@ -186,7 +182,7 @@ class GraspExecutor(LeafSystem):
         """The action in progress with its script as planned (a retreat does not replace it)."""
         if st.action is None or st.action_script is None:
             return None
-        return ActionInProgress(st.action["action"], st.action_script)
+        return ActionInProgress(st.action.action, st.action_script)
 
     def state(self, context) -> ExecutorState:
         return context.get_abstract_state(self._state).get_value()
@@ -195,33 +191,38 @@ class GraspExecutor(LeafSystem):
     def avoid_points(st: ExecutorState) -> np.ndarray:
         """Contact points of the failed grasps among the last :data:`AVOID_LAST` actions: the
         selector samples no contact near them (the same spot would be chosen again)."""
-        failed = [
-            r["grasp"]["contact"] for r in st.records[-AVOID_LAST:] if r["outcome"] != "success"
-        ]
+        failed = [r.grasp.contact for r in st.records[-AVOID_LAST:] if r.outcome != "success"]
         return np.array(failed, dtype=float).reshape(-1, 3)
 
-    def current_segment(self, context) -> str | None:
-        """The name of the script segment running now (None when idle)."""
+    def _status(self, context) -> ExecutorStatus:
         st = self.state(context)
-        if st.script is None:
-            return None
-        return st.script.segments[st.script.index_at(context.get_time())].name
-
-    def next_boundary(self, context) -> float | None:
-        """The next segment boundary of the running script (None when idle)."""
-        st = self.state(context)
-        if st.script is None:
-            return None
         t = context.get_time()
-        later = [s.end_time for s in st.script.segments if s.end_time > t + 1e-9]
-        return min(later) if later else None
+        at_pile, point, boundary = False, None, None
+        if st.script is not None:
+            segment = st.script.segments[st.script.index_at(t)]
+            at_pile = segment.name in AT_PILE_SEGMENTS
+            point = tuple(st.script.X_WP_grasp.translation())
+            later = [s.end_time for s in st.script.segments if s.end_time > t + 1e-9]
+            boundary = min(later) if later else None
+        return ExecutorStatus(
+            done=st.mode == "done",
+            at_pile=at_pile,
+            action_number=None if st.action is None else st.action.action,
+            grasp_point_W=point,
+            next_boundary=boundary,
+            action=st.action,
+            records=st.records,
+            end_reason=st.end_reason,
+            end_detail=st.end_detail,
+        )
 
     def start(self, context) -> None:
         """Begin the episode (the executor waits, arms at home, until this is called)."""
         st = self.state(context)
         if st.mode == "paused":
+            t = context.get_time()
             context.SetAbstractState(
-                self._state, dataclasses.replace(st, mode="request", ready_at=context.get_time())
+                self._state, dataclasses.replace(st, mode="request", ready_at=t, since=t)
             )
 
     def abort(self, context, reason: str, detail: str) -> None:
@@ -231,10 +232,11 @@ class GraspExecutor(LeafSystem):
         st = self.state(context)
         records = st.records
         if st.action is not None:
-            record = dict(st.action)
-            record.update(outcome="failure", reason=reason, detail=detail, t_end=context.get_time())
+            record = dataclasses.replace(
+                st.action, outcome="failure", reason=reason, detail=detail, t_end=context.get_time()
+            )
             self._log_outcome(
-                record, f"action {record['action']}: {reason} ({detail})", record["t_end"], records
+                record, f"action {record.action}: {reason} ({detail})", record.t_end, records
             )
             records = (*records, record)
         context.SetAbstractState(
@@ -248,13 +250,6 @@ class GraspExecutor(LeafSystem):
                 action=None,
                 script=None,
             ),
-        )
-
-    def stop(self, context, reason: str) -> None:
-        """End the episode now with ``reason`` (e.g. a stuck action); records so far are kept."""
-        st = self.state(context)
-        context.SetAbstractState(
-            self._state, dataclasses.replace(st, mode="done", end_reason=reason)
         )
 
     def _arm_output(self, arm: int):
@@ -297,7 +292,9 @@ class GraspExecutor(LeafSystem):
     def _update(self, context, state) -> None:
         st = self.state(context)
         t = context.get_time()
-        if st.mode == "request" and t >= st.ready_at - 1e-9:
+        if st.mode not in ("paused", "done") and t - st.since > ACTION_TIMEOUT_S:
+            self._set(state, dataclasses.replace(st, mode="done", end_reason="stuck"))
+        elif st.mode == "request" and t >= st.ready_at - 1e-9:
             self._set(state, self._request(context, st))
         elif st.mode == "waiting":
             if round(float(self._served.Eval(context)[0])) >= st.request:
@@ -320,27 +317,16 @@ class GraspExecutor(LeafSystem):
                 reason = "pile_empty" if selection.empty else "no_candidate"
                 detail = selection.reason
             return dataclasses.replace(st, mode="done", end_reason=reason, end_detail=detail)
-        record = {
-            "action": len(st.records) + 1,
-            "arm": None,
-            "grasp": {
-                "approach": list(selection.grasp.approach),
-                "rotation": selection.grasp.rotation,
-                "opening": selection.grasp.opening,
-                "contact": list(selection.grasp.contact),
-            },
-            "predicted_quality": selection.predicted_quality,
-            "planned_quality": selection.planned_quality,
-            "outcome": None,
-            "reason": None,
-            "detail": None,
-            "selection_s": selection.seconds,
-            "evaluations": selection.evaluations,
-            "stop_reason": selection.stop_reason,
-            "planning_s": None,
-            "t_start": t,
-            "t_end": None,
-        }
+        record = ActionRecord(
+            action=len(st.records) + 1,
+            grasp=selection.grasp,
+            predicted_quality=selection.predicted_quality,
+            planned_quality=selection.planned_quality,
+            selection_s=selection.seconds,
+            evaluations=selection.evaluations,
+            stop_reason=selection.stop_reason,
+            t_start=t,
+        )
         started = time.perf_counter()
         contact = np.asarray(selection.grasp.contact)
         # The arm on the grasp's side first (its base is nearer), then the other.
@@ -365,7 +351,9 @@ class GraspExecutor(LeafSystem):
             except MotionError as err:
                 failure = failure or err
                 continue
-            record.update(arm=self._arm_names[arm][0], planning_s=time.perf_counter() - started)
+            record = dataclasses.replace(
+                record, arm=self._arm_names[arm][0], planning_s=time.perf_counter() - started
+            )
             self._log_plan(script, record, t)
             return dataclasses.replace(
                 st,
@@ -376,7 +364,8 @@ class GraspExecutor(LeafSystem):
                 action=record,
                 held_after_lift=False,
             )
-        record.update(
+        record = dataclasses.replace(
+            record,
             outcome="failure",
             reason=failure.reason,
             detail=str(failure),
@@ -384,7 +373,9 @@ class GraspExecutor(LeafSystem):
             t_end=t,
         )
         self._log_outcome(record, str(failure), t, st.records)
-        return dataclasses.replace(st, mode="request", records=(*st.records, record), ready_at=t)
+        return dataclasses.replace(
+            st, mode="request", records=(*st.records, record), ready_at=t, since=t
+        )
 
     def _judge(self, context, st: ExecutorState, t: float) -> ExecutorState:
         """At each segment's end: what the hand senses decides (see the module docstring)."""
@@ -394,7 +385,7 @@ class GraspExecutor(LeafSystem):
         segment = script.segments[st.checkpoint]
         if t < segment.end_time - 1e-9:
             return st
-        record = dict(st.action)
+        record = st.action
         name = segment.name
         new = dataclasses.replace(st, checkpoint=st.checkpoint + 1)
         if script is not st.action_script:  # the retreat: only its end matters
@@ -407,29 +398,29 @@ class GraspExecutor(LeafSystem):
         if name == "hold":
             if not held:
                 reason = "slipped" if st.held_after_lift else "empty_grasp"
-                record.update(outcome="failure", reason=reason)
+                record = dataclasses.replace(record, outcome="failure", reason=reason)
                 return self._retreat(new, record, script, t)
-            record.update(outcome="success")
-            self._log_event(f"action {record['action']}: the hand holds an object", t)
+            record = dataclasses.replace(record, outcome="success")
+            self._log_event(f"action {record.action}: the hand holds an object", t)
         elif name == "to_bin" and not held:
-            record.update(reason="dropped")
+            record = dataclasses.replace(record, reason="dropped")
         elif name == "home" and st.checkpoint == len(script.segments) - 1:
             return self._finish(new, record, t)
         return dataclasses.replace(new, action=record)
 
     def _retreat(
-        self, st: ExecutorState, record: dict, script: ActionScript, t: float
+        self, st: ExecutorState, record: ActionRecord, script: ActionScript, t: float
     ) -> ExecutorState:
         arm = script.arm
         q_here = script.segments[script.index_at(t)].path.q(t)
         retreat = plan_retreat(self._motion, arm, q_here, list(st.arms_q), t)
-        self._log_event(f"action {record['action']}: {record['reason']}, retreating", t)
+        self._log_event(f"action {record.action}: {record.reason}, retreating", t)
         return dataclasses.replace(st, script=retreat, checkpoint=0, action=record)
 
-    def _finish(self, st: ExecutorState, record: dict, t: float) -> ExecutorState:
-        record["t_end"] = t
-        text = f"action {record['action']} ({record['arm']}): {record['outcome']}" + (
-            f" ({record['reason']})" if record["reason"] else ""
+    def _finish(self, st: ExecutorState, record: ActionRecord, t: float) -> ExecutorState:
+        record = dataclasses.replace(record, t_end=t)
+        text = f"action {record.action} ({record.arm}): {record.outcome}" + (
+            f" ({record.reason})" if record.reason else ""
         )
         self._log_outcome(record, text, t, st.records)
         arm = st.script.arm
@@ -445,6 +436,7 @@ class GraspExecutor(LeafSystem):
             arms_q=tuple(arms_q),
             held_after_lift=False,
             ready_at=t + SETTLE_S,
+            since=t,
         )
 
     # ---------------------------------------------------------------- recording --
@@ -454,23 +446,23 @@ class GraspExecutor(LeafSystem):
             self._recording.set_time("sim_time", duration=t)
             self._recording.log("log/executor", rr.TextLog(text, level=level))
 
-    def _log_outcome(self, record: dict, text: str, t: float, earlier: tuple) -> None:
+    def _log_outcome(self, record: ActionRecord, text: str, t: float, earlier: tuple) -> None:
         """Log an action's outcome, and the episode's success rate with it (``earlier``: the
         records of the actions before this one)."""
-        self._log_event(text, t, "INFO" if record["outcome"] == "success" else "WARN")
+        self._log_event(text, t, "INFO" if record.outcome == "success" else "WARN")
         if self._recording is not None:
-            level = "INFO" if record["outcome"] == "success" else "WARN"
+            level = "INFO" if record.outcome == "success" else "WARN"
             self._recording.log(OUTCOME_ENTITY, rr.TextLog(text, level=level))
             self._recording.log(
-                "episode/success", rr.Scalars(float(record["outcome"] == "success"))
+                "episode/success", rr.Scalars(float(record.outcome == "success"))
             )
-            self._recording.log("episode/actions", rr.Scalars(float(record["action"])))
-            outcomes = [r["outcome"] for r in (*earlier, record)]
+            self._recording.log("episode/actions", rr.Scalars(float(record.action)))
+            outcomes = [r.outcome for r in (*earlier, record)]
             self._recording.log(
                 "episode/success_rate", rr.Scalars(outcomes.count("success") / len(outcomes))
             )
 
-    def _log_plan(self, script: ActionScript, record: dict, t: float) -> None:
+    def _log_plan(self, script: ActionScript, record: ActionRecord, t: float) -> None:
         if self._recording is None:
             return
         rec = self._recording
@@ -493,7 +485,6 @@ class GraspExecutor(LeafSystem):
             ),
         )
         self._log_event(
-            f"action {record['action']}: {record['arm']} executes "
-            f"({record['planning_s']:.2f} s to plan)",
+            f"action {record.action}: {record.arm} executes ({record.planning_s:.2f} s to plan)",
             t,
         )

@@ -3,7 +3,7 @@
 Ports (named):
 
 - ``depth_image`` (``ImageDepth32F``) and ``X_WC`` (``RigidTransform``): the ToF frame and the
-  camera pose: the only view of the world the selector has (DESIGN.md, the wall).
+  camera pose: the only view of the world the selector has (docs/design.md, "The wall").
 - ``request`` (1-vector): a counter the executor increments when it wants a new grasp.
 - ``avoid`` (abstract, optional): an (K, 3) array of points near which no contact is sampled
   (the executor's recent failures).
@@ -35,7 +35,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
-from rockgrasp_drake.choice import NoCandidate, Selection
+from rockgrasp_drake.choice import NoCandidate, Selection, SelectionStep
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.detector import GraspDetector
@@ -76,9 +76,10 @@ def log_decision_style(rec: rr.RecordingStream) -> None:
         )
 
 
-def _decision_values(step: dict, chosen: int) -> dict[str, float]:
+def _decision_values(step: SelectionStep, chosen: int) -> dict[str, float]:
     """The chosen candidate's GP mean, mean ± σ and P_max, and the entropy, after one step (only
     what the optimizer models: Grid and Random have no GP)."""
+    step = step.diagnostics
     values = {}
     if "mean" in step:
         mean, std = float(step["mean"][chosen]), float(step["std"][chosen])
@@ -126,9 +127,10 @@ def log_selection(rec: rr.RecordingStream, selection: Selection, action: int, t:
         ),
     )
     rec.log(f"{base}/candidates", rr.Points3D(selection.candidates.contact, radii=0.004))
-    for n, step in enumerate(selection.steps):
+    for n, evaluation in enumerate(selection.steps):
         rec.set_time("eval", sequence=1000 * action + n)
-        rec.log("selection/value", rr.Scalars(step["value"]))
+        rec.log("selection/value", rr.Scalars(evaluation.value))
+        step = evaluation.diagnostics
         if "entropy" in step and step["entropy"] is not None:
             rec.log("selection/entropy", rr.Scalars(float(step["entropy"])))
         if "mean" in step:

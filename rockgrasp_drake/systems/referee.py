@@ -7,7 +7,7 @@ plant's ``body_poses`` (which no system of the robot reads) and the executor's `
 (the action in progress and its script), and keeps, per executed action:
 
 - ``lifted``: the objects raised by at least :data:`LIFT_CLEAR` and within :data:`NEAR_PALM` of
-  the palm at the end of ``hold``: the paper's success (seed, *Autonomous clearing*);
+  the palm at the end of ``hold``: the paper's success (paper, *Autonomous clearing*);
 - ``reason`` of a failure: ``empty_grasp`` (nothing raised), ``slipped`` (raised at the end of
   ``lift``, not after ``hold``), ``dropped`` (lifted, no longer near the palm at the end of
   ``to_bin``);
@@ -26,6 +26,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
+
+from rockgrasp_drake.systems.records import RefereeRecord
 
 #: An object counts as lifted when its centre rose this much [m] and is this near the palm.
 LIFT_CLEAR = 0.08
@@ -75,8 +77,8 @@ class RefereeState:
     checkpoint: int = 0
     z_start: np.ndarray | None = None
     lifted_after_lift: tuple = ()
-    record: dict | None = None
-    records: tuple = ()
+    record: RefereeRecord | None = None
+    records: tuple[RefereeRecord, ...] = ()
 
     def __deepcopy__(self, memo) -> RefereeState:  # immutable: a Context clone may share it
         return self
@@ -119,9 +121,8 @@ class Referee(LeafSystem):
             return set()
         return set(st.lifted_after_lift)
 
-    def records(self, context) -> list[dict]:
-        """One record per executed action: ``action``, ``success``, ``lifted``, ``reason``,
-        ``delivered`` (the last action's delivery counted now)."""
+    def records(self, context) -> list[RefereeRecord]:
+        """One record per executed action (the last action's delivery counted now)."""
         st = self.state(context)
         records = list(st.records)
         if st.record is not None:
@@ -137,10 +138,11 @@ class Referee(LeafSystem):
             "in_pile_area": int(np.count_nonzero(self._area.contains(p))),
         }
 
-    def _finished(self, record: dict, p: np.ndarray) -> dict:
-        lifted = record.pop("_lifted", ())
-        in_bins = np.any([in_bin(p[list(lifted)], b) for b in self._bins], axis=0)
-        return {**record, "delivered": int(np.count_nonzero(in_bins)) if lifted else 0}
+    def _finished(self, record: RefereeRecord, p: np.ndarray) -> RefereeRecord:
+        held = record.held
+        in_bins = np.any([in_bin(p[list(held)], b) for b in self._bins], axis=0)
+        delivered = int(np.count_nonzero(in_bins)) if held else 0
+        return dataclasses.replace(record, held=(), delivered=delivered)
 
     def _update(self, context, state) -> None:
         st = self.state(context)
@@ -149,12 +151,12 @@ class Referee(LeafSystem):
         if action is not None and action.number != st.number:
             records = st.records
             if st.record is not None:
-                records = (*records, self._finished(dict(st.record), self.positions(context)))
+                records = (*records, self._finished(st.record, self.positions(context)))
             new = RefereeState(
                 number=action.number,
                 script=action.script,
                 z_start=self.positions(context)[:, 2].copy(),
-                record={"action": action.number, "success": None, "lifted": 0, "reason": None},
+                record=RefereeRecord(action.number),
                 records=records,
             )
         new = self._judge(context, new)
@@ -174,7 +176,7 @@ class Referee(LeafSystem):
         if context.get_time() < segment.end_time - 1e-9:
             return st
         p = self.positions(context)
-        record = dict(st.record)
+        record = st.record
         new = dataclasses.replace(st, checkpoint=st.checkpoint + 1)
         if segment.name == "lift":
             return dataclasses.replace(
@@ -182,17 +184,18 @@ class Referee(LeafSystem):
             )
         if segment.name == "hold":
             held = self._raised_near(p, st, script.X_WP_lift)
-            record.update(success=bool(held), lifted=len(held), _lifted=held)
+            record = dataclasses.replace(record, success=bool(held), lifted=len(held), held=held)
             if not held:
-                record["reason"] = "slipped" if st.lifted_after_lift else "empty_grasp"
+                reason = "slipped" if st.lifted_after_lift else "empty_grasp"
+                record = dataclasses.replace(record, reason=reason)
                 # The robot retreats; nothing more of this script is judged.
                 return dataclasses.replace(
                     new, record=record, checkpoint=len(script.segments), lifted_after_lift=()
                 )
             return dataclasses.replace(new, record=record, lifted_after_lift=held)
-        if segment.name == "to_bin" and record.get("_lifted"):
+        if segment.name == "to_bin" and record.held:
             near = np.linalg.norm(p - script.X_WP_release.translation(), axis=1) < NEAR_PALM
-            if not np.any(near[list(record["_lifted"])]):
-                record["reason"] = "dropped"
+            if not np.any(near[list(record.held)]):
+                record = dataclasses.replace(record, reason="dropped")
             return dataclasses.replace(new, record=record)
         return new
