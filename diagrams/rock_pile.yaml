@@ -25,7 +25,7 @@ arms:
   hand: left_hand
   home: [-1.49, -0.422, -0.033, 2.487, -1.489, 1.55, -0.281]
 
-# The SR4000 on the sensor head (robot_facts.md sections 3.1 and 5.3): 176 x 144 pixels,
+# The SR4000 on the sensor head (docs/robot_facts.md sections 3.1 and 5.3): 176 x 144 pixels,
 # 43.6 x 34.6 deg, depth only, 30 MHz (0.1-5.0 m), about 1.78 m above the floor, looking down
 # at the pile centre 1.13 m away. Drake's camera frame: +z forward, +x right, +y down.
 camera:

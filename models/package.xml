@@ -7,7 +7,7 @@
   <description>
     Self-authored primitive-shape SDFormat models for rockgrasp-drake: Barrett WAM 7-DOF arm
     (wam/wam7.sdf) and BarrettHand BH8 (bh8/bh8.sdf), built from the numbers in
-    shared/robot_facts.md.
+    docs/robot_facts.md.
   </description>
   <maintainer email="rockgrasp@example.invalid">rockgrasp-drake</maintainer>
   <license>BSD-3-Clause</license>

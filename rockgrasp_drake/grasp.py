@@ -5,7 +5,7 @@ quality*) parameterises a Barrett-hand grasp by an approach direction ``a``, a r
 the hand about ``a``, an initial fingertip opening ``d`` and a contact point ``c`` (the palm centre
 projected on the cloud). It then samples many random grasps on a cloud and ranks them by k-NN.
 
-Frames (Drake monogram notation, see DESIGN.md "Grasp parameterisation and frames"):
+Frames (Drake monogram notation, see docs/design.md, "Grasp parameterisation and frames"):
 
 * ``a`` (``approach``) is a unit vector in the world frame W, the palm normal pointing *toward the
   surface* (the direction the hand moves in).
@@ -47,7 +47,7 @@ if TYPE_CHECKING:  # pragma: no cover
 UNIT_TOL = 1e-6
 #: Below this norm, world x projected on the plane ⟂ a is considered degenerate (a ∥ x).
 _REF_DEGENERATE = 1e-6
-#: Default initial fingertip opening (m): the widest opening the planner sweeps (DESIGN.md, 4).
+#: Default initial fingertip opening [m]: the planner's widest (docs/design.md, piece 4).
 DEFAULT_OPENING = 0.20
 #: Default standard deviation of the tilt of "from above" approaches (rad).
 DEFAULT_TILT_STD_RAD = math.radians(10.0)

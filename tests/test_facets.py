@@ -138,7 +138,7 @@ def test_rotated_box_gives_rotated_principal_axis():
 
 
 def test_noisier_tof_cloud_still_finds_the_top():
-    """σ = 6 mm range noise (SR4000 at about 1 m, robot_facts.md §3)."""
+    """σ = 6 mm range noise (SR4000 at about 1 m, docs/robot_facts.md §3)."""
     facets = segment_facets(
         scan([(BOX, (0.0, 0.0, 0.02), 0.0)], sigma=0.006), p_W_camera=EYE, exclude_support=True
     )

@@ -26,7 +26,7 @@ from pydrake.systems.framework import DiagramBuilder
 from rockgrasp_drake.description import models
 from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
-# Standard DH table written out again from robot_facts §1.1 (independent of models.WAM_DH).
+# Standard DH table written out again from docs/robot_facts.md §1.1 (independent of models.WAM_DH).
 DH_TABLE = [
     (0.0, -np.pi / 2, 0.0),
     (0.0, np.pi / 2, 0.0),
@@ -109,7 +109,7 @@ def test_wam_joints_limits_and_actuators():
         np.testing.assert_allclose(joint.position_upper_limits(), models.WAM_UPPER_LIMITS[i])
         np.testing.assert_allclose(joint.velocity_upper_limits(), 2.0)
         assert joint.default_damping() > 0
-    # Manual stops (robot_facts §1.3) inset by 0.05 rad.
+    # Manual stops (docs/robot_facts.md §1.3) inset by 0.05 rad.
     stops_lo = np.array([-2.6, -2.0, -2.8, -0.9, -4.76, -1.6, -3.0])
     stops_hi = np.array([2.6, 2.0, 2.8, 3.1, 1.24, 1.6, 3.0])
     np.testing.assert_allclose(models.WAM_LOWER_LIMITS, stops_lo + 0.05)

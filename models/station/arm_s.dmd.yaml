@@ -1,7 +1,7 @@
 # Model directives of the station's fixed world: floor, table, pile tray, two bins, the torso
 # and the two WAM arms with their BarrettHands. Included by the scenarios in diagrams/.
 #
-# The ARM-S layout (robot_facts.md section 5), in a world frame with +x toward the workspace,
+# The ARM-S layout (docs/robot_facts.md section 5), in a world frame with +x toward the workspace,
 # +y to the robot's left and z up from the floor. The RE2 model's shoulders sit 0.70 m apart,
 # 0.35 m forward of the base axis and 1.192 m above the floor, with each joint-1 axis horizontal
 # and pointing outward-forward at 45 deg; the WAM base plate is 0.346 m behind the shoulder along

@@ -3,7 +3,7 @@
 The SDFormat files live in ``models/`` (package ``rockgrasp_models``):
 
 - ``models/wam/wam7.sdf``: model ``wam7``, the 7-DOF Barrett WAM. Link frames ``wam_link{i}``
-  are exactly the standard DH frames of robot_facts §1.1 (with d7 = 0.0609 m), the base frame
+  are exactly the standard DH frames of docs/robot_facts.md §1.1 (d7 = 0.0609 m), the base frame
   ``wam_base`` is the mounting face (+z along joint 1, shoulder 0.346 m up, §1.2), and the frame
   ``wam_tool`` on ``wam_link7`` is the hand mounting face, 0.0719 m from the wrist centre along
   the flange axis (ARM-S F/T stack, §1.2).
@@ -53,9 +53,9 @@ WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint{i}" for i in range(1, 8))
 WAM_ACTUATORS: tuple[str, ...] = WAM_JOINTS
 WAM_LINKS: tuple[str, ...] = tuple(f"wam_link{i}" for i in range(1, 8))
 
-#: Base mounting face → shoulder centre along joint 1 [m] (robot_facts §1.2).
+#: Base mounting face → shoulder centre along joint 1 [m] (docs/robot_facts.md §1.2).
 WAM_BASE_TO_SHOULDER = 0.346
-#: Standard DH table (a [m], alpha [rad], d [m]) per joint, theta = q (robot_facts §1.1;
+#: Standard DH table (a [m], alpha [rad], d [m]) per joint, theta = q (docs/robot_facts.md §1.1;
 #: d7 = 0.0609 m is libbarrett's flange, §6 item 1).
 WAM_DH: tuple[tuple[float, float, float], ...] = (
     (0.0, -np.pi / 2, 0.0),
@@ -129,7 +129,7 @@ HAND_SPREAD_LIMITS = (0.0, np.pi)
 HAND_PROXIMAL_LIMITS = (0.0, 2.44)
 HAND_DISTAL_LIMITS = (0.0, 0.84)
 #: Proximal-joint effort limits [N·m] for F1, F2, F3: F3 (thumb) gets twice the torque of each
-#: of F1/F2 (drake_notes, "Torque-limited closing"; §2.3 breakaway 0.5–1.5 N·m).
+#: of F1/F2 (docs/drake_notes.md, "Torque-limited closing"; §2.3 breakaway 0.5–1.5 N·m).
 HAND_PROXIMAL_EFFORT_LIMITS = np.array([1.0, 1.0, 2.0])
 #: Distal-joint effort limits [N·m]: the same motor through 93.75:1 instead of 125:1 (§2.3).
 HAND_DISTAL_EFFORT_LIMITS = HAND_PROXIMAL_EFFORT_LIMITS * 93.75 / 125.0
@@ -184,7 +184,7 @@ def exclude_arm_self_collisions(
 ) -> None:
     """Filter all collisions among the bodies of one model instance (arm or hand).
 
-    The plant itself filters only parent/child pairs (drake_notes); the primitive shapes of
+    The plant itself filters only parent/child pairs (docs/drake_notes.md); the primitive shapes of
     non-adjacent WAM links and of the hand's palm and fingers overlap or touch in ordinary
     configurations, so the whole instance is excluded from self-contact. Contacts with other
     instances (rocks, table, the other arm) are unaffected.

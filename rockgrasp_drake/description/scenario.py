@@ -34,7 +34,7 @@ OBJECT_KINDS = ("rocks", "regular", "mixed", "meshes")
 
 @dataclass
 class PileConfig:
-    """The objects of the pile and how they are dropped and settled (DESIGN.md, "Scene").
+    """The objects of the pile and how they are dropped and settled (docs/design.md, piece 1).
 
     Objects are generated from the scenario's seed (``kind: rocks``, ``regular``, or ``mixed``: a
     seeded share of up to half household objects, the rest rocks, as in the paper's training piles
@@ -49,7 +49,7 @@ class PileConfig:
     count: int = 11
     #: For ``kind: meshes``: the folder, absolute or relative to the scenario file.
     mesh_dir: str = ""
-    #: Density used for the user's meshes (granite, robot_facts.md section 4).
+    #: Density used for the user's meshes (granite, docs/robot_facts.md section 4).
     mesh_density: float = 2650.0
     #: Metres per unit of the user's mesh files (0.001 for millimetres); a file's entry in the
     #: folder's ``objects.yaml`` and a URDF/SDF's own scale take precedence.
@@ -70,7 +70,7 @@ class PileConfig:
     settle_timeout_s: float = 8.0
     #: Settling never stops before this much simulated time [m/s is checked after it].
     settle_min_s: float = 0.5
-    #: Compliant hydroelastic modulus of the objects [Pa] (drake_notes.md: 1e7 comes to rest).
+    #: Compliant hydroelastic modulus of the objects [Pa] (docs/drake_notes.md: 1e7 comes to rest).
     hydroelastic_modulus: float = 1.0e7
 
 
@@ -291,6 +291,31 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     )
     need(0 <= scenario.seed <= MAX_SEED, "seed", scenario.seed, f"an integer in [0, {MAX_SEED}]")
     plant = scenario.plant_config
+    _check_plant(plant, need)
+    _check_simulator(scenario.simulator_config, need)
+    _check_camera(scenario.camera, where)
+    _check_pile(scenario.pile, need, where)
+    need(
+        plant.time_step <= scenario.record_period <= 10.0,
+        "record_period",
+        scenario.record_period,
+        f"a period in [plant_config.time_step = {plant.time_step:g}, 10] s",
+    )
+    need(
+        plant.discrete_contact_approximation in ("sap", "similar", "lagged"),
+        "plant_config.discrete_contact_approximation",
+        plant.discrete_contact_approximation,
+        "sap, similar or lagged (the hand's coupler constraints need a SAP-family solver)",
+    )
+    _check_arms(scenario.arms, need)
+    try:
+        scenario.tof_noise.validate()
+    except InputError as err:
+        raise InputError(f"{where}: tof_noise.{err.what.split('.', 1)[-1]}", err.expected) from None
+
+
+def _check_plant(plant: MultibodyPlantConfig, need) -> None:
+    """The plant's time step, contact model and solver tolerances."""
     need(
         1e-4 <= plant.time_step <= 0.02,
         "plant_config.time_step",
@@ -312,7 +337,10 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     ):
         value = getattr(plant, key)
         need(value in allowed, f"plant_config.{key}", value, f"one of {', '.join(allowed)}")
-    sim = scenario.simulator_config
+
+
+def _check_simulator(sim: SimulatorConfig, need) -> None:
+    """The integrator, its step and accuracy, the start time and the real-time rate."""
     schemes = GetIntegrationSchemes()
     need(
         sim.integration_scheme in schemes,
@@ -329,8 +357,10 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
         sim.target_realtime_rate,
         "0 (as fast as possible) or a rate in [0.01, 1000]",
     )
-    _check_camera(scenario.camera, where)
-    pile = scenario.pile
+
+
+def _check_pile(pile, need, where: str) -> None:
+    """The pile's kind, object count or mesh folder, and its drop and settling numbers."""
     need(pile.kind in OBJECT_KINDS, "pile.kind", pile.kind, f"one of {', '.join(OBJECT_KINDS)}")
     if pile.kind == "meshes":
         need(bool(pile.mesh_dir), "pile.mesh_dir", pile.mesh_dir, "a folder of meshes")
@@ -359,19 +389,11 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
         ok = (value > low if positive else value >= low) and value <= high
         interval = f"{'(' if positive else '['}{low:g}, {high:g}]"
         need(ok, f"pile.{key}", value, f"a number in {interval} {unit}")
-    need(
-        plant.time_step <= scenario.record_period <= 10.0,
-        "record_period",
-        scenario.record_period,
-        f"a period in [plant_config.time_step = {plant.time_step:g}, 10] s",
-    )
-    need(
-        plant.discrete_contact_approximation in ("sap", "similar", "lagged"),
-        "plant_config.discrete_contact_approximation",
-        plant.discrete_contact_approximation,
-        "sap, similar or lagged (the hand's coupler constraints need a SAP-family solver)",
-    )
-    for arm in scenario.arms:
+
+
+def _check_arms(arms, need) -> None:
+    """Each arm's home configuration and controller gains."""
+    for arm in arms:
         need(len(arm.home) == 7, f"arms[{arm.wam}].home", arm.home, "seven joint angles in rad")
         for gains_name in ("kp", "kd", "ki"):
             gains = getattr(arm, gains_name)
@@ -381,10 +403,6 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
                 gains,
                 "one or seven non-negative gains",
             )
-    try:
-        scenario.tof_noise.validate()
-    except InputError as err:
-        raise InputError(f"{where}: tof_noise.{err.what.split('.', 1)[-1]}", err.expected) from None
 
 
 def _check_object_files(folder: Path, where: str) -> None:
@@ -460,8 +478,3 @@ def check_scenario(scenario: Scenario, where: str = "scenario") -> None:
     from rockgrasp_drake.description.directives import check_directive_includes
 
     check_directive_includes(scenario.directives, where)
-
-
-def with_overrides(scenario: Scenario, **changes: object) -> Scenario:
-    """A copy of ``scenario`` with top-level fields replaced (``seed=3``, ``pile=...``)."""
-    return dataclasses.replace(scenario, **changes)

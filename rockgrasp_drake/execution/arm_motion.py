@@ -1,11 +1,12 @@
 """Arm motions for executing a grasp: inverse kinematics and collision-checked joint paths.
 
-The paper's robot planned its arm motions with CHOMP (seed, *Autonomous clearing of rock
+The paper's robot planned its arm motions with CHOMP (paper, *Autonomous clearing of rock
 clutters*). Here the analogue is built from Drake's own pieces:
 
 * :class:`~pydrake.multibody.inverse_kinematics.InverseKinematics` puts the hand's palm-surface
   frame P (``bh_palm_surface``: +z out of the palm = the approach ``a``, +x toward the thumb) at a
-  target pose, from several seeds (drake_notes: one seed converges 60–90 % of the time), with the
+  target pose, from several seeds (docs/drake_notes.md, "IK seeds": one seed converges
+  60–90 % of the time), with the
   other arm and the fingers held where they are.
 * A :class:`~pydrake.planning.SceneGraphCollisionChecker` over the station's fixed world (table,
   tray, bins, torso) and both arms checks every configuration of every path (the arm's own links
@@ -285,12 +286,10 @@ class ArmMotionPlanner:
         configurations; raises :class:`MotionError` ``no_ik`` when none converges, ``collision``
         when every solution collides.
         """
-        plant = self._plant
         self._calls += 1
         rng = rng_for(self._seed, "ik", self._calls)
         idx = self._joint_index[arm]
         q_fixed = self._config(arm, arms_q[arm], arms_q, hand)
-        fixed = np.setdiff1d(np.arange(len(q_fixed)), idx)
         lo, hi = self._lower[idx], self._upper[idx]
         candidates = [np.clip(np.asarray(s, dtype=float), lo, hi) for s in seeds]
         candidates += [rng.uniform(lo, hi) for _ in range(N_RANDOM_SEEDS)]
@@ -300,40 +299,9 @@ class ArmMotionPlanner:
 
         def attempt(seed: np.ndarray, yaw_free_: bool) -> np.ndarray | None:
             nonlocal found_any
-            ik = InverseKinematics(plant, self._plant_context, with_joint_limits=True)
-            q = ik.q()
-            ik.prog().AddBoundingBoxConstraint(q_fixed[fixed], q_fixed[fixed], q[fixed])
-            ik.AddPositionConstraint(
-                self._palm[arm],
-                np.zeros(3),
-                plant.world_frame(),
-                p - POSITION_TOL,
-                p + POSITION_TOL,
-            )
-            if yaw_free_:
-                ik.AddAngleBetweenVectorsConstraint(
-                    self._palm[arm],
-                    [0, 0, 1],
-                    plant.world_frame(),
-                    X_WP.rotation().col(2),
-                    0.0,
-                    ORIENTATION_TOL,
-                )
-            else:
-                ik.AddOrientationConstraint(
-                    self._palm[arm],
-                    RotationMatrix(),
-                    plant.world_frame(),
-                    X_WP.rotation(),
-                    ORIENTATION_TOL,
-                )
-            ik.prog().AddQuadraticErrorCost(np.eye(len(idx)) * 0.01, seed, q[idx])
-            q0 = q_fixed.copy()
-            q0[idx] = seed
-            result = Solve(ik.prog(), q0)
-            if not result.is_success():
+            q_sol = self._ik_solution(arm, X_WP, seed, q_fixed, yaw_free_)
+            if q_sol is None:
                 return None
-            q_sol = result.GetSolution(q)
             if not checker.CheckConfigCollisionFree(q_sol):
                 found_any = True
                 return None
@@ -360,6 +328,50 @@ class ArmMotionPlanner:
             f"palm at {np.round(p, 3).tolist()} "
             + ("only in collision" if found_any else "unreachable"),
         )
+
+    def _ik_solution(
+        self,
+        arm: int,
+        X_WP: RigidTransform,
+        seed: np.ndarray,
+        q_fixed: np.ndarray,
+        yaw_free: bool,
+    ) -> np.ndarray | None:
+        """One IK solve from ``seed`` for arm ``arm`` (the other joints held at ``q_fixed``):
+        the full configuration, or None when the solver fails. With ``yaw_free`` only the palm's
+        z-axis direction is constrained."""
+        plant = self._plant
+        idx = self._joint_index[arm]
+        fixed = np.setdiff1d(np.arange(len(q_fixed)), idx)
+        p = X_WP.translation()
+        ik = InverseKinematics(plant, self._plant_context, with_joint_limits=True)
+        q = ik.q()
+        ik.prog().AddBoundingBoxConstraint(q_fixed[fixed], q_fixed[fixed], q[fixed])
+        ik.AddPositionConstraint(
+            self._palm[arm], np.zeros(3), plant.world_frame(), p - POSITION_TOL, p + POSITION_TOL
+        )
+        if yaw_free:
+            ik.AddAngleBetweenVectorsConstraint(
+                self._palm[arm],
+                [0, 0, 1],
+                plant.world_frame(),
+                X_WP.rotation().col(2),
+                0.0,
+                ORIENTATION_TOL,
+            )
+        else:
+            ik.AddOrientationConstraint(
+                self._palm[arm],
+                RotationMatrix(),
+                plant.world_frame(),
+                X_WP.rotation(),
+                ORIENTATION_TOL,
+            )
+        ik.prog().AddQuadraticErrorCost(np.eye(len(idx)) * 0.01, seed, q[idx])
+        q0 = q_fixed.copy()
+        q0[idx] = seed
+        result = Solve(ik.prog(), q0)
+        return result.GetSolution(q) if result.is_success() else None
 
     def _yaw_corrections(self, arm: int, q_arm: np.ndarray, R_WP: RotationMatrix) -> list[float]:
         """Joint-7 angles (within limits, nearest first) that turn the palm at ``q_arm`` about

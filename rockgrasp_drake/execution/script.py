@@ -1,4 +1,4 @@
-"""One grasp action as a timed script of arm and hand motions (seed, *Autonomous clearing*).
+"""One grasp action as a timed script of arm and hand motions (paper, *Autonomous clearing*).
 
 The executor turns a chosen grasp into these segments, each a joint path of the arm and a target
 for the hand's four actuators (spread, the three proximal joints)::

@@ -14,7 +14,7 @@ see :mod:`rockgrasp_drake.grasp`) and reads them as a function ``S(x, y)`` on a 
   the surface the palm meets: a single-view cloud sees them only through gaps or on far slopes of
   a tilted approach, and the open fingers cannot reach them before the palm touches ``c``. Points
   more than ``h_above`` (default 20 cm) above ``c`` are beyond the open hand: the palm is already
-  past them when it arrives (fingers ≈ 17 cm long fully open, ``robot_facts.md`` §2).
+  past them when it arrives (fingers ≈ 17 cm long fully open, ``docs/robot_facts.md`` §2).
 * **Making S a function.** The paper keeps only the highest point when several share an
   ``(x, y)``. A cloud rarely repeats an ``(x, y)`` exactly, so "the same position" means the same
   *sub-cell*: each grid cell is split into ``subdiv × subdiv`` sub-cells (default 4 → ≈ 2.5 mm,

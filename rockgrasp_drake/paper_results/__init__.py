@@ -1,4 +1,4 @@
-"""The seed paper's published results as CSV (transcribed from Boularias et al. 2014), printed
+"""The paper's published results as CSV (transcribed from Boularias et al. 2014), printed
 beside the product's own results by the experiments. Real-robot and 2014-CPU figures: compare
 ratios and orderings, not absolute values."""
 

@@ -1,6 +1,6 @@
 """From one ToF depth frame to the cloud the grasp selector works on.
 
-This is the selector's only window on the world (DESIGN.md, "the wall"): the depth image, the
+This is the selector's only window on the world (docs/design.md, "The wall"): the depth image, the
 camera's intrinsics and pose, and the workspace box the robot was told to clear. It never sees
 object poses or meshes.
 """

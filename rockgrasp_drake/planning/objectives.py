@@ -1,7 +1,7 @@
 """Grasp objectives: numbers read off one planner simulation (:class:`~.hand_closing.GraspPlan`)
 that say how good a grasp is, by name.
 
-The seed's objective (*Planning*) is ``sum_max_h``: ``Σ_i max_{p ∈ finger i} h(p)``, how far
+The paper's objective (*Planning*) is ``sum_max_h``: ``Σ_i max_{p ∈ finger i} h(p)``, how far
 each finger reaches past the contact point along the approach. The same simulation also tells
 which fingers were stopped by the object rather than by their joint limits, and how far each
 closed; :mod:`rockgrasp_drake.experiments.agreement` measures which of these predicts whether

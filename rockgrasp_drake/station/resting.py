@@ -5,10 +5,10 @@ rocks near the grasp can move. Like a physics engine's "sleeping" bodies, :class
 ``Lock``s every object that is at rest and not near the action (SAP drops locked bodies from the
 dynamics) and filters collisions among the locked objects and the fixed world (so their contacts
 are not even computed). Objects near the grasp point are unlocked when an action starts, and an
-object in a hand is never locked. drake_notes.md measured 0.34–0.43× → 1.8–2.5× real time
+object in a hand is never locked. docs/drake_notes.md measured 0.34–0.43× → 1.8–2.5× real time
 for the full two-arm scene at a 2 ms step; unlocking later behaves (contacts come back).
 
-Pitfalls (drake_notes.md): locking while a contact involves geometry on the world body can
+Pitfalls (docs/drake_notes.md): locking while a contact involves geometry on the world body can
 crash, so the station's fixed world is on welded bodies; the transient filter must be removed
 before the set of locked bodies changes.
 """
@@ -109,7 +109,7 @@ class RestingObjects:
         manager = self._scene_graph.collision_filter_manager(
             self._scene_graph.GetMyMutableContextFromRoot(root_context)
         )
-        if self._filter_id is not None:  # before any lock changes (drake_notes)
+        if self._filter_id is not None:  # before any lock changes (docs/drake_notes.md)
             manager.RemoveDeclaration(self._filter_id)
             self._filter_id = None
         for i, body in enumerate(self._objects):

@@ -1,10 +1,10 @@
 """The BarrettHand's TorqueSwitch: each finger's distal link follows its proximal link until the
 proximal one is stopped, then closes alone.
 
-Robot_facts §2.3: one motor drives each finger through a Belleville-spring friction clutch. With
+docs/robot_facts.md §2.3: one motor drives each finger through a Belleville-spring clutch. With
 the clutch engaged the distal joint turns a third of the proximal angle (125/93.75 − 1); when the
 proximal link meets enough resistance its gear free-wheels, the proximal link stops and the distal
-link keeps closing ("breakaway"). Opening against the stop resets the clutch. The seed's planner
+link keeps closing ("breakaway"). Opening against the stop resets the clutch. The paper's planner
 assumes exactly this (*Planning*: a collision stops "the parts of the fingers involved"), and so
 does :mod:`rockgrasp_drake.planning.hand_closing`.
 
