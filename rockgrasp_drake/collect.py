@@ -45,7 +45,7 @@ from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.grasp import GraspBatch, sample_grasps
 from rockgrasp_drake.learning.collision_surface import GridSpec, collision_surfaces
 from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
-from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
+from rockgrasp_drake.perception.perceive import Perception, perceive, workspace_of
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
@@ -55,11 +55,6 @@ from rockgrasp_drake.station.pile import settle
 def pile_seed(seed: int, stream: str, index: int) -> int:
     """The scenario seed of pile ``index`` of a job (``stream``: "collect", "table1", ...)."""
     return int(rng_for(seed, stream, index).integers(0, 2**31 - 1))
-
-
-def workspace_of(scenario: Scenario) -> Workspace:
-    """The box the robot perceives: the scenario's pile area."""
-    return Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
 
 
 def settle_and_perceive(scenario: Scenario) -> Perception:

@@ -43,13 +43,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
 
 from rockgrasp_drake.blueprints import clear_blueprint
-from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.core.errors import InputError, Interrupted
 from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
+from rockgrasp_drake.perception.perceive import workspace_of
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station

@@ -22,11 +22,10 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
 from rockgrasp_drake.choice import NoCandidate, Selection
-from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.episode import build_episode, run_executor
 from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.perception.perceive import Perception, perceive
+from rockgrasp_drake.perception.perceive import Perception, perceive, workspace_of
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.perception.perceive import perceive
+from rockgrasp_drake.perception.perceive import perceive, workspace_of
 
 
 @pytest.mark.parametrize(

@@ -5,9 +5,9 @@ import pytest
 import rerun as rr
 from pydrake.systems.analysis import Simulator
 
-from rockgrasp_drake.collect import workspace_of
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.perception.perceive import workspace_of
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.selectors import BUILTIN_SELECTORS
 from rockgrasp_drake.systems.grasp_selector import GraspSelector

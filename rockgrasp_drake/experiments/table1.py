@@ -25,7 +25,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.blueprints import table1_blueprint
-from rockgrasp_drake.collect import pile_seed, settle_and_perceive, workspace_of
+from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
@@ -34,6 +34,7 @@ from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
+from rockgrasp_drake.perception.perceive import workspace_of
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 

@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraInfo
 
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.perception.cloud import crop, estimate_normals, voxel_downsample
 from rockgrasp_drake.perception.depth import depth_to_points_W
 
@@ -209,3 +210,8 @@ def perceive(
         graspable=object_points(points, workspace),
         workspace=workspace,
     )
+
+
+def workspace_of(scenario: Scenario) -> Workspace:
+    """The box the robot perceives: the scenario's pile area."""
+    return Workspace.around_pile(scenario.pile.center, scenario.pile.area_half_extent)
