@@ -18,19 +18,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.progress import print_progress
 
 __all__ = ["EpisodeResult", "SceneResult", "run_episode", "run_scene", "scenario_with"]
-
-
-def _print_progress(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
 class _Result:
@@ -166,7 +162,7 @@ def run_scene(
     object_scale: float | str | None = None,
     count: int | None = None,
     rrd: str | Path | None = None,
-    progress: Callable[[str], None] | None = _print_progress,
+    progress: Callable[[str], None] | None = print_progress,
 ) -> SceneResult:
     """Build the station, drop and settle the pile, take one noisy ToF frame and record it.
 
@@ -199,7 +195,7 @@ def run_episode(
     max_actions: int = 40,
     examples: str | Path | None = None,
     rrd: str | Path | None = None,
-    progress: Callable[[str], None] | None = _print_progress,
+    progress: Callable[[str], None] | None = print_progress,
 ) -> EpisodeResult:
     """Drop and settle a pile, then clear it with the two arms; the episode's result.
 

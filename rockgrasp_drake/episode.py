@@ -28,7 +28,6 @@ lock a PD-actuated joint.
 from __future__ import annotations
 
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -44,6 +43,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, Leaf
 
 from rockgrasp_drake.blueprints import clear_blueprint
 from rockgrasp_drake.core.errors import InputError, Interrupted
+from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.description.scenario import Scenario
@@ -63,10 +63,6 @@ from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
 #: Simulated time between the runner's looks at the resting objects and the progress [s].
 CHECK_PERIOD_S = 0.1
-
-
-def _print_progress(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -222,7 +218,7 @@ def run_episode(
     *,
     max_actions: int = 40,
     rrd_path: Path | None = None,
-    progress: Callable[[str], None] = _print_progress,
+    progress: Callable[[str], None] = print_progress,
     rest_objects: bool = True,
     selector: LeafSystem | None = None,
 ) -> dict:

@@ -6,7 +6,6 @@ see a scenario: ``rockgrasp scene --seed 0`` writes ``logs/rock_pile_seed0.rrd``
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,15 +15,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from rockgrasp_drake.blueprints import scene_blueprint
+from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
-
-
-def _print_progress(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
 def build_scene_diagram(scenario: Scenario, rec=None) -> tuple:
@@ -100,7 +96,7 @@ def initialize_scene(diagram, station: Station, scenario: Scenario) -> Simulator
 def run_scene(
     scenario: Scenario,
     rrd_path: Path,
-    progress: Callable[[str], None] = _print_progress,
+    progress: Callable[[str], None] = print_progress,
 ) -> dict:
     """Settle the scenario's pile, render one noisy ToF frame and write the recording.
 

@@ -1,7 +1,13 @@
-"""A one-line progress bar on stderr for long jobs (collection, experiments, index builds)."""
+"""Progress on stderr: one line per message for a job's events (:func:`print_progress`), and a
+one-line bar for long jobs (collection, experiments, index builds: :class:`Progress`)."""
 
 import sys
 import time
+
+
+def print_progress(message: str) -> None:
+    """One progress line on stderr, flushed at once (a job's default ``progress`` callback)."""
+    print(message, file=sys.stderr, flush=True)
 
 
 class Progress:

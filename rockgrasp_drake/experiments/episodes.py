@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
+from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.selection import DEFAULT_STARTS
 
 
@@ -40,10 +40,6 @@ class EpisodeCell:
     record: bool = False
     #: k-NN starting points of the candidate list (:attr:`SelectorConfig.n_starts`).
     starts: int = DEFAULT_STARTS
-
-
-def _print(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
 _detectors: dict = {}
@@ -136,7 +132,7 @@ def run_cells(
     out_dir: Path,
     *,
     executor=None,
-    progress: Callable[[str], None] = _print,
+    progress: Callable[[str], None] = print_progress,
 ) -> dict[str, dict]:
     """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
     ``executor`` (default: this process). Progress: one line per finished cell. Raises
