@@ -26,16 +26,13 @@ against minutes of trials), so an interrupted run resumes at the block.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
 from rockgrasp_drake.core.outputs import atomic_write_text
-from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
@@ -46,6 +43,7 @@ from rockgrasp_drake.experiments.classification import (
     roc_curve,
 )
 from rockgrasp_drake.experiments.report import markdown_table, save_png, write_table
+from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import sample_grasps
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.objectives import OBJECTIVES, objective_values
@@ -268,28 +266,28 @@ def run_agreement(
     recording of one trial of each outcome class (see the module docstring)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    executor = executor or LocalExecutor(1)
     scenario_yaml = yaml_dump_typed(scenario)
     items = _items(scenario_yaml, detector, seed, piles, trials)
-    store = ResultStore(
-        out_dir / "items",
-        {
-            "experiment": "agreement",
-            "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
-            "detector": detector.fingerprint(),
-            "seed": seed,
-            "trials": trials,
-            "pool": POOL,
-            "block": BLOCK,
-        },
+    fingerprint = {
+        "scenario": scenario_digest(scenario_yaml),
+        "detector": detector.fingerprint(),
+        "seed": seed,
+        "trials": trials,
+        "pool": POOL,
+        "block": BLOCK,
+    }
+    done = run_items(
+        "agreement",
+        trial_block,
+        items,
+        out_dir,
+        fingerprint,
+        executor=executor,
+        what="block",
+        describe=lambda key, r: (
+            f"{key}: {sum(x['success'] for x in r['rows'])}/{len(r['rows'])} held"
+        ),
     )
-    with Progress(len(items), "agreement") as bar:
-        done = gather(
-            run_stored(executor, trial_block, items, store),
-            bar,
-            "block",
-            lambda key, r: f"{key}: {sum(x['success'] for x in r['rows'])}/{len(r['rows'])} held",
-        )
     rows = [row for key, _ in items for row in done[key]["rows"]]
     summary = summarize(rows, seed=seed)
     default = OBJECTIVES.default
