@@ -15,7 +15,7 @@ from rockgrasp_drake.collect import settle_and_perceive
 from rockgrasp_drake.core.recording import read_text_log, verify_recording
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.episode import run_episode
+from rockgrasp_drake.episode import CHECK_PERIOD_S, run_episode
 from rockgrasp_drake.grasp import Grasp, GraspBatch
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
@@ -215,3 +215,22 @@ def test_a_fault_in_the_physics_fails_the_action_and_ends_the_episode_cleanly(
     assert "injected" in record["detail"]
     verify_recording(rrd)
     assert len(read_text_log(rrd, OUTCOME_ENTITY)) == 1
+
+
+def test_the_episode_ends_at_the_step_its_executor_is_done():
+    """A Simulator monitor ends the episode at the step at which the executor's ``status`` says
+    it is done (here the first selection offers nothing), not at the end of the runner's next
+    check period."""
+    scenario = _one_rock_scenario()
+    summary = run_episode(
+        scenario,
+        None,
+        SelectorConfig(budget_s=None, budget_evals=1),
+        max_actions=3,
+        progress=lambda _: None,
+        selector=ScriptedSelector([NoCandidate("scripted: nothing to grasp")]),
+    )
+    assert summary["actions"] == 0
+    assert summary["robot_end_reason"] == "no_candidate" == summary["end_reason"]
+    assert summary["end_detail"] == "scripted: nothing to grasp"
+    assert 0 < summary["sim_s"] < CHECK_PERIOD_S / 2

@@ -68,7 +68,7 @@ OBJECTIVES = _Objectives(
     [
         Objective(
             "sum_max_h",
-            "the seed's quality: sum over fingers of max h(p), h = a.(p - c)/|p - c|",
+            "the paper's quality: sum over fingers of max h(p), h = a.(p - c)/|p - c|",
             lambda plan: float(plan.quality),
         ),
         Objective(
