@@ -46,6 +46,7 @@ from rockgrasp_drake.core.errors import InputError, Interrupted
 from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
+from rockgrasp_drake.description.physics import describe as describe_physics
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
@@ -286,7 +287,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     executor.start(executor_context)
     t_start = context.get_time()
     wall_start = time.perf_counter()
-    resting = RestingObjects.of_station(station) if rest_objects else None
+    resting = RestingObjects.of_station(station, scenario.resting) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
         run_executor(simulator, episode, resting, progress, interrupted)
     st = executor.GetOutputPort("status").Eval(executor_context)
@@ -306,6 +307,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     summary.update(
         scenario=scenario.name,
         seed=scenario.seed,
+        physics=describe_physics(scenario),
         selector=config.selector,
         budget_s=config.budget_s,
         budget_evals=config.budget_evals,

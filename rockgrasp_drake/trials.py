@@ -128,7 +128,14 @@ class TrialBench:
     trials' grasps are planned on it, as the selector would. With ``recording`` (a Rerun
     stream) the settling and every trial are logged as in an episode's recording."""
 
-    def __init__(self, scenario: Scenario, *, rest_objects: bool = True, recording=None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        rest_objects: bool = True,
+        recording=None,
+        start_from: TrialBench | None = None,
+    ) -> None:
         self.scenario = scenario
         self._selector = FixedSelector()
         episode = build_episode(
@@ -143,6 +150,9 @@ class TrialBench:
         self.station = episode.station
         self._rest_objects = rest_objects
         self.simulator = initialize_scene(episode.diagram, self.station, scenario)
+        if start_from is not None:
+            self._start_from(start_from)
+            return
         self.settled = settle(
             self.simulator,
             self.station.plant,
@@ -160,6 +170,30 @@ class TrialBench:
         )
         self._saved = context.Clone()
 
+    def _start_from(self, other: TrialBench) -> None:
+        """The pile exactly as ``other`` settled it (the same scenario under another physics,
+        :mod:`rockgrasp_drake.experiments.physics`): the plant's positions, velocities and the
+        time are copied (the rest of the state is the fresh one, as after a settle; SceneGraph's
+        is not copied, its ids are its own diagram's), and ``other``'s perception is this
+        bench's, so both benches try a grasp from the same pile, planned on the same image."""
+        context = self.simulator.get_mutable_context()
+        source = other.station.plant.GetMyContextFromRoot(other._saved)
+        plant = self.station.plant
+        theirs, ours = other.station.plant.num_positions(), plant.num_positions()
+        if theirs != ours:
+            raise ValueError(
+                "start_from: a bench of the same scenario's models was expected (its plant has "
+                f"{theirs} positions, this one {ours})"
+            )
+        context.SetTime(other._saved.get_time())
+        target = plant.GetMyMutableContextFromRoot(context)
+        plant.SetPositions(target, other.station.plant.GetPositions(source))
+        plant.SetVelocities(target, other.station.plant.GetVelocities(source))
+        self.simulator.Initialize()
+        self.settled = other.settled
+        self.perception = other.perception
+        self._saved = context.Clone()
+
     def try_grasp(self, grasp: Grasp, plan: GraspPlan | None, predicted: float = float("nan")):
         """Execute ``grasp`` (as planned by ``plan``) from the settled pile: a
         :class:`TrialOutcome`. The pile is restored first, so trials do not depend on order."""
@@ -172,7 +206,11 @@ class TrialBench:
         self._selector.set_selection(selector_context, selection_of(grasp, plan, predicted))
         executor.start(executor_context)
         t0 = context.get_time()
-        resting = RestingObjects.of_station(self.station) if self._rest_objects else None
+        resting = (
+            RestingObjects.of_station(self.station, self.scenario.resting)
+            if self._rest_objects
+            else None
+        )
         run_executor(self.simulator, self.episode, resting, lambda _: None, until=_judged)
         status = executor.GetOutputPort("status").Eval(executor_context)
         record = status.records[0] if status.records else status.action

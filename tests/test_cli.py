@@ -108,6 +108,10 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["experiment", "budget-sweep", "--budgets", "0", "--out", str(out)], "--budgets"),
         (["experiment", "fig4", "--workers", "0", "--out", str(out)], "--workers"),
         (["bench", "everything"], "which"),
+        (["clear", "--physics", "fast"], "--physics"),
+        (["experiment", "fig6", "--physics", "2ms", "--out", str(out)], "--physics"),
+        (["experiment", "physics", "--time-steps", "50", "--out", str(out)], "--time-steps"),
+        (["experiment", "physics", "--time-steps", "soon", "--out", str(out)], "--time-steps"),
     ]
 
 

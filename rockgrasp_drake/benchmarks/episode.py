@@ -1,8 +1,9 @@
-"""``rockgrasp bench episode``: the real-time factor of a clearing episode, resting objects locked,
-beside the episode that simulates every object throughout."""
+"""``rockgrasp bench episode``: the real-time factor of a clearing episode under the scenario's
+physics, beside the same episode under the reference physics, in the same run."""
 
 import dataclasses
 
+from rockgrasp_drake.description.physics import describe, with_physics
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.episode import run_episode
 from rockgrasp_drake.selection import SelectorConfig
@@ -10,29 +11,33 @@ from rockgrasp_drake.selection import SelectorConfig
 
 def bench_episode(scenario: Scenario, detector, *, actions: int = 3, seed: int = 0) -> dict:
     """Real-time factor of a clearing episode's first ``actions`` actions (selection, planning,
-    physics and the judging included), with resting objects locked, beside the reference that
-    simulates every object throughout. Locking is an approximation of the physics (a locked rock
-    does not creep by its last fractions of a millimetre), so the two episodes' frames, and hence
-    their choices, diverge; their success counts are reported side by side."""
+    physics and the judging included; settling the pile excluded) under the scenario's physics,
+    and the same under the reference physics (:mod:`rockgrasp_drake.description.physics`),
+    the reference first. The pile settles under each physics, so the two episodes' piles, and
+    hence their choices, differ slightly; their success counts are reported side by side (the
+    outcome agreement on the same grasps is ``rockgrasp experiment physics``)."""
     config = SelectorConfig(selector="ges", budget_s=None, budget_evals=8)
     runs = {}
-    for name, rest in (("resting_locked", True), ("all_simulated", False)):
+    for name in ("reference", "scenario"):
         runs[name] = run_episode(
-            dataclasses.replace(scenario, seed=seed),
+            dataclasses.replace(with_physics(scenario, name), seed=seed),
             detector,
             config,
             max_actions=actions,
             progress=lambda _: None,
-            rest_objects=rest,
         )
-    fast, reference = runs["resting_locked"], runs["all_simulated"]
+    fast, reference = runs["scenario"], runs["reference"]
     return {
         "benchmark": "episode",
+        "physics": describe(scenario),
         "actions": fast["actions"],
         "objects": fast["objects"],
         "sim_s": fast["sim_s"],
+        "wall_s": fast["wall_s"],
         "real_time_factor": fast["real_time_factor"],
-        "reference": "every object simulated throughout (rest_objects=False)",
+        "reference": f"the reference physics ({describe(with_physics(scenario, 'reference'))})",
+        "reference_sim_s": reference["sim_s"],
+        "reference_wall_s": reference["wall_s"],
         "reference_real_time_factor": reference["real_time_factor"],
         "speedup": round(fast["real_time_factor"] / reference["real_time_factor"], 2),
         "successes": fast["successes"],

@@ -65,7 +65,8 @@ def markdown_summary(all_results: dict) -> str:
         (
             "clearing episode, real-time factor",
             f"{r['episode']['real_time_factor']}",
-            f"{r['episode']['reference_real_time_factor']} (every object simulated)",
+            f"{r['episode']['reference_real_time_factor']} (the reference physics, "
+            f"{r['episode']['reference_successes']} against {r['episode']['successes']} lifted)",
             "1x",
         ),
         (

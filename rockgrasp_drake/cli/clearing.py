@@ -77,6 +77,7 @@ def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: P
     load_scenario_arg(scenario)  # refuse a bad file now, not in a worker
     return {
         "scenario_path": scenario,
+        "physics": args.physics,
         "piles": args.piles,
         "seed": args.seed,
         "max_actions": args.max_actions,

@@ -40,7 +40,7 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
 
     check_collect_outputs(args.out)
     return collect(
-        load_scenario_arg(args.scenario),
+        load_scenario_arg(args.scenario, args.physics),
         args.out,
         piles=args.piles,
         grasps=args.grasps,

@@ -45,6 +45,7 @@ def add_experiment(sub) -> None:
     _add_table1(which)
     _add_fig5(which)
     _add_agreement(which)
+    _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
 
@@ -73,7 +74,7 @@ def _cmd_table1(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.table1 import run_table1
 
     check_output_folder(args.out, "table1.md")
-    scenario = load_scenario_arg(args.scenario)
+    scenario = load_scenario_arg(args.scenario, args.physics)
     knn = detector(args.examples, args.k)
     with OutputLock(args.out, "--out"):
         return run_table1(
@@ -111,7 +112,7 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.fig5 import run_fig5
 
     check_output_folder(args.out, "fig5.md")
-    scenario = load_scenario_arg(args.scenario)
+    scenario = load_scenario_arg(args.scenario, args.physics)
     knn = detector(args.examples)
     with OutputLock(args.out, "--out"):
         return run_fig5(
@@ -159,7 +160,7 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.agreement import run_agreement
 
     check_output_folder(args.out, "agreement.md")
-    scenario = load_scenario_arg(args.scenario)
+    scenario = load_scenario_arg(args.scenario, args.physics)
     knn = detector(examples_path(args.examples))
     with OutputLock(args.out, "--out"):
         return run_agreement(
@@ -171,6 +172,71 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             seed=args.seed,
             executor=executor(args),
             record=not args.no_record,
+        )
+
+
+def _time_step_ms(text: str) -> str:
+    """``--time-steps``: a candidate time step in ms, in the range a scenario accepts."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of milliseconds") from None
+    if not 0.1 <= value <= 20.0:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a time step in [0.1, 20] ms")
+    return f"{value:g} ms"
+
+
+def _add_physics(which) -> None:
+    ph = which.add_parser(
+        "physics",
+        help="is a faster physics the same? the same grasps under the reference and candidates",
+        description="On each seeded pile, settled once under the reference physics (SAP, 2 ms): "
+        "grasps stratified over the planner's quality, each executed from that same state "
+        "under the reference and under each candidate (the scenario's own physics, or its "
+        "time step replaced by --time-steps). Per candidate: outcome agreement with the "
+        "reference (Wilson 95 %), both success rates, the median wall time of a trial beside "
+        "the reference's. Blocks of trials resume when rerun.",
+    )
+    add_scenario(
+        ph,
+        help="scenario YAML whose physics is the candidate (default diagrams/rock_pile.yaml)",
+        physics=False,
+    )
+    add_piles(ph, 5)
+    ph.add_argument("--trials", type=int_in(10, 1000), default=40, help="trials per pile (40)")
+    ph.add_argument(
+        "--time-steps",
+        type=_time_step_ms,
+        nargs="+",
+        metavar="MS",
+        default=None,
+        help="candidates: the scenario with its time step set to each of these [ms] (default: "
+        "the scenario's own physics)",
+    )
+    add_seed(ph)
+    add_examples(ph)
+    add_executor_options(ph, "blocks of trials")
+    add_out(ph)
+    add_json(ph)
+    ph.set_defaults(func=_cmd_physics)
+
+
+def _cmd_physics(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.physics import SCENARIO, run_physics
+
+    check_output_folder(args.out, "physics.md")
+    scenario = load_scenario_arg(args.scenario)
+    knn = detector(examples_path(args.examples))
+    with OutputLock(args.out, "--out"):
+        return run_physics(
+            scenario,
+            knn,
+            args.out,
+            candidates=tuple(args.time_steps or (SCENARIO,)),
+            piles=args.piles,
+            trials=args.trials,
+            seed=args.seed,
+            executor=executor(args),
         )
 
 

@@ -29,11 +29,13 @@ def check_output_folder(folder: Path, *names: str) -> Path:
     return folder
 
 
-def load_scenario_arg(path: Path | None):
-    """The scenario of ``--scenario`` (default ``diagrams/rock_pile.yaml``)."""
+def load_scenario_arg(path: Path | None, physics: str = "scenario"):
+    """The scenario of ``--scenario`` (default ``diagrams/rock_pile.yaml``) under the physics
+    of ``--physics`` (:func:`rockgrasp_drake.description.physics.with_physics`)."""
+    from rockgrasp_drake.description.physics import with_physics
     from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
-    return load_scenario(path or default_scenario_path())
+    return with_physics(load_scenario(path or default_scenario_path()), physics)
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -42,7 +44,7 @@ def scenario_from_args(args: argparse.Namespace):
     that a refusal names them."""
     from rockgrasp_drake.api import scenario_with
 
-    scenario = load_scenario_arg(args.scenario)
+    scenario = load_scenario_arg(args.scenario, args.physics)
     if args.objects is not None and not args.objects.is_dir():
         raise InputError(
             f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"

@@ -98,9 +98,22 @@ SELECTOR_HELP = (
 )
 
 
-def add_scenario(p, help: str = "scenario YAML (default diagrams/rock_pile.yaml)") -> None:
-    """``--scenario``: the scenario file (loaded by :func:`.inputs.load_scenario_arg`)."""
+def add_scenario(
+    p, help: str = "scenario YAML (default diagrams/rock_pile.yaml)", physics: bool = True
+) -> None:
+    """``--scenario``: the scenario file (loaded by :func:`.inputs.load_scenario_arg`), and
+    with ``physics`` ``--physics``: the scenario's own physics or the named reference."""
+    from rockgrasp_drake.description.physics import PHYSICS_NAMES
+
     p.add_argument("--scenario", type=Path, default=None, help=help)
+    if physics:
+        p.add_argument(
+            "--physics",
+            choices=PHYSICS_NAMES,
+            default="scenario",
+            help="scenario: the scenario's plant_config (default); reference: the same run "
+            "under the reference physics it is checked against (SAP, 2 ms; BENCHMARKS.md)",
+        )
 
 
 def add_seed(p, default: int | None = 0, help: str = "base seed (0)") -> None:

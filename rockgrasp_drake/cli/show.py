@@ -35,7 +35,7 @@ def _cmd_diagram(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.episode import write_diagram
 
     check_output_folder(args.out, "episode.dot", "episode.svg")
-    scenario = load_scenario_arg(args.scenario)
+    scenario = load_scenario_arg(args.scenario, args.physics)
     with OutputLock(args.out, "--out"):
         return write_diagram(scenario, args.out)
 

@@ -77,7 +77,7 @@ def stratified_choice(
     return chosen
 
 
-def _pile_grasps(bench: TrialBench, detector: GraspDetector, seed: int, index: int, trials: int):
+def pile_grasps(bench: TrialBench, detector: GraspDetector, seed: int, index: int, trials: int):
     """The pile's pool, planned and predicted, and its stratified trial grasps (the same in every
     block of the pile: drawn from the pile's own random stream)."""
     rng = rng_for(seed, "agreement", index)
@@ -98,7 +98,7 @@ def trial_block(
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "agreement", index))
     bench = TrialBench(scenario)
-    pool, plans, predicted, chosen = _pile_grasps(bench, detector, seed, index, trials)
+    pool, plans, predicted, chosen = pile_grasps(bench, detector, seed, index, trials)
     rows = []
     for n in range(block * BLOCK, min((block + 1) * BLOCK, len(chosen))):
         i = int(chosen[n])
@@ -242,7 +242,7 @@ def record_examples(
         rec = open_recording(path, recording_id=f"agreement-{outcome}")
         try:
             bench = TrialBench(pile_scenario, recording=rec)
-            pool, plans, predicted, _ = _pile_grasps(bench, detector, seed, row["pile"], trials)
+            pool, plans, predicted, _ = pile_grasps(bench, detector, seed, row["pile"], trials)
             i = row["pool_index"]
             again = bench.try_grasp(pool[i], plans[i], float(predicted[i]))
         finally:

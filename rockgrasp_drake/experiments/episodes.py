@@ -40,6 +40,9 @@ class EpisodeCell:
     record: bool = False
     #: k-NN starting points of the candidate list (:attr:`SelectorConfig.n_starts`).
     starts: int = DEFAULT_STARTS
+    #: The physics the scenario runs under (:data:`~rockgrasp_drake.description.physics.
+    #: PHYSICS_NAMES`).
+    physics: str = "scenario"
 
 
 _detectors: dict = {}
@@ -47,12 +50,13 @@ _detectors: dict = {}
 
 def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
     """Run one cell's episode (in this process) and write its summary; returns it."""
+    from rockgrasp_drake.description.physics import with_physics
     from rockgrasp_drake.description.scenario import load_scenario
     from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.episode import run_episode
     from rockgrasp_drake.selection import SelectorConfig
 
-    scenario = load_scenario(cell.scenario_path)
+    scenario = with_physics(load_scenario(cell.scenario_path), cell.physics)
     scenario.seed = cell.seed
     # The selector travels as its name and is resolved here, in the worker's own interpreter.
     config = SelectorConfig(

@@ -1,0 +1,189 @@
+"""Is a faster physics the same physics? The same grasps under the reference and the candidates.
+
+A change to the physics (a longer time step, fewer simulated objects ...) counts as faster only
+if it does what the reference physics does (:mod:`rockgrasp_drake.description.physics`). Here
+each pile is settled once under the reference and seen once by the camera; trial grasps spread
+over the planner's quality are drawn as in :mod:`~rockgrasp_drake.experiments.agreement`, and
+each is executed from that same settled state under the reference and under every candidate
+(:class:`~rockgrasp_drake.trials.TrialBench` ``start_from``). Reported per candidate: how often
+its outcome agrees with the reference's (held or not, and the outcome class) with a Wilson 95 %
+interval, both success rates, and the median wall time of a trial beside the reference's in
+the same run: the speed-up on the contact-heavy part of an episode.
+
+Work items are blocks of :data:`~rockgrasp_drake.experiments.agreement.BLOCK` trials of one
+pile, stored as they end, so an interrupted run resumes at the block.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.outputs import atomic_write_text
+from rockgrasp_drake.description.physics import describe, with_physics
+from rockgrasp_drake.description.scenario import Scenario
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.agreement import BLOCK, pile_grasps
+from rockgrasp_drake.experiments.classification import proportion_interval
+from rockgrasp_drake.experiments.report import markdown_table, write_table
+from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
+from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
+
+#: The candidates' names: ``scenario`` (its own plant configuration) or ``<t> ms`` (its time
+#: step replaced by t ms).
+SCENARIO = "scenario"
+
+
+def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
+    """The candidate physics ``name``: the scenario's own, or its time step set to ``<t> ms``."""
+    if name == SCENARIO:
+        return scenario
+    plant = copy.copy(scenario.plant_config)
+    plant.time_step = float(name.removesuffix(" ms")) / 1000.0
+    return dataclasses.replace(scenario, plant_config=plant)
+
+
+def physics_block(
+    scenario_yaml: str,
+    candidates: tuple[str, ...],
+    detector: GraspDetector,
+    seed: int,
+    index: int,
+    trials: int,
+    block: int,
+) -> dict:
+    """One work item: trials ``block·BLOCK …`` of pile ``index``, each under the reference and
+    every candidate, from the pile the reference settled."""
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+    scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "physics", index))
+    reference = TrialBench(with_physics(scenario, "reference"))
+    benches = {"reference": reference}
+    for name in candidates:
+        benches[name] = TrialBench(candidate_scenario(scenario, name), start_from=reference)
+    pool, plans, predicted, chosen = pile_grasps(reference, detector, seed, index, trials)
+    rows = []
+    for n in range(block * BLOCK, min((block + 1) * BLOCK, len(chosen))):
+        i = int(chosen[n])
+        row = {"pile": index, "pile_seed": scenario.seed, "trial": n, "pool_index": i}
+        row["planned_quality"] = float(plans[i].quality)
+        for name, bench in benches.items():
+            started = time.perf_counter()
+            result = bench.try_grasp(pool[i], plans[i], float(predicted[i]))
+            row[f"{name}: outcome"] = result.outcome
+            row[f"{name}: wall_s"] = round(time.perf_counter() - started, 3)
+            row[f"{name}: sim_s"] = round(result.sim_s, 3)
+        rows.append(row)
+    return {"rows": rows}
+
+
+def summarize(rows: list[dict], candidates: tuple[str, ...]) -> list[dict]:
+    """Per candidate: agreement with the reference on the trials the reference executed in
+    physics (held or not; the outcome class), success rates and median trial wall times."""
+    executed = [r for r in rows if r["reference: outcome"] in PHYSICAL_OUTCOMES]
+    ref_held = np.array([r["reference: outcome"] == "success" for r in executed], dtype=bool)
+    ref_wall = np.array([r["reference: wall_s"] for r in executed], dtype=float)
+    table = []
+    for name in candidates:
+        held = np.array([r[f"{name}: outcome"] == "success" for r in executed], dtype=bool)
+        same_class = sum(r[f"{name}: outcome"] == r["reference: outcome"] for r in executed)
+        same_held = int(np.sum(held == ref_held))
+        interval = proportion_interval(same_held, len(executed))
+        wall = np.array([r[f"{name}: wall_s"] for r in executed], dtype=float)
+        table.append(
+            {
+                "physics": name,
+                "trials": len(executed),
+                "agree_held": same_held,
+                "agreement": interval.value,
+                "ci_low": interval.low,
+                "ci_high": interval.high,
+                "agree_class": int(same_class),
+                "success_reference": float(ref_held.mean()) if len(executed) else float("nan"),
+                "success_candidate": float(held.mean()) if len(executed) else float("nan"),
+                "held_only_reference": int(np.sum(ref_held & ~held)),
+                "held_only_candidate": int(np.sum(held & ~ref_held)),
+                "trial_wall_s": float(np.median(wall)) if len(wall) else float("nan"),
+                "reference_trial_wall_s": float(np.median(ref_wall)) if len(wall) else float("nan"),
+                "speedup": float(np.median(ref_wall / wall)) if len(wall) else float("nan"),
+            }
+        )
+    return table
+
+
+def run_physics(
+    scenario: Scenario,
+    detector: GraspDetector,
+    out_dir: Path,
+    *,
+    candidates: tuple[str, ...] = (SCENARIO,),
+    piles: int = 5,
+    trials: int = 40,
+    seed: int = 0,
+    executor=None,
+) -> dict:
+    """The same grasp trials under the reference physics and each of ``candidates`` (see the
+    module docstring): physics.md and .csv tables in ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scenario_yaml = yaml_dump_typed(scenario)
+    candidates = tuple(candidates)
+    blocks = -(-trials // BLOCK)
+    items = [
+        (f"pile {p} block {b}", (scenario_yaml, candidates, detector, seed, p, trials, b))
+        for p in range(piles)
+        for b in range(blocks)
+    ]
+    fingerprint = {
+        "scenario": scenario_digest(scenario_yaml),
+        "candidates": list(candidates),
+        "detector": detector.fingerprint(),
+        "seed": seed,
+        "trials": trials,
+        "block": BLOCK,
+    }
+
+    def describe_block(key: str, result: dict) -> str:
+        agree = {
+            name: sum(
+                (r[f"{name}: outcome"] == "success") == (r["reference: outcome"] == "success")
+                for r in result["rows"]
+            )
+            for name in candidates
+        }
+        return f"{key}: " + ", ".join(f"{n} {a}/{len(result['rows'])}" for n, a in agree.items())
+
+    done = run_items(
+        "physics",
+        physics_block,
+        items,
+        out_dir,
+        fingerprint,
+        executor=executor,
+        what="block",
+        describe=describe_block,
+    )
+    rows = [row for key, _ in items for row in done[key]["rows"]]
+    table = summarize(rows, candidates)
+    for row in table:
+        physics = candidate_scenario(scenario, row["physics"])
+        row["configuration"] = describe(physics)
+    write_table(out_dir, "physics_trials", rows, title="Grasp trials under each physics")
+    write_table(out_dir, "physics", table, title="Agreement with the reference physics")
+    reference = describe(with_physics(scenario, "reference"))
+    md = (
+        "# The same grasps under the reference physics and the candidates\n\n"
+        f"{len(rows)} trials on {piles} piles (seed {seed}), settled under the reference "
+        f"({reference}) and executed from the same state under each physics. Agreement: the "
+        "share of the trials the reference executed in physics on which the candidate's grasp "
+        "held (or not) as the reference's did (Wilson 95 % interval); `agree_class` counts "
+        "the same outcome class. Wall times are medians of one trial, measured in the same "
+        "run, the reference first.\n\n" + markdown_table(table)
+    )
+    atomic_write_text(out_dir / "physics.md", md)
+    return {"out": str(out_dir), "reference": reference, "trials": len(rows), "physics": table}
