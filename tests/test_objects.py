@@ -437,3 +437,32 @@ def test_depth_camera_sees_the_objects(tmp_path: Path, renderer_first: bool) -> 
         colour = sensor.color_image_output_port().Eval(sensor.GetMyContextFromRoot(context))
         background = np.array(RenderEngineVtkParams().default_clear_color)
         assert np.abs(colour.data[48, 64, :3] / 255.0 - background).max() > 0.1
+
+
+def test_coarse_hull_lies_inside_the_full_one_with_at_most_k_corners() -> None:
+    """A coarser collision hull: at most K corners, every one on or inside the full hull, most
+    of its volume kept; a hull with K corners or fewer (a cube) is returned as it is."""
+    from rockgrasp_drake.station.mesh_geometry import coarse_hull, convex_hull
+
+    for seed in range(6):
+        rock = rock_from_seed(seed, "r")
+        full = ConvexHull(rock.vertices)
+        for k in (16, 64):
+            corners = coarse_hull(rock.vertices, rock.faces, k)
+            assert 4 <= len(corners) <= k < len(rock.vertices)
+            outside = corners @ full.equations[:, :3].T + full.equations[:, 3]
+            assert outside.max() < 1e-9  # on or inside every face plane of the full hull
+            assert ConvexHull(corners).volume > (0.9 if k == 64 else 0.6) * full.volume
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    vertices, faces = convex_hull(cube)
+    np.testing.assert_array_equal(coarse_hull(vertices, faces, 8), vertices)
+
+
+def test_collision_hulls_are_coarse_only_when_asked() -> None:
+    from rockgrasp_drake.station.objects import drake_shapes
+
+    rock = rock_from_seed(3, "r")
+    _, (full,) = drake_shapes(rock)
+    _, (coarse,) = drake_shapes(rock, max_vertices=32)
+    assert full.GetConvexHull().num_vertices() == len(rock.vertices)
+    assert coarse.GetConvexHull().num_vertices() <= 32

@@ -1,9 +1,10 @@
 """Named physics: the scenario's own configuration, and the 2 ms reference it is checked against.
 
-The scenario's ``plant_config`` and ``resting`` (``diagrams/rock_pile.yaml``) are the physics
-every command runs by default. ``reference`` is the configuration the product ran before it was
-made faster: SAP at a 2 ms step with hydroelastic contact (``docs/drake_notes.md``, "Physics"),
-every object within 15 cm of the grasp simulated during an action
+The scenario's ``plant_config``, ``pile.collision_vertices`` and ``resting``
+(``diagrams/rock_pile.yaml``) are the physics every command runs by default. ``reference`` is
+the configuration the product ran before it was made faster: SAP at a 2 ms step with
+hydroelastic contact (``docs/drake_notes.md``, "Physics"), objects colliding as their full
+hulls, every object within 15 cm of the grasp simulated during an action
 (:class:`~rockgrasp_drake.description.scenario.RestingConfig`'s defaults). A faster physics
 counts only if it does what the reference does on the same grasps
 (:mod:`rockgrasp_drake.experiments.physics`), so every command that simulates takes
@@ -39,8 +40,8 @@ def reference_plant_config() -> MultibodyPlantConfig:
 def with_physics(scenario: Scenario, name: str) -> Scenario:
     """``scenario`` under the physics named ``name`` (one of :data:`PHYSICS_NAMES`): itself for
     ``scenario``; for ``reference``, a copy whose plant runs the reference configuration (the
-    rest of its ``plant_config`` is kept: penetration allowance, stiction tolerance) and whose
-    resting objects wake as the reference's."""
+    rest of its ``plant_config`` is kept: penetration allowance, stiction tolerance), whose
+    objects collide as their full hulls and whose resting objects wake as the reference's."""
     if name == "scenario":
         return scenario
     if name != "reference":
@@ -50,12 +51,15 @@ def with_physics(scenario: Scenario, name: str) -> Scenario:
     plant.time_step = reference.time_step
     plant.discrete_contact_approximation = reference.discrete_contact_approximation
     plant.contact_model = reference.contact_model
-    return dataclasses.replace(scenario, plant_config=plant, resting=RestingConfig())
+    pile = dataclasses.replace(scenario.pile, collision_vertices=None)
+    return dataclasses.replace(scenario, plant_config=plant, pile=pile, resting=RestingConfig())
 
 
 def describe(scenario: Scenario) -> str:
     """The plant configuration of ``scenario`` in a few words, for notes and tables."""
     plant, resting = scenario.plant_config, scenario.resting
+    hull = scenario.pile.collision_vertices
+    hulls = "full hulls" if hull is None else f"hulls of {hull} corners"
     wake = f"objects within {resting.wake_radius * 100:g} cm of the grasp awake" + (
         f", others woken within {resting.wake_gap * 100:g} cm of a mover"
         if resting.wake_gap is not None
@@ -63,5 +67,5 @@ def describe(scenario: Scenario) -> str:
     )
     return (
         f"{plant.discrete_contact_approximation}, {plant.time_step * 1000:g} ms, "
-        f"{plant.contact_model}; {wake}"
+        f"{plant.contact_model}; {hulls}; {wake}"
     )

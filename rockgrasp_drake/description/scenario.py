@@ -72,6 +72,11 @@ class PileConfig:
     settle_min_s: float = 0.5
     #: Compliant hydroelastic modulus of the objects [Pa] (docs/drake_notes.md: 1e7 comes to rest).
     hydroelastic_modulus: float = 1.0e7
+    #: Corners of each object's collision hull (and of each convex piece of a user's mesh) at
+    #: most: a coarser hull inside the full one (:func:`~rockgrasp_drake.station.mesh_geometry.
+    #: coarse_hull`), cheaper contact; the camera still sees the full surface. None: the full
+    #: hull (the reference physics).
+    collision_vertices: int | None = None
 
 
 @dataclass
@@ -312,6 +317,12 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
     _check_simulator(scenario.simulator_config, need)
     _check_camera(scenario.camera, where)
     _check_pile(scenario.pile, need, where)
+    need(
+        scenario.pile.collision_vertices is None or 8 <= scenario.pile.collision_vertices <= 10_000,
+        "pile.collision_vertices",
+        scenario.pile.collision_vertices,
+        "a number of hull corners in [8, 10000], or null (the full hull)",
+    )
     resting = scenario.resting
     need(
         0.0 <= resting.wake_radius <= 2.0,

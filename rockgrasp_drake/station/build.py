@@ -259,7 +259,12 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, objects: list[Objec
     """
     plant, scene_graph = _add_plant(builder, scenario)
     object_bodies = [
-        add_object_to_plant(plant, obj, hydroelastic_modulus=scenario.pile.hydroelastic_modulus)
+        add_object_to_plant(
+            plant,
+            obj,
+            hydroelastic_modulus=scenario.pile.hydroelastic_modulus,
+            collision_vertices=scenario.pile.collision_vertices,
+        )
         for obj in objects
     ]
     arm_instances = _arm_instances(plant, scenario)

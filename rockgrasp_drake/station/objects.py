@@ -54,7 +54,12 @@ from pydrake.multibody.tree import CalcSpatialInertia, RigidBody, SpatialInertia
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.materials import ROCK_TYPES, regular_colour, rock_colour
-from rockgrasp_drake.station.mesh_geometry import face_normals, signed_volume, surface_mesh
+from rockgrasp_drake.station.mesh_geometry import (
+    coarse_hull,
+    face_normals,
+    signed_volume,
+    surface_mesh,
+)
 
 __all__ = [
     "ObjectSpec",
@@ -284,27 +289,29 @@ def _in_memory_mesh(name: str, vertices: np.ndarray, faces: np.ndarray) -> InMem
     return mesh
 
 
-def drake_shapes(spec: ObjectSpec) -> tuple[Shape, list[Shape]]:
+def drake_shapes(spec: ObjectSpec, max_vertices: int | None = None) -> tuple[Shape, list[Shape]]:
     """The visual Drake shape of ``spec`` and its collision shapes.
 
     Boxes and cylinders are the exact primitives. Rocks and meshes are drawn as a ``Mesh``; a
     rock collides as a ``Convex`` of the same in-memory OBJ (its hull), a user's mesh as one
-    ``Convex`` per convex piece.
+    ``Convex`` per convex piece. With ``max_vertices``, each hull with more corners collides as
+    a coarser one inside it (:func:`~.mesh_geometry.coarse_hull`).
     """
     if spec.kind == "box":
         return Box(*spec.dimensions), [Box(*spec.dimensions)]
     if spec.kind == "cylinder":
         return Cylinder(*spec.dimensions), [Cylinder(*spec.dimensions)]
     mesh = _in_memory_mesh(spec.name, spec.vertices, spec.faces)
-    if not spec.hulls:
-        return Mesh(mesh), [Convex(mesh)]
-    pieces = [
-        Convex(_in_memory_mesh(f"{spec.name}_piece{i}", v, f))
-        for i, (v, f) in enumerate(spec.hulls)
-    ]
-    return Mesh(mesh), pieces
+    hulls = spec.hulls or [(spec.vertices, spec.faces)]
 
+    def collision(i: int, vertices: np.ndarray, faces: np.ndarray) -> Convex:
+        label = spec.name if not spec.hulls else f"{spec.name}_piece{i}"
+        if max_vertices is not None and len(vertices) > max_vertices:
+            corners = coarse_hull(vertices, faces, max_vertices)
+            return Convex(np.ascontiguousarray(corners.T), f"{label}_coarse")
+        return Convex(mesh if not spec.hulls else _in_memory_mesh(label, vertices, faces))
 
+    return Mesh(mesh), [collision(i, v, f) for i, (v, f) in enumerate(hulls)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -317,11 +324,13 @@ def add_object_to_plant(
     spec: ObjectSpec,
     hydroelastic_modulus: float = 1e7,
     rgba: Sequence[float] | None = None,
+    collision_vertices: int | None = None,
 ) -> RigidBody:
     """Add ``spec`` as a free body (model instance and body both named ``spec.name``).
 
     Registers visual geometry with illustration and perception roles (diffuse ``rgba``, default
-    the spec's colour) and compliant-hydroelastic collision geometry with the spec's friction.
+    the spec's colour) and compliant-hydroelastic collision geometry with the spec's friction
+    (hulls of at most ``collision_vertices`` corners, :func:`drake_shapes`).
     The plant must be registered with a SceneGraph and not yet finalised.
     """
     if not isinstance(spec, ObjectSpec):
@@ -345,7 +354,7 @@ def add_object_to_plant(
     instance = plant.AddModelInstance(spec.name)
     body = plant.AddRigidBody(spec.name, instance, spec.spatial_inertia())
     X_BG = RigidTransform()
-    visual, collisions = drake_shapes(spec)
+    visual, collisions = drake_shapes(spec, collision_vertices)
     plant.RegisterVisualGeometry(body, X_BG, visual, f"{spec.name}_visual", colour)
 
     props = ProximityProperties()
