@@ -56,7 +56,7 @@ from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.station.resting import RestingObjects
-from rockgrasp_drake.systems.grasp_executor import GraspExecutor
+from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus, RefereeRecord
 from rockgrasp_drake.systems.referee import PileArea, Referee
@@ -382,17 +382,19 @@ def run_executor(
             if resting is not None:
                 # Objects near the grasp are simulated while the hand is at the pile; afterwards
                 # they are locked again as soon as they rest.
-                if now.at_pile and woken_for != now.action_number:
+                at_pile = now.at_pile(context.get_time(), AT_PILE_SEGMENTS)
+                if at_pile and woken_for != now.action_number:
                     woken_for = now.action_number
                     resting.wake_near(context, np.asarray(now.grasp_point_W))
-                elif not now.at_pile and woken_for is not None:
+                elif not at_pile and woken_for is not None:
                     woken_for = None
                     resting.release_all()
                 resting.update(context, in_hand=episode.referee.in_hand(referee_context))
             t_next = context.get_time() + CHECK_PERIOD_S
-            if now.next_boundary is not None and now.next_boundary < t_next:
+            boundary = now.next_boundary(context.get_time())
+            if boundary is not None and boundary < t_next:
                 # Stop on a segment boundary (plus one executor period, for the switch).
-                t_next = now.next_boundary + executor.period + 1e-6
+                t_next = boundary + executor.period + 1e-6
             try:
                 advance(simulator, t_next)
             except RuntimeError as err:  # a diverging or failing step (e.g. SAP not converging)

@@ -46,7 +46,8 @@ def _no_arms(folder: Path) -> str:
 def _scenario_cases(d: Path) -> list[tuple[list[str], str]]:
     s = lambda name, old, new: ["scene", "--scenario", _scenario(d, name, old, new)]  # noqa: E731
     pile = lambda name, line: ["scene", "--scenario", _with_pile_key(d, name, line)]  # noqa: E731
-    ts, w, h = "time_step: 0.002", "width: 176", "height: 144"
+    ts = next(line.strip() for line in SCENARIO.splitlines() if "time_step:" in line)
+    w, h = "width: 176", "height: 144"
     (d / "self.dmd.yaml").write_text(
         f"directives:\n- add_directives:\n    file: file://{d}/self.dmd.yaml\n"
     )
@@ -119,6 +120,10 @@ def _scenario_cases(d: Path) -> list[tuple[list[str], str]]:
         (pile("density", "mesh_density: 0.0"), "pile.mesh_density"),
         (pile("settle_long", "settle_timeout_s: 1.0e9"), "pile.settle_timeout_s"),
         (pile("speed0", "settle_speed_mps: 0.0"), "pile.settle_speed_mps"),
+        (s("corners", "collision_vertices: 64", "collision_vertices: 3"), "collision_vertices 3"),
+        (s("wake_neg", "wake_radius: 0.05", "wake_radius: -1.0"), "resting.wake_radius -1.0"),
+        (s("wake_nan", "wake_radius: 0.05", "wake_radius: .nan"), "resting.wake_radius nan"),
+        (s("gap_big", "wake_gap: 0.02", "wake_gap: 3.0"), "resting.wake_gap 3.0"),
         (s("record", "seed: 0", "seed: 0\nrecord_period: 1.0e-9"), "record_period"),
         (s("sigma", "seed: 0", "seed: 0\ntof_noise: {sigma0_m: -1.0}"), "tof_noise.sigma0_m"),
         (

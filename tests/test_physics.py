@@ -26,6 +26,7 @@ def test_reference_is_sap_at_2_ms_and_leaves_the_scenario_alone():
     assert plant.contact_model == "hydroelastic_with_fallback"
     assert plant.penetration_allowance == scenario.plant_config.penetration_allowance
     assert reference.resting == RestingConfig()  # every object near the grasp awake
+    assert reference.pile.collision_vertices is None  # the full hulls
     assert scenario.plant_config.time_step == own_step  # a copy, not the scenario changed
     assert with_physics(scenario, "scenario") is scenario
     assert candidate_scenario(scenario, "5 ms").plant_config.time_step == pytest.approx(0.005)
@@ -71,6 +72,7 @@ def test_agreement_table_of_a_hand_worked_example():
     assert row["ci_low"] < 0.75 < row["ci_high"]
     assert row["agree_class"] == 1  # the same class: only the first
     assert (row["held_only_reference"], row["held_only_candidate"]) == (0, 1)
+    assert row["held_by_both"] == 1
     assert row["success_reference"] == pytest.approx(0.25)
     assert row["success_candidate"] == pytest.approx(0.5)
     assert row["speedup"] == pytest.approx(np.median([2.0, 3.0, 3.0, 2.0]))

@@ -7,7 +7,14 @@ import argparse
 import json
 
 from rockgrasp_drake.cli.inputs import check_output_folder, detector, load_scenario_arg
-from rockgrasp_drake.cli.options import add_examples, add_grasps, add_json, add_out, add_seed
+from rockgrasp_drake.cli.options import (
+    add_examples,
+    add_grasps,
+    add_json,
+    add_out,
+    add_scenario,
+    add_seed,
+)
 from rockgrasp_drake.core.outputs import OutputLock, atomic_write_text
 
 BENCHMARKS = ("all", "planner", "knn", "knn-scaled", "optimizer", "episode", "robot", "executors")
@@ -28,6 +35,12 @@ def add_bench(sub) -> None:
     add_grasps(p, None, help="grasps (planner: 200, knn: 2000)")
     add_examples(p, help="knn: examples .npz (default: the built-in set)")
     add_seed(p, help="pile seed (0)")
+    add_scenario(
+        p,
+        help="scenario YAML (default diagrams/rock_pile.yaml); episode: its physics beside the "
+        "reference physics",
+        physics=False,
+    )
     add_json(p)
     p.set_defaults(func=_cmd_bench)
 
@@ -37,7 +50,7 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         from rockgrasp_drake.benchmarks.optimizer import bench_optimizer
 
         return bench_optimizer(seed=args.seed)
-    scenario = load_scenario_arg(None)
+    scenario = load_scenario_arg(args.scenario)
     if args.which == "all":
         return _bench_all(args, scenario)
     if args.which == "episode":

@@ -8,6 +8,7 @@ experiments (episodes on seeded piles) are in :mod:`rockgrasp_drake.cli.clearing
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from rockgrasp_drake.cli.clearing import add_clearing_experiments
 from rockgrasp_drake.cli.inputs import (
@@ -213,6 +214,15 @@ def _add_physics(which) -> None:
         help="candidates: the scenario with its time step set to each of these [ms] (default: "
         "the scenario's own physics)",
     )
+    ph.add_argument(
+        "--candidates",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        default=None,
+        help="more candidates: the physics of these scenario files (plant_config, resting, "
+        "pile.collision_vertices) on the same piles",
+    )
     add_seed(ph)
     add_examples(ph)
     add_executor_options(ph, "blocks of trials")
@@ -226,13 +236,16 @@ def _cmd_physics(args: argparse.Namespace) -> dict:
 
     check_output_folder(args.out, "physics.md")
     scenario = load_scenario_arg(args.scenario)
+    for path in args.candidates or ():
+        load_scenario_arg(path)  # refuse a bad file now, not in a worker
+    candidates = [*(args.time_steps or ()), *(str(p.resolve()) for p in args.candidates or ())]
     knn = detector(examples_path(args.examples))
     with OutputLock(args.out, "--out"):
         return run_physics(
             scenario,
             knn,
             args.out,
-            candidates=tuple(args.time_steps or (SCENARIO,)),
+            candidates=tuple(candidates or (SCENARIO,)),
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,

@@ -27,7 +27,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.description.physics import describe, with_physics
-from rockgrasp_drake.description.scenario import Scenario
+from rockgrasp_drake.description.scenario import Scenario, load_scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.agreement import BLOCK, pile_grasps
 from rockgrasp_drake.experiments.classification import proportion_interval
@@ -35,18 +35,31 @@ from rockgrasp_drake.experiments.report import markdown_table, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
 
-#: The candidates' names: ``scenario`` (its own plant configuration) or ``<t> ms`` (its time
-#: step replaced by t ms).
+#: The candidates' names: ``scenario`` (its own physics), ``<t> ms`` (its time step replaced by
+#: t ms) or the path of another scenario file (its physics, on the same piles).
 SCENARIO = "scenario"
 
 
 def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
-    """The candidate physics ``name``: the scenario's own, or its time step set to ``<t> ms``."""
+    """The candidate physics ``name`` (see :data:`SCENARIO`) for the piles of ``scenario``: a
+    scenario file's ``plant_config``, ``resting`` and ``pile.collision_vertices`` replace the
+    scenario's own."""
     if name == SCENARIO:
         return scenario
-    plant = copy.copy(scenario.plant_config)
-    plant.time_step = float(name.removesuffix(" ms")) / 1000.0
-    return dataclasses.replace(scenario, plant_config=plant)
+    if name.endswith(" ms"):
+        plant = copy.copy(scenario.plant_config)
+        plant.time_step = float(name.removesuffix(" ms")) / 1000.0
+        return dataclasses.replace(scenario, plant_config=plant)
+    other = load_scenario(name)
+    pile = dataclasses.replace(scenario.pile, collision_vertices=other.pile.collision_vertices)
+    return dataclasses.replace(
+        scenario, plant_config=other.plant_config, resting=other.resting, pile=pile
+    )
+
+
+def candidate_label(name: str) -> str:
+    """A candidate's name in tables: a scenario file by its stem."""
+    return Path(name).stem if name.endswith((".yaml", ".yml")) else name
 
 
 def physics_block(
@@ -65,7 +78,9 @@ def physics_block(
     reference = TrialBench(with_physics(scenario, "reference"))
     benches = {"reference": reference}
     for name in candidates:
-        benches[name] = TrialBench(candidate_scenario(scenario, name), start_from=reference)
+        benches[candidate_label(name)] = TrialBench(
+            candidate_scenario(scenario, name), start_from=reference
+        )
     pool, plans, predicted, chosen = pile_grasps(reference, detector, seed, index, trials)
     rows = []
     for n in range(block * BLOCK, min((block + 1) * BLOCK, len(chosen))):
@@ -108,6 +123,7 @@ def summarize(rows: list[dict], candidates: tuple[str, ...]) -> list[dict]:
                 "success_candidate": float(held.mean()) if len(executed) else float("nan"),
                 "held_only_reference": int(np.sum(ref_held & ~held)),
                 "held_only_candidate": int(np.sum(held & ~ref_held)),
+                "held_by_both": int(np.sum(held & ref_held)),
                 "trial_wall_s": float(np.median(wall)) if len(wall) else float("nan"),
                 "reference_trial_wall_s": float(np.median(ref_wall)) if len(wall) else float("nan"),
                 "speedup": float(np.median(ref_wall / wall)) if len(wall) else float("nan"),
@@ -133,6 +149,7 @@ def run_physics(
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
     candidates = tuple(candidates)
+    labels = [candidate_label(name) for name in candidates]
     blocks = -(-trials // BLOCK)
     items = [
         (f"pile {p} block {b}", (scenario_yaml, candidates, detector, seed, p, trials, b))
@@ -141,7 +158,8 @@ def run_physics(
     ]
     fingerprint = {
         "scenario": scenario_digest(scenario_yaml),
-        "candidates": list(candidates),
+        # A candidate file is part of the run by its physics: another file, another run.
+        "candidates": [describe(candidate_scenario(scenario, name)) for name in candidates],
         "detector": detector.fingerprint(),
         "seed": seed,
         "trials": trials,
@@ -154,7 +172,7 @@ def run_physics(
                 (r[f"{name}: outcome"] == "success") == (r["reference: outcome"] == "success")
                 for r in result["rows"]
             )
-            for name in candidates
+            for name in labels
         }
         return f"{key}: " + ", ".join(f"{n} {a}/{len(result['rows'])}" for n, a in agree.items())
 
@@ -169,10 +187,9 @@ def run_physics(
         describe=describe_block,
     )
     rows = [row for key, _ in items for row in done[key]["rows"]]
-    table = summarize(rows, candidates)
-    for row in table:
-        physics = candidate_scenario(scenario, row["physics"])
-        row["configuration"] = describe(physics)
+    table = summarize(rows, labels)
+    for row, name in zip(table, candidates, strict=True):
+        row["configuration"] = describe(candidate_scenario(scenario, name))
     write_table(out_dir, "physics_trials", rows, title="Grasp trials under each physics")
     write_table(out_dir, "physics", table, title="Agreement with the reference physics")
     reference = describe(with_physics(scenario, "reference"))
@@ -182,8 +199,10 @@ def run_physics(
         f"({reference}) and executed from the same state under each physics. Agreement: the "
         "share of the trials the reference executed in physics on which the candidate's grasp "
         "held (or not) as the reference's did (Wilson 95 % interval); `agree_class` counts "
-        "the same outcome class. Wall times are medians of one trial, measured in the same "
-        "run, the reference first.\n\n" + markdown_table(table)
+        "the same outcome class; most low-quality grasps fail under any physics, so the held "
+        "columns (`held_by_both` against `held_only_*`) are the sharper test. Wall times are "
+        "medians of one trial, measured in the same run, the reference first.\n\n"
+        + markdown_table(table)
     )
     atomic_write_text(out_dir / "physics.md", md)
     return {"out": str(out_dir), "reference": reference, "trials": len(rows), "physics": table}

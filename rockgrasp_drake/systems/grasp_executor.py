@@ -171,7 +171,7 @@ class GraspExecutor(LeafSystem):
             "status",
             lambda: Value[object](None),
             lambda context, out: out.set_value(self._status(context)),
-            prerequisites_of_calc=ticket,
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
@@ -196,20 +196,15 @@ class GraspExecutor(LeafSystem):
 
     def _status(self, context) -> ExecutorStatus:
         st = self.state(context)
-        t = context.get_time()
-        at_pile, point, boundary = False, None, None
+        point, segments = None, ()
         if st.script is not None:
-            segment = st.script.segments[st.script.index_at(t)]
-            at_pile = segment.name in AT_PILE_SEGMENTS
             point = tuple(st.script.X_WP_grasp.translation())
-            later = [s.end_time for s in st.script.segments if s.end_time > t + 1e-9]
-            boundary = min(later) if later else None
+            segments = tuple((s.name, s.end_time) for s in st.script.segments)
         return ExecutorStatus(
             done=st.mode == "done",
-            at_pile=at_pile,
             action_number=None if st.action is None else st.action.action,
             grasp_point_W=point,
-            next_boundary=boundary,
+            segments=segments,
             action=st.action,
             records=st.records,
             end_reason=st.end_reason,

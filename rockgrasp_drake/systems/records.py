@@ -94,20 +94,33 @@ class RefereeRecord:
 
 @dataclass(frozen=True)
 class ExecutorStatus:
-    """The executor's ``status`` output port (see the module docstring)."""
+    """The executor's ``status`` output port (see the module docstring).
+
+    It depends on the executor's state alone, not on the time, so Drake computes it once per
+    change of state and a Simulator monitor that reads it at every step costs a cache lookup;
+    what depends on the time is asked with :meth:`at_pile` and :meth:`next_boundary`."""
 
     #: The episode is over (``end_reason`` says why, ``end_detail`` in words).
     done: bool
-    #: The hand is at the pile (approach, close, lift, hold): the objects near
-    #: ``grasp_point_W`` are to be simulated, the others may rest.
-    at_pile: bool
     #: The number of the action in progress (None when idle) and its grasp's palm point.
     action_number: int | None
     grasp_point_W: tuple[float, float, float] | None
-    #: The next boundary between the running script's segments [s] (None when idle).
-    next_boundary: float | None
+    #: The running script's segments as (name, end time [s]) in order (empty when idle).
+    segments: tuple[tuple[str, float], ...]
     #: The action in progress (None when idle) and the finished ones.
     action: ActionRecord | None
     records: tuple[ActionRecord, ...]
     end_reason: str | None
     end_detail: str | None
+
+    def at_pile(self, t: float, names: tuple[str, ...]) -> bool:
+        """Whether the segment running at ``t`` is one of ``names`` (the hand at the pile: the
+        objects near ``grasp_point_W`` are to be simulated, the others may rest)."""
+        for name, end in self.segments:
+            if t < end:
+                return name in names
+        return bool(self.segments) and self.segments[-1][0] in names
+
+    def next_boundary(self, t: float) -> float | None:
+        """The next end of a running script's segment after ``t`` [s] (None when idle)."""
+        return next((end for _, end in self.segments if end > t + 1e-9), None)
