@@ -102,6 +102,8 @@ class EpisodeResult(_Result):
     actions_detail: list[dict]
     scenario: str
     seed: int
+    #: The physics it ran under, in words (:func:`rockgrasp_drake.description.physics.describe`).
+    physics: str
     selector: str
     budget_s: float | None
     budget_evals: int | None

@@ -234,3 +234,31 @@ def test_the_episode_ends_at_the_step_its_executor_is_done():
     assert summary["robot_end_reason"] == "no_candidate" == summary["end_reason"]
     assert summary["end_detail"] == "scripted: nothing to grasp"
     assert 0 < summary["sim_s"] < CHECK_PERIOD_S / 2
+
+
+def test_status_answers_for_the_time_it_is_asked():
+    """The status depends on the executor's state alone; which segment runs at a time, and the
+    next boundary after it, are answered for the time asked (known segments)."""
+    from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS
+    from rockgrasp_drake.systems.records import ExecutorStatus
+
+    status = ExecutorStatus(
+        done=False,
+        action_number=1,
+        grasp_point_W=(0.7, 0.0, 0.8),
+        segments=(("transit", 2.0), ("approach", 3.0), ("close", 4.0), ("home", 9.0)),
+        action=None,
+        records=(),
+        end_reason=None,
+        end_detail=None,
+    )
+    assert [status.at_pile(t, AT_PILE_SEGMENTS) for t in (1.0, 2.0, 3.5, 5.0, 20.0)] == [
+        False,
+        True,
+        True,
+        False,
+        False,
+    ]
+    assert [status.next_boundary(t) for t in (0.0, 2.0, 3.9, 9.0)] == [2.0, 3.0, 4.0, None]
+    idle = dataclasses.replace(status, segments=(), action_number=None)
+    assert not idle.at_pile(1.0, AT_PILE_SEGMENTS) and idle.next_boundary(1.0) is None

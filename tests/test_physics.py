@@ -6,11 +6,7 @@ import pytest
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, with_physics
-from rockgrasp_drake.description.scenario import (
-    RestingConfig,
-    default_scenario_path,
-    load_scenario,
-)
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.experiments.physics import candidate_scenario, summarize
 from rockgrasp_drake.trials import TrialBench
 from tests.test_trials import one_rock  # noqa: F401  (the fixture)
@@ -25,7 +21,6 @@ def test_reference_is_sap_at_2_ms_and_leaves_the_scenario_alone():
     assert plant.discrete_contact_approximation == "sap"
     assert plant.contact_model == "hydroelastic_with_fallback"
     assert plant.penetration_allowance == scenario.plant_config.penetration_allowance
-    assert reference.resting == RestingConfig()  # every object near the grasp awake
     assert reference.pile.collision_vertices is None  # the full hulls
     assert scenario.plant_config.time_step == own_step  # a copy, not the scenario changed
     assert with_physics(scenario, "scenario") is scenario

@@ -24,7 +24,7 @@ def _robot_alone_rtf(scenario: Scenario, renderer_in_physics: bool, simulated_s:
             MakeRenderEngineVtk(RenderEngineVtkParams()),
         )
     settle(simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile)
-    resting = RestingObjects.of_station(station, scenario.resting)
+    resting = RestingObjects.of_station(station)
     resting.update(context)
     if not np.all(resting.locked):
         raise RuntimeError("bench robot: an object still moves after the settle")

@@ -220,7 +220,7 @@ def _add_physics(which) -> None:
         nargs="+",
         metavar="FILE",
         default=None,
-        help="more candidates: the physics of these scenario files (plant_config, resting, "
+        help="more candidates: the physics of these scenario files (plant_config, "
         "pile.collision_vertices) on the same piles",
     )
     add_seed(ph)

@@ -1,11 +1,9 @@
 """Named physics: the scenario's own configuration, and the 2 ms reference it is checked against.
 
-The scenario's ``plant_config``, ``pile.collision_vertices`` and ``resting``
-(``diagrams/rock_pile.yaml``) are the physics every command runs by default. ``reference`` is
-the configuration the product ran before it was made faster: SAP at a 2 ms step with
-hydroelastic contact (``docs/drake_notes.md``, "Physics"), objects colliding as their full
-hulls, every object within 15 cm of the grasp simulated during an action
-(:class:`~rockgrasp_drake.description.scenario.RestingConfig`'s defaults). A faster physics
+The scenario's ``plant_config`` and ``pile.collision_vertices`` (``diagrams/rock_pile.yaml``)
+are the physics every command runs by default. ``reference`` is the configuration the product
+ran before it was made faster: SAP at a 2 ms step with hydroelastic contact
+(``docs/drake_notes.md``, "Physics"), objects colliding as their full hulls. A faster physics
 counts only if it does what the reference does on the same grasps
 (:mod:`rockgrasp_drake.experiments.physics`), so every command that simulates takes
 ``--physics reference`` to run the same work under it (``BENCHMARKS.md``, "Physics levers").
@@ -19,7 +17,7 @@ import dataclasses
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.description.scenario import RestingConfig, Scenario
+from rockgrasp_drake.description.scenario import Scenario
 
 #: The names ``--physics`` takes: the scenario's own plant configuration, or the reference.
 PHYSICS_NAMES = ("scenario", "reference")
@@ -40,8 +38,8 @@ def reference_plant_config() -> MultibodyPlantConfig:
 def with_physics(scenario: Scenario, name: str) -> Scenario:
     """``scenario`` under the physics named ``name`` (one of :data:`PHYSICS_NAMES`): itself for
     ``scenario``; for ``reference``, a copy whose plant runs the reference configuration (the
-    rest of its ``plant_config`` is kept: penetration allowance, stiction tolerance), whose
-    objects collide as their full hulls and whose resting objects wake as the reference's."""
+    rest of its ``plant_config`` is kept: penetration allowance, stiction tolerance) and whose
+    objects collide as their full hulls."""
     if name == "scenario":
         return scenario
     if name != "reference":
@@ -52,20 +50,14 @@ def with_physics(scenario: Scenario, name: str) -> Scenario:
     plant.discrete_contact_approximation = reference.discrete_contact_approximation
     plant.contact_model = reference.contact_model
     pile = dataclasses.replace(scenario.pile, collision_vertices=None)
-    return dataclasses.replace(scenario, plant_config=plant, pile=pile, resting=RestingConfig())
+    return dataclasses.replace(scenario, plant_config=plant, pile=pile)
 
 
 def describe(scenario: Scenario) -> str:
-    """The plant configuration of ``scenario`` in a few words, for notes and tables."""
-    plant, resting = scenario.plant_config, scenario.resting
-    hull = scenario.pile.collision_vertices
-    hulls = "full hulls" if hull is None else f"hulls of {hull} corners"
-    wake = f"objects within {resting.wake_radius * 100:g} cm of the grasp awake" + (
-        f", others woken within {resting.wake_gap * 100:g} cm of a mover"
-        if resting.wake_gap is not None
-        else ""
-    )
+    """The physics of ``scenario`` in a few words, for notes and tables."""
+    plant, corners = scenario.plant_config, scenario.pile.collision_vertices
+    hulls = "full hulls" if corners is None else f"hulls of {corners} corners"
     return (
         f"{plant.discrete_contact_approximation}, {plant.time_step * 1000:g} ms, "
-        f"{plant.contact_model}; {hulls}; {wake}"
+        f"{plant.contact_model}; {hulls}"
     )

@@ -80,22 +80,6 @@ class PileConfig:
 
 
 @dataclass
-class RestingConfig:
-    """Which objects the physics simulates during an action; the others rest, locked
-    (:mod:`rockgrasp_drake.station.resting`). The defaults are the reference physics'
-    (:mod:`rockgrasp_drake.description.physics`): every object near the grasp awake."""
-
-    #: Objects whose centre is within this distance [m] (plus their radius) of the grasp point
-    #: are woken when the hand reaches the pile.
-    wake_radius: float = 0.15
-    #: With a gap [m], a resting object is also woken as soon as a hand link, or an awake object
-    #: that moves, comes within this gap of it (bounding spheres, looked at every 0.1 s), so a
-    #: small ``wake_radius`` still simulates whatever the action pushes. None: the wake radius
-    #: alone decides.
-    wake_gap: float | None = None
-
-
-@dataclass
 class ArmConfig:
     """One WAM arm with its BarrettHand, as named in the scenario's directives."""
 
@@ -129,7 +113,6 @@ class Scenario:
     camera: CameraConfig = field(default_factory=CameraConfig)
     tof_noise: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
     pile: PileConfig = field(default_factory=PileConfig)
-    resting: RestingConfig = field(default_factory=RestingConfig)
     #: How often the recording logs body poses [s of simulated time].
     record_period: float = 0.05
 
@@ -322,19 +305,6 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
         "pile.collision_vertices",
         scenario.pile.collision_vertices,
         "a number of hull corners in [8, 10000], or null (the full hull)",
-    )
-    resting = scenario.resting
-    need(
-        0.0 <= resting.wake_radius <= 2.0,
-        "resting.wake_radius",
-        resting.wake_radius,
-        "a distance in [0, 2] m",
-    )
-    need(
-        resting.wake_gap is None or 0.0 <= resting.wake_gap <= 0.5,
-        "resting.wake_gap",
-        resting.wake_gap,
-        "a gap in [0, 0.5] m, or null (the wake radius alone)",
     )
     need(
         plant.time_step <= scenario.record_period <= 10.0,

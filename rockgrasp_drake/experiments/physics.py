@@ -42,8 +42,8 @@ SCENARIO = "scenario"
 
 def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
     """The candidate physics ``name`` (see :data:`SCENARIO`) for the piles of ``scenario``: a
-    scenario file's ``plant_config``, ``resting`` and ``pile.collision_vertices`` replace the
-    scenario's own."""
+    scenario file's ``plant_config`` and ``pile.collision_vertices`` replace the scenario's
+    own."""
     if name == SCENARIO:
         return scenario
     if name.endswith(" ms"):
@@ -52,9 +52,7 @@ def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
         return dataclasses.replace(scenario, plant_config=plant)
     other = load_scenario(name)
     pile = dataclasses.replace(scenario.pile, collision_vertices=other.pile.collision_vertices)
-    return dataclasses.replace(
-        scenario, plant_config=other.plant_config, resting=other.resting, pile=pile
-    )
+    return dataclasses.replace(scenario, plant_config=other.plant_config, pile=pile)
 
 
 def candidate_label(name: str) -> str:
