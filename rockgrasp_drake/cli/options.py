@@ -111,8 +111,9 @@ def add_scenario(
             "--physics",
             choices=PHYSICS_NAMES,
             default="scenario",
-            help="scenario: the scenario's plant_config (default); reference: the same run "
-            "under the reference physics it is checked against (SAP, 2 ms; BENCHMARKS.md)",
+            help="scenario: the scenario file's own physics (default); reference: the same run "
+            "under the reference physics it is checked against (SAP, 2 ms, full hulls; "
+            "BENCHMARKS.md)",
         )
 
 

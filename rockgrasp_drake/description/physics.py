@@ -19,7 +19,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.scenario import Scenario
 
-#: The names ``--physics`` takes: the scenario's own plant configuration, or the reference.
+#: The names ``--physics`` takes: the scenario's own physics, or the reference.
 PHYSICS_NAMES = ("scenario", "reference")
 
 #: The reference physics: SAP, a 2 ms step, hydroelastic contact with point-contact fallback.
