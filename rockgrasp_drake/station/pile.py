@@ -104,13 +104,28 @@ class SettleResult:
 
 
 def max_object_speed(
-    plant: MultibodyPlant, plant_context, bodies: list[RigidBody], radii: list[float]
+    plant: MultibodyPlant,
+    plant_context,
+    bodies: list[RigidBody],
+    radii: list[float],
+    earlier: list | None = None,
+    dt: float | None = None,
 ) -> float:
-    """The largest speed of any point of any object: ``|v_WBo| + |w_WB| r`` per body [m/s]."""
+    """The largest speed of any point of any object: ``|v_WBo| + |w_WB| r`` per body [m/s].
+
+    With the poses ``earlier`` of ``dt`` seconds ago, a body's speed is the smaller of that and
+    its mean speed since (its move over ``dt``): a body that chatters in place at a large time
+    step (a box on the floor at 5 ms: ±6 mm/s from step to step, 0.00 mm moved in a second) is
+    at rest, one that slides or rolls is not."""
     speed = 0.0
-    for body, r in zip(bodies, radii, strict=True):
+    for i, (body, r) in enumerate(zip(bodies, radii, strict=True)):
         V_WB = body.EvalSpatialVelocityInWorld(plant_context)
         v = np.linalg.norm(V_WB.translational()) + np.linalg.norm(V_WB.rotational()) * r
+        if earlier is not None:
+            X_WB = body.EvalPoseInWorld(plant_context)
+            moved = np.linalg.norm(X_WB.translation() - earlier[i].translation())
+            turned = earlier[i].rotation().InvertAndCompose(X_WB.rotation()).ToAngleAxis().angle()
+            v = min(v, (moved + turned * r) / dt)
         speed = max(speed, float(v))
     return speed
 
@@ -136,9 +151,11 @@ def settle(
     wall0 = time.perf_counter()
     calm_checks = 0
     speed = float("inf")
+    poses = [b.EvalPoseInWorld(plant_context) for b in bodies]
     while context.get_time() - t0 < pile.settle_timeout_s - 1e-9:
         simulator.AdvanceTo(context.get_time() + check_period)
-        speed = max_object_speed(plant, plant_context, bodies, radii)
+        speed = max_object_speed(plant, plant_context, bodies, radii, poses, check_period)
+        poses = [b.EvalPoseInWorld(plant_context) for b in bodies]
         if progress is not None:
             progress(context.get_time() - t0, speed)
         if context.get_time() - t0 >= pile.settle_min_s and speed < pile.settle_speed_mps:
