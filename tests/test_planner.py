@@ -210,6 +210,27 @@ def test_vectorized_equals_stepped_full_sweep():
         assert_same_plan(planner.plan(grasp), planner.plan(grasp, method="stepped"))
 
 
+def test_planners_share_the_hand_tables_without_changing_plans():
+    """The hand's tables (and the closing series built so far) are shared by every planner of a
+    configuration: a planner built after others on another scene plans exactly as the first
+    planner of a fresh process did, and the shared arrays cannot be written."""
+    from rockgrasp_drake.planning import stepped_reference
+
+    rng = np.random.default_rng(21)
+    cloud, other = clutter_cloud(rng), clutter_cloud(rng, rocks=12)
+    grasps = random_grasps(rng, cloud, 12, 0.3)
+    stepped_reference._hand_tables.cache_clear()
+    first = [HandClosingPlanner(PerceivedScene(cloud)).plan(g) for g in grasps]
+    for g in random_grasps(rng, other, 12, 0.3):
+        HandClosingPlanner(PerceivedScene(other)).plan(g)
+    later = HandClosingPlanner(PerceivedScene(cloud))
+    assert later._series is HandClosingPlanner(PerceivedScene(other))._series
+    for fresh, plan in zip(first, (later.plan(g) for g in grasps), strict=True):
+        assert_same_plan(plan, fresh)
+    with pytest.raises(ValueError, match="read-only"):
+        later._q_prox[0] = 1.0
+
+
 @pytest.mark.parametrize("rotation", [0.0, 0.7, np.pi / 2])
 @pytest.mark.parametrize("opening", [0.06, 0.12, 0.2])
 def test_vectorized_equals_stepped_on_analytic_scenes(box_planner, rotation, opening):

@@ -25,6 +25,7 @@ real pile takes seconds). It is the tests' oracle (``method="stepped"``): the ve
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -55,6 +56,31 @@ class _Finger:
     contact: bool = False
 
 
+@functools.cache
+def _hand_tables(cls: type, config: PlannerConfig) -> dict:
+    """The scene-independent attributes of a ``cls`` planner for ``config``
+    (``cls._build_hand_tables``), built once per process and shared, read-only, by every
+    planner of that class and configuration: a selection builds a planner for its frame, and
+    these tables took ≈ 0.1 s of it (cProfile of ``bench episode``)."""
+    blank = cls.__new__(cls)
+    blank.config = config
+    blank._build_hand_tables()
+    tables = {name: value for name, value in vars(blank).items() if name != "config"}
+    for value in tables.values():
+        _freeze(value)
+    return tables
+
+
+def _freeze(value) -> None:
+    """Make the numpy arrays in ``value`` (nested in tuples and lists) read-only, so that a
+    planner writing into a shared table fails instead of changing every other planner's."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, tuple | list):
+        for item in value:
+            _freeze(item)
+
+
 class SteppedReference:
     """The time-stepped planner against one :class:`PerceivedScene`, and what both methods share.
 
@@ -69,9 +95,8 @@ class SteppedReference:
             raise InputError("scene", "a PerceivedScene")
         self.config = config or PlannerConfig()
         self.scene = scene
-        self.hand = hand_model(self.config.samples_per_edge)
-        self._build_grids()
-        self._build_quality_tables()
+        # The hand's tables depend on the configuration alone: built once per process.
+        self.__dict__.update(_hand_tables(type(self), self.config))
         # Built on first use: every column registered (seconds on a real pile).
         self._scene_graph: HandGraph | None = None
         self._queries = 0
@@ -84,6 +109,13 @@ class SteppedReference:
         self._scene_half = np.asarray(scene.box_sizes) / 2
 
     # ------------------------------------------------------------------------ set-up --
+
+    def _build_hand_tables(self) -> None:
+        """Everything of the planner that depends on ``config`` and the hand, not the scene
+        (:func:`_hand_tables` keeps it per configuration)."""
+        self.hand = hand_model(self.config.samples_per_edge)
+        self._build_grids()
+        self._build_quality_tables()
 
     def _build_grids(self) -> None:
         """The joint grids of ``config.finger_step``, the openings and link poses on them, and

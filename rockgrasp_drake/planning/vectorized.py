@@ -92,6 +92,14 @@ class VectorizedPlanner(SteppedReference):
 
     def __init__(self, scene: PerceivedScene, config: PlannerConfig | None = None) -> None:
         super().__init__(scene, config)
+        self._tie_graph: HandGraph | None = None  # the hand, and the columns of the ties so far
+        self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
+        self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
+
+    def _build_hand_tables(self) -> None:
+        """The reference's hand tables, the box tables and the closing's series (which
+        depend on the hand alone, so the series built for one scene serve every other)."""
+        super()._build_hand_tables()
         self._build_box_tables()
         self._series = ClosingSeries(
             self._coupled_arrays,
@@ -101,9 +109,6 @@ class VectorizedPlanner(SteppedReference):
             self._q_prox.size - 1,
             self._q_dist.size - 1,
         )
-        self._tie_graph: HandGraph | None = None  # the hand, and the columns of the ties so far
-        self._last_k0: tuple = (None, None)  # the last sweep's openings and start indices
-        self._last_parts: tuple = (None, None)  # the last approach's start indices and parts
 
     def _build_box_tables(self) -> None:
         """The vectorised method's hand geometry, as boxes in P (centre, axes, half-sizes).
