@@ -150,6 +150,33 @@ class _RecentSeconds:
 _planner_seconds = _RecentSeconds()
 
 
+_kernels_loaded = False
+
+
+def load_compiled_kernels(detector: GraspDetector) -> None:
+    """Run the detector and the planner once on a small synthetic cloud (a dome on a floor), once
+    per process, so that their compiled kernels (numba, cached on disk) are loaded before the
+    first choice. Loading them takes 0.5-0.8 s (cProfile of ``bench episode``); inside the first
+    choice that time would be spent from its wall-clock budget. Nothing of the run is kept (the
+    planner-time guard of wall-clock budgets, :class:`_RecentSeconds`, does not see it)."""
+    global _kernels_loaded
+    if _kernels_loaded:
+        return
+    rng = np.random.default_rng(0)
+    u, v = np.meshgrid(np.linspace(-0.1, 0.1, 21), np.linspace(-0.1, 0.1, 21))
+    height = np.sqrt(np.clip(0.05**2 - u**2 - v**2, 0.0, None))
+    points = np.column_stack([u.ravel(), v.ravel(), height.ravel()])
+    normals = points - [0.0, 0.0, -0.01]
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    on_dome = height.ravel() > 0.01
+    grasps = sample_grasps(points[on_dome], normals[on_dome], 16, rng)
+    detector.predict(points, grasps)
+    planner = HandClosingPlanner(PerceivedScene(points))
+    for i in range(len(grasps)):
+        planner.plan(grasps[i])
+    _kernels_loaded = True
+
+
 def select_grasp(
     perception: Perception,
     detector: GraspDetector,

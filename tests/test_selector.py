@@ -281,3 +281,70 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
     assert any(
         "no candidate" in line and expected in line for line in read_text_log(rrd, "log/selection")
     )
+
+
+_NO_LOADS_IN_A_CHOICE = """
+import sys
+import numba
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.perception.perceive import workspace_of
+from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.systems.grasp_selector import GraspSelector
+
+frame = np.load(sys.argv[1])
+scenario = load_scenario(default_scenario_path())
+info = CameraInfo(*[int(v) for v in frame["size"]], *[float(v) for v in frame["intrinsics"]])
+config = SelectorConfig(selector="ges", budget_s=None, budget_evals=3, n_random=300)
+selector = GraspSelector(
+    GraspDetector.from_file(sys.argv[2], k=3), config, info, workspace_of(scenario)
+)
+
+def loaded():
+    out = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("rockgrasp_drake"):
+            for attr, value in vars(module).items():
+                if isinstance(value, numba.core.registry.CPUDispatcher):
+                    out[f"{name}.{attr}"] = len(value.signatures)
+    return out
+
+before = loaded()
+assert sum(before.values()) > 0, "no compiled kernel was loaded when the selector was built"
+selector.select(frame["depth"], RigidTransform(frame["X_WC"]), 1)
+after = loaded()
+late = sorted(k for k, n in after.items() if n > before.get(k, 0))
+assert not late, f"kernels loaded inside the first choice: {late}"
+print("ok", sum(after.values()))
+"""
+
+
+@pytest.mark.slow
+def test_compiled_kernels_are_loaded_before_the_first_choice(
+    tmp_path, small_examples, settled_frame
+) -> None:
+    """A fresh process: building the GraspSelector loads every compiled kernel its first choice
+    uses, so that choice's wall-clock budget is not spent loading code (≈ 0.5-0.8 s)."""
+    import subprocess
+    import sys
+
+    depth, X_WC, info = settled_frame
+    frame = tmp_path / "frame.npz"
+    np.savez(
+        frame,
+        depth=np.asarray(depth.data),
+        X_WC=X_WC.GetAsMatrix4(),
+        size=[info.width(), info.height()],
+        intrinsics=[info.focal_x(), info.focal_y(), info.center_x(), info.center_y()],
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", _NO_LOADS_IN_A_CHOICE, str(frame), str(small_examples)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.startswith("ok")

@@ -40,7 +40,12 @@ from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
-from rockgrasp_drake.selection import EmptyPileError, SelectorConfig, select_grasp
+from rockgrasp_drake.selection import (
+    EmptyPileError,
+    SelectorConfig,
+    load_compiled_kernels,
+    select_grasp,
+)
 
 _SERVED, _SELECTION = 0, 1
 
@@ -192,6 +197,8 @@ class GraspSelector(LeafSystem):
         if not period > 0:
             raise InputError(f"period {period}", "a positive number of seconds")
         self._detector = detector
+        if detector is not None:  # before the first choice, not inside its budget
+            load_compiled_kernels(detector)
         self._config = config
         self._camera_info = camera_info
         self._workspace = workspace
