@@ -56,7 +56,11 @@ from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.station.resting import RestingObjects
-from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS, GraspExecutor
+from rockgrasp_drake.systems.grasp_executor import (
+    AT_PILE_SEGMENTS,
+    HOLDING_SEGMENTS,
+    GraspExecutor,
+)
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus, RefereeRecord
 from rockgrasp_drake.systems.referee import PileArea, Referee
@@ -352,7 +356,8 @@ def run_executor(
 
     The end is Drake's: a Simulator monitor returns ``ReachedTermination`` at the first step at
     which ``until`` holds. The runner does only what events inside the systems cannot: it wakes
-    the objects near the grasp and locks them again once they rest (joint locks and collision
+    the objects near the grasp, keeps what the hand lifted awake while the hand may hold it, and
+    locks them again once they rest (joint locks and collision
     filters, :class:`~rockgrasp_drake.station.resting.RestingObjects`), turns a failing physics
     step into the executor's ``physics_fault``, and reports each finished action. It reads the
     executor through its ``status`` port and writes to it only through ``abort``."""
@@ -382,14 +387,18 @@ def run_executor(
             if resting is not None:
                 # Objects near the grasp are simulated while the hand is at the pile; afterwards
                 # they are locked again as soon as they rest.
-                at_pile = now.at_pile(context.get_time(), AT_PILE_SEGMENTS)
+                segment = now.segment_at(context.get_time())
+                at_pile = segment in AT_PILE_SEGMENTS
                 if at_pile and woken_for != now.action_number:
                     woken_for = now.action_number
                     resting.wake_near(context, np.asarray(now.grasp_point_W))
                 elif not at_pile and woken_for is not None:
                     woken_for = None
                     resting.release_all()
-                resting.update(context, in_hand=episode.referee.in_hand(referee_context))
+                held = set()
+                if segment in HOLDING_SEGMENTS:
+                    held = episode.referee.in_hand(referee_context)
+                resting.update(context, in_hand=held)
             t_next = context.get_time() + CHECK_PERIOD_S
             boundary = now.next_boundary(context.get_time())
             if boundary is not None and boundary < t_next:

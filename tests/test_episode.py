@@ -21,6 +21,7 @@ from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
+from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY
 from rockgrasp_drake.systems.records import ActionRecord
 
@@ -95,11 +96,21 @@ def _top_down_grasp(scenario) -> Selection:
     return _selection(Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact), plan)
 
 
-def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
+def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path, monkeypatch):
+    """Also: the lifted rock is simulated while the hand may hold it (never locked), not on
+    the way home, and rests (locked) in the bin."""
     scenario = _one_rock_scenario()
     unreachable = _selection(Grasp((0.0, 0.0, -1.0), 0.0, 0.1, (2.0, 0.0, 0.85)), None)
     good = _top_down_grasp(scenario)
     rrd = tmp_path / "one_rock.rrd"
+    checks = []  # (time, held by the hand, locked after the check)
+    update = RestingObjects.update
+
+    def spy(self, root_context, in_hand=None):
+        update(self, root_context, in_hand)
+        checks.append((root_context.get_time(), bool(in_hand), bool(self.locked[0])))
+
+    monkeypatch.setattr(RestingObjects, "update", spy)
     summary = run_episode(
         scenario,
         None,
@@ -124,6 +135,11 @@ def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path):
     assert summary["end_reason"] == "cleared" and summary["robot_end_reason"] == "pile_empty"
     assert summary["cleared"] == 1 and summary["remaining_in_pile"] == 0
     assert summary["actions"] == 2
+    held = [t for t, in_hand, _ in checks if in_hand]
+    assert held and not any(locked for _, in_hand, locked in checks if in_hand)
+    # The way home (longer than 0.5 s here) is made with the hand open: nothing is held.
+    assert held[-1] < second["t_end"] - 0.5, (held[-1], second["t_end"])
+    assert any(locked for t, _, locked in checks if t > held[-1])  # then it rests in the bin
     assert {f.name for f in dataclasses.fields(ActionRecord)} == set(second) - {"referee"}
     verify_recording(rrd)
     outcomes = read_text_log(rrd, OUTCOME_ENTITY)
@@ -239,7 +255,6 @@ def test_the_episode_ends_at_the_step_its_executor_is_done():
 def test_status_answers_for_the_time_it_is_asked():
     """The status depends on the executor's state alone; which segment runs at a time, and the
     next boundary after it, are answered for the time asked (known segments)."""
-    from rockgrasp_drake.systems.grasp_executor import AT_PILE_SEGMENTS
     from rockgrasp_drake.systems.records import ExecutorStatus
 
     status = ExecutorStatus(
@@ -252,13 +267,13 @@ def test_status_answers_for_the_time_it_is_asked():
         end_reason=None,
         end_detail=None,
     )
-    assert [status.at_pile(t, AT_PILE_SEGMENTS) for t in (1.0, 2.0, 3.5, 5.0, 20.0)] == [
-        False,
-        True,
-        True,
-        False,
-        False,
+    assert [status.segment_at(t) for t in (1.0, 2.0, 3.5, 5.0, 20.0)] == [
+        "transit",
+        "approach",
+        "close",
+        "home",
+        "home",
     ]
     assert [status.next_boundary(t) for t in (0.0, 2.0, 3.9, 9.0)] == [2.0, 3.0, 4.0, None]
     idle = dataclasses.replace(status, segments=(), action_number=None)
-    assert not idle.at_pile(1.0, AT_PILE_SEGMENTS) and idle.next_boundary(1.0) is None
+    assert idle.segment_at(1.0) is None and idle.next_boundary(1.0) is None

@@ -60,6 +60,9 @@ OUTCOME_ENTITY = "episode/outcomes"
 AVOID_LAST = 3
 #: Segments during which the hand is at the pile (the objects near the grasp are simulated).
 AT_PILE_SEGMENTS = ("approach", "close", "lift", "hold")
+#: Segments during which the hand may hold what it lifted (the lifted objects are simulated
+#: even when slow; on the way home the hand is open and they rest like any other object).
+HOLDING_SEGMENTS = ("lift", "hold", "to_bin", "release")
 #: Simulated time allowed for one action before the episode is stopped as stuck [s].
 ACTION_TIMEOUT_S = 60.0
 

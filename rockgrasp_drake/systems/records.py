@@ -98,7 +98,7 @@ class ExecutorStatus:
 
     It depends on the executor's state alone, not on the time, so Drake computes it once per
     change of state and a Simulator monitor that reads it at every step costs a cache lookup;
-    what depends on the time is asked with :meth:`at_pile` and :meth:`next_boundary`."""
+    what depends on the time is asked with :meth:`segment_at` and :meth:`next_boundary`."""
 
     #: The episode is over (``end_reason`` says why, ``end_detail`` in words).
     done: bool
@@ -113,13 +113,13 @@ class ExecutorStatus:
     end_reason: str | None
     end_detail: str | None
 
-    def at_pile(self, t: float, names: tuple[str, ...]) -> bool:
-        """Whether the segment running at ``t`` is one of ``names`` (the hand at the pile: the
-        objects near ``grasp_point_W`` are to be simulated, the others may rest)."""
+    def segment_at(self, t: float) -> str | None:
+        """The name of the script's segment running at ``t`` (the last one after its end; None
+        when idle)."""
         for name, end in self.segments:
             if t < end:
-                return name in names
-        return bool(self.segments) and self.segments[-1][0] in names
+                return name
+        return self.segments[-1][0] if self.segments else None
 
     def next_boundary(self, t: float) -> float | None:
         """The next end of a running script's segment after ``t`` [s] (None when idle)."""
