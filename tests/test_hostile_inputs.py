@@ -205,6 +205,7 @@ def _option_cases(out: Path, examples: str) -> list[tuple[list[str], str]]:
     ex = ["--examples", examples]
     return [
         (["clear", "--starts", "2000"], "--starts"),
+        (["bench", "episode", "--repeats", "0"], "--repeats"),
         (["clear", "--starts", "0"], "--starts"),
         (["scene", "--count", "500"], "--count"),
         (["scene", "--seed", "1099511627776"], "--seed"),

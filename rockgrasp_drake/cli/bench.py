@@ -14,6 +14,7 @@ from rockgrasp_drake.cli.options import (
     add_out,
     add_scenario,
     add_seed,
+    int_in,
 )
 from rockgrasp_drake.core.outputs import OutputLock, atomic_write_text
 
@@ -41,6 +42,12 @@ def add_bench(sub) -> None:
         "reference physics",
         physics=False,
     )
+    p.add_argument(
+        "--repeats",
+        type=int_in(1, 20),
+        default=3,
+        help="episode: runs of each physics, in turn; medians are reported (3)",
+    )
     add_json(p)
     p.set_defaults(func=_cmd_bench)
 
@@ -56,7 +63,9 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
     if args.which == "episode":
         from rockgrasp_drake.benchmarks.episode import bench_episode
 
-        return bench_episode(scenario, detector(args.examples), seed=args.seed)
+        return bench_episode(
+            scenario, detector(args.examples), seed=args.seed, repeats=args.repeats
+        )
     if args.which == "robot":
         from rockgrasp_drake.benchmarks.robot import bench_robot
 
