@@ -357,10 +357,10 @@ def run_executor(
     The end is Drake's: a Simulator monitor returns ``ReachedTermination`` at the first step at
     which ``until`` holds. The runner does only what events inside the systems cannot: it wakes
     the objects near the grasp, keeps what the hand lifted awake while the hand may hold it, and
-    locks them again once they rest (joint locks and collision
-    filters, :class:`~rockgrasp_drake.station.resting.RestingObjects`), turns a failing physics
-    step into the executor's ``physics_fault``, and reports each finished action. It reads the
-    executor through its ``status`` port and writes to it only through ``abort``."""
+    locks them again once they rest (joint locks and collision filters,
+    :class:`~rockgrasp_drake.station.resting.RestingObjects`), turns a failing physics step into
+    the executor's ``physics_fault``, and reports each finished action. It reads the executor
+    through its ``status`` port and writes to it only through ``abort``."""
     context = simulator.get_mutable_context()
     executor = episode.executor
     executor_context = executor.GetMyMutableContextFromRoot(context)

@@ -166,10 +166,9 @@ def load_compiled_kernels(detector: GraspDetector) -> None:
     u, v = np.meshgrid(np.linspace(-0.1, 0.1, 21), np.linspace(-0.1, 0.1, 21))
     height = np.sqrt(np.clip(0.05**2 - u**2 - v**2, 0.0, None))
     points = np.column_stack([u.ravel(), v.ravel(), height.ravel()])
-    normals = points - [0.0, 0.0, -0.01]
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    on_dome = height.ravel() > 0.01
-    grasps = sample_grasps(points[on_dome], normals[on_dome], 16, rng)
+    dome = points[height.ravel() > 0.01]
+    normals = dome / np.linalg.norm(dome, axis=1, keepdims=True)  # outward from its centre
+    grasps = sample_grasps(dome, normals, 16, rng)
     detector.predict(points, grasps)
     planner = HandClosingPlanner(PerceivedScene(points))
     for i in range(len(grasps)):

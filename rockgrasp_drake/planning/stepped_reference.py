@@ -61,7 +61,8 @@ def _hand_tables(cls: type, config: PlannerConfig) -> dict:
     """The scene-independent attributes of a ``cls`` planner for ``config``
     (``cls._build_hand_tables``), built once per process and shared, read-only, by every
     planner of that class and configuration: a selection builds a planner for its frame, and
-    these tables took ≈ 0.1 s of it (cProfile of ``bench episode``)."""
+    these tables took 0.1-0.2 s of it (BENCHMARKS.md). The closing series' memo grows as the
+    planners use it, so planners are for one thread (processes share nothing)."""
     blank = cls.__new__(cls)
     blank.config = config
     blank._build_hand_tables()
