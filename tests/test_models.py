@@ -239,7 +239,12 @@ def test_hand_joints_limits_and_actuators():
     assert [a.name() for a in actuators] == list(models.HAND_ACTUATORS)
     assert all(a.has_controller() for a in actuators)
     efforts = {a.name(): a.effort_limit() for a in actuators}
-    assert efforts["bh_f3_proximal_joint"] == pytest.approx(2 * efforts["bh_f1_proximal_joint"])
+    # One motor per finger, the same on all three: the same torque, and the damping that caps
+    # the saturated closing speed at 2.5 rad/s.
+    assert len({efforts[n] for n in models.HAND_PROXIMAL_JOINTS}) == 1
+    for name in models.HAND_PROXIMAL_JOINTS:
+        damping = plant.GetJointByName(name, hand).default_damping()
+        assert efforts[name] / damping == pytest.approx(2.5)
     np.testing.assert_allclose(
         [efforts[n] for n in models.HAND_PROXIMAL_JOINTS], models.HAND_PROXIMAL_EFFORT_LIMITS
     )

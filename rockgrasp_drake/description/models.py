@@ -128,9 +128,12 @@ HAND_PALM_HEIGHT = 0.08
 HAND_SPREAD_LIMITS = (0.0, np.pi)
 HAND_PROXIMAL_LIMITS = (0.0, 2.44)
 HAND_DISTAL_LIMITS = (0.0, 0.84)
-#: Proximal-joint effort limits [N·m] for F1, F2, F3: F3 (thumb) gets twice the torque of each
-#: of F1/F2 (docs/drake_notes.md, "Torque-limited closing"; §2.3 breakaway 0.5–1.5 N·m).
-HAND_PROXIMAL_EFFORT_LIMITS = np.array([1.0, 1.0, 2.0])
+#: Proximal-joint effort limits [N·m] for F1, F2, F3. Every finger has the same motor (0.0367 N·m
+#: × 125 ≈ 4.6 N·m before the worm's losses, docs/robot_facts.md §2.4), so each gets the same
+#: limit: 2.0 N·m presses 17–29 N at a contact 7–12 cm from the flexion axis, the published
+#: active fingertip force (15–20 N) and finger load (2 kg). docs/drake_notes.md, "Torque-limited
+#: closing", has the trials that chose it.
+HAND_PROXIMAL_EFFORT_LIMITS = np.array([2.0, 2.0, 2.0])
 #: Distal-joint effort limits [N·m]: the same motor through 93.75:1 instead of 125:1 (§2.3).
 HAND_DISTAL_EFFORT_LIMITS = HAND_PROXIMAL_EFFORT_LIMITS * 93.75 / 125.0
 
