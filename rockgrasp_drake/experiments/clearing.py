@@ -27,6 +27,7 @@ import numpy as np
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
+from rockgrasp_drake.experiments.paired import paired_difference
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.selection import DEFAULT_STARTS
@@ -236,13 +237,27 @@ def run_fig6(
         record=record,
     )
     rows, summary_rows = [], []
+    by_level: dict[tuple[str, str], list[float]] = {}
     for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
         label = f"{seconds:g} s" if in_time else f"{evals} evaluations"
         pile_rows = [_pile_row(summary) for summary in pile_summaries]
         for i, row in enumerate(pile_rows):
             rows.append({"method": method, "budget": label, "pile": i + 1, **row})
         summary_rows.append(_fig6_summary_row(method, label, seconds, pile_rows))
+        by_level[(method, label)] = [r["success"] for r in pile_rows]
     write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
+    paired = paired_rows(by_level, selectors)
+    if paired:  # two methods or more
+        write_table(
+            out_dir,
+            "fig6_paired",
+            paired,
+            title="Figure 6, paired: per-pile differences of success rates, method a − method b",
+            notes=f"Every method cleared the same {piles} seeded piles. mean_difference is the "
+            "mean over the piles of a's success rate minus b's; ci_low/ci_high its bootstrap "
+            "95 % interval (piles resampled); wilcoxon_p the two-sided Wilcoxon signed-rank "
+            "test's; a_better/b_better the piles each method did better on.",
+        )
     paper = [r for r in read_paper("figure6_rock_clearing") if r["pile"] == "avg"]
     write_table(
         out_dir,
@@ -256,12 +271,39 @@ def run_fig6(
             if in_time
             else "planner evaluations matched to the paper's regime (its planner took about "
             "0.1 s a call: 1 s ≈ 8 evaluations, 5 s ≈ 40)."
-        ),
+        )
+        + (" Paired per-pile differences: fig6_paired.md." if paired else ""),
         paper_rows=paper,
         paper_title="The paper's averages (Figure 6)",
     )
     _plot(Path(out_dir) / "fig6.png", partial(_draw_fig6, summary_rows=summary_rows, paper=paper))
-    return {"rows": summary_rows, "out": str(out_dir)}
+    return {"rows": summary_rows, "paired": paired, "out": str(out_dir)}
+
+
+def paired_rows(
+    by_level: dict[tuple[str, str], list[float]], methods: tuple[str, ...]
+) -> list[dict]:
+    """For each budget, every later method against every earlier one of ``methods`` on the same
+    piles (:func:`~rockgrasp_drake.experiments.paired.paired_difference`); ``by_level`` maps
+    ``(method, budget)`` to the per-pile success rates in pile order. A pile on which either
+    method took no action (no rate) is left out of that pair."""
+    budgets = list(dict.fromkeys(budget for _, budget in by_level))
+    rows = []
+    for budget in budgets:
+        for j, a in enumerate(methods):
+            for b in methods[:j]:
+                if (a, budget) not in by_level or (b, budget) not in by_level:
+                    continue
+                pairs = [
+                    (x, y)
+                    for x, y in zip(by_level[(a, budget)], by_level[(b, budget)], strict=True)
+                    if not (math.isnan(x) or math.isnan(y))
+                ]
+                if not pairs:
+                    continue
+                diff = paired_difference([x for x, _ in pairs], [y for _, y in pairs])
+                rows.append({"budget": budget, "a": a, "b": b, **diff.row()})
+    return rows
 
 
 def _fig6_summary_row(method: str, label: str, seconds: float, pile_rows: list[dict]) -> dict:
