@@ -181,3 +181,9 @@ def test_fig6_runs_the_example_in_spawned_workers(
     for path in episodes:
         summary = json.loads(path.read_text())
         assert summary["selector"] == USER and summary["actions"] == 1
+    # The finished run's record, and the report that gathers it.
+    run = json.loads((out / "run.json").read_text())
+    assert run["command"] == "rockgrasp experiment fig6"
+    assert run["options"]["piles"] == 1 and run["options"]["selector"] == [USER]
+    assert run_cli("report", str(out), cwd=REPO_ROOT).returncode == 0
+    assert "rockgrasp experiment fig6" in (out / "report.md").read_text()

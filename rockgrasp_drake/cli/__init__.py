@@ -3,8 +3,9 @@
 Every command refuses bad input with exit code 2 and one line on stderr that names the input and
 what was expected; with ``--json`` the last line of stdout is one JSON object. One module per
 command group (:mod:`.pile`: clear, scene; :mod:`.show`: diagram, view; :mod:`.collect`;
-:mod:`.experiment` and :mod:`.clearing`; :mod:`.bench`), the options they share defined once in
-:mod:`.options`, and how a command ends (exit code, errors, results) in :mod:`.outcome`.
+:mod:`.experiment` and :mod:`.clearing`; :mod:`.report`; :mod:`.bench`), the options they share
+defined once in :mod:`.options`, and how a command ends (exit code, errors, results) in
+:mod:`.outcome`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from rockgrasp_drake.cli.inputs import check_output_folder, check_writable_outpu
 from rockgrasp_drake.cli.options import Parser
 from rockgrasp_drake.cli.outcome import run_command
 from rockgrasp_drake.cli.pile import add_clear, add_scene
+from rockgrasp_drake.cli.report import add_report
 from rockgrasp_drake.cli.show import add_diagram, add_view
 
 __all__ = ["check_output_folder", "check_writable_output", "main", "make_parser"]
@@ -37,6 +39,7 @@ def make_parser() -> argparse.ArgumentParser:
     add_view(sub)
     add_collect(sub)
     add_experiment(sub)
+    add_report(sub)
     add_bench(sub)
     snapshot.add_command(sub)
     return parser

@@ -8,6 +8,8 @@ experiments (episodes on seeded piles) are in :mod:`rockgrasp_drake.cli.clearing
 from __future__ import annotations
 
 import argparse
+import functools
+import time
 from pathlib import Path
 
 from rockgrasp_drake.cli.clearing import add_clearing_experiments
@@ -33,6 +35,7 @@ from rockgrasp_drake.cli.options import (
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.core.provenance import write_run_record
 
 
 def add_experiment(sub) -> None:
@@ -49,6 +52,32 @@ def add_experiment(sub) -> None:
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
+    for name, parser in which.choices.items():
+        parser.set_defaults(func=_recorded(name, parser.get_default("func")))
+
+
+def _recorded(name: str, func):
+    """Experiment ``name``'s command ``func``, writing its run record (``run.json``: settings,
+    versions, machine, commit, :mod:`rockgrasp_drake.core.provenance`) into ``--out`` once it
+    has finished, for ``rockgrasp report``."""
+
+    @functools.wraps(func)
+    def run(args: argparse.Namespace) -> dict:
+        started = time.time()
+        result = func(args)
+        options = {
+            k: v for k, v in vars(args).items() if k not in ("func", "command", "experiment")
+        }
+        write_run_record(
+            args.out,
+            f"rockgrasp experiment {name}",
+            options,
+            started=started,
+            finished=time.time(),
+        )
+        return result
+
+    return run
 
 
 def _add_table1(which) -> None:
