@@ -29,20 +29,21 @@ from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.description.camera import ToFNoiseConfig
 
 #: The object kinds a pile can be made of.
-OBJECT_KINDS = ("rocks", "regular", "mixed", "meshes")
+OBJECT_KINDS = ("rocks", "stones", "regular", "mixed", "meshes")
 
 
 @dataclass
 class PileConfig:
     """The objects of the pile and how they are dropped and settled (docs/design.md, piece 1).
 
-    Objects are generated from the scenario's seed (``kind: rocks``, ``regular``, or ``mixed``: a
-    seeded share of up to half household objects, the rest rocks, as in the paper's training piles
-    of "man-made and natural objects") or read from a folder of the user's object files
-    (``kind: meshes``, ``mesh_dir``: .obj/.stl/.ply meshes and URDF/SDF models, open or concave
-    ones too; ``mesh_scale`` for files not in metres). They are dropped from
-    above the pile area in a seeded random order and pose, and simulated until every object's speed
-    is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
+    Objects are generated from the scenario's seed (``kind: rocks``; ``stones``, a second rock
+    generator of river stones, slabs and fractured blocks, shapes the detector was not trained on;
+    ``regular``; or ``mixed``: a seeded share of up to half household objects, the rest rocks, as
+    in the paper's training piles of "man-made and natural objects") or read from a folder of the
+    user's object files (``kind: meshes``, ``mesh_dir``: .obj/.stl/.ply meshes and URDF/SDF
+    models, open or concave ones too; ``mesh_scale`` for files not in metres). They are dropped
+    from above the pile area in a seeded random order and pose, and simulated until every object's
+    speed is below ``settle_speed_mps`` or ``settle_timeout_s`` passes.
     """
 
     kind: str = "rocks"

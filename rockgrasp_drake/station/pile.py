@@ -25,6 +25,7 @@ from rockgrasp_drake.station.household import make_regular_objects
 from rockgrasp_drake.station.mesh_import import load_object_files
 from rockgrasp_drake.station.objects import ObjectSpec
 from rockgrasp_drake.station.rocks import make_rocks
+from rockgrasp_drake.station.stones import make_stones
 
 #: How many random spots each object's drop position is chosen from.
 _DROP_CANDIDATES = 16
@@ -32,11 +33,13 @@ _DROP_CANDIDATES = 16
 
 def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
     """The objects of a pile: generated from the seed (:mod:`~rockgrasp_drake.station.rocks`,
-    :mod:`~rockgrasp_drake.station.household`), or the user's object files (``kind: meshes``,
-    :mod:`~rockgrasp_drake.station.mesh_import`)."""
+    :mod:`~rockgrasp_drake.station.stones`, :mod:`~rockgrasp_drake.station.household`), or the
+    user's object files (``kind: meshes``, :mod:`~rockgrasp_drake.station.mesh_import`)."""
     rng = rng_for(seed, "pile", "objects")
     if pile.kind == "rocks":
         return make_rocks(pile.count, rng)
+    if pile.kind == "stones":
+        return make_stones(pile.count, rng)
     if pile.kind == "regular":
         return make_regular_objects(pile.count, rng)
     if pile.kind == "mixed":

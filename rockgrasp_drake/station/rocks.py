@@ -36,13 +36,20 @@ from rockgrasp_drake.station.materials import ROCK_FRICTION, ROCK_TYPES, rock_co
 from rockgrasp_drake.station.mesh_geometry import convex_hull, surface_mesh
 from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
 
-__all__ = ["make_rock", "make_rocks", "rock_from_seed"]
+__all__ = [
+    "icosphere",
+    "make_rock",
+    "make_rocks",
+    "recentre_at_com",
+    "rock_from_seed",
+    "unit_vectors",
+]
 
 _ROCK_SUBDIVISIONS = 2
 
 
 @functools.cache
-def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
+def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     """The unit icosphere split ``subdivisions`` times (read-only; every rock starts from it)."""
     t = (1.0 + math.sqrt(5.0)) / 2.0
     v = np.array(
@@ -111,12 +118,15 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     return v, f
 
 
-def _unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+def unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` directions drawn uniformly on the unit sphere, (n, 3)."""
     d = rng.normal(size=(n, 3))
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def _recentre(vertices: np.ndarray, faces: np.ndarray, density: float) -> tuple[np.ndarray, float]:
+def recentre_at_com(
+    vertices: np.ndarray, faces: np.ndarray, density: float
+) -> tuple[np.ndarray, float]:
     """Shift vertices so the COM (per Drake) is at the origin; return them and the mass."""
     M = CalcSpatialInertia(surface_mesh(vertices, faces), density)
     vertices = vertices - M.get_com()
@@ -136,11 +146,11 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     density = float(rng.uniform(rho_lo, rho_hi))
     rgba = rock_colour(rng, base_rgb)
 
-    sphere, _ = _icosphere(_ROCK_SUBDIVISIONS)
+    sphere, _ = icosphere(_ROCK_SUBDIVISIONS)
     # Low-frequency radial noise: a few broad Gaussian bumps (+) and dents (-), plus a little
     # per-vertex roughness that gives the hull its irregular facets.
     n_bumps = int(rng.integers(4, 9))
-    directions = _unit_vectors(rng, n_bumps)
+    directions = unit_vectors(rng, n_bumps)
     amplitudes = rng.uniform(-0.22, 0.30, size=n_bumps)
     widths = rng.uniform(0.35, 0.9, size=n_bumps)  # radians
     angles = np.arccos(np.clip(sphere @ directions.T, -1.0, 1.0))
@@ -150,7 +160,7 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     # Chipped faces: squash the cap beyond a random plane into a gently curved facet (the first,
     # deeper one is a face to rest on).
     n_chips = int(rng.integers(2, 6))
-    for k, normal in enumerate(_unit_vectors(rng, n_chips)):
+    for k, normal in enumerate(unit_vectors(rng, n_chips)):
         h = points @ normal
         depth = rng.uniform(0.12, 0.25) if k == 0 else rng.uniform(0.03, 0.12)
         cut = h.max() - depth * (h.max() - h.min())
@@ -163,7 +173,7 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     points = points * (target / np.ptp(points, axis=0))
 
     vertices, faces = convex_hull(points)
-    vertices, mass = _recentre(vertices, faces, density)
+    vertices, mass = recentre_at_com(vertices, faces, density)
     return ObjectSpec(
         name=name,
         kind="rock",
