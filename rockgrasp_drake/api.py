@@ -193,6 +193,7 @@ def run_episode(
     selector: str = "ges",
     budget_s: float | None = None,
     budget_evals: int | None = None,
+    budget_clock: str = "wall",
     starts: int | None = None,
     max_actions: int = 40,
     examples: str | Path | None = None,
@@ -205,6 +206,8 @@ def run_episode(
     ``file.py:Class`` (:mod:`rockgrasp_drake.selectors`). The budget per choice:
     ``budget_s`` seconds and/or ``budget_evals`` planner evaluations (both limits apply when
     both are given); neither: 8 evaluations (the paper's 1 s regime; deterministic).
+    ``budget_clock``: what ``budget_s`` counts, ``"wall"`` (the robot's clock) or ``"cpu"``
+    (this process's CPU time, :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`).
     ``starts``: the k-NN's best grasps whose rotations are the candidates (default 10).
     ``examples``: the k-NN's examples (default: the built-in set, built on first use).
     ``rrd``: a recording of the whole episode (None: none). ``progress`` gets one line per
@@ -224,6 +227,7 @@ def run_episode(
         selector=selector,
         budget_s=budget_s,
         budget_evals=8 if budget_s is None and budget_evals is None else budget_evals,
+        budget_clock=budget_clock,
         n_starts=DEFAULT_STARTS if starts is None else starts,
     )
     detector = None

@@ -20,6 +20,7 @@ perceived cloud is used here (docs/design.md, the wall): no object pose or mesh.
 """
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,15 @@ MAX_CANDIDATES = 2000
 #: Longest wall-clock budget of one choice [s], and most planner evaluations.
 MAX_BUDGET_S = 3600.0
 MAX_BUDGET_EVALS = 100_000
+#: The clocks a time budget runs on. ``wall``: the robot's clock, from the depth image to the
+#: choice (the paper's 1 s and 5 s). ``cpu``: this process's CPU time (``time.process_time``,
+#: all its threads), so a budget buys the same computation whatever else runs on the machine;
+#: an experiment's workers each get a fixed share of the cores (:mod:`rockgrasp_drake.core.
+#: cores`), on which CPU time and wall time agree when nothing else runs.
+BUDGET_CLOCKS: dict[str, Callable[[], float]] = {
+    "wall": time.perf_counter,
+    "cpu": time.process_time,
+}
 
 
 @dataclass(frozen=True)
@@ -72,8 +82,10 @@ class SelectorConfig:
     """
 
     selector: str = "ges"
-    #: Wall-clock budget [s] from the depth image to the choice; None for no time limit.
+    #: Time budget [s] from the depth image to the choice; None for no time limit.
     budget_s: float | None = 1.0
+    #: The clock ``budget_s`` is measured on (:data:`BUDGET_CLOCKS`).
+    budget_clock: str = "wall"
     #: Planner-evaluation budget; None for no count limit.
     budget_evals: int | None = None
     n_random: int = 2000
@@ -86,6 +98,8 @@ class SelectorConfig:
     def __post_init__(self) -> None:
         """Refuse settings no run can honour, naming the CLI option that sets each."""
         budgeted = self.selector_class().budgeted
+        if self.budget_clock not in BUDGET_CLOCKS:
+            raise InputError(f"--budget-clock {self.budget_clock!r}", " or ".join(BUDGET_CLOCKS))
         if self.budget_s is None and self.budget_evals is None and budgeted:
             raise InputError("--budget", "a time (seconds) or an evaluation count")
         if self.budget_s is not None and not 0 < self.budget_s <= MAX_BUDGET_S:
@@ -119,6 +133,10 @@ class SelectorConfig:
     def selector_class(self) -> type[Selector]:
         """The :class:`~rockgrasp_drake.selectors.Selector` subclass ``selector`` names."""
         return selector_class(self.selector)
+
+    def clock(self) -> Callable[[], float]:
+        """The clock of the time budget: its readings [s] (:data:`BUDGET_CLOCKS`)."""
+        return BUDGET_CLOCKS[self.budget_clock]
 
 
 class EmptyPileError(InputError):
@@ -188,18 +206,19 @@ def select_grasp(
 ) -> Selection:
     """Choose a grasp on ``perception`` within ``config``'s budget.
 
-    ``started`` is the ``time.perf_counter()`` at which the depth image arrived (default: now);
-    a wall-clock budget runs from it. No contact is sampled within :data:`AVOID_RADIUS` of the
+    ``started`` is the reading of ``config.clock()`` at which the depth image arrived (default:
+    now); a time budget runs from it. No contact is sampled within :data:`AVOID_RADIUS` of the
     points ``avoid_W`` (K, 3) (e.g. where the last grasps failed: the same spot, seen the same
     way, would be chosen again), unless that leaves nothing to grasp.
     """
-    started = time.perf_counter() if started is None else started
+    clock = config.clock()
+    started = clock() if started is None else started
     method = config.selector_class()
     if issubclass(method, FacetPlanner):
-        return select_facet_grasp(perception, rng, started=started, avoid_W=avoid_W)
+        return select_facet_grasp(perception, rng, started=started, avoid_W=avoid_W, clock=clock)
     budget = None
     if method.budgeted:
-        budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals)
+        budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals, clock=clock)
         budget.start(at=started)
     random = _random_grasps(perception, config, rng, avoid_W)
     prediction = detector.predict(perception.points_W, random)
@@ -251,7 +270,7 @@ def select_grasp(
         predicted_quality=start_value,
         planned_quality=None if plan is None else plan.quality,
         evaluations=0 if run is None else run.evaluations,
-        seconds=time.perf_counter() - started,
+        seconds=clock() - started,
         stop_reason=method.name if run is None else run.stop_reason,
         random_grasps=random,
         random_predictions=predicted,
@@ -313,6 +332,7 @@ def select_facet_grasp(
     *,
     started: float | None = None,
     avoid_W: np.ndarray | None = None,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> Selection:
     """The geometric planner alone (paper, *Planning* and Figure 4): segment the cloud into
     facets, try every facet grasp (thumb along either axis, each opening from the facet's extent
@@ -321,7 +341,7 @@ def select_facet_grasp(
     Facets whose centre is outside the graspable part of the workspace (the tray) or near a
     point to avoid are skipped.
     """
-    started = time.perf_counter() if started is None else started
+    started = clock() if started is None else started
     facets = segment_facets(
         perception.points_W,
         perception.normals_W,
@@ -363,7 +383,7 @@ def select_facet_grasp(
         predicted_quality=float(qualities[best]),
         planned_quality=float(qualities[best]),
         evaluations=len(plans),
-        seconds=time.perf_counter() - started,
+        seconds=clock() - started,
         stop_reason="all facets",
         random_grasps=batch,
         random_predictions=qualities,

@@ -105,6 +105,8 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["collect", "--grasps", "-5", "--out", str(out / "c.npz")], "--grasps"),
         (["experiment", "fig6", "--piles", "0", "--out", str(out)], "--piles"),
         (["experiment", "fig6", "--budget-mode", "never", "--out", str(out)], "--budget-mode"),
+        (["experiment", "fig6", "--budget-clock", "cpu", "--out", str(out)], "--budget-clock"),
+        (["clear", "--budget-clock", "sundial"], "--budget-clock"),
         (["experiment", "budget-sweep", "--budgets", "0", "--out", str(out)], "--budgets"),
         (["experiment", "fig4", "--workers", "0", "--out", str(out)], "--workers"),
         (["bench", "everything"], "which"),

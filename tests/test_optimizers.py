@@ -220,6 +220,31 @@ def test_wall_clock_budgets_hold_within_5_percent(seconds):
         assert res.best_value == max(s.value for s in res.trace)
 
 
+def test_a_cpu_time_budget_counts_computation_not_waiting():
+    # A planner that waits 20 ms (another process has the core) and one that computes 20 ms:
+    # on the CPU clock the waiting is free, on the wall clock both spend the budget.
+    f = _sinusoids(1)
+
+    def waits(i: int) -> float:
+        time.sleep(0.02)
+        return float(f[i])
+
+    def computes(i: int) -> float:
+        end = time.process_time() + 0.02
+        while time.process_time() < end:
+            pass
+        return float(f[i])
+
+    def run(evaluate, clock):
+        return run_optimizer(GridSearch(M), evaluate, Budget(seconds=0.2, clock=clock))
+
+    assert run(waits, time.perf_counter).evaluations <= 10
+    waited = run(waits, time.process_time)
+    assert waited.evaluations == M and waited.stop_reason == "done"
+    computed = run(computes, time.process_time)
+    assert 5 <= computed.evaluations <= 10 and computed.elapsed <= 1.05 * 0.2
+
+
 def test_step_cost_estimate_guards_the_first_step():
     res = run_optimizer(
         GridSearch(5), lambda i: pytest.fail("no time"), Budget(0.01), step_cost_estimate=0.02

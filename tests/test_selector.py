@@ -1,14 +1,17 @@
 """Grasp selection within a budget, alone and as the GraspSelector LeafSystem."""
 
+import time
+
 import numpy as np
 import pytest
 import rerun as rr
 from pydrake.systems.analysis import Simulator
 
+from rockgrasp_drake.cli.options import BUDGET_CLOCK_NAMES
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.perception.perceive import workspace_of
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.selection import BUDGET_CLOCKS, SelectorConfig
 from rockgrasp_drake.selectors import BUILTIN_SELECTORS
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 
@@ -38,6 +41,7 @@ def test_bad_selector_configs(kwargs) -> None:
         ({"budget_s": float("inf")}, "--budget inf"),
         ({"budget_s": None, "budget_evals": 10**9}, "--budget-evals"),
         ({"selector": "bogus"}, "--selector"),
+        ({"budget_clock": "sundial"}, "--budget-clock 'sundial'"),
     ],
 )
 def test_selector_configs_are_refused_by_the_option_a_user_sets(kwargs, option: str) -> None:
@@ -348,3 +352,9 @@ def test_compiled_kernels_are_loaded_before_the_first_choice(
     )
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.startswith("ok")
+
+
+def test_the_budget_clocks_are_the_options_choices() -> None:
+    assert tuple(BUDGET_CLOCKS) == BUDGET_CLOCK_NAMES
+    assert SelectorConfig(budget_clock="cpu").clock() is time.process_time
+    assert SelectorConfig().clock() is time.perf_counter

@@ -14,11 +14,13 @@ from rockgrasp_drake.cli.inputs import (
     load_scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
+    add_budget_clock,
     add_episode_options,
     add_selectors_argument,
     add_starts_argument,
     int_in,
 )
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS
 
@@ -49,6 +51,7 @@ def add_clearing_experiments(which) -> None:
         default="evals",
         help="evals: 8 / 40 planner evaluations (deterministic); time: 1 s / 5 s",
     )
+    add_budget_clock(f6)
     f6.set_defaults(func=_cmd_fig6)
     sweep = which.add_parser(
         "budget-sweep",
@@ -99,6 +102,11 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.description.scenario import default_scenario_path
     from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
 
+    if args.budget_clock != "wall" and args.budget_mode != "time":
+        raise InputError(
+            f"--budget-clock {args.budget_clock}",
+            "--budget-mode time with it (an evaluation budget counts no time)",
+        )
     common = _episode_experiment(args, "fig6", default_scenario_path())
     examples = examples_path(args.examples)
     with OutputLock(args.out, "--out"):
@@ -106,6 +114,7 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
             args.out,
             examples,
             budget_mode=args.budget_mode,
+            budget_clock=args.budget_clock,
             starts=args.starts,
             selectors=tuple(args.selector or FIG6_SELECTORS),
             **common,

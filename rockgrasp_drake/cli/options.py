@@ -229,7 +229,8 @@ def add_selector_arguments(p) -> None:
         type=budget_seconds,
         default=None,
         metavar="TIME",
-        help="wall-clock budget per choice, e.g. 1s (the paper's 1 s / 5 s); machine-dependent",
+        help="time budget per choice, e.g. 1s (the paper's 1 s / 5 s; on the wall clock unless "
+        "--budget-clock cpu); machine-dependent",
     )
     budget.add_argument(
         "--budget-evals",
@@ -238,8 +239,24 @@ def add_selector_arguments(p) -> None:
         metavar="N",
         help="planner evaluations per choice (default 8, the paper's 1 s regime; deterministic)",
     )
+    add_budget_clock(p)
     add_starts_argument(p)
     add_examples(p)
+
+
+#: ``--budget-clock`` choices: the keys of :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`.
+BUDGET_CLOCK_NAMES = ("wall", "cpu")
+
+
+def add_budget_clock(p) -> None:
+    """``--budget-clock wall|cpu``: what a time budget counts."""
+    p.add_argument(
+        "--budget-clock",
+        choices=BUDGET_CLOCK_NAMES,
+        default="wall",
+        help="what a time budget counts: wall, the robot's clock (the paper's; default), or "
+        "cpu, this process's CPU time (the same computation whatever else runs on the machine)",
+    )
 
 
 def add_selectors_argument(p, verb: str, default: str) -> None:

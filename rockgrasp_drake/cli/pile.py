@@ -52,6 +52,7 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
         selector=args.selector,
         budget_s=args.budget,
         budget_evals=args.budget_evals,
+        budget_clock=args.budget_clock,
         starts=args.starts,
         max_actions=args.max_actions,
         examples=args.examples,

@@ -160,6 +160,7 @@ def _run_levels(
     starts: int,
     executor,
     record: bool,
+    budget_clock: str = "wall",
 ) -> list[list[dict]]:
     """Each level's episode summaries, one a pile in pile order; every level's piles are the
     same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together."""
@@ -178,6 +179,7 @@ def _run_levels(
                 examples_path=str(examples_path),
                 record=record,
                 starts=starts,
+                budget_clock=budget_clock,
             ),
         )
         for level in levels
@@ -202,12 +204,15 @@ def run_fig6(
     selectors: tuple[str, ...] = FIG6_SELECTORS,
     executor=None,
     record: bool = True,
+    budget_clock: str = "wall",
 ) -> dict:
     """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
     :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
     ``piles`` rock piles, with ``starts`` k-NN starting points in each choice's candidate
-    list."""
+    list. In ``budget_mode`` ``"time"`` the budgets are seconds on ``budget_clock``
+    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
     in_time = budget_mode == "time"
+    on_cpu = in_time and budget_clock == "cpu"
     plan = [
         (method, budget, seconds, evals)
         for method in selectors
@@ -216,7 +221,7 @@ def run_fig6(
     levels = [
         _Level(
             method,
-            f"{budget}_{budget_mode}",
+            f"{budget}_{budget_mode}" + ("_cpu" if on_cpu else ""),
             seconds if in_time else None,
             evals if budget_mode == "evals" else None,
         )
@@ -235,11 +240,12 @@ def run_fig6(
         starts=starts,
         executor=executor,
         record=record,
+        budget_clock=budget_clock,
     )
     rows, summary_rows = [], []
     by_level: dict[tuple[str, str], list[float]] = {}
     for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
-        label = f"{seconds:g} s" if in_time else f"{evals} evaluations"
+        label = f"{seconds:g} s" + (" CPU" if on_cpu else "") if in_time else f"{evals} evaluations"
         pile_rows = [_pile_row(summary) for summary in pile_summaries]
         for i, row in enumerate(pile_rows):
             rows.append({"method": method, "budget": label, "pile": i + 1, **row})
@@ -267,7 +273,9 @@ def run_fig6(
         notes=f"{piles} piles of 11 rocks, at most {max_actions} actions each; success = "
         "actions that lifted a rock / actions, mean ± std over the piles. Budgets as "
         + (
-            "the paper's wall-clock seconds (machine-dependent)."
+            "the paper's seconds, of this process's CPU time (a fixed share of the machine)."
+            if on_cpu
+            else "the paper's wall-clock seconds (machine-dependent)."
             if in_time
             else "planner evaluations matched to the paper's regime (its planner took about "
             "0.1 s a call: 1 s ≈ 8 evaluations, 5 s ≈ 40)."

@@ -43,6 +43,8 @@ class EpisodeCell:
     #: The physics the scenario runs under (:data:`~rockgrasp_drake.description.physics.
     #: PHYSICS_NAMES`).
     physics: str = "scenario"
+    #: What ``budget_s`` counts (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`).
+    budget_clock: str = "wall"
 
 
 _detectors: dict = {}
@@ -63,6 +65,7 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
         selector=cell.selector,
         budget_s=cell.budget_s,
         budget_evals=cell.budget_evals,
+        budget_clock=cell.budget_clock,
         n_starts=cell.starts,
     )
     detector = None
@@ -106,6 +109,8 @@ def cell_parameters(cell: EpisodeCell) -> dict:
     contents of its input files."""
     fields = asdict(cell)
     fields.pop("record")
+    if fields["budget_clock"] == "wall":  # runs stored before the clock was a setting used it
+        fields.pop("budget_clock")
     fields["scenario_digest"] = _file_digest(cell.scenario_path)
     fields["examples_digest"] = _file_digest(cell.examples_path)
     return fields

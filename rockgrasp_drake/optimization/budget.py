@@ -32,14 +32,22 @@ DEFAULT_SAFETY = 1.2
 
 
 class Budget:
-    """A decision budget: wall-clock ``seconds`` (``time.perf_counter``) and/or ``evaluations``.
+    """A decision budget: ``seconds`` on ``clock`` (default the wall clock, ``time.perf_counter``;
+    ``time.process_time`` counts this process's CPU time) and/or ``evaluations``.
 
     At least one limit must be given; with both, the first one reached ends the run. The clock
     starts at :meth:`start` (called by :func:`run_optimizer` if not before, so a caller can start
-    it earlier to include, e.g., the k-NN time in the same window).
+    it earlier to include, e.g., the k-NN time in the same window). :func:`run_optimizer` times
+    its steps on the same clock.
     """
 
-    def __init__(self, seconds: float | None = None, evaluations: int | None = None) -> None:
+    def __init__(
+        self,
+        seconds: float | None = None,
+        evaluations: int | None = None,
+        *,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
         if seconds is None and evaluations is None:
             raise InputError("budget", "seconds and/or evaluations")
         self.seconds = None if seconds is None else positive(seconds, "budget seconds")
@@ -47,17 +55,18 @@ class Budget:
             None if evaluations is None else positive_int(evaluations, "budget evaluations")
         )
         self.used_evaluations = 0
+        self.clock = clock
         self._t0: float | None = None
 
     def start(self, at: float | None = None) -> None:
-        """Start the clock now, or at the earlier ``time.perf_counter()`` reading ``at`` (e.g.
-        when the depth image arrived). No-op if already started."""
+        """Start the clock now, or at the earlier reading ``at`` of :attr:`clock` (e.g. when the
+        depth image arrived). No-op if already started."""
         if self._t0 is None:
-            self._t0 = time.perf_counter() if at is None else float(at)
+            self._t0 = self.clock() if at is None else float(at)
 
     def elapsed(self) -> float:
         """Seconds since :meth:`start` (0 before)."""
-        return 0.0 if self._t0 is None else time.perf_counter() - self._t0
+        return 0.0 if self._t0 is None else self.clock() - self._t0
 
     def remaining_seconds(self) -> float:
         """Seconds left (``inf`` without a time limit; may be negative after an overrun)."""
@@ -191,20 +200,21 @@ def run_optimizer(
     longest = _LongestSeen()
     hint = getattr(optimizer, "propose_cost_hint", None)
     trace: list[Step] = []
+    clock = budget.clock
     while (reason := _reason_to_stop(optimizer, budget, longest, hint, est0, safety)) is None:
-        t0 = time.perf_counter()
+        t0 = clock()
         index = optimizer.propose()
-        t1 = time.perf_counter()
+        t1 = clock()
         longest.propose = max(longest.propose, t1 - t0)
         if trace and not budget.fits(safety * (longest.evaluate + longest.observe)):
             reason = "no_time_for_next_step"
             break
         value = evaluate(index)
         budget.charge_evaluation()
-        t2 = time.perf_counter()
+        t2 = clock()
         optimizer.observe(index, value)
         h = _entropy_now(optimizer) if record_entropy else None
-        t3 = time.perf_counter()
+        t3 = clock()
         longest.evaluate = max(longest.evaluate, t2 - t1)
         longest.observe = max(longest.observe, t3 - t2)
         bi, bv = optimizer.best()

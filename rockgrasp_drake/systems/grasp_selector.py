@@ -26,7 +26,6 @@ choice. The chosen grasp's own GP mean ± σ and ``P_max`` and the entropy go to
 point per decision, on ``sim_time`` (a time-series view plots against the active timeline).
 """
 
-import time
 
 import numpy as np
 import rerun as rr
@@ -235,7 +234,7 @@ class GraspSelector(LeafSystem):
         served = context.get_abstract_state(self._served).get_value()
         if request <= served:
             return
-        started = time.perf_counter()
+        started = self._config.clock()()
         try:
             perception = perceive(
                 self._depth.Eval(context).data,
@@ -269,9 +268,9 @@ class GraspSelector(LeafSystem):
                 log_selection(self._recording, selection, request, t)
 
     def select(self, depth: np.ndarray, X_WC: RigidTransform, request: int) -> Selection:
-        """One selection from a depth frame (also usable without a diagram); a wall-clock
-        budget runs from the moment the frame is handed over."""
-        started = time.perf_counter()
+        """One selection from a depth frame (also usable without a diagram); a time budget runs
+        from the moment the frame is handed over."""
+        started = self._config.clock()()
         perception = perceive(depth, self._camera_info, X_WC, self._workspace)
         return self._select(perception, request, started)
 
