@@ -35,7 +35,7 @@ from rockgrasp_drake.cli.options import (
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
-from rockgrasp_drake.core.provenance import write_run_record
+from rockgrasp_drake.core.provenance import source_commit, write_run_record
 
 
 def add_experiment(sub) -> None:
@@ -63,7 +63,7 @@ def _recorded(name: str, func):
 
     @functools.wraps(func)
     def run(args: argparse.Namespace) -> dict:
-        started = time.time()
+        started, source = time.time(), source_commit()
         result = func(args)
         options = {
             k: v for k, v in vars(args).items() if k not in ("func", "command", "experiment")
@@ -74,6 +74,7 @@ def _recorded(name: str, func):
             options,
             started=started,
             finished=time.time(),
+            source=source,
         )
         return result
 

@@ -94,10 +94,18 @@ def _plain(value):
 
 
 def write_run_record(
-    out_dir: Path | str, command: str, options: dict, *, started: float, finished: float
+    out_dir: Path | str,
+    command: str,
+    options: dict,
+    *,
+    started: float,
+    finished: float,
+    source: dict | None = None,
 ) -> Path:
     """``<out_dir>/run.json``: ``command`` (e.g. ``rockgrasp experiment fig6``), its ``options``,
-    the start and end (Unix times) and wall time, versions, machine and commit; atomic."""
+    the start and end (Unix times) and wall time, versions, machine and the commit ``source``
+    (:func:`source_commit`, read when the run started: the checkout may change while it runs;
+    read now if not given); atomic."""
     record = {
         "command": command,
         "options": _plain(options),
@@ -110,6 +118,6 @@ def write_run_record(
         "wall_s": round(finished - started, 1),
         "versions": package_versions(),
         "machine": machine(),
-        "source": source_commit(),
+        "source": source_commit() if source is None else source,
     }
     return atomic_write_text(Path(out_dir) / RUN_RECORD, json.dumps(record, indent=1) + "\n")
