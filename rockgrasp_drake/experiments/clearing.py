@@ -273,7 +273,7 @@ def run_fig6(
         notes=f"{piles} piles of 11 rocks, at most {max_actions} actions each; success = "
         "actions that lifted a rock / actions, mean ± std over the piles. Budgets as "
         + (
-            "the paper's seconds, of this process's CPU time (a fixed share of the machine)."
+            "the paper's seconds, counted in each worker's CPU time (not what else ran)."
             if on_cpu
             else "the paper's wall-clock seconds (machine-dependent)."
             if in_time
