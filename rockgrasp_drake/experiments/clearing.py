@@ -389,7 +389,11 @@ def run_budget_sweep(
         record=record,
     )
     rows = []
+    by_level: dict[tuple[str, str], list[float]] = {}
     for level, pile_summaries in zip(levels, summaries, strict=True):
+        by_level[(level.selector, f"{level.budget_evals or 0} evaluations")] = [
+            _pile_row(summary)["success"] for summary in pile_summaries
+        ]
         successes = sum(summary["successes"] for summary in pile_summaries)
         actions = sum(summary["actions"] for summary in pile_summaries)
         lo, hi = wilson_interval(successes, actions)
@@ -413,10 +417,21 @@ def run_budget_sweep(
         "Wilson intervals over the pooled actions. knn executes the k-NN's best grasp (no "
         "planner call).",
     )
+    paired = paired_rows(by_level, selectors)
+    if paired:
+        write_table(
+            out_dir,
+            "budget_sweep_paired",
+            paired,
+            title="Budget sweep, paired: per-pile differences of success rates at each budget",
+            notes=f"Every selector ran on the same {piles} seeded piles; a − b per pile, its "
+            "mean, bootstrap 95 % interval and the Wilcoxon signed-rank p, as in "
+            "fig6_paired.md.",
+        )
     _plot(
         Path(out_dir) / "budget_sweep.png", partial(_draw_sweep, rows=rows, selectors=selectors)
     )
-    return {"rows": rows, "out": str(out_dir)}
+    return {"rows": rows, "paired": paired, "out": str(out_dir)}
 
 
 def _draw_sweep(ax, *, rows: list[dict], selectors: tuple[str, ...]) -> None:
