@@ -37,11 +37,12 @@ from rockgrasp_drake.station.mesh_geometry import convex_hull, surface_mesh
 from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
 
 __all__ = [
+    "hull_rock",
     "icosphere",
     "make_rock",
     "make_rocks",
-    "recentre_at_com",
     "rock_from_seed",
+    "rock_material",
     "unit_vectors",
 ]
 
@@ -124,7 +125,7 @@ def unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def recentre_at_com(
+def _recentre_at_com(
     vertices: np.ndarray, faces: np.ndarray, density: float
 ) -> tuple[np.ndarray, float]:
     """Shift vertices so the COM (per Drake) is at the origin; return them and the mass."""
@@ -136,15 +137,42 @@ def recentre_at_com(
     return vertices, float(M.get_mass())
 
 
+def rock_material(rng: np.random.Generator) -> tuple[str, float, tuple[float, ...]]:
+    """A random rock type, a density in its range and a colour, drawn from ``rng`` in that
+    order (:mod:`.materials`)."""
+    rock_type = sorted(ROCK_TYPES)[int(rng.integers(len(ROCK_TYPES)))]
+    (rho_lo, rho_hi), base_rgb = ROCK_TYPES[rock_type]
+    density = float(rng.uniform(rho_lo, rho_hi))
+    return rock_type, density, rock_colour(rng, base_rgb)
+
+
+def hull_rock(
+    name: str, points: np.ndarray, density: float, rgba: tuple[float, ...], source: str
+) -> ObjectSpec:
+    """The rock whose shape is the convex hull of ``points``, moved so its centre of mass is at
+    the origin: the collision, visual and perception geometry and the inertia all at once."""
+    vertices, faces = convex_hull(points)
+    vertices, mass = _recentre_at_com(vertices, faces, density)
+    return ObjectSpec(
+        name=name,
+        kind="rock",
+        vertices=vertices,
+        faces=faces,
+        mass=mass,
+        density=density,
+        friction=ROCK_FRICTION,
+        dimensions=tuple(np.ptp(vertices, axis=0)),
+        source=source,
+        rgba=rgba,
+    )
+
+
 def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     """The rock that :func:`make_rock` records as ``generated(seed=<seed>, ...)``."""
     if not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"rock seed {seed!r}", "a non-negative integer")
     rng = np.random.default_rng(int(seed))
-    rock_type = sorted(ROCK_TYPES)[int(rng.integers(len(ROCK_TYPES)))]
-    (rho_lo, rho_hi), base_rgb = ROCK_TYPES[rock_type]
-    density = float(rng.uniform(rho_lo, rho_hi))
-    rgba = rock_colour(rng, base_rgb)
+    rock_type, density, rgba = rock_material(rng)
 
     sphere, _ = icosphere(_ROCK_SUBDIVISIONS)
     # Low-frequency radial noise: a few broad Gaussian bumps (+) and dents (-), plus a little
@@ -171,21 +199,7 @@ def rock_from_seed(seed: int, name: str) -> ObjectSpec:
     target = longest * np.array([1.0, rng.uniform(0.5, 0.9), rng.uniform(0.5, 0.9)])
     points = points - 0.5 * (points.max(axis=0) + points.min(axis=0))
     points = points * (target / np.ptp(points, axis=0))
-
-    vertices, faces = convex_hull(points)
-    vertices, mass = recentre_at_com(vertices, faces, density)
-    return ObjectSpec(
-        name=name,
-        kind="rock",
-        vertices=vertices,
-        faces=faces,
-        mass=mass,
-        density=density,
-        friction=ROCK_FRICTION,
-        dimensions=tuple(np.ptp(vertices, axis=0)),
-        source=f"generated(seed={int(seed)}, type={rock_type})",
-        rgba=rgba,
-    )
+    return hull_rock(name, points, density, rgba, f"generated(seed={int(seed)}, type={rock_type})")
 
 
 def make_rock(rng: np.random.Generator, name: str) -> ObjectSpec:

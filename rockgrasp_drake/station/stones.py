@@ -28,10 +28,8 @@ import numpy as np
 from scipy.spatial import HalfspaceIntersection
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.station.materials import ROCK_FRICTION, ROCK_TYPES, rock_colour
-from rockgrasp_drake.station.mesh_geometry import convex_hull
 from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
-from rockgrasp_drake.station.rocks import icosphere, recentre_at_com, unit_vectors
+from rockgrasp_drake.station.rocks import hull_rock, icosphere, rock_material, unit_vectors
 
 __all__ = ["STONE_FAMILIES", "make_stones", "stone_from_seed"]
 
@@ -99,26 +97,11 @@ def stone_from_seed(seed: int, name: str) -> ObjectSpec:
         raise InputError(f"stone seed {seed!r}", "a non-negative integer")
     rng = np.random.default_rng(int(seed))
     family = STONE_FAMILIES[int(rng.integers(len(STONE_FAMILIES)))]
-    rock_type = sorted(ROCK_TYPES)[int(rng.integers(len(ROCK_TYPES)))]
-    (rho_lo, rho_hi), base_rgb = ROCK_TYPES[rock_type]
-    density = float(rng.uniform(rho_lo, rho_hi))
-    rgba = rock_colour(rng, base_rgb)
+    rock_type, density, rgba = rock_material(rng)
     points = _FAMILIES[family](rng, rng.uniform(0.05, 0.12))
     points = points - 0.5 * (points.max(axis=0) + points.min(axis=0))
-    vertices, faces = convex_hull(points)
-    vertices, mass = recentre_at_com(vertices, faces, density)
-    return ObjectSpec(
-        name=name,
-        kind="rock",
-        vertices=vertices,
-        faces=faces,
-        mass=mass,
-        density=density,
-        friction=ROCK_FRICTION,
-        dimensions=tuple(np.ptp(vertices, axis=0)),
-        source=f"stones(seed={int(seed)}, family={family}, type={rock_type})",
-        rgba=rgba,
-    )
+    source = f"stones(seed={int(seed)}, family={family}, type={rock_type})"
+    return hull_rock(name, points, density, rgba, source)
 
 
 def make_stones(count: int, rng: np.random.Generator, prefix: str = "stone") -> list[ObjectSpec]:
