@@ -16,7 +16,11 @@ import math
 import numpy as np
 
 from rockgrasp_drake.station.materials import REGULAR_FRICTION, regular_colour
-from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
+from rockgrasp_drake.station.objects import (
+    ObjectSpec,
+    check_rng,
+    numbered_names,
+)
 
 __all__ = ["make_regular_objects"]
 
@@ -108,10 +112,6 @@ def make_regular_objects(
     0.5 / 0.4. ``vertices``/``faces`` tessellate the primitive (48 segments for a cylinder); the
     inertia and the collision shape are the exact primitive.
     """
-    count = check_count(count)
+    names = numbered_names(count, prefix)
     check_rng(rng)
-    width = max(2, len(str(count - 1)))
-    return [
-        _regular_from_seed(int(rng.integers(0, 2**63 - 1)), check_name(f"{prefix}_{i:0{width}d}"))
-        for i in range(count)
-    ]
+    return [_regular_from_seed(int(rng.integers(0, 2**63 - 1)), name) for name in names]

@@ -210,6 +210,13 @@ def check_count(count: object) -> int:
     return int(count)
 
 
+def numbered_names(count: object, prefix: str) -> list[str]:
+    """``<prefix>_00``, ``<prefix>_01``, ... for ``count`` generated objects (checked names)."""
+    count = check_count(count)
+    width = max(2, len(str(count - 1)))
+    return [check_name(f"{prefix}_{i:0{width}d}") for i in range(count)]
+
+
 # --------------------------------------------------------------------------------------------
 # Drake's shapes
 # --------------------------------------------------------------------------------------------

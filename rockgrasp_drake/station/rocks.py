@@ -34,7 +34,12 @@ from pydrake.multibody.tree import CalcSpatialInertia
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.materials import ROCK_FRICTION, ROCK_TYPES, rock_colour
 from rockgrasp_drake.station.mesh_geometry import convex_hull, surface_mesh
-from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
+from rockgrasp_drake.station.objects import (
+    ObjectSpec,
+    check_name,
+    check_rng,
+    numbered_names,
+)
 
 __all__ = [
     "hull_rock",
@@ -215,7 +220,6 @@ def make_rock(rng: np.random.Generator, name: str) -> ObjectSpec:
 
 def make_rocks(count: int, rng: np.random.Generator, prefix: str = "rock") -> list[ObjectSpec]:
     """``count`` rocks named ``<prefix>_00``, ``<prefix>_01``, ..."""
-    count = check_count(count)
+    names = numbered_names(count, prefix)
     check_rng(rng)
-    width = max(2, len(str(count - 1)))
-    return [make_rock(rng, check_name(f"{prefix}_{i:0{width}d}")) for i in range(count)]
+    return [make_rock(rng, name) for name in names]

@@ -28,7 +28,11 @@ import numpy as np
 from scipy.spatial import HalfspaceIntersection
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.station.objects import ObjectSpec, check_count, check_name, check_rng
+from rockgrasp_drake.station.objects import (
+    ObjectSpec,
+    check_rng,
+    numbered_names,
+)
 from rockgrasp_drake.station.rocks import hull_rock, icosphere, rock_material, unit_vectors
 
 __all__ = ["STONE_FAMILIES", "make_stones", "stone_from_seed"]
@@ -106,10 +110,6 @@ def stone_from_seed(seed: int, name: str) -> ObjectSpec:
 
 def make_stones(count: int, rng: np.random.Generator, prefix: str = "stone") -> list[ObjectSpec]:
     """``count`` stones of the three families, named ``<prefix>_00``, ``<prefix>_01``, ..."""
-    count = check_count(count)
+    names = numbered_names(count, prefix)
     check_rng(rng)
-    width = max(2, len(str(count - 1)))
-    return [
-        stone_from_seed(int(rng.integers(0, 2**63 - 1)), check_name(f"{prefix}_{i:0{width}d}"))
-        for i in range(count)
-    ]
+    return [stone_from_seed(int(rng.integers(0, 2**63 - 1)), name) for name in names]
