@@ -108,19 +108,19 @@ def _relative(target: Path, base: Path) -> str:
 
 def _embedded(table: Path, report_dir: Path) -> str:
     """A table's Markdown under the report: headings two levels down, relative links rebased."""
+
+    def rebase(m: re.Match) -> str:  # a link relative to the table, made relative to the report
+        target = m.group(2)
+        if re.match(r"^([a-z][a-z0-9+.-]*:|/|#)", target):
+            return m.group(0)
+        return m.group(1) + _relative(table.parent / target, report_dir) + m.group(3)
+
     lines, fenced = [], False
     for line in table.read_text().splitlines():
         if line.startswith("```"):
             fenced = not fenced
         if not fenced:
             line = _HEADING.sub(lambda m: "#" * min(len(m.group(1)) + 2, 6) + m.group(2), line)
-
-            def rebase(m: re.Match) -> str:
-                target = m.group(2)
-                if re.match(r"^([a-z][a-z0-9+.-]*:|/|#)", target):
-                    return m.group(0)
-                return m.group(1) + _relative(table.parent / target, report_dir) + m.group(3)
-
             line = _LINK.sub(rebase, line)
         lines.append(line)
     return "\n".join(lines)
