@@ -7,7 +7,7 @@ import pytest
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, with_physics
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.experiments.physics import candidate_scenario, summarize
+from rockgrasp_drake.experiments.physics import candidate_scenario, floor_candidate, summarize
 from rockgrasp_drake.trials import TrialBench
 from tests.test_trials import one_rock  # noqa: F401  (the fixture)
 
@@ -27,6 +27,18 @@ def test_reference_is_sap_at_2_ms_and_leaves_the_scenario_alone():
     assert candidate_scenario(scenario, "5 ms").plant_config.time_step == pytest.approx(0.005)
     with pytest.raises(InputError, match="--physics fast"):
         with_physics(scenario, "fast")
+
+
+def test_the_floor_is_the_reference_with_a_step_5_percent_longer():
+    scenario = load_scenario(default_scenario_path())
+    assert floor_candidate() == "reference 2.1 ms"
+    floor = candidate_scenario(scenario, floor_candidate())
+    reference = with_physics(scenario, "reference")
+    assert floor.plant_config.time_step == pytest.approx(1.05 * REFERENCE_TIME_STEP)
+    assert floor.pile == reference.pile  # the full hulls, whatever the scenario's
+    for field in ("discrete_contact_approximation", "contact_model", "penetration_allowance"):
+        assert getattr(floor.plant_config, field) == getattr(reference.plant_config, field)
+    assert reference.plant_config.time_step == REFERENCE_TIME_STEP  # a copy was changed
 
 
 def test_a_bench_started_from_another_tries_grasps_on_the_same_pile(one_rock):  # noqa: F811

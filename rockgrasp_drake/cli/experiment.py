@@ -253,6 +253,13 @@ def _add_physics(which) -> None:
         help="more candidates: the physics of these scenario files (plant_config, "
         "pile.collision_vertices) on the same piles",
     )
+    ph.add_argument(
+        "--floor",
+        action="store_true",
+        help="also the reference itself with its step 5 %% longer: how often grasps on the "
+        "edge of holding turn out otherwise under a change that is no other physics, the "
+        "floor of every candidate's agreement",
+    )
     add_seed(ph)
     add_examples(ph)
     add_executor_options(ph, "blocks of trials")
@@ -262,20 +269,21 @@ def _add_physics(which) -> None:
 
 
 def _cmd_physics(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.physics import SCENARIO, run_physics
+    from rockgrasp_drake.experiments.physics import SCENARIO, floor_candidate, run_physics
 
     check_output_folder(args.out, "physics.md")
     scenario = load_scenario_arg(args.scenario)
     for path in args.candidates or ():
         load_scenario_arg(path)  # refuse a bad file now, not in a worker
     candidates = [*(args.time_steps or ()), *(str(p.resolve()) for p in args.candidates or ())]
+    candidates = [*(candidates or (SCENARIO,)), *((floor_candidate(),) if args.floor else ())]
     knn = detector(examples_path(args.examples))
     with OutputLock(args.out, "--out"):
         return run_physics(
             scenario,
             knn,
             args.out,
-            candidates=tuple(candidates or (SCENARIO,)),
+            candidates=tuple(candidates),
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,

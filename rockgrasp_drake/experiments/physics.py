@@ -26,7 +26,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.outputs import atomic_write_text
-from rockgrasp_drake.description.physics import describe, with_physics
+from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, describe, with_physics
 from rockgrasp_drake.description.scenario import Scenario, load_scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.agreement import BLOCK, pile_grasps
@@ -36,8 +36,22 @@ from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
 
 #: The candidates' names: ``scenario`` (its own physics), ``<t> ms`` (its time step replaced by
-#: t ms) or the path of another scenario file (its physics, on the same piles).
+#: t ms), ``reference <t> ms`` (the reference with its step replaced by t ms: see
+#: :func:`floor_candidate`) or the path of another scenario file (its physics, on the same
+#: piles).
 SCENARIO = "scenario"
+REFERENCE_AT = "reference "
+
+#: The floor's perturbation: the reference's own step made this much longer.
+FLOOR_STEP_FACTOR = 1.05
+
+
+def floor_candidate() -> str:
+    """The candidate that measures the floor of any agreement: the reference itself with its
+    step 5 % longer, a change no one would call another physics. Grasps on the edge of holding
+    turn out otherwise under so small a change, so a candidate that agrees with the reference
+    about as often as this one does is as close to it as the reference is to itself."""
+    return f"{REFERENCE_AT}{REFERENCE_TIME_STEP * 1000 * FLOOR_STEP_FACTOR:g} ms"
 
 
 def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
@@ -46,6 +60,11 @@ def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
     own."""
     if name == SCENARIO:
         return scenario
+    if name.startswith(REFERENCE_AT) and name.endswith(" ms"):
+        reference = with_physics(scenario, "reference")
+        plant = copy.copy(reference.plant_config)
+        plant.time_step = float(name.removeprefix(REFERENCE_AT).removesuffix(" ms")) / 1000.0
+        return dataclasses.replace(reference, plant_config=plant)
     if name.endswith(" ms"):
         plant = copy.copy(scenario.plant_config)
         plant.time_step = float(name.removesuffix(" ms")) / 1000.0
@@ -199,7 +218,15 @@ def run_physics(
         "held (or not) as the reference's did (Wilson 95 % interval); `agree_class` counts "
         "the same outcome class; most low-quality grasps fail under any physics, so the held "
         "columns (`held_by_both` against `held_only_*`) are the sharper test. Wall times are "
-        "medians of one trial, measured in the same run, the reference first.\n\n"
+        "medians of one trial, measured in the same run, the reference first."
+        + "".join(
+            f" `{name}` is the reference itself with its step {FLOOR_STEP_FACTOR - 1:.0%} longer: "
+            "the grasps it turns otherwise are on the edge of holding, and no candidate can be "
+            "expected to agree with the reference more often than it does."
+            for name in labels
+            if name == floor_candidate()
+        )
+        + "\n\n"
         + markdown_table(table)
     )
     atomic_write_text(out_dir / "physics.md", md)
