@@ -2,9 +2,9 @@
 # the tray and settled by the physics. Load with `rockgrasp scene --scenario diagrams/rock_pile.yaml`.
 name: rock_pile
 seed: 0
-# The physics: SAP at a 5 ms step, rocks colliding as hulls of at most 64 corners (the camera
+# The physics: SAP at a 5 ms step, rocks colliding as hulls of at most 96 corners (the camera
 # sees the full ones). Checked against the reference physics (`--physics reference`: 2 ms, full
-# hulls) on the same grasps: BENCHMARKS.md, "Physics levers".
+# hulls) on the same grasps: BENCHMARKS.md, "Physics levers" and "The equal-torque hand".
 plant_config:
   time_step: 0.005
   discrete_contact_approximation: sap
@@ -12,7 +12,7 @@ plant_config:
 pile:
   kind: rocks
   count: 11
-  collision_vertices: 64
+  collision_vertices: 96
 # The world and the robot (ARM-S layout): see the file for the numbers and their sources.
 directives:
 - add_directives:

@@ -447,12 +447,12 @@ def test_coarse_hull_lies_inside_the_full_one_with_at_most_k_corners() -> None:
     for seed in range(6):
         rock = rock_from_seed(seed, "r")
         full = ConvexHull(rock.vertices)
-        for k in (16, 64):
+        for k in (16, 64, 96):
             corners = coarse_hull(rock.vertices, rock.faces, k)
             assert 4 <= len(corners) <= k < len(rock.vertices)
             outside = corners @ full.equations[:, :3].T + full.equations[:, 3]
             assert outside.max() < 1e-9  # on or inside every face plane of the full hull
-            assert ConvexHull(corners).volume > (0.9 if k == 64 else 0.6) * full.volume
+            assert ConvexHull(corners).volume > {16: 0.6, 64: 0.9, 96: 0.97}[k] * full.volume
     cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
     vertices, faces = convex_hull(cube)
     np.testing.assert_array_equal(coarse_hull(vertices, faces, 8), vertices)

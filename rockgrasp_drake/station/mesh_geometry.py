@@ -54,9 +54,10 @@ def coarse_hull(vertices: np.ndarray, faces: np.ndarray, max_vertices: int) -> n
     builds its pressure field from one tetrahedron per hull face), and a generated rock's hull
     has about 300. Open3D's quadric decimation (Garland & Heckbert) keeps the shape's corners
     and flat facets with 2K − 4 triangles (fewer if the hull of those still has more than K
-    corners); the hull of what it keeps lies inside the original (at 64 corners, 40 generated
-    rocks: at most 2.8 mm in, 96-98 % of the volume). A surface with no more than
-    ``max_vertices`` vertices is returned as it is."""
+    corners); the hull of what it keeps lies inside the original. On 40 generated rocks (a
+    median of 143 corners): at 64 corners at most 2.8 mm in, keeping at least 95.9 % of the
+    volume (median 97.2 %); at 96, the default, at most 1.4 mm in and 98.9 % (median 99.3 %).
+    A surface with no more than ``max_vertices`` vertices is returned as it is."""
     import open3d as o3d
 
     vertices = np.asarray(vertices, dtype=np.float64)
