@@ -291,7 +291,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     executor.start(executor_context)
     t_start = context.get_time()
     wall_start = time.perf_counter()
-    resting = RestingObjects.of_station(station) if rest_objects else None
+    resting = RestingObjects.of_station(station, scenario.pile.wake_gap) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
         run_executor(simulator, episode, resting, progress, interrupted)
     st = executor.GetOutputPort("status").Eval(executor_context)

@@ -206,7 +206,11 @@ class TrialBench:
         self._selector.set_selection(selector_context, selection_of(grasp, plan, predicted))
         executor.start(executor_context)
         t0 = context.get_time()
-        resting = RestingObjects.of_station(self.station) if self._rest_objects else None
+        resting = (
+            RestingObjects.of_station(self.station, self.scenario.pile.wake_gap)
+            if self._rest_objects
+            else None
+        )
         run_executor(self.simulator, self.episode, resting, lambda _: None, until=_judged)
         status = executor.GetOutputPort("status").Eval(executor_context)
         record = status.records[0] if status.records else status.action

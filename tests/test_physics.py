@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, with_physics
+from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, describe, with_physics
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.experiments.physics import candidate_scenario, floor_candidate, summarize
 from rockgrasp_drake.trials import TrialBench
@@ -22,11 +22,32 @@ def test_reference_is_sap_at_2_ms_and_leaves_the_scenario_alone():
     assert plant.contact_model == "hydroelastic_with_fallback"
     assert plant.penetration_allowance == scenario.plant_config.penetration_allowance
     assert reference.pile.collision_vertices is None  # the full hulls
+    assert reference.pile.wake_gap is None  # the grasp's neighbours awake for the whole action
     assert scenario.plant_config.time_step == own_step  # a copy, not the scenario changed
     assert with_physics(scenario, "scenario") is scenario
     assert candidate_scenario(scenario, "5 ms").plant_config.time_step == pytest.approx(0.005)
     with pytest.raises(InputError, match="--physics fast"):
         with_physics(scenario, "fast")
+
+
+def test_a_candidate_file_brings_its_plant_hulls_and_wake_gap(tmp_path):
+    scenario = load_scenario(default_scenario_path())
+    lines = [
+        ln
+        for ln in default_scenario_path().read_text().splitlines()
+        if not ln.startswith(("  collision_vertices:", "  wake_gap:"))
+    ]
+    text = "\n".join(lines).replace("  time_step: 0.005", "  time_step: 0.004")
+    text = text.replace("pile:\n", "pile:\n  collision_vertices: 40\n  wake_gap: 0.07\n", 1)
+    other = tmp_path / "candidate.yaml"
+    other.write_text(text + "\n")
+    candidate = candidate_scenario(scenario, str(other))
+    assert candidate.plant_config.time_step == pytest.approx(0.004)
+    assert (candidate.pile.collision_vertices, candidate.pile.wake_gap) == (40, 0.07)
+    assert candidate.pile.count == scenario.pile.count and candidate.seed == scenario.seed
+    assert "woken within 7 cm" in describe(candidate)
+    reference = with_physics(candidate, "reference")
+    assert (reference.pile.collision_vertices, reference.pile.wake_gap) == (None, None)
 
 
 def test_the_floor_is_the_reference_with_a_step_5_percent_longer():

@@ -1,6 +1,8 @@
 """Resting objects: locked while at rest away from the action, their contacts filtered."""
 
 import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
 
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
@@ -62,3 +64,81 @@ def test_resting_objects_lock_stay_put_and_wake(small_scenario):
     assert resting.locked[0]
     resting.unlock_all(context)
     assert not any(b.is_locked(plant_context) for b in bodies)
+
+
+def _object_distances(station, context, k: int) -> np.ndarray:
+    """Signed distance [m] of object ``k`` to every object (inf for itself), by pair queries."""
+    plant, scene_graph = station.plant, station.scene_graph
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    ids = [plant.GetCollisionGeometriesForBody(b) for b in station.object_bodies]
+    out = np.full(len(ids), np.inf)
+    for j, others in enumerate(ids):
+        if j != k:
+            out[j] = min(
+                query.ComputeSignedDistancePairClosestPoints(a, b).distance
+                for a in ids[k]
+                for b in others
+            )
+    return out
+
+
+def test_wake_gap_sleeps_the_action_and_wakes_what_moves_near(small_scenario):
+    """With a wake gap, nothing near the grasp is kept awake; an object wakes when a moving
+    object or a robot link comes within the gap of it, exactly the ones pairwise distances
+    (a second query, one pair at a time) put inside it."""
+    gap = 0.05  # the 5-rock pile: a few neighbours closer, most farther
+    diagram, station, _ = build_scene_diagram(small_scenario)
+    simulator = initialize_scene(diagram, station, small_scenario)
+    plant, bodies = station.plant, station.object_bodies
+    settle(simulator, plant, bodies, station.object_radii(), small_scenario.pile)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    resting = RestingObjects.of_station(station, wake_gap=gap)
+    resting.update(context)
+    assert resting.locked.all()  # the arms are at home, far from the pile
+    resting.wake_near(context, bodies[0].EvalPoseInWorld(plant_context).translation())
+    assert resting.locked.all()  # nothing is kept awake: the action wakes what it reaches
+
+    woken_neighbours = 0
+    for k in range(len(bodies)):
+        distances = _object_distances(station, context, k)
+        woken_neighbours += int(np.sum(distances < gap))
+        resting.update(context, in_hand={k})  # held: unlocked
+        assert not resting.locked[k]
+        V = SpatialVelocity(np.zeros(3), [0.0, 0.0, 0.05])
+        plant.SetFreeBodySpatialVelocity(plant_context, bodies[k], V)
+        resting.update(context)  # moving: it stays awake and wakes its neighbours in the gap
+        expected = np.ones(len(bodies), dtype=bool)
+        expected[k] = False
+        expected[distances < gap] = False
+        np.testing.assert_array_equal(resting.locked, expected)
+        plant.SetFreeBodySpatialVelocity(plant_context, bodies[k], SpatialVelocity.Zero())
+        resting.update(context)  # all at rest, nothing moving near: all asleep again
+        assert resting.locked.all()
+    assert woken_neighbours > 0  # some object did wake a neighbour
+
+    # A robot link at rest wakes an object within the gap; farther, the object sleeps.
+    arm = small_scenario.arms[0]
+    hand = plant.GetModelInstanceByName(arm.hand)
+    robot_geometry = [
+        g
+        for instance in (plant.GetModelInstanceByName(arm.wam), hand)
+        for b in plant.GetBodyIndices(instance)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    ]
+    query_port = station.scene_graph.get_query_output_port()
+    X_WPalm = plant.GetBodyByName("bh_base", hand).EvalPoseInWorld(plant_context)
+    seen = set()
+    for offset in (0.02, 0.05, 0.08, 0.12):
+        p_W = X_WPalm.translation() - np.array([0.0, 0.0, offset + station.object_radii()[0]])
+        plant.SetFreeBodyPose(plant_context, bodies[0], RigidTransform(p_W))
+        query = query_port.Eval(station.scene_graph.GetMyContextFromRoot(context))
+        distance = min(
+            query.ComputeSignedDistancePairClosestPoints(a, b).distance
+            for a in plant.GetCollisionGeometriesForBody(bodies[0])
+            for b in robot_geometry
+        )
+        resting.update(context)
+        assert resting.locked[0] == (distance >= gap), (offset, distance)
+        seen.add(bool(resting.locked[0]))
+    assert seen == {True, False}

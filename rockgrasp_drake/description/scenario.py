@@ -78,6 +78,11 @@ class PileConfig:
     #: coarse_hull`), cheaper contact; the camera still sees the full surface. None: the full
     #: hull (the reference physics).
     collision_vertices: int | None = None
+    #: Objects sleep during an action too: an object at rest is locked unless a robot link or a
+    #: moving object comes within this gap of it [m] (signed distance,
+    #: :class:`~rockgrasp_drake.station.resting.RestingObjects`). None: every object within
+    #: 15 cm of the grasp stays awake for the whole action (the reference physics).
+    wake_gap: float | None = None
 
 
 @dataclass
@@ -306,6 +311,13 @@ def _check_ranges(scenario: Scenario, where: str) -> None:
         "pile.collision_vertices",
         scenario.pile.collision_vertices,
         "a number of hull corners in [8, 10000], or null (the full hull)",
+    )
+    need(
+        scenario.pile.wake_gap is None
+        or (math.isfinite(scenario.pile.wake_gap) and 0.0 < scenario.pile.wake_gap <= 0.2),
+        "pile.wake_gap",
+        scenario.pile.wake_gap,
+        "a gap in (0, 0.2] m, or null (objects near the grasp awake for the whole action)",
     )
     need(
         plant.time_step <= scenario.record_period <= 10.0,

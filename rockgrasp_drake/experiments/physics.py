@@ -56,8 +56,8 @@ def floor_candidate() -> str:
 
 def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
     """The candidate physics ``name`` (see :data:`SCENARIO`) for the piles of ``scenario``: a
-    scenario file's ``plant_config`` and ``pile.collision_vertices`` replace the scenario's
-    own."""
+    scenario file's ``plant_config``, ``pile.collision_vertices`` and ``pile.wake_gap`` replace
+    the scenario's own."""
     if name == SCENARIO:
         return scenario
     if name.startswith(REFERENCE_AT) and name.endswith(" ms"):
@@ -70,7 +70,11 @@ def candidate_scenario(scenario: Scenario, name: str) -> Scenario:
         plant.time_step = float(name.removesuffix(" ms")) / 1000.0
         return dataclasses.replace(scenario, plant_config=plant)
     other = load_scenario(name)
-    pile = dataclasses.replace(scenario.pile, collision_vertices=other.pile.collision_vertices)
+    pile = dataclasses.replace(
+        scenario.pile,
+        collision_vertices=other.pile.collision_vertices,
+        wake_gap=other.pile.wake_gap,
+    )
     return dataclasses.replace(scenario, plant_config=other.plant_config, pile=pile)
 
 
