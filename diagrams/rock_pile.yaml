@@ -2,9 +2,10 @@
 # the tray and settled by the physics. Load with `rockgrasp scene --scenario diagrams/rock_pile.yaml`.
 name: rock_pile
 seed: 0
-# The physics: SAP at a 5 ms step, rocks colliding as hulls of at most 96 corners (the camera
-# sees the full ones). Checked against the reference physics (`--physics reference`: 2 ms, full
-# hulls) on the same grasps: BENCHMARKS.md, "Physics levers" and "The equal-torque hand".
+# The physics: SAP at a 5 ms step, rocks colliding as their full hulls, and sleeping during an
+# action too: a rock at rest is locked unless a robot link or a moving rock comes within 3 cm.
+# Checked against the reference physics (`--physics reference`: 2 ms, every rock near the grasp
+# awake for the whole action) on the same grasps: BENCHMARKS.md, "Sleeping during the action".
 plant_config:
   time_step: 0.005
   discrete_contact_approximation: sap
@@ -12,7 +13,7 @@ plant_config:
 pile:
   kind: rocks
   count: 11
-  collision_vertices: 96
+  wake_gap: 0.03
 # The world and the robot (ARM-S layout): see the file for the numbers and their sources.
 directives:
 - add_directives:

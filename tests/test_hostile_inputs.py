@@ -120,9 +120,10 @@ def _scenario_cases(d: Path) -> list[tuple[list[str], str]]:
         (pile("density", "mesh_density: 0.0"), "pile.mesh_density"),
         (pile("settle_long", "settle_timeout_s: 1.0e9"), "pile.settle_timeout_s"),
         (pile("speed0", "settle_speed_mps: 0.0"), "pile.settle_speed_mps"),
-        (pile("gap_neg", "wake_gap: -0.01"), "pile.wake_gap -0.01"),
-        (pile("gap_nan", "wake_gap: .nan"), "pile.wake_gap nan"),
-        (s("corners", "collision_vertices: 96", "collision_vertices: 3"), "collision_vertices 3"),
+        (s("gap_neg", "wake_gap: 0.03", "wake_gap: -0.01"), "pile.wake_gap -0.01"),
+        (s("gap_nan", "wake_gap: 0.03", "wake_gap: .nan"), "pile.wake_gap nan"),
+        (s("gap_big", "wake_gap: 0.03", "wake_gap: 5.0"), "pile.wake_gap 5.0"),
+        (pile("corners", "collision_vertices: 3"), "collision_vertices 3"),
         (s("record", "seed: 0", "seed: 0\nrecord_period: 1.0e-9"), "record_period"),
         (s("sigma", "seed: 0", "seed: 0\ntof_noise: {sigma0_m: -1.0}"), "tof_noise.sigma0_m"),
         (
