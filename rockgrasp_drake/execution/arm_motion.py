@@ -138,6 +138,14 @@ def _quiet_drake():
         drake_log.setLevel(level)
 
 
+def _filter_pairs(matrix: np.ndarray, pairs) -> None:
+    """Mark the body ``pairs`` filtered in a collision checker's filter ``matrix`` (1), leaving
+    the pairs it always filters (-1) as they are."""
+    for a, b in pairs:
+        if a != b and matrix[a, b] == 0:
+            matrix[a, b] = matrix[b, a] = 1
+
+
 class ArmMotionPlanner:
     """IK and collision-checked paths for the scenario's arms (see the module docstring)."""
 
@@ -165,13 +173,13 @@ class ArmMotionPlanner:
             )
         plant = self._checker.plant()
         self._plant = plant
+        # Filters are set as one matrix each (one call to SetCollisionFilteredBetween per pair
+        # costs 3.7 ms: 1.6 s of an episode's set-up for 446 pairs).
+        matrix = self._checker.GetFilteredCollisionMatrix().copy()
         for i in range(0, len(robot), 2):  # an arm and its own hand never collide (the station)
-            bodies = [
-                plant.get_body(b) for inst in robot[i : i + 2] for b in plant.GetBodyIndices(inst)
-            ]
-            for a in range(len(bodies)):
-                for b in range(a + 1, len(bodies)):
-                    self._checker.SetCollisionFilteredBetween(bodies[a], bodies[b], True)
+            bodies = [int(b) for inst in robot[i : i + 2] for b in plant.GetBodyIndices(inst)]
+            _filter_pairs(matrix, itertools.combinations(bodies, 2))
+        self._checker.SetCollisionFilterMatrix(matrix)
         # A second checker for poses where the hand may touch the fixed world (the grasp, the
         # approach's last millimetres, the start of the lift): the hand is meant to touch there,
         # and a few millimetres of ToF noise in the perceived table must not veto a grasp. The
@@ -183,12 +191,9 @@ class ArmMotionPlanner:
             for b in range(plant.num_bodies())
             if not self._checker.IsPartOfRobot(plant.get_body(BodyIndex(b)))
         ]
-        for i in range(1, len(robot), 2):
-            for h in plant.GetBodyIndices(robot[i]):
-                for b in fixed:
-                    self._touching_checker.SetCollisionFilteredBetween(
-                        plant.get_body(h), plant.get_body(BodyIndex(b)), True
-                    )
+        hands = [int(h) for i in range(1, len(robot), 2) for h in plant.GetBodyIndices(robot[i])]
+        _filter_pairs(matrix, itertools.product(hands, fixed))
+        self._touching_checker.SetCollisionFilterMatrix(matrix)
         self._diagram_context = self._checker.model().CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._diagram_context)
         self._joint_index = [
