@@ -251,7 +251,7 @@ def _add_physics(which) -> None:
         metavar="FILE",
         default=None,
         help="more candidates: the physics of these scenario files (plant_config, "
-        "pile.collision_vertices) on the same piles",
+        "pile.collision_vertices, pile.wake_gap) on the same piles",
     )
     ph.add_argument(
         "--floor",
