@@ -27,12 +27,17 @@ def _contacts_with(plant, plant_context, bodies) -> int:
     return count
 
 
+def _settled_pile(scenario):
+    """(simulator, station, root context) of the scenario's pile, settled."""
+    diagram, station, _ = build_scene_diagram(scenario)
+    simulator = initialize_scene(diagram, station, scenario)
+    settle(simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile)
+    return simulator, station, simulator.get_mutable_context()
+
+
 def test_resting_objects_lock_stay_put_and_wake(small_scenario):
-    diagram, station, _ = build_scene_diagram(small_scenario)
-    simulator = initialize_scene(diagram, station, small_scenario)
+    simulator, station, context = _settled_pile(small_scenario)
     plant, bodies = station.plant, station.object_bodies
-    settle(simulator, plant, bodies, station.object_radii(), small_scenario.pile)
-    context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
     assert _contacts_with(plant, plant_context, bodies) > 0  # the pile touches the table
 
@@ -87,11 +92,8 @@ def test_wake_gap_sleeps_the_action_and_wakes_what_moves_near(small_scenario):
     object or a robot link comes within the gap of it, exactly the ones pairwise distances
     (a second query, one pair at a time) put inside it."""
     gap = 0.05  # the 5-rock pile: a few neighbours closer, most farther
-    diagram, station, _ = build_scene_diagram(small_scenario)
-    simulator = initialize_scene(diagram, station, small_scenario)
+    _, station, context = _settled_pile(small_scenario)
     plant, bodies = station.plant, station.object_bodies
-    settle(simulator, plant, bodies, station.object_radii(), small_scenario.pile)
-    context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     resting = RestingObjects.of_station(station, wake_gap=gap)
     resting.update(context)
