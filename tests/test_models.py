@@ -15,6 +15,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
+    CalcContactFrictionFromSurfaceProperties,
     CoulombFriction,
     MultibodyPlant,
     MultibodyPlantConfig,
@@ -24,6 +25,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from rockgrasp_drake.description import models
+from rockgrasp_drake.station.materials import ROCK_FRICTION
 from rockgrasp_drake.station.torque_switch import TorqueSwitch
 
 # Standard DH table written out again from docs/robot_facts.md §1.1 (independent of models.WAM_DH).
@@ -240,11 +242,17 @@ def test_hand_joints_limits_and_actuators():
     assert all(a.has_controller() for a in actuators)
     efforts = {a.name(): a.effort_limit() for a in actuators}
     # One motor per finger, the same on all three: the same torque, and the damping that caps
-    # the saturated closing speed at 2.5 rad/s.
-    assert len({efforts[n] for n in models.HAND_PROXIMAL_JOINTS}) == 1
-    for name in models.HAND_PROXIMAL_JOINTS:
+    # the free closing speed at 2.5 rad/s.
+    assert len(set(models.HAND_PROXIMAL_MOTOR_TORQUES)) == 1
+    for name, tau in zip(
+        models.HAND_PROXIMAL_JOINTS, models.HAND_PROXIMAL_MOTOR_TORQUES, strict=True
+    ):
         damping = plant.GetJointByName(name, hand).default_damping()
-        assert efforts[name] / damping == pytest.approx(2.5)
+        assert tau / damping == pytest.approx(2.5)
+    # The worm holds far more than the motor presses with (its holding strength).
+    assert min(efforts[n] for n in models.HAND_PROXIMAL_JOINTS) > 2 * max(
+        models.HAND_PROXIMAL_MOTOR_TORQUES
+    )
     np.testing.assert_allclose(
         [efforts[n] for n in models.HAND_PROXIMAL_JOINTS], models.HAND_PROXIMAL_EFFORT_LIMITS
     )
@@ -329,6 +337,34 @@ def build_hand_sim(time_step: float, box: tuple[np.ndarray, np.ndarray, bool] | 
     return HandSim(plant, hand, box_body, switch, simulator, plant_context)
 
 
+def test_pads_on_rock_make_the_published_pair_friction():
+    """Drake combines two surfaces' coefficients (2·m1·m2 / (m1 + m2)): every rubber pad of the
+    hand against a rock gives the pair's 0.9 / 0.7 of docs/robot_facts.md §4, and every metal
+    part its rock-metal 0.4 / 0.35."""
+    builder, plant, scene_graph = make_plant()
+    hand = models.add_bh8(plant)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    rock = CoulombFriction(*ROCK_FRICTION)
+    pairs = {}
+    for body in plant.GetBodyIndices(hand):
+        for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body)):
+            own = inspector.GetProximityProperties(geometry).GetProperty(
+                "material", "coulomb_friction"
+            )
+            pair = CalcContactFrictionFromSurfaceProperties(own, rock)
+            pairs[inspector.GetName(geometry)] = (pair.static_friction(), pair.dynamic_friction())
+    pads = {name: mu for name, mu in pairs.items() if "proximal" in name or "distal" in name}
+    pads["palm"] = next(mu for name, mu in pairs.items() if "palm" in name)
+    assert len(pads) == 7
+    for name, mu in pads.items():
+        np.testing.assert_allclose(mu, (0.9, 0.7), atol=1e-4, err_msg=name)
+    metal = [mu for name, mu in pairs.items() if "knuckle" in name or "housing" in name]
+    assert len(metal) == 4
+    for mu in metal:
+        np.testing.assert_allclose(mu, (0.4, 0.35), atol=1e-4)
+
+
 def test_hand_distal_follows_one_third_of_proximal_in_free_space():
     sim = build_hand_sim(2e-3)
     targets = np.array([0.0, 1.2, 0.9, 1.5])
@@ -386,10 +422,10 @@ def test_thumb_blocked_at_its_proximal_link_breaks_away_and_curls(compliant: boo
     assert sim.q("bh_f3_distal_joint") > q3 / 3.0 + 0.2
     # F1 and F2 were not commanded: still open and engaged.
     assert sim.q("bh_f1_distal_joint") == pytest.approx(0.0, abs=1e-3)
-    # Pressing with the saturated thumb torque.
+    # Pressing with the thumb's motor torque.
     tau = sim.plant.get_net_actuation_output_port(sim.hand).Eval(sim.ctx)
     prox3 = models.HAND_ACTUATORS.index("bh_f3_proximal_joint")
-    assert tau[prox3] == pytest.approx(models.HAND_PROXIMAL_EFFORT_LIMITS[2], rel=1e-6)
+    assert tau[prox3] == pytest.approx(models.HAND_PROXIMAL_MOTOR_TORQUES[2], rel=1e-3)
 
     # The finger touches the box and penetration is small.
     query = sim.plant.get_geometry_query_input_port().Eval(sim.ctx)
@@ -411,6 +447,31 @@ def test_thumb_blocked_at_its_proximal_link_breaks_away_and_curls(compliant: boo
     np.testing.assert_array_equal(sim.breakaway(), [0, 0, 0])
     assert sim.q("bh_f3_proximal_joint") < 0.05
     assert sim.q("bh_f3_distal_joint") == pytest.approx(sim.q("bh_f3_proximal_joint") / 3, abs=2e-3)
+
+
+def test_a_stopped_finger_is_not_pushed_back_open():
+    """The worm is non-backdrivable: a thumb stopped on a box and pulled open with twice its motor
+    torque (two fingers pressing a rock against it) stays where it stopped; the motor alone
+    would give way at once."""
+    size = np.array([0.04, 0.06, 0.04])
+    sim = build_hand_sim(1e-3, box=(size, np.array([0.015, 0.0, 0.11]), True))
+    q_cmd = models.HAND_OPEN_Q.copy()
+    q_cmd[3] = models.HAND_CLOSED_Q[3]
+    sim.command(q_cmd)
+    sim.simulator.AdvanceTo(1.0)
+    stopped = sim.q("bh_f3_proximal_joint")
+    assert stopped < 2.44 - 0.5
+    joint = sim.plant.GetJointByName("bh_f3_proximal_joint", sim.hand)
+    pull = np.zeros(sim.plant.num_velocities())
+    pull[joint.velocity_start()] = -2.0 * models.HAND_PROXIMAL_MOTOR_TORQUES[2]
+    sim.plant.get_applied_generalized_force_input_port().FixValue(sim.ctx, pull)
+    sim.simulator.AdvanceTo(1.5)
+    assert sim.q("bh_f3_proximal_joint") == pytest.approx(stopped, abs=0.03)
+    # Let go and commanded open, it opens (the ratchet follows it).
+    sim.plant.get_applied_generalized_force_input_port().FixValue(sim.ctx, 0.0 * pull)
+    sim.command(models.HAND_OPEN_Q)
+    sim.simulator.AdvanceTo(2.5)
+    assert sim.q("bh_f3_proximal_joint") < 0.05
 
 
 def test_thumb_closes_to_its_limit_in_free_space():

@@ -128,19 +128,27 @@ HAND_PALM_HEIGHT = 0.08
 HAND_SPREAD_LIMITS = (0.0, np.pi)
 HAND_PROXIMAL_LIMITS = (0.0, 2.44)
 HAND_DISTAL_LIMITS = (0.0, 0.84)
-#: Proximal-joint effort limits [N·m] for F1, F2, F3. Every finger has the same motor (0.0367 N·m
-#: × 125 ≈ 4.6 N·m before the worm's losses, docs/robot_facts.md §2.4), so each gets the same
-#: limit: 2.0 N·m presses 17–29 N at a contact 7–12 cm from the flexion axis, the published
-#: active fingertip force (15–20 N) and finger load (2 kg). docs/drake_notes.md, "Torque-limited
-#: closing", has the trials that chose it.
-HAND_PROXIMAL_EFFORT_LIMITS = np.array([2.0, 2.0, 2.0])
-#: Distal-joint effort limits [N·m]: the same motor through 93.75:1 instead of 125:1 (§2.3).
-HAND_DISTAL_EFFORT_LIMITS = HAND_PROXIMAL_EFFORT_LIMITS * 93.75 / 125.0
+#: What each finger's motor closes its proximal joint with [N·m], F1, F2, F3 (the TorqueSwitch's
+#: worm, :mod:`rockgrasp_drake.station.torque_switch`). Every finger has the same motor (0.0367
+#: N·m × 125 ≈ 4.6 N·m before the worm's losses, docs/robot_facts.md §2.4), so each closes with
+#: the same torque: 2.0 N·m presses 17–29 N at a contact 7–12 cm from the flexion axis, the
+#: published active fingertip force (15–20 N) and finger load (2 kg). docs/drake_notes.md,
+#: "Torque-limited closing", has the trials that chose it.
+HAND_PROXIMAL_MOTOR_TORQUES = np.array([2.0, 2.0, 2.0])
+#: What the motor closes a distal joint with [N·m]: the same motor through 93.75:1 instead of
+#: 125:1 (§2.3).
+HAND_DISTAL_MOTOR_TORQUES = HAND_PROXIMAL_MOTOR_TORQUES * 93.75 / 125.0
+#: The finger joints' actuator effort limits [N·m]: what a stopped joint holds against. The worm
+#: gears are non-backdrivable (§2.3, "Finger joints non-backdrivable"); no holding strength is
+#: published, so ten times the motor's torque stands in for "does not give": well above the two
+#: fingers' 4 N·m that can press a rock against the thumb.
+HAND_PROXIMAL_EFFORT_LIMITS = 10.0 * HAND_PROXIMAL_MOTOR_TORQUES
+HAND_DISTAL_EFFORT_LIMITS = 10.0 * HAND_DISTAL_MOTOR_TORQUES
 
 #: Commanded positions (order ``HAND_COMMANDED``): spread 0, fingers open flat.
 HAND_OPEN_Q = np.array([0.0, 0.0, 0.0, 0.0])
-#: Closing target: the proximal upper limit. Aimed past contact, the SAP PD actuators saturate
-#: and each finger presses with its effort limit.
+#: Closing target: the proximal upper limit. Aimed past contact, each finger presses with its
+#: motor torque (the TorqueSwitch's worm).
 HAND_CLOSED_Q = np.array([0.0, 2.44, 2.44, 2.44])
 
 
