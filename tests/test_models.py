@@ -341,7 +341,7 @@ def test_pads_on_rock_make_the_published_pair_friction():
     """Drake combines two surfaces' coefficients (2·m1·m2 / (m1 + m2)): every rubber pad of the
     hand against a rock gives the pair's 0.9 / 0.7 of docs/robot_facts.md §4, and every metal
     part its rock-metal 0.4 / 0.35."""
-    builder, plant, scene_graph = make_plant()
+    _builder, plant, scene_graph = make_plant()
     hand = models.add_bh8(plant)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
