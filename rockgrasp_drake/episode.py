@@ -70,6 +70,14 @@ from rockgrasp_drake.systems.rerun_logger import RerunLogger
 CHECK_PERIOD_S = 0.1
 
 
+def ended_at(t: float, period: float) -> float:
+    """The time of the executor's last update at or before ``t`` [s]: when the episode ended.
+    The executor updates every ``period`` from 0, and the Simulator's monitor sees its verdict
+    at the end of a step, which may be that update's own time or the next plant step's (a
+    recording's publish events add steps), so the end is taken on the executor's grid."""
+    return float(np.floor(t / period + 1e-6) * period)
+
+
 @dataclass
 class Episode:
     """The episode diagram and handles into it."""
@@ -305,7 +313,7 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         remaining=score["in_pile_area"],
         end_reason=st.end_reason,
         end_detail=st.end_detail,
-        sim_s=context.get_time() - t_start,
+        sim_s=ended_at(context.get_time(), executor.period) - t_start,
         wall_s=time.perf_counter() - wall_start,
     )
     summary.update(
