@@ -178,7 +178,9 @@ class TorqueSwitch(LeafSystem):
             new[_N_FINGERS + i] = timer
         discrete_state.set_value(self._state, new)
 
-    def _worm(self, xd: np.ndarray, slot: int, q: float, v: float, ratchet: float, lead: float):
+    def _worm(
+        self, xd: np.ndarray, slot: int, q: float, v: float, ratchet: float, lead: float
+    ) -> None:
         """Lead joint ``slot`` toward its target ``xd[slot]`` as its worm drive does (module
         docstring): from its ratchet when closing, from where it is when opening."""
         target = xd[slot]
