@@ -26,9 +26,10 @@ DEFAULT_GRASPS = 2000
 #: Version of the station the default set is collected in. The labels and collision surfaces
 #: depend on what the camera sees and on the planner, so a station change that alters them
 #: (2: 3 cm tray walls instead of 5 cm; 3: the faster physics, whose piles settle otherwise;
-#: 4: rocks colliding as 96-corner hulls instead of 64; 5: as their full hulls again) names a
-#: new cache file and the set is collected again.
-DEFAULT_STATION_VERSION = 5
+#: 4: rocks colliding as 96-corner hulls instead of 64; 5: as their full hulls again; 6: the
+#: planner's sweep up to 16 cm instead of 20, :data:`~rockgrasp_drake.planning.plans.
+#: MAX_OPENING`) names a new cache file and the set is collected again.
+DEFAULT_STATION_VERSION = 6
 
 
 def default_examples_path(spec: GridSpec | None = None) -> Path:

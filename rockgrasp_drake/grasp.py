@@ -39,6 +39,7 @@ from rockgrasp_drake.core.validation import (
     positive,
     positive_int,
 )
+from rockgrasp_drake.planning.plans import MAX_OPENING
 
 if TYPE_CHECKING:  # pragma: no cover
     from pydrake.math import RigidTransform
@@ -48,7 +49,7 @@ UNIT_TOL = 1e-6
 #: Below this norm, world x projected on the plane ⟂ a is considered degenerate (a ∥ x).
 _REF_DEGENERATE = 1e-6
 #: Default initial fingertip opening [m]: the planner's widest (docs/design.md, piece 4).
-DEFAULT_OPENING = 0.20
+DEFAULT_OPENING = MAX_OPENING
 #: Default standard deviation of the tilt of "from above" approaches (rad).
 DEFAULT_TILT_STD_RAD = math.radians(10.0)
 

@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rockgrasp_drake.experiments.agreement import stratified_choice, summarize
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.experiments.agreement import run_agreement, stratified_choice, summarize
 from rockgrasp_drake.experiments.classification import (
     auc_interval,
     quantile_bins,
@@ -71,6 +72,23 @@ def test_stratified_choice_spreads_over_every_decile():
     assert per_bin.tolist() == [5] * 5 + [6] * 5
     again = stratified_choice(quality, 55, np.random.default_rng(0).spawn(1)[0])
     assert len(again) == 55
+
+
+def test_stratified_choice_from_chosen_deciles_only():
+    """Only the deciles asked for, the count spread over them (the remainder to the top)."""
+    rng = np.random.default_rng(1)
+    quality = rng.normal(size=1000)
+    chosen = stratified_choice(quality, 25, rng, bins_wanted=(9, 0))
+    per_bin = np.bincount(quantile_bins(quality, 10)[chosen], minlength=10)
+    assert per_bin.tolist() == [12] + [0] * 8 + [13]
+    top = stratified_choice(quality, 10, rng, bins_wanted=(9,))
+    assert np.all(quality[top] >= np.sort(quality)[-100])  # the best 100 of 1,000
+
+
+def test_agreement_refuses_deciles_outside_one_to_ten(tmp_path):
+    with pytest.raises(InputError, match="deciles"):
+        run_agreement(None, None, tmp_path / "out", deciles=(0, 10))
+    assert not (tmp_path / "out").exists()
 
 
 def _row(outcome, **scores):

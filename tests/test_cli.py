@@ -114,6 +114,9 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["experiment", "fig6", "--physics", "2ms", "--out", str(out)], "--physics"),
         (["experiment", "physics", "--time-steps", "50", "--out", str(out)], "--time-steps"),
         (["experiment", "physics", "--time-steps", "soon", "--out", str(out)], "--time-steps"),
+        (["experiment", "agreement", "--max-opening", "0.4", "--out", str(out)], "--max-opening"),
+        (["experiment", "agreement", "--max-opening", "wide", "--out", str(out)], "--max-opening"),
+        (["experiment", "agreement", "--deciles", "11", "--out", str(out)], "--deciles"),
     ]
 
 

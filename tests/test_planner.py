@@ -15,6 +15,12 @@ from rockgrasp_drake.description.models import (
 )
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
+from rockgrasp_drake.planning.plans import (
+    MAX_OPENING,
+    PAPER_OPENINGS,
+    PlannerConfig,
+    sweep_up_to,
+)
 
 DOWN = (0.0, 0.0, -1.0)
 
@@ -202,12 +208,47 @@ def test_vectorized_equals_stepped_on_random_clutter(seed: int):
 
 
 def test_vectorized_equals_stepped_full_sweep():
-    """The default 31-opening sweep, on a few grasps."""
+    """The paper's 31-opening sweep (5-20 cm) and the default one, on a few grasps."""
     rng = np.random.default_rng(5)
     cloud = clutter_cloud(rng, rocks=12)
     planner = HandClosingPlanner(PerceivedScene(cloud))
     for grasp in random_grasps(rng, cloud, 4, 0.2):
         assert_same_plan(planner.plan(grasp), planner.plan(grasp, method="stepped"))
+        paper = planner.plan(grasp, PAPER_OPENINGS)
+        assert_same_plan(paper, planner.plan(grasp, PAPER_OPENINGS, method="stepped"))
+
+
+def test_default_sweep_is_the_papers_up_to_the_max_opening():
+    """The paper's sweep is 5 to 20 cm in 0.5 cm steps; the default stops at MAX_OPENING; a
+    sweep that holds another's openings plans at least as well (its best is a maximum over
+    more), and equally when the other's best opening is the overall best."""
+    assert len(PAPER_OPENINGS) == 31
+    assert (PAPER_OPENINGS[0], PAPER_OPENINGS[-1]) == (0.05, 0.2)
+    np.testing.assert_allclose(np.diff(PAPER_OPENINGS), 0.005, atol=1e-9)
+    default = PlannerConfig().openings
+    assert default == tuple(o for o in PAPER_OPENINGS if o <= MAX_OPENING + 1e-9)
+    assert default[-1] == MAX_OPENING and sweep_up_to(MAX_OPENING + 0.003) == default
+    rng = np.random.default_rng(11)
+    cloud = clutter_cloud(rng, rocks=10)
+    scene = PerceivedScene(cloud)
+    narrow = HandClosingPlanner(scene)
+    paper = HandClosingPlanner(scene, PlannerConfig(openings=PAPER_OPENINGS))
+    wider = 0
+    for grasp in random_grasps(rng, cloud, 40, 0.2):
+        mine, theirs = narrow.plan(grasp), paper.plan(grasp)
+        assert mine.requested_opening <= MAX_OPENING
+        np.testing.assert_array_equal(theirs.sweep_openings, PAPER_OPENINGS)
+        assert theirs.quality >= mine.quality
+        if theirs.requested_opening <= MAX_OPENING:
+            assert theirs.quality == mine.quality and theirs.opening == mine.opening
+        wider += theirs.requested_opening > MAX_OPENING
+    assert wider > 0  # the paper's sweep did choose wider openings here
+
+
+@pytest.mark.parametrize("bad", [0.01, 0.5, float("nan"), "wide"])
+def test_a_sweep_outside_the_hand_is_refused(bad):
+    with pytest.raises(InputError, match="max opening"):
+        sweep_up_to(bad)
 
 
 def test_planners_share_the_hand_tables_without_changing_plans():

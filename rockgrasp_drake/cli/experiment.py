@@ -36,6 +36,12 @@ from rockgrasp_drake.cli.options import (
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.core.provenance import source_commit, write_run_record
+from rockgrasp_drake.planning.plans import (
+    MAX_OPENING,
+    MIN_OPENING,
+    PAPER_MAX_OPENING,
+    sweep_up_to,
+)
 
 
 def add_experiment(sub) -> None:
@@ -179,6 +185,22 @@ def _add_agreement(which) -> None:
         help="trials per pile (200)",
     )
     add_seed(ag)
+    ag.add_argument(
+        "--max-opening",
+        type=_max_opening,
+        default=MAX_OPENING,
+        help=f"the planner's widest fingertip opening in m ({MAX_OPENING:g}; the paper's: "
+        f"{PAPER_MAX_OPENING:g}), swept from {MIN_OPENING:g} in 0.5 cm steps",
+    )
+    ag.add_argument(
+        "--deciles",
+        type=int_in(1, 10),
+        nargs="+",
+        metavar="D",
+        help="draw the trials only from these deciles of planned quality, 1 the lowest, 10 the "
+        "top (default: all ten alike); --deciles 10: how often the grasps a selector would "
+        "choose hold",
+    )
     add_examples(ag)
     add_executor_options(ag, "blocks of trials")
     add_no_record(ag, "example")
@@ -203,7 +225,21 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             seed=args.seed,
             executor=executor(args),
             record=not args.no_record,
+            max_opening=args.max_opening,
+            deciles=None if args.deciles is None else tuple(args.deciles),
         )
+
+
+def _max_opening(text: str) -> float:
+    """``--max-opening``: the sweep's widest opening in m, one :func:`sweep_up_to` accepts."""
+    try:
+        value = float(text.strip())
+        sweep_up_to(value)
+    except (ValueError, InputError):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}; expected a fingertip opening in m in [{MIN_OPENING:g}, 0.3]"
+        ) from None
+    return value
 
 
 def _time_step_ms(text: str) -> str:

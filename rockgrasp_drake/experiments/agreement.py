@@ -32,6 +32,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
@@ -48,6 +49,7 @@ from rockgrasp_drake.grasp import sample_grasps
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.objectives import OBJECTIVES, objective_values
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
 from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
 
 #: Trials per work item (one pile's block).
@@ -59,46 +61,74 @@ N_BINS = 10
 
 
 def stratified_choice(
-    quality: np.ndarray, count: int, rng: np.random.Generator, n_bins: int = N_BINS
+    quality: np.ndarray,
+    count: int,
+    rng: np.random.Generator,
+    n_bins: int = N_BINS,
+    bins_wanted: tuple[int, ...] | None = None,
 ) -> np.ndarray:
     """``count`` indices into ``quality`` spread over its range: the values split into
-    ``n_bins`` equal-count bins by rank and ``count / n_bins`` drawn from each (the remainder
-    from the top bins), without replacement, in a shuffled order."""
+    ``n_bins`` equal-count bins by rank (0 the lowest) and ``count / n_bins`` drawn from each
+    (the remainder from the top bins), without replacement, in a shuffled order. With
+    ``bins_wanted``, only from those bins, ``count`` spread over them alike."""
     bins = quantile_bins(quality, n_bins)
-    per = np.full(n_bins, count // n_bins)
-    per[n_bins - count % n_bins :] += 1 if count % n_bins else 0
+    wanted = tuple(range(n_bins)) if bins_wanted is None else tuple(sorted(set(bins_wanted)))
+    k = len(wanted)
+    per = np.full(k, count // k)
+    per[k - count % k :] += 1 if count % k else 0
     chosen = []
-    for b in range(n_bins):
+    for b, take in zip(wanted, per, strict=True):
         members = np.flatnonzero(bins == b)
-        take = min(int(per[b]), len(members))
+        take = min(int(take), len(members))
         chosen.extend(rng.choice(members, size=take, replace=False).tolist())
     chosen = np.array(chosen, dtype=int)
     rng.shuffle(chosen)
     return chosen
 
 
-def pile_grasps(bench: TrialBench, detector: GraspDetector, seed: int, index: int, trials: int):
-    """The pile's pool, planned and predicted, and its stratified trial grasps (the same in every
-    block of the pile: drawn from the pile's own random stream)."""
+def pile_grasps(
+    bench: TrialBench,
+    detector: GraspDetector,
+    seed: int,
+    index: int,
+    trials: int,
+    max_opening: float = MAX_OPENING,
+    deciles: tuple[int, ...] | None = None,
+):
+    """The pile's pool, planned (openings swept up to ``max_opening``) and predicted, and its
+    stratified trial grasps, from the ``deciles`` of planned quality given (1 the lowest, 10 the
+    top; default all): the same in every block of the pile, drawn from the pile's own random
+    stream, the pool before any plan, so the pool does not depend on the sweep."""
     rng = rng_for(seed, "agreement", index)
     points, normals = bench.perception.graspable_points()
     pool = sample_grasps(points, normals, POOL, rng)
-    planner = HandClosingPlanner(PerceivedScene(bench.perception.points_W))
+    config = PlannerConfig(openings=sweep_up_to(max_opening))
+    planner = HandClosingPlanner(PerceivedScene(bench.perception.points_W), config)
     plans = [planner.plan(pool[i]) for i in range(len(pool))]
     quality = np.array([p.quality for p in plans])
     predicted = detector.predict(bench.perception.points_W, pool).quality
-    chosen = stratified_choice(quality, trials, rng)
+    bins = None if deciles is None else tuple(d - 1 for d in deciles)
+    chosen = stratified_choice(quality, trials, rng, bins_wanted=bins)
     return pool, plans, predicted, chosen
 
 
 def trial_block(
-    scenario_yaml: str, detector: GraspDetector, seed: int, index: int, trials: int, block: int
+    scenario_yaml: str,
+    detector: GraspDetector,
+    seed: int,
+    index: int,
+    trials: int,
+    block: int,
+    max_opening: float = MAX_OPENING,
+    deciles: tuple[int, ...] | None = None,
 ) -> dict:
     """One work item: trials ``block·BLOCK …`` of pile ``index``, one row each."""
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "agreement", index))
     bench = TrialBench(scenario)
-    pool, plans, predicted, chosen = pile_grasps(bench, detector, seed, index, trials)
+    pool, plans, predicted, chosen = pile_grasps(
+        bench, detector, seed, index, trials, max_opening, deciles
+    )
     rows = []
     for n in range(block * BLOCK, min((block + 1) * BLOCK, len(chosen))):
         i = int(chosen[n])
@@ -131,10 +161,13 @@ def trial_block(
     return {"rows": rows}
 
 
-def _items(scenario_yaml, detector, seed, piles, trials):
+def _items(scenario_yaml, detector, seed, piles, trials, max_opening, deciles):
     blocks = -(-trials // BLOCK)
     return [
-        (f"pile {p} block {b}", (scenario_yaml, detector, seed, p, trials, b))
+        (
+            f"pile {p} block {b}",
+            (scenario_yaml, detector, seed, p, trials, b, max_opening, deciles),
+        )
         for p in range(piles)
         for b in range(blocks)
     ]
@@ -226,6 +259,8 @@ def record_examples(
     seed: int,
     trials: int,
     out_dir: Path,
+    max_opening: float = MAX_OPENING,
+    deciles: tuple[int, ...] | None = None,
 ) -> dict[str, str]:
     """A recording of the first trial of every outcome class: its pile settled again (the same
     seed gives the same pile) with a recorder attached, and the trial run again."""
@@ -242,7 +277,9 @@ def record_examples(
         rec = open_recording(path, recording_id=f"agreement-{outcome}")
         try:
             bench = TrialBench(pile_scenario, recording=rec)
-            pool, plans, predicted, _ = pile_grasps(bench, detector, seed, row["pile"], trials)
+            pool, plans, predicted, _ = pile_grasps(
+                bench, detector, seed, row["pile"], trials, max_opening, deciles
+            )
             i = row["pool_index"]
             again = bench.try_grasp(pool[i], plans[i], float(predicted[i]))
         finally:
@@ -261,13 +298,23 @@ def run_agreement(
     seed: int = 0,
     executor=None,
     record: bool = True,
+    max_opening: float = MAX_OPENING,
+    deciles: tuple[int, ...] | None = None,
 ) -> dict:
     """Grasp trials on ``piles`` seeded piles, ``trials`` each: agreement.md/.csv, plots, and a
-    recording of one trial of each outcome class (see the module docstring)."""
+    recording of one trial of each outcome class (see the module docstring). The planner sweeps
+    the openings up to ``max_opening`` (the paper's: ``PAPER_MAX_OPENING``); ``deciles`` (1 the
+    lowest, 10 the top) restricts the trials to those deciles of the pool's planned quality,
+    e.g. ``(10,)`` to ask how often the grasps a selector would choose hold."""
+    sweep_up_to(max_opening)  # refused here, before any work item runs
+    if deciles is not None:
+        deciles = tuple(sorted(set(deciles)))
+        if not deciles or not all(isinstance(d, int) and 1 <= d <= N_BINS for d in deciles):
+            raise InputError(f"deciles {deciles!r}", f"deciles of quality in 1..{N_BINS}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
-    items = _items(scenario_yaml, detector, seed, piles, trials)
+    items = _items(scenario_yaml, detector, seed, piles, trials, max_opening, deciles)
     fingerprint = {
         "scenario": scenario_digest(scenario_yaml),
         "detector": detector.fingerprint(),
@@ -275,6 +322,8 @@ def run_agreement(
         "trials": trials,
         "pool": POOL,
         "block": BLOCK,
+        "max_opening": max_opening,
+        **({} if deciles is None else {"deciles": list(deciles)}),
     }
     done = run_items(
         "agreement",
@@ -294,12 +343,18 @@ def run_agreement(
     flat = [{k: v for k, v in r.items() if k not in ("contact", "hand_q")} for r in rows]
     write_table(out_dir, "agreement_trials", flat, title="Grasp trials, one row each")
     plots = _plot(out_dir, summary, default)
-    recordings = record_examples(scenario, rows, detector, seed, trials, out_dir) if record else {}
+    recordings = (
+        record_examples(scenario, rows, detector, seed, trials, out_dir, max_opening, deciles)
+        if record
+        else {}
+    )
     notes = (
         f"{len(rows)} trials on {piles} piles (seed {seed}), {summary['executed']} executed in "
-        f"physics, {summary['success_rate']:.1%} of them held. Trials are stratified over the "
-        f"deciles of the planner's quality among {POOL} random grasps a pile, so this success "
-        "rate is not an episode's. AUC: probability that a held grasp scores above a failed "
+        f"physics, {summary['success_rate']:.1%} of them held. Trials are stratified over "
+        + ("the deciles" if deciles is None else f"decile(s) {', '.join(map(str, deciles))}")
+        + f" of the planner's quality among {POOL} random grasps a pile, so this success "
+        f"rate is not an episode's. The planner swept openings up to {max_opening * 100:g} "
+        "cm. AUC: probability that a held grasp scores above a failed "
         "one (bootstrap 95 % interval). The robot's own judgement (from its hand's joints) "
         f"agreed with the referee's on {summary['robot_referee_agreement']:.1%} of the executed "
         "trials."

@@ -5,8 +5,8 @@ The paper's objective (*Planning*) is ``sum_max_h``: ``Σ_i max_{p ∈ finger i}
 each finger reaches past the contact point along the approach. The same simulation also tells
 which fingers were stopped by the object rather than by their joint limits, and how far each
 closed; :mod:`rockgrasp_drake.experiments.agreement` measures which of these predicts whether
-the grasp holds in physics. Every objective is kept by name so the paper's algorithm can be
-reproduced (``--objective sum_max_h``).
+the grasp holds in physics. The selectors optimise ``OBJECTIVES.default``, the paper's
+``sum_max_h``, which predicted it best; the others are kept by name, measured beside it.
 
 The fingers are F1, F2 (on the spread) and F3, the thumb, in that order (``models/bh8``).
 """

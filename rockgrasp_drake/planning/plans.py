@@ -16,19 +16,53 @@ from pydrake.math import RigidTransform
 
 from rockgrasp_drake.core.errors import InputError
 
-__all__ = ["GraspPlan", "PlannerConfig", "Sweep"]
+__all__ = [
+    "MAX_OPENING",
+    "PAPER_OPENINGS",
+    "GraspPlan",
+    "PlannerConfig",
+    "Sweep",
+    "sweep_up_to",
+]
+
+#: The narrowest opening of a sweep and its step [m] [*Experiments, Planning*: 0.5 cm steps].
+MIN_OPENING = 0.05
+OPENING_STEP = 0.005
+#: The default sweep's widest opening [m]. Wider preshapes are where the planner's hand and the
+#: station's part ways: of grasps the planner rates alike, those planned wider than 16 cm hold
+#: in physics less often (docs/grasp_openings.md: on the same tuning piles, the top decile of
+#: planned quality held 78 % with the paper's 20 cm and 87 % with 16 cm).
+MAX_OPENING = 0.16
+#: The paper's widest opening [m] [*Experiments, Planning*].
+PAPER_MAX_OPENING = 0.20
+
+
+def sweep_up_to(max_opening: float) -> tuple[float, ...]:
+    """The openings from :data:`MIN_OPENING` to ``max_opening`` [m] in :data:`OPENING_STEP`s."""
+    top = float(max_opening) if isinstance(max_opening, int | float) else math.nan
+    if not (MIN_OPENING <= top <= 0.30):
+        raise InputError(
+            "max opening", f"a fingertip opening in [{MIN_OPENING}, 0.30] m, got {max_opening!r}"
+        )
+    count = math.floor((top - MIN_OPENING) / OPENING_STEP + 1e-6) + 1
+    return tuple(np.round(MIN_OPENING + OPENING_STEP * np.arange(count), 4).tolist())
+
+
+#: The paper's sweep, 5 to 20 cm: ``PlannerConfig(openings=PAPER_OPENINGS)`` plans as it did.
+PAPER_OPENINGS: tuple[float, ...] = sweep_up_to(PAPER_MAX_OPENING)
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
     """Planner settings (SI units). The steps define the time grid of both methods;
-    ``openings`` is the sweep (paper: 0.5 cm steps)."""
+    ``openings`` is the sweep: the paper's 0.5 cm steps from 5 cm up to :data:`MAX_OPENING`
+    (the paper's own, up to 20 cm: :data:`PAPER_OPENINGS`)."""
 
     palm_step: float = 0.001
     finger_step: float = 0.01
     start_clearance: float = 0.01
     travel_past: float = 0.10
-    openings: tuple[float, ...] = tuple(np.round(np.arange(0.05, 0.2001, 0.005), 4).tolist())
+    openings: tuple[float, ...] = sweep_up_to(MAX_OPENING)
     samples_per_edge: int = 5
 
     def __post_init__(self) -> None:
