@@ -7,6 +7,7 @@ import pytest
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.executors import LocalExecutor, ResultStore
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.experiments.clearing import wilson_interval
 from rockgrasp_drake.experiments.episodes import (
     EpisodeCell,
@@ -94,3 +95,36 @@ def test_stored_items_of_another_run_are_refused(tmp_path):
     with pytest.raises(InputError, match=r"^--out results: .*seed 0 -> 5"):
         other.load("pile 0")
     assert other.load("pile 1") is None  # nothing stored: computed
+
+
+def test_budget_sweep_in_seconds_runs_each_choice_on_its_time_budget(tmp_path, small_examples):
+    """A real sweep in time mode, on the CPU clock: one 3-rock pile, one action a point. The
+    budgeted selector stops on time (never on a count it was not given), its cells are keyed and
+    reported by their seconds, and the selector without a budget is one point beside them."""
+    from rockgrasp_drake.experiments.clearing import run_budget_sweep
+
+    scenario = tmp_path / "three.yaml"
+    scenario.write_text(
+        (DIAGRAMS_DIR / "rock_pile.yaml").read_text().replace("count: 11", "count: 3")
+    )
+    out = tmp_path / "sweep"
+    result = run_budget_sweep(
+        out,
+        small_examples,
+        scenario_path=scenario,
+        piles=1,
+        budgets=(0.3,),
+        selectors=("ges", "knn"),
+        max_actions=1,
+        budget_mode="time",
+        budget_clock="cpu",
+    )
+    rows = {r["selector"]: r for r in result["rows"]}
+    assert rows["ges"]["budget_s"] == 0.3 and rows["knn"]["budget_s"] == 0.0
+    assert all(r["actions"] == 1 for r in rows.values())
+    episode = json.loads((out / "episodes" / "sweep_ges_300ms_cpu_pile1.json").read_text())
+    assert episode["budget_s"] == 0.3 and episode["budget_evals"] is None
+    (action,) = episode["actions_detail"]
+    assert action["stop_reason"] in ("time", "no_time_for_next_step", "done")
+    assert "seconds a choice" in (out / "budget_sweep.md").read_text()
+    assert (out / "budget_sweep.png").read_bytes()[:4] == b"\x89PNG"

@@ -117,6 +117,21 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["experiment", "agreement", "--max-opening", "0.4", "--out", str(out)], "--max-opening"),
         (["experiment", "agreement", "--max-opening", "wide", "--out", str(out)], "--max-opening"),
         (["experiment", "agreement", "--deciles", "11", "--out", str(out)], "--deciles"),
+        (["experiment", "budget-sweep", "--budgets", "0.5", "--out", str(out)], "--budgets"),
+        (
+            [
+                "experiment",
+                "budget-sweep",
+                "--budget-mode",
+                "time",
+                "--budgets",
+                "5000",
+                "--out",
+                str(out),
+            ],
+            "--budgets",
+        ),
+        (["experiment", "budget-sweep", "--budget-clock", "cpu", "--out", str(out)], "--budget-"),
     ]
 
 

@@ -162,7 +162,7 @@ def test_every_option_parses_or_is_refused_in_one_line(command, text: str) -> No
     elif isinstance(value, float):
         assert 0 < value <= 3600
     elif isinstance(value, list):
-        assert all(1 <= v <= 100_000 for v in value)
+        assert all(0 < v <= 100_000 for v in value)
 
 
 _NAMES = ["features", "labels", "approach", "rotation", "opening", "contact", "pile_id"]

@@ -18,11 +18,12 @@ from rockgrasp_drake.cli.options import (
     add_episode_options,
     add_selectors_argument,
     add_starts_argument,
+    budget_seconds,
     int_in,
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
-from rockgrasp_drake.selection import MAX_BUDGET_EVALS
+from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
 def add_clearing_experiments(which) -> None:
@@ -55,22 +56,50 @@ def add_clearing_experiments(which) -> None:
     f6.set_defaults(func=_cmd_fig6)
     sweep = which.add_parser(
         "budget-sweep",
-        help="success rate vs evaluation budget for every selector, with 95%% intervals",
+        help="success rate vs budget (evaluations or seconds) for every selector, with 95%% "
+        "intervals",
         description="Episodes on seeded rock piles for ges, grid, mces, random (each at every "
         "--budgets value) and knn: success rate over the first --max-actions actions, 95 % "
-        "Wilson intervals, a plot.",
+        "Wilson intervals, a plot. Budgets as planner evaluations (default) or as seconds "
+        "from the depth image to the choice (--budget-mode time).",
     )
     add_episode_options(sweep, piles=2, max_actions=8)
     add_starts_argument(sweep)
     add_selectors_argument(sweep, "sweep", "ges, grid, mces, random, knn")
     sweep.add_argument(
-        "--budgets",
-        type=int_in(1, MAX_BUDGET_EVALS),
-        nargs="+",
-        default=[2, 8, 32],
-        help="evaluation budgets (2 8 32)",
+        "--budget-mode",
+        choices=["evals", "time"],
+        default="evals",
+        help="evals: --budgets are planner evaluations (deterministic); time: seconds, "
+        "selection overhead included",
     )
+    sweep.add_argument(
+        "--budgets",
+        type=_sweep_budget,
+        nargs="+",
+        default=None,
+        metavar="BUDGET",
+        help=f"evaluation counts ({' '.join(map(str, SWEEP_EVALS))}), or with --budget-mode "
+        f"time seconds such as 0.25 or 500ms ({' '.join(f'{b:g}' for b in SWEEP_SECONDS)})",
+    )
+    add_budget_clock(sweep)
     sweep.set_defaults(func=_cmd_budget_sweep)
+
+
+#: The budget sweep's default budgets in each mode.
+SWEEP_EVALS = (2, 8, 32)
+SWEEP_SECONDS = (0.25, 1.0, 5.0)
+
+
+def _sweep_budget(text: str) -> int | float:
+    """``--budgets``: an evaluation count (an integer) or a time (``0.5``, ``500ms``, ``1s``);
+    which one a run wants is checked against ``--budget-mode`` before it starts."""
+    try:
+        return int_in(1, MAX_BUDGET_EVALS)(text)
+    except argparse.ArgumentTypeError as not_a_count:
+        if text.strip().lstrip("+-").isdigit():
+            raise not_a_count from None
+    return budget_seconds(text)
 
 
 def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: Path) -> dict:
@@ -125,14 +154,40 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.description.scenario import default_scenario_path
     from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
 
+    budgets = _sweep_budgets(args.budgets, args.budget_mode, args.budget_clock)
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
     examples = examples_path(args.examples)
     with OutputLock(args.out, "--out"):
         return run_budget_sweep(
             args.out,
             examples,
-            budgets=tuple(args.budgets),
+            budgets=budgets,
             starts=args.starts,
             selectors=tuple(args.selector or SWEEP_SELECTORS),
+            budget_mode=args.budget_mode,
+            budget_clock=args.budget_clock,
             **common,
         )
+
+
+def _sweep_budgets(given, mode: str, clock: str) -> tuple:
+    """The sweep's budgets for ``mode``: counts for evals, seconds for time (an integer is a
+    whole number of seconds there); refused, naming the option, when they do not fit it."""
+    if clock != "wall" and mode != "time":
+        raise InputError(
+            f"--budget-clock {clock}",
+            "--budget-mode time with it (an evaluation budget counts no time)",
+        )
+    if given is None:
+        return SWEEP_SECONDS if mode == "time" else SWEEP_EVALS
+    if mode == "evals":
+        times = [b for b in given if not isinstance(b, int)]
+        if times:
+            raise InputError(
+                f"--budgets {times[0]:g} s", "evaluation counts, or --budget-mode time for seconds"
+            )
+        return tuple(given)
+    too_long = [b for b in given if b > MAX_BUDGET_S]
+    if too_long:
+        raise InputError(f"--budgets {too_long[0]:g}", f"at most {MAX_BUDGET_S:g} seconds")
+    return tuple(float(b) for b in given)

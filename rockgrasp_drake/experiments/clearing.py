@@ -7,8 +7,9 @@
   Budgets are given as planner evaluations matched to the paper's regime by default (its planner
   took ≈ 0.1 s a call, so 1 s ≈ 8 and 5 s ≈ 40 evaluations after perception and the k-NN), or as
   the paper's wall-clock seconds (``budget_mode="time"``, machine-dependent).
-* **Budget sweep**: success rate against the evaluation budget for every selector over seeded
-  piles, with 95 % Wilson intervals — the curve the paper sampled at two points.
+* **Budget sweep**: success rate against the budget, in planner evaluations or in seconds, for
+  every selector over seeded piles, with 95 % Wilson intervals — the curve the paper sampled at
+  two points.
 
 Every episode is a cell of :mod:`.episodes`: it runs in a worker process and its JSON is kept,
 so an interrupted experiment resumes where it stopped.
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.paired import paired_difference
@@ -360,17 +362,39 @@ def run_budget_sweep(
     physics: str = "scenario",
     piles: int = 2,
     seed: int = 0,
-    budgets: tuple[int, ...] = (2, 8, 32),
+    budgets: tuple[float, ...] = (2, 8, 32),
     selectors: tuple[str, ...] = SWEEP_SELECTORS,
     max_actions: int = 8,
     starts: int = DEFAULT_STARTS,
     executor=None,
     record: bool = False,
+    budget_mode: str = "evals",
+    budget_clock: str = "wall",
 ) -> dict:
-    """Success rate vs evaluation budget for each selector (one that needs no budget, such as
-    ``knn``: one level)."""
+    """Success rate vs budget for each selector (one that needs no budget, such as ``knn``: one
+    level). ``budgets`` are planner evaluations (``budget_mode="evals"``) or seconds from the
+    depth image to the choice, selection overhead included, on ``budget_clock`` (``"time"``:
+    the paper's question, what a robot does with 1 s or 5 s)."""
+    if budget_mode not in ("evals", "time"):
+        raise InputError(f"--budget-mode {budget_mode!r}", "evals or time")
+    in_time = budget_mode == "time"
+    on_cpu = in_time and budget_clock == "cpu"
+
+    def level(selector: str, budget: float | None) -> _Level:
+        if budget is None:
+            return _Level(selector, "0", None, None)
+        if in_time:  # e.g. 250ms, 1000ms_cpu: the cells' keys of each clock apart
+            tag = f"{round(budget * 1000)}ms" + ("_cpu" if on_cpu else "")
+            return _Level(selector, tag, float(budget), None)
+        return _Level(selector, f"{int(budget)}", None, int(budget))
+
+    def label(lv: _Level) -> str:
+        if lv.budget_s is not None:
+            return f"{lv.budget_s:g} s" + (" CPU" if on_cpu else "")
+        return f"{lv.budget_evals or 0} evaluations"
+
     levels = [
-        _Level(selector, f"{budget or 0}", None, budget)
+        level(selector, budget)
         for selector in selectors
         for budget in (budgets if _budgeted(selector) else (None,))
     ]
@@ -387,11 +411,13 @@ def run_budget_sweep(
         starts=starts,
         executor=executor,
         record=record,
+        budget_clock=budget_clock,
     )
+    unit = "budget_s" if in_time else "budget_evals"
     rows = []
     by_level: dict[tuple[str, str], list[float]] = {}
-    for level, pile_summaries in zip(levels, summaries, strict=True):
-        by_level[(level.selector, f"{level.budget_evals or 0} evaluations")] = [
+    for lv, pile_summaries in zip(levels, summaries, strict=True):
+        by_level[(lv.selector, label(lv))] = [
             _pile_row(summary)["success"] for summary in pile_summaries
         ]
         successes = sum(summary["successes"] for summary in pile_summaries)
@@ -399,8 +425,8 @@ def run_budget_sweep(
         lo, hi = wilson_interval(successes, actions)
         rows.append(
             {
-                "selector": level.selector,
-                "budget_evals": level.budget_evals or 0,
+                "selector": lv.selector,
+                unit: (lv.budget_s or 0.0) if in_time else (lv.budget_evals or 0),
                 "actions": actions,
                 "successes": successes,
                 "success": round(successes / actions, 3) if actions else float("nan"),
@@ -408,14 +434,20 @@ def run_budget_sweep(
                 "ci95_high": round(hi, 3),
             }
         )
+    budget_words = (
+        "seconds a choice, selection overhead included, "
+        + ("counted in each worker's CPU time" if on_cpu else "on the wall clock")
+        if in_time
+        else "planner evaluations a choice"
+    )
     write_table(
         out_dir,
         "budget_sweep",
         rows,
-        title="Success rate vs planner-evaluation budget",
-        notes=f"{piles} rock piles per point, the first {max_actions} actions of each; 95 % "
-        "Wilson intervals over the pooled actions. knn executes the k-NN's best grasp (no "
-        "planner call).",
+        title="Success rate vs " + ("time budget" if in_time else "planner-evaluation budget"),
+        notes=f"{piles} rock piles per point, the first {max_actions} actions of each; budgets "
+        f"in {budget_words}; 95 % Wilson intervals over the pooled actions. knn executes the "
+        "k-NN's best grasp (no planner call).",
     )
     paired = paired_rows(by_level, selectors)
     if paired:
@@ -429,12 +461,15 @@ def run_budget_sweep(
             "fig6_paired.md.",
         )
     _plot(
-        Path(out_dir) / "budget_sweep.png", partial(_draw_sweep, rows=rows, selectors=selectors)
+        Path(out_dir) / "budget_sweep.png",
+        partial(_draw_sweep, rows=rows, selectors=selectors, unit=unit, on_cpu=on_cpu),
     )
     return {"rows": rows, "paired": paired, "out": str(out_dir)}
 
 
-def _draw_sweep(ax, *, rows: list[dict], selectors: tuple[str, ...]) -> None:
+def _draw_sweep(
+    ax, *, rows: list[dict], selectors: tuple[str, ...], unit: str = "budget_evals", on_cpu=False
+) -> None:
     """Each budgeted selector's success against its budget (95 % error bars); one without a
     budget as a band."""
     for selector in selectors:
@@ -444,7 +479,7 @@ def _draw_sweep(ax, *, rows: list[dict], selectors: tuple[str, ...]) -> None:
             ax.axhspan(r["ci95_low"], r["ci95_high"], color="0.85", label=f"{selector} (95 % CI)")
             ax.axhline(r["success"], color="0.4")
             continue
-        x = np.array([r["budget_evals"] for r in mine], dtype=float)
+        x = np.array([r[unit] for r in mine], dtype=float)
         y = np.array([r["success"] for r in mine])
         err = np.array(
             [
@@ -454,7 +489,11 @@ def _draw_sweep(ax, *, rows: list[dict], selectors: tuple[str, ...]) -> None:
         )
         ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=selector)
     ax.set_xscale("log", base=2)
-    ax.set_xlabel("planner evaluations per choice")
+    ax.set_xlabel(
+        ("CPU seconds" if on_cpu else "seconds") + " per choice"
+        if unit == "budget_s"
+        else "planner evaluations per choice"
+    )
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1)
     ax.set_title("Success rate vs budget")
