@@ -131,11 +131,7 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.description.scenario import default_scenario_path
     from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
 
-    if args.budget_clock != "wall" and args.budget_mode != "time":
-        raise InputError(
-            f"--budget-clock {args.budget_clock}",
-            "--budget-mode time with it (an evaluation budget counts no time)",
-        )
+    _check_clock(args.budget_mode, args.budget_clock)
     common = _episode_experiment(args, "fig6", default_scenario_path())
     examples = examples_path(args.examples)
     with OutputLock(args.out, "--out"):
@@ -170,14 +166,19 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
         )
 
 
-def _sweep_budgets(given, mode: str, clock: str) -> tuple:
-    """The sweep's budgets for ``mode``: counts for evals, seconds for time (an integer is a
-    whole number of seconds there); refused, naming the option, when they do not fit it."""
+def _check_clock(mode: str, clock: str) -> None:
+    """``--budget-clock`` other than the wall's is for time budgets only."""
     if clock != "wall" and mode != "time":
         raise InputError(
             f"--budget-clock {clock}",
             "--budget-mode time with it (an evaluation budget counts no time)",
         )
+
+
+def _sweep_budgets(given, mode: str, clock: str) -> tuple:
+    """The sweep's budgets for ``mode``: counts for evals, seconds for time (an integer is a
+    whole number of seconds there); refused, naming the option, when they do not fit it."""
+    _check_clock(mode, clock)
     if given is None:
         return SWEEP_SECONDS if mode == "time" else SWEEP_EVALS
     if mode == "evals":
