@@ -158,3 +158,30 @@ def test_experiment_agreement_small_writes_its_report_and_resumes(tmp_path, smal
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads(again.stdout.strip().splitlines()[-1])["outcomes"] == result["outcomes"]
     assert {p: p.stat().st_mtime_ns for p in stored} == stored  # read back, not run again
+
+
+def test_a_block_on_the_pile_its_worker_kept_gives_a_fresh_settles_rows(
+    small_scenario, small_examples
+):
+    """A worker keeps the pile it settled for its next block of that pile: the rows of block 1
+    after block 0 are the rows of block 1 on a pile settled for it alone (each trial restores
+    the settled state), and the pile is not settled again."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.experiments import agreement
+
+    text = yaml_dump_typed(small_scenario)
+    detector = GraspDetector.from_file(small_examples)
+    agreement._last_pile.clear()
+    fresh = agreement.trial_block(text, detector, 5, 0, 12, 1)["rows"]
+    agreement._last_pile.clear()
+    agreement.trial_block(text, detector, 5, 0, 12, 0)
+    bench = agreement._last_pile["value"][1]
+    kept = agreement.trial_block(text, detector, 5, 0, 12, 1)["rows"]
+    assert agreement._last_pile["value"][1] is bench
+    assert [r["trial"] for r in kept] == [10, 11]
+    assert kept == fresh
+    agreement.trial_block(text, detector, 6, 0, 12, 1)  # another pile: settled anew
+    assert agreement._last_pile["value"][1] is not bench
+    agreement._last_pile.clear()

@@ -19,8 +19,8 @@ Here both are checked against the physics, grasp by grasp:
    success with bootstrap 95 % intervals; the success rate per decile of planned quality (a
    reliability plot); the outcome classes with counts; a recording of one example of each.
 
-Work items are blocks of :data:`BLOCK` trials of one pile (each settles its pile again: seconds,
-against minutes of trials), so an interrupted run resumes at the block.
+Work items are blocks of :data:`BLOCK` trials of one pile, so an interrupted run resumes at the
+block; a worker process keeps the pile it settled last for its next block of that pile.
 """
 
 from __future__ import annotations
@@ -112,6 +112,26 @@ def pile_grasps(
     return pool, plans, predicted, chosen
 
 
+#: The pile this process settled last, and its planned pool: the next block of the same pile
+#: tries its grasps on it instead of settling and planning it again (each trial restores the
+#: settled state, so which block settled it does not change an outcome).
+_last_pile: dict = {}
+
+
+def _settled_pile(scenario_yaml, detector, seed, index, trials, max_opening, deciles) -> tuple:
+    """``(scenario, bench, pile_grasps(…))`` of pile ``index``, reused from the last call when it
+    asked for the same pile."""
+    key = (scenario_yaml, detector.fingerprint(), seed, index, trials, max_opening, deciles)
+    if _last_pile.get("key") != key:
+        _last_pile.clear()  # one settled pile held at a time
+        scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+        scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "agreement", index))
+        bench = TrialBench(scenario)
+        grasps = pile_grasps(bench, detector, seed, index, trials, max_opening, deciles)
+        _last_pile.update(key=key, value=(scenario, bench, grasps))
+    return _last_pile["value"]
+
+
 def trial_block(
     scenario_yaml: str,
     detector: GraspDetector,
@@ -123,11 +143,8 @@ def trial_block(
     deciles: tuple[int, ...] | None = None,
 ) -> dict:
     """One work item: trials ``block·BLOCK …`` of pile ``index``, one row each."""
-    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
-    scenario = dataclasses.replace(scenario, seed=pile_seed(seed, "agreement", index))
-    bench = TrialBench(scenario)
-    pool, plans, predicted, chosen = pile_grasps(
-        bench, detector, seed, index, trials, max_opening, deciles
+    scenario, bench, (pool, plans, predicted, chosen) = _settled_pile(
+        scenario_yaml, detector, seed, index, trials, max_opening, deciles
     )
     rows = []
     for n in range(block * BLOCK, min((block + 1) * BLOCK, len(chosen))):
