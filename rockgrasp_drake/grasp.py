@@ -39,7 +39,6 @@ from rockgrasp_drake.core.validation import (
     positive,
     positive_int,
 )
-from rockgrasp_drake.planning.plans import MAX_OPENING
 
 if TYPE_CHECKING:  # pragma: no cover
     from pydrake.math import RigidTransform
@@ -48,8 +47,9 @@ if TYPE_CHECKING:  # pragma: no cover
 UNIT_TOL = 1e-6
 #: Below this norm, world x projected on the plane ⟂ a is considered degenerate (a ∥ x).
 _REF_DEGENERATE = 1e-6
-#: Default initial fingertip opening [m]: the planner's widest (docs/design.md, piece 4).
-DEFAULT_OPENING = MAX_OPENING
+#: Default initial fingertip opening [m]: the planner's widest (``planning.plans.MAX_OPENING``,
+#: a layer above this one; docs/design.md, piece 4).
+DEFAULT_OPENING = 0.16
 #: Default standard deviation of the tilt of "from above" approaches (rad).
 DEFAULT_TILT_STD_RAD = math.radians(10.0)
 

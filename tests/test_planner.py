@@ -13,7 +13,7 @@ from rockgrasp_drake.description.models import (
     HAND_PROXIMAL_JOINTS,
     add_bh8,
 )
-from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.grasp import DEFAULT_OPENING, Grasp
 from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
 from rockgrasp_drake.planning.plans import (
     MAX_OPENING,
@@ -228,6 +228,7 @@ def test_default_sweep_is_the_papers_up_to_the_max_opening():
     default = PlannerConfig().openings
     assert default == tuple(o for o in PAPER_OPENINGS if o <= MAX_OPENING + 1e-9)
     assert default[-1] == MAX_OPENING and sweep_up_to(MAX_OPENING + 0.003) == default
+    assert DEFAULT_OPENING == MAX_OPENING  # the sampler's opening is the planner's widest
     rng = np.random.default_rng(11)
     cloud = clutter_cloud(rng, rocks=10)
     scene = PerceivedScene(cloud)
