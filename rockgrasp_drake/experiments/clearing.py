@@ -468,7 +468,12 @@ def run_budget_sweep(
 
 
 def _draw_sweep(
-    ax, *, rows: list[dict], selectors: tuple[str, ...], unit: str = "budget_evals", on_cpu=False
+    ax,
+    *,
+    rows: list[dict],
+    selectors: tuple[str, ...],
+    unit: str = "budget_evals",
+    on_cpu: bool = False,
 ) -> None:
     """Each budgeted selector's success against its budget (95 % error bars); one without a
     budget as a band."""
