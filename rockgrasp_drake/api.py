@@ -195,6 +195,7 @@ def run_episode(
     budget_evals: int | None = None,
     budget_clock: str = "wall",
     starts: int | None = None,
+    max_opening: float | None = None,
     max_actions: int = 40,
     examples: str | Path | None = None,
     rrd: str | Path | None = None,
@@ -209,13 +210,16 @@ def run_episode(
     ``budget_clock``: what ``budget_s`` counts, ``"wall"`` (the robot's clock) or ``"cpu"``
     (this process's CPU time, :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`).
     ``starts``: the k-NN's best grasps whose rotations are the candidates (default 10).
-    ``examples``: the k-NN's examples (default: the built-in set, built on first use).
+    ``max_opening``: the planner's widest fingertip opening [m] (default 0.16; the paper's 0.20).
+    ``examples``: the k-NN's examples (default: the built-in set labelled with the same sweep,
+    built on first use).
     ``rrd``: a recording of the whole episode (None: none). ``progress`` gets one line per
     action (None: silent).
     """
     from rockgrasp_drake.default_examples import ensure_default_examples
     from rockgrasp_drake.detector import DEFAULT_K, GraspDetector
     from rockgrasp_drake.episode import run_episode as clear_pile
+    from rockgrasp_drake.planning.plans import MAX_OPENING
     from rockgrasp_drake.selection import DEFAULT_STARTS, SelectorConfig
 
     scenario = scenario_with(
@@ -229,10 +233,14 @@ def run_episode(
         budget_evals=8 if budget_s is None and budget_evals is None else budget_evals,
         budget_clock=budget_clock,
         n_starts=DEFAULT_STARTS if starts is None else starts,
+        max_opening=MAX_OPENING if max_opening is None else max_opening,
     )
     detector = None
     if config.selector_class().uses_detector:
-        path = Path(examples) if examples is not None else ensure_default_examples()
+        if examples is None:
+            path = ensure_default_examples(max_opening=config.max_opening)
+        else:
+            path = Path(examples)
         if not path.is_file():
             raise InputError(f"examples {path}", "an existing .npz written by rockgrasp collect")
         detector = GraspDetector.from_file(path, k=DEFAULT_K)

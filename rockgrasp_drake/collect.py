@@ -48,6 +48,7 @@ from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
 from rockgrasp_drake.perception.perceive import Perception, perceive, workspace_of
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
 from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
 
@@ -81,15 +82,21 @@ class LabelledGrasps:
 
 
 def label_grasps(
-    perception: Perception, count: int, rng: np.random.Generator, spec: GridSpec
+    perception: Perception,
+    count: int,
+    rng: np.random.Generator,
+    spec: GridSpec,
+    max_opening: float = MAX_OPENING,
 ) -> LabelledGrasps:
     """Sample ``count`` grasps on the cloud, compute their collision surfaces, and label each with
-    the planner's quality at its best opening (the grasp's opening is replaced by that one)."""
+    the planner's quality at its best opening of the sweep up to ``max_opening`` (the grasp's
+    opening is replaced by that one)."""
     grasps = sample_grasps(perception.points_W, perception.normals_W, count, rng)
     t0 = time.perf_counter()
     features = collision_surfaces(perception.points_W, grasps, spec)
     t1 = time.perf_counter()
-    planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+    config = PlannerConfig(openings=sweep_up_to(max_opening))
+    planner = HandClosingPlanner(PerceivedScene(perception.points_W), config)
     plans = [planner.plan(grasps[i]) for i in range(len(grasps))]
     t2 = time.perf_counter()
     arrays = grasps.to_arrays()
@@ -103,15 +110,24 @@ def label_grasps(
     )
 
 
-def collect_pile(scenario: Scenario, seed: int, index: int, grasps: int, spec: GridSpec) -> Dataset:
-    """One work item: pile ``index`` of a collection with base ``seed``."""
+def collect_pile(
+    scenario: Scenario,
+    seed: int,
+    index: int,
+    grasps: int,
+    spec: GridSpec,
+    max_opening: float = MAX_OPENING,
+) -> tuple[Dataset, np.ndarray]:
+    """One work item: pile ``index`` of a collection with base ``seed``, labelled by the planner
+    with its sweep up to ``max_opening``; the examples and the perceived cloud."""
     pile_scenario = dataclasses.replace(
         scenario,
         seed=pile_seed(seed, "collect", index),
         pile=dataclasses.replace(scenario.pile, kind="mixed"),
     )
     perception = settle_and_perceive(pile_scenario)
-    labelled = label_grasps(perception, grasps, rng_for(seed, "collect", "grasps", index), spec)
+    rng = rng_for(seed, "collect", "grasps", index)
+    labelled = label_grasps(perception, grasps, rng, spec, max_opening)
     examples = Dataset(
         spec=spec,
         features=labelled.features,
@@ -167,14 +183,25 @@ def _resume_parameters(parts: Path, params: dict, out: Path) -> None:
     atomic_write_text(record, json.dumps(params, sort_keys=True))
 
 
-def run_parameters(scenario_yaml: str, grasps: int, seed: int, spec: GridSpec) -> dict:
-    """What a collected pile depends on (not how many piles there are: a run may add piles)."""
-    return {
+def run_parameters(
+    scenario_yaml: str,
+    grasps: int,
+    seed: int,
+    spec: GridSpec,
+    max_opening: float = MAX_OPENING,
+) -> dict:
+    """What a collected pile depends on (not how many piles there are: a run may add piles).
+    The sweep's widest opening is recorded when it is not the default (parts folders written
+    before it was a setting used the default)."""
+    params = {
         "scenario": hashlib.sha256(scenario_yaml.encode()).hexdigest()[:16],
         "grasps": grasps,
         "seed": seed,
         "grid": str(spec),
     }
+    if max_opening != MAX_OPENING:
+        params["max_opening"] = max_opening
+    return params
 
 
 def load_clouds(path: Path) -> dict[int, np.ndarray]:
@@ -187,13 +214,19 @@ def load_clouds(path: Path) -> dict[int, np.ndarray]:
 
 
 def _collect_part(
-    scenario_yaml: str, seed: int, index: int, grasps: int, spec: GridSpec, parts: str
+    scenario_yaml: str,
+    seed: int,
+    index: int,
+    grasps: int,
+    spec: GridSpec,
+    parts: str,
+    max_opening: float = MAX_OPENING,
 ) -> dict:
     """One work item, run where the executor puts it: pile ``index`` into ``parts``. The
     scenario travels as YAML (Drake's config structs do not pickle)."""
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     t0 = time.perf_counter()
-    examples, points = collect_pile(scenario, seed, index, grasps, spec)
+    examples, points = collect_pile(scenario, seed, index, grasps, spec, max_opening)
     part, cloud = _part_paths(Path(parts), index)
     _save_npz_atomic(cloud, points=points)
     save_dataset(part, examples)  # last: its presence marks the pile done
@@ -213,27 +246,32 @@ def collect(
     seed: int = 0,
     spec: GridSpec | None = None,
     executor=None,
+    max_opening: float = MAX_OPENING,
 ) -> dict:
-    """Collect ``piles`` × ``grasps`` examples into ``out``: each pile is a work item of the
-    ``executor`` (default: this process) whose files land in ``out``'s parts folder as it
-    finishes, so an interrupted collection resumes; the same seed gives the same examples
-    whatever ran the piles."""
+    """Collect ``piles`` × ``grasps`` examples into ``out``, labelled by the planner with its
+    sweep up to ``max_opening``: each pile is a work item of the ``executor`` (default: this
+    process) whose files land in ``out``'s parts folder as it finishes, so an interrupted
+    collection resumes; the same seed gives the same examples whatever ran the piles."""
     if piles < 1 or grasps < 1:
         raise InputError("--piles/--grasps", "positive counts")
     spec = spec or GridSpec()
     out = Path(out)
     check_collect_outputs(out)
+    sweep_up_to(max_opening)  # a bad width is refused before any pile is settled
     with OutputLock(out, "--out"):
-        return _collect(scenario, out, piles, grasps, seed, spec, executor or LocalExecutor(1))
+        return _collect(
+            scenario, out, piles, grasps, seed, spec, executor or LocalExecutor(1), max_opening
+        )
 
 
-def _collect(scenario, out, piles, grasps, seed, spec, executor) -> dict:
+def _collect(scenario, out, piles, grasps, seed, spec, executor, max_opening) -> dict:
     parts = parts_dir(out)
     parts.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     resumed = 0
     scenario_yaml = yaml_dump_typed(scenario)
-    _resume_parameters(parts, run_parameters(scenario_yaml, grasps, seed, spec), out)
+    params = run_parameters(scenario_yaml, grasps, seed, spec, max_opening)
+    _resume_parameters(parts, params, out)
     with Progress(piles, "collect") as bar:
         todo = []
         for index in range(piles):
@@ -244,7 +282,10 @@ def _collect(scenario, out, piles, grasps, seed, spec, executor) -> dict:
                 bar.update(1, f"pile {index}: already collected")
             else:
                 todo.append(
-                    (f"pile {index}", (scenario_yaml, seed, index, grasps, spec, str(parts)))
+                    (
+                        f"pile {index}",
+                        (scenario_yaml, seed, index, grasps, spec, str(parts), max_opening),
+                    )
                 )
         gather(
             executor.run(_collect_part, todo),
@@ -267,6 +308,7 @@ def _collect(scenario, out, piles, grasps, seed, spec, executor) -> dict:
         "clouds": str(clouds_path(out)),
         "piles": piles,
         "grasps_per_pile": grasps,
+        "max_opening": max_opening,
         "examples": len(dataset.labels),
         "piles_resumed": resumed,
         "label_mean": float(np.mean(dataset.labels)),

@@ -19,6 +19,7 @@ from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.learning.collision_surface import GridSpec
 from rockgrasp_drake.learning.dataset import SCHEMA_VERSION
+from rockgrasp_drake.planning.plans import MAX_OPENING, sweep_up_to
 
 #: The default example set: the paper's 16 piles × 2,000 grasps.
 DEFAULT_PILES = 16
@@ -32,46 +33,56 @@ DEFAULT_GRASPS = 2000
 DEFAULT_STATION_VERSION = 6
 
 
-def default_examples_path(spec: GridSpec | None = None) -> Path:
+def _collection_tag(max_opening: float) -> str:
+    """What a default collection's file name says of its labels: the schema, the station and,
+    unless it is the default, the planner's widest opening."""
+    tag = f"v{SCHEMA_VERSION}_station{DEFAULT_STATION_VERSION}"
+    widest = sweep_up_to(max_opening)[-1]  # widths of the same sweep share one set
+    if widest != sweep_up_to(MAX_OPENING)[-1]:
+        tag += f"_open{round(widest * 1000)}mm"
+    return tag
+
+
+def default_examples_path(spec: GridSpec | None = None, max_opening: float = MAX_OPENING) -> Path:
+    """The cache file of the default set on ``spec``'s grid, labelled with the planner's sweep
+    up to ``max_opening`` (a selector that plans wider learns from labels planned as wide)."""
     spec = spec or GridSpec()
-    tag = f"v{SCHEMA_VERSION}_station{DEFAULT_STATION_VERSION}_cell{round(spec.cell * 1000)}mm"
+    tag = f"{_collection_tag(max_opening)}_cell{round(spec.cell * 1000)}mm"
     return cache_dir() / f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_{tag}.npz"
 
 
-def _same_collection_on_another_grid(path: Path) -> Path | None:
+def _same_collection_on_another_grid(path: Path, max_opening: float) -> Path | None:
     """A cached default collection on another grid that still has its clouds, if any."""
-    prefix = (
-        f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_v{SCHEMA_VERSION}"
-        f"_station{DEFAULT_STATION_VERSION}_cell"
-    )
+    prefix = f"examples_{DEFAULT_PILES}x{DEFAULT_GRASPS}_{_collection_tag(max_opening)}_cell"
     for candidate in sorted(path.parent.glob(f"{prefix}*mm.npz")):
         if candidate != path and clouds_path(candidate).exists():
             return candidate
     return None
 
 
-def ensure_default_examples(spec: GridSpec | None = None) -> Path:
-    """The default example set, collected now (with a progress bar) if it is not cached yet."""
+def ensure_default_examples(spec: GridSpec | None = None, max_opening: float = MAX_OPENING) -> Path:
+    """The default example set (labelled with the sweep up to ``max_opening``), collected now
+    (with a progress bar) if it is not cached yet."""
     spec = spec or GridSpec()
-    path = default_examples_path(spec)
+    path = default_examples_path(spec, max_opening)
     if path.exists():
         return path
     # Two first runs at once: the second waits for the first's set instead of building it too.
     with OutputLock(path, "the default example set", wait=True):
         if not path.exists():
-            _build_default_examples(path, spec)
+            _build_default_examples(path, spec, max_opening)
     return path
 
 
-def _build_default_examples(path: Path, spec: GridSpec) -> None:
-    other = _same_collection_on_another_grid(path)
+def _build_default_examples(path: Path, spec: GridSpec, max_opening: float) -> None:
+    other = _same_collection_on_another_grid(path, max_opening)
     if other is not None:
         print(f"re-featurising {other.name} on the {spec.cell * 100:g} cm grid", file=sys.stderr)
         refeaturize(other, spec, path)
         return
     print(
         f"building the default k-NN examples ({DEFAULT_PILES} piles x {DEFAULT_GRASPS} "
-        f"grasps) into {path}; this happens once",
+        f"grasps, openings up to {max_opening * 100:g} cm) into {path}; this happens once",
         file=sys.stderr,
         flush=True,
     )
@@ -84,4 +95,5 @@ def _build_default_examples(path: Path, spec: GridSpec) -> None:
         spec=spec,
         # Piles in parallel on every core: the same examples whatever runs them.
         executor=LocalExecutor(min(os.cpu_count() or 1, DEFAULT_PILES)),
+        max_opening=max_opening,
     )

@@ -41,6 +41,7 @@ from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_fa
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
 from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, Selector, selector_class
 
 #: Contacts are not sampled this near [m] a point to avoid.
@@ -94,6 +95,9 @@ class SelectorConfig:
     n_rotations: int = 100
     #: Monte Carlo samples of the GP for ``P_max`` (ES methods).
     n_samples: int = 1000
+    #: The planner's widest fingertip opening [m]: it sweeps 5 cm up to this in 0.5 cm steps
+    #: (:func:`~rockgrasp_drake.planning.plans.sweep_up_to`; the paper's sweep: 0.20).
+    max_opening: float = MAX_OPENING
 
     def __post_init__(self) -> None:
         """Refuse settings no run can honour, naming the CLI option that sets each."""
@@ -118,6 +122,10 @@ class SelectorConfig:
         ):
             if getattr(self, name) < 1:
                 raise InputError(f"{option} {getattr(self, name)}", "a positive count")
+        try:
+            sweep_up_to(self.max_opening)
+        except InputError as err:
+            raise InputError(f"--max-opening {self.max_opening!r}", err.expected) from None
         if self.n_starts > self.n_random:
             raise InputError(
                 f"--starts {self.n_starts}", f"at most the {self.n_random} random grasps ranked"
@@ -133,6 +141,10 @@ class SelectorConfig:
     def selector_class(self) -> type[Selector]:
         """The :class:`~rockgrasp_drake.selectors.Selector` subclass ``selector`` names."""
         return selector_class(self.selector)
+
+    def planner_config(self) -> PlannerConfig:
+        """The planner's settings: the default ones with the sweep up to ``max_opening``."""
+        return PlannerConfig(openings=sweep_up_to(self.max_opening))
 
     def clock(self) -> Callable[[], float]:
         """The clock of the time budget: its readings [s] (:data:`BUDGET_CLOCKS`)."""
@@ -239,7 +251,7 @@ def select_grasp(
     steps: list[SelectionStep] = []
     planner = None
     if budget is not None:  # built once per frame, before the loop: not a per-step cost
-        planner = HandClosingPlanner(PerceivedScene(perception.points_W))
+        planner = HandClosingPlanner(PerceivedScene(perception.points_W), config.planner_config())
 
     def evaluate(index: int) -> float:
         plans[index] = planner.plan(candidates[index])

@@ -87,6 +87,21 @@ def test_stored_episodes_of_another_run_are_refused_not_replaced(tmp_path):
     assert run_cells([recorded], tmp_path, progress=lambda _: None)["a"]["successes"] == 1
 
 
+def test_a_run_planning_with_another_sweep_is_another_run(tmp_path):
+    """The default sweep is not recorded (episodes stored before it was a setting resume);
+    the paper's 20 cm sweep is, and a stored episode of the default is not reused for it."""
+    cell = _cell("a", 1)
+    assert "max_opening" not in cell_parameters(cell)
+    path = result_path(tmp_path, cell)
+    path.parent.mkdir(parents=True)
+    stored = {"successes": 1, "cell": asdict(cell), "parameters": cell_parameters(cell)}
+    path.write_text(json.dumps(stored))
+    paper = EpisodeCell(**{**asdict(cell), "max_opening": 0.2})
+    assert cell_parameters(paper)["max_opening"] == 0.2
+    with pytest.raises(InputError, match=r"max_opening .*0\.2"):
+        run_cells([paper], tmp_path, progress=lambda _: None)
+
+
 def test_stored_items_of_another_run_are_refused(tmp_path):
     store = ResultStore(tmp_path / "items", {"seed": 0, "grasps": 20}, what="--out results")
     store.save("pile 0", {"rmse": 0.5})

@@ -116,6 +116,10 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["experiment", "physics", "--time-steps", "soon", "--out", str(out)], "--time-steps"),
         (["experiment", "agreement", "--max-opening", "0.4", "--out", str(out)], "--max-opening"),
         (["experiment", "agreement", "--max-opening", "wide", "--out", str(out)], "--max-opening"),
+        (["clear", "--max-opening", "0.04"], "--max-opening"),
+        (["experiment", "fig6", "--max-opening", "1", "--out", str(out)], "--max-opening"),
+        (["experiment", "budget-sweep", "--max-opening", "-1", "--out", str(out)], "--max-opening"),
+        (["collect", "--max-opening", "nan", "--out", str(out / "c.npz")], "--max-opening"),
         (["experiment", "agreement", "--deciles", "11", "--out", str(out)], "--deciles"),
         (["experiment", "budget-sweep", "--budgets", "0.5", "--out", str(out)], "--budgets"),
         (

@@ -11,13 +11,17 @@ from rockgrasp_drake.collect import (
     clouds_path,
     collect,
     collect_pile,
+    label_grasps,
     load_clouds,
     parts_dir,
     refeaturize,
     run_parameters,
+    settle_and_perceive,
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.default_examples import default_examples_path
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.learning.collision_surface import GridSpec
 from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
@@ -67,6 +71,33 @@ def test_collect_resumes_to_the_same_dataset(tmp_path: Path, scenario) -> None:
     coarse = load_dataset(refeaturize(fresh, GridSpec(cell=0.08), tmp_path / "coarse.npz"))
     assert coarse.features.shape == (24, GridSpec(cell=0.08).n_features)
     np.testing.assert_array_equal(coarse.labels, data.labels)
+
+
+@pytest.mark.slow
+def test_labels_are_planned_with_the_sweep_up_to_the_max_opening(scenario) -> None:
+    """The same grasps labelled with the sweep to 8 cm and with the default to 16 cm, which
+    contains it: no label is higher with the narrow sweep, and its openings stay within it."""
+    perception = settle_and_perceive(scenario)
+    narrow = label_grasps(perception, 12, rng_for(3, "labels"), GridSpec(), max_opening=0.08)
+    default = label_grasps(perception, 12, rng_for(3, "labels"), GridSpec())
+    np.testing.assert_array_equal(narrow.grasps.contact, default.grasps.contact)
+    assert np.all(default.labels >= narrow.labels - 1e-9)
+    # The opening stored is the one the preshape reaches, within a millimetre of the asked.
+    assert np.all(narrow.grasps.opening <= 0.08 + 0.0015)
+    assert np.all(default.grasps.opening <= 0.16 + 0.0015)
+    assert np.any(default.grasps.opening > 0.08 + 0.0015)  # the wider sweep was used
+
+
+def test_examples_labelled_with_another_sweep_are_another_default_set(monkeypatch, tmp_path):
+    monkeypatch.setenv("ROCKGRASP_CACHE", str(tmp_path))
+    default = default_examples_path()
+    assert default.parent == tmp_path and "_open" not in default.name
+    assert default_examples_path(max_opening=0.163) == default  # the same sweep, 5 to 16 cm
+    paper = default_examples_path(max_opening=0.2)
+    assert paper != default and "_open200mm_" in paper.name
+    # A collection records the sweep only when it is not the default (older parts resume).
+    assert run_parameters("s", 5, 0, GridSpec()) == run_parameters("s", 5, 0, GridSpec(), 0.16)
+    assert run_parameters("s", 5, 0, GridSpec(), 0.2)["max_opening"] == 0.2
 
 
 def test_collect_refuses_a_torn_part(tmp_path: Path, scenario) -> None:

@@ -42,6 +42,9 @@ def test_bad_selector_configs(kwargs) -> None:
         ({"budget_s": None, "budget_evals": 10**9}, "--budget-evals"),
         ({"selector": "bogus"}, "--selector"),
         ({"budget_clock": "sundial"}, "--budget-clock 'sundial'"),
+        ({"max_opening": 0.4}, "--max-opening 0.4"),
+        ({"max_opening": float("nan")}, "--max-opening nan"),
+        ({"max_opening": "wide"}, "--max-opening 'wide'"),
     ],
 )
 def test_selector_configs_are_refused_by_the_option_a_user_sets(kwargs, option: str) -> None:
@@ -74,6 +77,38 @@ def _selector(
     system.GetInputPort("depth_image").FixValue(context, frame_depth if depth is None else depth)
     system.GetInputPort("X_WC").FixValue(context, X_WC)
     return system, context
+
+
+@pytest.mark.slow
+def test_the_choice_plans_with_the_sweep_up_to_the_max_opening(
+    small_examples, small_scenario, settled_frame
+) -> None:
+    """Grid evaluates the same candidates whatever the sweep; the default sweep contains the
+    one up to 8 cm, so each of its values is at least as high, and the narrow sweep's chosen
+    opening is at most 8 cm."""
+    runs = {}
+    for max_opening in (0.08, 0.16):
+        system, context = _selector(
+            small_examples,
+            small_scenario,
+            settled_frame,
+            selector="grid",
+            budget_s=None,
+            budget_evals=6,
+            n_random=300,
+            max_opening=max_opening,
+        )
+        system.GetInputPort("request").FixValue(context, [1.0])
+        Simulator(system, context).AdvanceTo(0.05)
+        runs[max_opening] = system.GetOutputPort("selection").Eval(context)
+    narrow, default = runs[0.08], runs[0.16]
+    assert [s.index for s in narrow.run.trace] == [s.index for s in default.run.trace]
+    narrow_values = np.array([s.value for s in narrow.run.trace])
+    default_values = np.array([s.value for s in default.run.trace])
+    assert np.all(default_values >= narrow_values - 1e-9)
+    assert narrow.plan.requested_opening <= 0.08 + 1e-9
+    assert narrow.grasp.opening <= 0.08 + 0.0015  # the opening the preshape reaches
+    assert default.plan.requested_opening <= 0.16 + 1e-9
 
 
 @pytest.mark.slow

@@ -16,6 +16,7 @@ from rockgrasp_drake.cli.inputs import (
 from rockgrasp_drake.cli.options import (
     add_budget_clock,
     add_episode_options,
+    add_max_opening,
     add_selectors_argument,
     add_starts_argument,
     budget_seconds,
@@ -53,6 +54,7 @@ def add_clearing_experiments(which) -> None:
         help="evals: 8 / 40 planner evaluations (deterministic); time: 1 s / 5 s",
     )
     add_budget_clock(f6)
+    add_max_opening(f6)
     f6.set_defaults(func=_cmd_fig6)
     sweep = which.add_parser(
         "budget-sweep",
@@ -83,6 +85,7 @@ def add_clearing_experiments(which) -> None:
         f"time seconds such as 0.25 or 500ms ({' '.join(f'{b:g}' for b in SWEEP_SECONDS)})",
     )
     add_budget_clock(sweep)
+    add_max_opening(sweep)
     sweep.set_defaults(func=_cmd_budget_sweep)
 
 
@@ -133,13 +136,14 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
 
     _check_clock(args.budget_mode, args.budget_clock)
     common = _episode_experiment(args, "fig6", default_scenario_path())
-    examples = examples_path(args.examples)
+    examples = examples_path(args.examples, args.max_opening)
     with OutputLock(args.out, "--out"):
         return run_fig6(
             args.out,
             examples,
             budget_mode=args.budget_mode,
             budget_clock=args.budget_clock,
+            max_opening=args.max_opening,
             starts=args.starts,
             selectors=tuple(args.selector or FIG6_SELECTORS),
             **common,
@@ -152,7 +156,7 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
 
     budgets = _sweep_budgets(args.budgets, args.budget_mode, args.budget_clock)
     common = _episode_experiment(args, "budget_sweep", default_scenario_path())
-    examples = examples_path(args.examples)
+    examples = examples_path(args.examples, args.max_opening)
     with OutputLock(args.out, "--out"):
         return run_budget_sweep(
             args.out,
@@ -162,6 +166,7 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
             selectors=tuple(args.selector or SWEEP_SELECTORS),
             budget_mode=args.budget_mode,
             budget_clock=args.budget_clock,
+            max_opening=args.max_opening,
             **common,
         )
 

@@ -10,6 +10,7 @@ from rockgrasp_drake.cli.options import (
     add_executor_options,
     add_grasps,
     add_json,
+    add_max_opening,
     add_out,
     add_piles,
     add_scenario,
@@ -31,6 +32,7 @@ def add_collect(sub) -> None:
     add_seed(p)
     add_out(p, "the .npz to write")
     add_executor_options(p, "piles")
+    add_max_opening(p, examples=False)
     add_json(p)
     p.set_defaults(func=_cmd_collect)
 
@@ -46,4 +48,5 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
         grasps=args.grasps,
         seed=args.seed,
         executor=executor(args),
+        max_opening=args.max_opening,
     )

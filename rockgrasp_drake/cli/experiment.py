@@ -26,6 +26,7 @@ from rockgrasp_drake.cli.options import (
     add_executor_options,
     add_grasps,
     add_json,
+    add_max_opening,
     add_no_record,
     add_out,
     add_piles,
@@ -36,12 +37,6 @@ from rockgrasp_drake.cli.options import (
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.core.provenance import source_commit, write_run_record
-from rockgrasp_drake.planning.plans import (
-    MAX_OPENING,
-    MIN_OPENING,
-    PAPER_MAX_OPENING,
-    sweep_up_to,
-)
 
 
 def add_experiment(sub) -> None:
@@ -185,13 +180,7 @@ def _add_agreement(which) -> None:
         help="trials per pile (200)",
     )
     add_seed(ag)
-    ag.add_argument(
-        "--max-opening",
-        type=_max_opening,
-        default=MAX_OPENING,
-        help=f"the planner's widest fingertip opening in m ({MAX_OPENING:g}; the paper's: "
-        f"{PAPER_MAX_OPENING:g}), swept from {MIN_OPENING:g} in 0.5 cm steps",
-    )
+    add_max_opening(ag)
     ag.add_argument(
         "--deciles",
         type=int_in(1, 10),
@@ -214,7 +203,7 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
 
     check_output_folder(args.out, "agreement.md")
     scenario = load_scenario_arg(args.scenario, args.physics)
-    knn = detector(examples_path(args.examples))
+    knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
         return run_agreement(
             scenario,
@@ -228,18 +217,6 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             max_opening=args.max_opening,
             deciles=None if args.deciles is None else tuple(args.deciles),
         )
-
-
-def _max_opening(text: str) -> float:
-    """``--max-opening``: the sweep's widest opening in m, one :func:`sweep_up_to` accepts."""
-    try:
-        value = float(text.strip())
-        sweep_up_to(value)
-    except (ValueError, InputError):
-        raise argparse.ArgumentTypeError(
-            f"{text!r}; expected a fingertip opening in m in [{MIN_OPENING:g}, 0.3]"
-        ) from None
-    return value
 
 
 def _time_step_ms(text: str) -> str:

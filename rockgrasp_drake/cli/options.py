@@ -14,6 +14,7 @@ from pathlib import Path
 
 from rockgrasp_drake.core.errors import InputError, one_line
 from rockgrasp_drake.description.scenario import MAX_PILE_OBJECTS, MAX_SEED
+from rockgrasp_drake.planning.plans import MAX_OPENING, MIN_OPENING, PAPER_MAX_OPENING, sweep_up_to
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
@@ -68,6 +69,36 @@ def budget_seconds(text: str) -> float:
             f"{text!r}; expected a positive time such as 1s, at most {MAX_BUDGET_S:g} s"
         )
     return value
+
+
+def max_opening_type(text: str) -> float:
+    """``--max-opening``: the sweep's widest opening in m, one :func:`sweep_up_to` accepts."""
+    try:
+        value = float(text.strip())
+        sweep_up_to(value)
+    except (ValueError, InputError):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}; expected a fingertip opening in m in [{MIN_OPENING:g}, 0.3]"
+        ) from None
+    return value
+
+
+def add_max_opening(p, examples: bool = True) -> None:
+    """``--max-opening``: the planner's widest fingertip opening (its sweep's last); for a job
+    with ``examples``, the default k-NN examples are those labelled with the same sweep."""
+    same = (
+        "; without --examples, the default examples labelled with the same sweep (built on "
+        "first use)"
+    )
+    p.add_argument(
+        "--max-opening",
+        type=max_opening_type,
+        default=MAX_OPENING,
+        metavar="M",
+        help=f"the planner's widest fingertip opening in m ({MAX_OPENING:g}; the paper's: "
+        f"{PAPER_MAX_OPENING:g}), swept from {MIN_OPENING:g} in 0.5 cm steps"
+        + (same if examples else ""),
+    )
 
 
 def _object_scale(text: str) -> float:
@@ -241,6 +272,7 @@ def add_selector_arguments(p) -> None:
     )
     add_budget_clock(p)
     add_starts_argument(p)
+    add_max_opening(p)
     add_examples(p)
 
 

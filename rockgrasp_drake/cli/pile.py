@@ -54,6 +54,7 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
         budget_evals=args.budget_evals,
         budget_clock=args.budget_clock,
         starts=args.starts,
+        max_opening=args.max_opening,
         max_actions=args.max_actions,
         examples=args.examples,
         rrd=rrd,

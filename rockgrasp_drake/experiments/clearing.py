@@ -32,6 +32,7 @@ from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.paired import paired_difference
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper
+from rockgrasp_drake.planning.plans import MAX_OPENING
 from rockgrasp_drake.selection import DEFAULT_STARTS
 from rockgrasp_drake.selectors import selector_class
 
@@ -163,6 +164,7 @@ def _run_levels(
     executor,
     record: bool,
     budget_clock: str = "wall",
+    max_opening: float = MAX_OPENING,
 ) -> list[list[dict]]:
     """Each level's episode summaries, one a pile in pile order; every level's piles are the
     same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together."""
@@ -182,6 +184,7 @@ def _run_levels(
                 record=record,
                 starts=starts,
                 budget_clock=budget_clock,
+                max_opening=max_opening,
             ),
         )
         for level in levels
@@ -207,12 +210,14 @@ def run_fig6(
     executor=None,
     record: bool = True,
     budget_clock: str = "wall",
+    max_opening: float = MAX_OPENING,
 ) -> dict:
     """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
     :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
     ``piles`` rock piles, with ``starts`` k-NN starting points in each choice's candidate
     list. In ``budget_mode`` ``"time"`` the budgets are seconds on ``budget_clock``
-    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
+    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`). The planner sweeps its openings up to
+    ``max_opening`` (the paper's: 0.20 m)."""
     in_time = budget_mode == "time"
     on_cpu = in_time and budget_clock == "cpu"
     plan = [
@@ -243,6 +248,7 @@ def run_fig6(
         executor=executor,
         record=record,
         budget_clock=budget_clock,
+        max_opening=max_opening,
     )
     rows, summary_rows = [], []
     by_level: dict[tuple[str, str], list[float]] = {}
@@ -370,11 +376,13 @@ def run_budget_sweep(
     record: bool = False,
     budget_mode: str = "evals",
     budget_clock: str = "wall",
+    max_opening: float = MAX_OPENING,
 ) -> dict:
     """Success rate vs budget for each selector (one that needs no budget, such as ``knn``: one
     level). ``budgets`` are planner evaluations (``budget_mode="evals"``) or seconds from the
     depth image to the choice, selection overhead included, on ``budget_clock`` (``"time"``:
-    the paper's question, what a robot does with 1 s or 5 s)."""
+    the paper's question, what a robot does with 1 s or 5 s). The planner sweeps its openings
+    up to ``max_opening``."""
     if budget_mode not in ("evals", "time"):
         raise InputError(f"--budget-mode {budget_mode!r}", "evals or time")
     in_time = budget_mode == "time"
@@ -412,6 +420,7 @@ def run_budget_sweep(
         executor=executor,
         record=record,
         budget_clock=budget_clock,
+        max_opening=max_opening,
     )
     unit = "budget_s" if in_time else "budget_evals"
     rows = []

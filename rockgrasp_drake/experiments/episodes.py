@@ -22,6 +22,7 @@ from pathlib import Path
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.core.progress import print_progress
+from rockgrasp_drake.planning.plans import MAX_OPENING
 from rockgrasp_drake.selection import DEFAULT_STARTS
 
 
@@ -45,6 +46,8 @@ class EpisodeCell:
     physics: str = "scenario"
     #: What ``budget_s`` counts (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`).
     budget_clock: str = "wall"
+    #: The planner's widest opening [m] (:attr:`SelectorConfig.max_opening`).
+    max_opening: float = MAX_OPENING
 
 
 _detectors: dict = {}
@@ -67,6 +70,7 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
         budget_evals=cell.budget_evals,
         budget_clock=cell.budget_clock,
         n_starts=cell.starts,
+        max_opening=cell.max_opening,
     )
     detector = None
     if config.selector_class().uses_detector:
@@ -109,8 +113,11 @@ def cell_parameters(cell: EpisodeCell) -> dict:
     contents of its input files."""
     fields = asdict(cell)
     fields.pop("record")
-    if fields["budget_clock"] == "wall":  # runs stored before the clock was a setting used it
+    # Runs stored before these were settings used their defaults: the same cells.
+    if fields["budget_clock"] == "wall":
         fields.pop("budget_clock")
+    if fields["max_opening"] == MAX_OPENING:
+        fields.pop("max_opening")
     fields["scenario_digest"] = _file_digest(cell.scenario_path)
     fields["examples_digest"] = _file_digest(cell.examples_path)
     return fields
