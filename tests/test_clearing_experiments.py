@@ -137,6 +137,12 @@ def test_budget_sweep_in_seconds_runs_each_choice_on_its_time_budget(tmp_path, s
     rows = {r["selector"]: r for r in result["rows"]}
     assert rows["ges"]["budget_s"] == 0.3 and rows["knn"]["budget_s"] == 0.0
     assert all(r["actions"] == 1 for r in rows.values())
+    for row in rows.values():  # one action: the Wilson interval's closed form, and its half
+        low, high = wilson_interval(row["successes"], 1)
+        assert (row["ci95_low"], row["ci95_high"]) == (round(low, 3), round(high, 3))
+        assert row["ci95_half_width"] == round((high - low) / 2, 3)
+    widest = max(r["ci95_half_width"] for r in rows.values())
+    assert f"the widest ± {widest:.3f}" in (out / "budget_sweep.md").read_text()
     episode = json.loads((out / "episodes" / "sweep_ges_300ms_cpu_pile1.json").read_text())
     assert episode["budget_s"] == 0.3 and episode["budget_evals"] is None
     (action,) = episode["actions_detail"]

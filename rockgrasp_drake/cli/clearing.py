@@ -24,6 +24,12 @@ from rockgrasp_drake.cli.options import (
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.experiments.clearing import (
+    SWEEP_ACTIONS,
+    SWEEP_EVALS,
+    SWEEP_PILES,
+    SWEEP_SECONDS,
+)
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
@@ -63,9 +69,11 @@ def add_clearing_experiments(which) -> None:
         description="Episodes on seeded rock piles for ges, grid, mces, random (each at every "
         "--budgets value) and knn: success rate over the first --max-actions actions, 95 % "
         "Wilson intervals, a plot. Budgets as planner evaluations (default) or as seconds "
-        "from the depth image to the choice (--budget-mode time).",
+        "from the depth image to the choice (--budget-mode time). The defaults (25 piles, 8 "
+        "actions, 5 budgets) give 200 actions a point, each interval within +- 0.07: 525 "
+        "episodes, about 6 hours on 2 cores; --executor ray spreads them over a cluster.",
     )
-    add_episode_options(sweep, piles=2, max_actions=8)
+    add_episode_options(sweep, piles=SWEEP_PILES, max_actions=SWEEP_ACTIONS)
     add_starts_argument(sweep)
     add_selectors_argument(sweep, "sweep", "ges, grid, mces, random, knn")
     sweep.add_argument(
@@ -87,11 +95,6 @@ def add_clearing_experiments(which) -> None:
     add_budget_clock(sweep)
     add_max_opening(sweep)
     sweep.set_defaults(func=_cmd_budget_sweep)
-
-
-#: The budget sweep's default budgets in each mode.
-SWEEP_EVALS = (2, 8, 32)
-SWEEP_SECONDS = (0.25, 1.0, 5.0)
 
 
 def _sweep_budget(text: str) -> int | float:

@@ -41,6 +41,14 @@ BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
 #: The methods each experiment compares unless told others (``--selector``, repeatable).
 FIG6_SELECTORS = ("grid", "ges")
 SWEEP_SELECTORS = ("ges", "grid", "mces", "random", "knn")
+#: The budget sweep's default budgets in each mode: five points, a factor of about 2 apart,
+#: through the paper's two (8 evaluations ≈ 1 s, 32-40 ≈ 5 s).
+SWEEP_EVALS = (2, 4, 8, 16, 32)
+SWEEP_SECONDS = (0.25, 0.5, 1.0, 2.0, 5.0)
+#: The budget sweep's default piles, and actions on each: 200 actions a point, so that every
+#: point's 95 % Wilson interval is at most ± 0.07 whatever its rate (± 0.069 at 0.5).
+SWEEP_PILES = 25
+SWEEP_ACTIONS = 8
 
 
 def _key(selector: str) -> str:
@@ -366,11 +374,11 @@ def run_budget_sweep(
     *,
     scenario_path: Path | None = None,
     physics: str = "scenario",
-    piles: int = 2,
+    piles: int = SWEEP_PILES,
     seed: int = 0,
-    budgets: tuple[float, ...] = (2, 8, 32),
+    budgets: tuple[float, ...] = SWEEP_EVALS,
     selectors: tuple[str, ...] = SWEEP_SELECTORS,
-    max_actions: int = 8,
+    max_actions: int = SWEEP_ACTIONS,
     starts: int = DEFAULT_STARTS,
     executor=None,
     record: bool = False,
@@ -441,8 +449,10 @@ def run_budget_sweep(
                 "success": round(successes / actions, 3) if actions else float("nan"),
                 "ci95_low": round(lo, 3),
                 "ci95_high": round(hi, 3),
+                "ci95_half_width": round((hi - lo) / 2, 3),
             }
         )
+    widest = max(r["ci95_half_width"] for r in rows)
     budget_words = (
         "seconds a choice, selection overhead included, "
         + ("counted in each worker's CPU time" if on_cpu else "on the wall clock")
@@ -455,8 +465,9 @@ def run_budget_sweep(
         rows,
         title="Success rate vs " + ("time budget" if in_time else "planner-evaluation budget"),
         notes=f"{piles} rock piles per point, the first {max_actions} actions of each; budgets "
-        f"in {budget_words}; 95 % Wilson intervals over the pooled actions. knn executes the "
-        "k-NN's best grasp (no planner call).",
+        f"in {budget_words}; 95 % Wilson intervals over the pooled actions, the widest "
+        f"± {widest:.3f} (± 0.07 takes about 200 actions a point). knn executes the k-NN's "
+        "best grasp (no planner call).",
     )
     paired = paired_rows(by_level, selectors)
     if paired:
