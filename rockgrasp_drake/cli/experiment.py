@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from rockgrasp_drake.cli.clearing import add_clearing_experiments
+from rockgrasp_drake.cli.full_set import add_full_set
 from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     detector,
@@ -53,6 +54,7 @@ def add_experiment(sub) -> None:
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
+    add_full_set(which)
     for name, parser in which.choices.items():
         parser.set_defaults(func=_recorded(name, parser.get_default("func")))
 

@@ -1,0 +1,120 @@
+"""``rockgrasp experiment all``: every experiment of the paper and of the product into one
+folder, then ``rockgrasp report`` on it.
+
+Each experiment of :data:`FULL_SET` runs as its own command would (``rockgrasp experiment
+<name> …``) into ``DIR/<folder>``, with the executor options given here: the experiments of
+episodes and trials resume where they stopped, and each part can be rerun alone. Figure 6
+runs in both budget modes and on an object family the detector never saw
+(``diagrams/stone_pile.yaml``), and so does the budget sweep; the report gathers them beside
+the paper's tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rockgrasp_drake.cli.inputs import check_output_folder
+from rockgrasp_drake.cli.options import add_executor_options, add_json, add_no_record, add_out
+from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR
+
+_TIME = ("--budget-mode", "time", "--budget-clock", "cpu")
+_STONES = ("--scenario", str(DIAGRAMS_DIR / "stone_pile.yaml"))
+#: The full set: each experiment's folder under DIR and its command line (``rockgrasp
+#: experiment`` and the arguments, ``--out`` and the executor options left out). Time budgets
+#: count each worker's CPU time, so the result does not depend on what else the machine runs.
+FULL_SET: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("table1", ("table1",)),
+    ("fig4", ("fig4",)),
+    ("fig5", ("fig5",)),
+    ("fig6", ("fig6",)),
+    ("fig6_time", ("fig6", *_TIME)),
+    ("fig6_stones", ("fig6", *_STONES)),
+    ("agreement", ("agreement",)),
+    ("budget_sweep", ("budget-sweep",)),
+    ("budget_sweep_time", ("budget-sweep", *_TIME)),
+    ("budget_sweep_stones", ("budget-sweep", *_STONES)),
+)
+#: Experiments that write recordings unless told not to (``--no-record``).
+_RECORDING = ("fig4", "fig6", "agreement", "budget-sweep")
+
+
+def add_full_set(which) -> None:
+    p = which.add_parser(
+        "all",
+        help="every experiment into one folder, then the report",
+        description="Run the full set of experiments, each into DIR/<name> as its own command "
+        "would (Table 1, Figures 4, 5 and 6, Figure 6 also with the paper's 1 s / 5 s and on "
+        "river stones, slabs and blocks the detector never saw, the planner-physics agreement, "
+        "the budget sweep in evaluations, in seconds and on the stones), then write DIR/"
+        "report.md and report.html. The experiments of episodes and trials resume, so a rerun "
+        "continues where the last stopped. The budget sweeps dominate: about 20 hours on 2 "
+        "cores in all; --executor ray --address auto spreads the episodes over a cluster.",
+    )
+    add_out(p, "the folder of the whole set")
+    p.add_argument(
+        "--only",
+        choices=[name for name, _ in FULL_SET],
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="run only these parts of the set: " + ", ".join(name for name, _ in FULL_SET),
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the commands the set would run, one a line, and run nothing",
+    )
+    add_executor_options(p, "work items of each experiment")
+    add_no_record(p, "experiment")
+    add_json(p)
+    p.set_defaults(func=_cmd_all)
+
+
+def full_set_commands(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
+    """Each part's folder name and its ``rockgrasp`` arguments, in the order they run."""
+    shared = ["--workers", str(args.workers), "--executor", args.executor]
+    if args.address is not None:
+        shared += ["--address", args.address]
+    commands = []
+    for name, argv in FULL_SET:
+        if args.only is not None and name not in args.only:
+            continue
+        command = ["experiment", *argv, "--out", str(args.out / name), *shared]
+        if args.no_record and argv[0] in _RECORDING:
+            command.append("--no-record")
+        commands.append((name, command))
+    return commands
+
+
+def _cmd_all(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.cli import make_parser
+    from rockgrasp_drake.experiments.full_report import write_full_report
+
+    check_output_folder(args.out, "report.md")
+    commands = full_set_commands(args)
+    if args.dry_run:
+        for _, command in commands:
+            print("rockgrasp " + " ".join(command))
+        return {"commands": len(commands)}
+    parser = make_parser()
+    parsed = [(name, parser.parse_args(command)) for name, command in commands]  # all checked
+    incomplete = []
+    for i, (name, part) in enumerate(parsed, 1):
+        print(f"[{i}/{len(parsed)}] rockgrasp {' '.join(commands[i - 1][1])}", file=sys.stderr)
+        try:
+            part.func(part)
+        except IncompleteWorkError as err:  # the others still run; a rerun retries this one
+            print(f"  {name}: {one_line(str(err))}", file=sys.stderr)
+            incomplete.append(name)
+    md, html = write_full_report(args.out)
+    if incomplete:
+        raise IncompleteWorkError(
+            f"{', '.join(incomplete)} did not finish every work item (rerun the same command to "
+            f"retry them); the report of what finished is {md}"
+        )
+    return {"parts": len(parsed), "report": str(md), "html": str(html)}
+
+
+__all__ = ["FULL_SET", "add_full_set", "full_set_commands"]

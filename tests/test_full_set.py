@@ -1,0 +1,61 @@
+"""``rockgrasp experiment all``: every part a command the parser accepts; a real part run into
+its folder, and the report written over what ran."""
+
+from pathlib import Path
+
+import pytest
+
+from rockgrasp_drake import DIAGRAMS_DIR
+from rockgrasp_drake.cli import full_set, main, make_parser
+from rockgrasp_drake.cli.full_set import FULL_SET, full_set_commands
+
+
+def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Path) -> None:
+    parser = make_parser()
+    out = tmp_path / "all"
+    args = parser.parse_args(["experiment", "all", "--out", str(out), "--workers", "2"])
+    commands = full_set_commands(args)
+    assert [name for name, _ in commands] == [name for name, _ in FULL_SET]
+    parts = {name: parser.parse_args(command) for name, command in commands}
+    for name, part in parts.items():
+        assert part.out == out / name and part.workers == 2 and part.executor == "local"
+    # Figure 6 and the budget sweep in both budget modes, and on the stones the detector never saw.
+    for experiment in ("fig6", "budget_sweep"):
+        assert parts[experiment].budget_mode == "evals"
+        timed = parts[f"{experiment}_time"]
+        assert (timed.budget_mode, timed.budget_clock) == ("time", "cpu")
+        assert parts[f"{experiment}_stones"].scenario == DIAGRAMS_DIR / "stone_pile.yaml"
+    # --no-record reaches exactly the parts that record.
+    quiet = parser.parse_args(["experiment", "all", "--out", str(out), "--no-record"])
+    for name, command in full_set_commands(quiet):
+        part = parser.parse_args(command)
+        assert getattr(part, "no_record", True), name
+    only = parser.parse_args(["experiment", "all", "--out", str(out), "--only", "fig6_time"])
+    assert [name for name, _ in full_set_commands(only)] == ["fig6_time"]
+
+
+@pytest.mark.slow
+def test_the_full_set_runs_each_part_into_its_folder_and_reports(
+    tmp_path: Path, small_examples, monkeypatch
+) -> None:
+    scenario = tmp_path / "three.yaml"
+    scenario.write_text(
+        (DIAGRAMS_DIR / "rock_pile.yaml").read_text().replace("count: 11", "count: 3")
+    )
+    tiny_fig5 = (
+        "fig5", "--scenario", str(scenario), "--piles", "1", "--starts", "2",
+        "--rotations", "8", "--examples", str(small_examples),
+    )  # fmt: skip
+    monkeypatch.setattr(full_set, "FULL_SET", (("fig5_small", tiny_fig5),))
+    out = tmp_path / "all"
+    assert main(["experiment", "all", "--out", str(out)]) == 0
+    assert (out / "fig5_small" / "fig5.md").is_file()
+    assert (out / "fig5_small" / "run.json").is_file()
+    report = (out / "report.md").read_text()
+    assert "## fig5: `fig5_small`" in report and "rockgrasp experiment fig5" in report
+    assert (out / "report.html").is_file()
+    # The same folder again: the set runs over its own results (fig5 recomputes its one
+    # pile; the episode experiments resume), and the report is written anew.
+    before = (out / "report.md").stat().st_mtime_ns
+    assert main(["experiment", "all", "--out", str(out)]) == 0
+    assert (out / "report.md").stat().st_mtime_ns > before
