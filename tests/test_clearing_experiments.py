@@ -147,5 +147,8 @@ def test_budget_sweep_in_seconds_runs_each_choice_on_its_time_budget(tmp_path, s
     assert episode["budget_s"] == 0.3 and episode["budget_evals"] is None
     (action,) = episode["actions_detail"]
     assert action["stop_reason"] in ("time", "no_time_for_next_step", "done")
+    # What the budget bought: the one choice's planner evaluations (knn makes none).
+    assert rows["ges"]["evaluations_median"] == action["evaluations"]
+    assert rows["knn"]["evaluations_median"] == 0
     assert "seconds a choice" in (out / "budget_sweep.md").read_text()
     assert (out / "budget_sweep.png").read_bytes()[:4] == b"\x89PNG"

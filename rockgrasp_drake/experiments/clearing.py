@@ -82,6 +82,18 @@ def _pile_row(summary: dict) -> dict:
     }
 
 
+def _median_evaluations(summaries: list[dict]) -> float:
+    """The median number of planner evaluations a choice made, over every action of the
+    episodes: what a budget bought (in seconds, it depends on the method's own overhead)."""
+    counts = [
+        action["evaluations"]
+        for summary in summaries
+        for action in summary.get("actions_detail", [])
+        if action.get("evaluations") is not None
+    ]
+    return float(np.median(counts)) if counts else float("nan")
+
+
 def _plot(path: Path, draw) -> None:
     import matplotlib
 
@@ -265,7 +277,7 @@ def run_fig6(
         pile_rows = [_pile_row(summary) for summary in pile_summaries]
         for i, row in enumerate(pile_rows):
             rows.append({"method": method, "budget": label, "pile": i + 1, **row})
-        summary_rows.append(_fig6_summary_row(method, label, seconds, pile_rows))
+        summary_rows.append(_fig6_summary_row(method, label, seconds, pile_summaries))
         by_level[(method, label)] = [r["success"] for r in pile_rows]
     write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
     paired = paired_rows(by_level, selectors)
@@ -330,8 +342,10 @@ def paired_rows(
     return rows
 
 
-def _fig6_summary_row(method: str, label: str, seconds: float, pile_rows: list[dict]) -> dict:
-    """A method at a budget over the piles: success mean ± std, actions, objects cleared."""
+def _fig6_summary_row(method: str, label: str, seconds: float, pile_summaries: list[dict]) -> dict:
+    """A method at a budget over the piles: success mean ± std, actions, objects cleared, and
+    the median planner evaluations of a choice."""
+    pile_rows = [_pile_row(summary) for summary in pile_summaries]
     success = np.array([r["success"] for r in pile_rows], dtype=float)
     return {
         "method": method,
@@ -342,6 +356,7 @@ def _fig6_summary_row(method: str, label: str, seconds: float, pile_rows: list[d
         "actions_mean": round(float(np.mean([r["actions"] for r in pile_rows])), 1),
         "cleared": sum(r["cleared"] for r in pile_rows),
         "objects": sum(r["objects"] for r in pile_rows),
+        "evaluations_median": _median_evaluations(pile_summaries),
     }
 
 
@@ -450,6 +465,7 @@ def run_budget_sweep(
                 "ci95_low": round(lo, 3),
                 "ci95_high": round(hi, 3),
                 "ci95_half_width": round((hi - lo) / 2, 3),
+                "evaluations_median": _median_evaluations(pile_summaries),
             }
         )
     widest = max(r["ci95_half_width"] for r in rows)
