@@ -54,6 +54,7 @@ def test_the_full_set_runs_each_part_into_its_folder_and_reports(
     report = (out / "report.md").read_text()
     assert "## fig5: `fig5_small`" in report and "rockgrasp experiment fig5" in report
     assert (out / "report.html").is_file()
+    assert not (out / "run.json").exists()  # the set is not an experiment of the report
     # The same folder again: the set runs over its own results (fig5 recomputes its one
     # pile; the episode experiments resume), and the report is written anew.
     before = (out / "report.md").stat().st_mtime_ns

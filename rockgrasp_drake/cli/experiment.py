@@ -54,9 +54,9 @@ def add_experiment(sub) -> None:
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
-    add_full_set(which)
     for name, parser in which.choices.items():
         parser.set_defaults(func=_recorded(name, parser.get_default("func")))
+    add_full_set(which)  # added last, not recorded itself: each of its parts writes its record
 
 
 def _recorded(name: str, func):
