@@ -104,6 +104,27 @@ def test_report_elsewhere_links_back_to_the_results(results, tmp_path_factory):
         assert (out.parent / link).resolve().exists(), link
 
 
+def test_runs_of_the_same_experiment_are_told_apart_by_their_settings(results):
+    """Figure 6 in evaluations and in seconds: the run table names what differs, and only that."""
+    timed = results / "fig6_time"
+    write_table(timed, "fig6", [{"method": "ges", "success_mean": 0.7}], title="Figure 6")
+    common = {"piles": 5, "workers": 2, "scenario": None}
+    write_run_record(
+        results / "fig6", "rockgrasp experiment fig6",
+        {**common, "out": results / "fig6", "budget_mode": "evals"}, started=0.0, finished=1.0,
+    )  # fmt: skip
+    write_run_record(
+        timed, "rockgrasp experiment fig6",
+        {**common, "out": timed, "budget_mode": "time", "workers": 1}, started=0.0, finished=1.0,
+    )  # fmt: skip
+    rows = {
+        line.split("|")[2].strip(" `"): line.split("|")[3].strip()
+        for line in write_full_report(results)[0].read_text().splitlines()
+        if line.startswith("| fig6 |")
+    }
+    assert rows == {"fig6": "`budget_mode=evals`", "fig6_time": "`budget_mode=time`"}
+
+
 def test_report_refuses_what_is_not_a_results_folder(tmp_path):
     with pytest.raises(InputError, match=r"missing.*an existing folder"):
         write_full_report(tmp_path / "missing")

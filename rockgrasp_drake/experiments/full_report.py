@@ -150,13 +150,41 @@ def _settings(run: dict) -> list[str]:
     ]
 
 
-def _run_row(e: ExperimentOutput, report_dir: Path) -> str:
+#: Options that say where and how fast a run went, not what it computed.
+_HOW_RUN = ("out", "workers", "executor", "address", "json", "no_record")
+
+
+def _apart(experiments: list[ExperimentOutput]) -> dict[Path, str]:
+    """For runs of the same experiment (Figure 6 in evaluations, in seconds, on stones): the
+    settings in which each differs from the others, e.g. ``budget_mode=time``."""
+    by_name: dict[str, list[ExperimentOutput]] = {}
+    for e in experiments:
+        by_name.setdefault(e.name, []).append(e)
+    apart: dict[Path, str] = {}
+    for group in by_name.values():
+        options = [(e.run or {}).get("options") or {} for e in group]
+        # Keys every run records (an older run lacks the settings added since).
+        keys = sorted(set.intersection(*(set(o) for o in options)) - set(_HOW_RUN))
+        differ = [k for k in keys if len({json.dumps(o.get(k), default=str) for o in options}) > 1]
+        for e, o in zip(group, options, strict=True):
+            apart[e.folder] = ", ".join(f"`{k}={_shown(o.get(k))}`" for k in differ)
+    return apart
+
+
+def _shown(value) -> str:
+    """An option's value as the table shows it: a path by its file name, None as the default."""
+    if value is None:
+        return "default"
+    return Path(value).name if isinstance(value, str) and "/" in value else str(value)
+
+
+def _run_row(e: ExperimentOutput, report_dir: Path, apart: str) -> str:
     run = e.run or {}
     commit = ((run.get("source") or {}).get("commit") or "")[:12]
     machine = run.get("machine") or {}
     where = f"{machine.get('cpu', '')}, {machine.get('cpus', '')} CPUs" if machine else ""
     return (
-        f"| {e.name} | `{_relative(e.folder, report_dir)}` | "
+        f"| {e.name} | `{_relative(e.folder, report_dir)}` | {apart} | "
         f"{run.get('finished', 'unfinished or older than run.json')} | {run.get('wall_s', '')} | "
         f"{commit} | {where} |"
     )
@@ -164,15 +192,16 @@ def _run_row(e: ExperimentOutput, report_dir: Path) -> str:
 
 def report_markdown(experiments: list[ExperimentOutput], report_dir: Path, title: str) -> str:
     """The report's Markdown (see the module docstring)."""
+    apart = _apart(experiments)
     parts = [
         f"# {title}",
         "",
         f"{len(experiments)} experiment(s). Every table holds this product's numbers, with the "
         "paper's beside them where the paper has them.",
         "",
-        "| experiment | folder | finished | wall [s] | commit | machine |",
-        "|---|---|---|---|---|---|",
-        *(_run_row(e, report_dir) for e in experiments),
+        "| experiment | folder | set apart by | finished | wall [s] | commit | machine |",
+        "|---|---|---|---|---|---|---|",
+        *(_run_row(e, report_dir, apart[e.folder]) for e in experiments),
     ]
     for e in experiments:
         parts += ["", f"## {e.name}: `{_relative(e.folder, report_dir)}`", ""]
