@@ -159,8 +159,13 @@ class RayExecutor:
         if not ray.is_initialized():
             if address:
                 ray.init(address=address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            else:  # a new local cluster, even when one started by `ray start` is running
+                ray.init(
+                    address="local",
+                    num_cpus=workers,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                )
 
     def run(self, fn: Callable, items: list[tuple[str, tuple]]) -> Iterator[tuple[str, object]]:
         ray = self._ray
