@@ -49,7 +49,7 @@ def add_full_set(which) -> None:
         "river stones, slabs and blocks the detector never saw, the planner-physics agreement, "
         "the budget sweep in evaluations, in seconds and on the stones), then write DIR/"
         "report.md and report.html. The experiments of episodes and trials resume, so a rerun "
-        "continues where the last stopped. The budget sweeps dominate: about 20 hours on 2 "
+        "continues where the last stopped. The budget sweeps dominate: about 22 hours on 2 "
         "cores in all; --executor ray --address auto spreads the episodes over a cluster.",
     )
     add_out(p, "the folder of the whole set")
