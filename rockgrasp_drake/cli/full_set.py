@@ -44,10 +44,10 @@ def add_full_set(which) -> None:
     p = which.add_parser(
         "all",
         help="every experiment into one folder, then the report",
-        description="Run the full set of experiments, each into DIR/<name> as its own command "
+        description="Run the full set of experiments, each into OUT/<name> as its own command "
         "would (Table 1, Figures 4, 5 and 6, Figure 6 also with the paper's 1 s / 5 s and on "
         "river stones, slabs and blocks the detector never saw, the planner-physics agreement, "
-        "the budget sweep in evaluations, in seconds and on the stones), then write DIR/"
+        "the budget sweep in evaluations, in seconds and on the stones), then write OUT/"
         "report.md and report.html. The experiments of episodes and trials resume, so a rerun "
         "continues where the last stopped. The budget sweeps dominate: about 22 hours on 2 "
         "cores in all; --executor ray --address auto spreads the episodes over a cluster.",
