@@ -95,7 +95,7 @@ def label_grasps(
     t0 = time.perf_counter()
     features = collision_surfaces(perception.points_W, grasps, spec)
     t1 = time.perf_counter()
-    config = PlannerConfig(openings=sweep_up_to(max_opening))
+    config = PlannerConfig.up_to(max_opening)
     planner = HandClosingPlanner(PerceivedScene(perception.points_W), config)
     plans = [planner.plan(grasps[i]) for i in range(len(grasps))]
     t2 = time.perf_counter()

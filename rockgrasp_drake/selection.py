@@ -144,7 +144,7 @@ class SelectorConfig:
 
     def planner_config(self) -> PlannerConfig:
         """The planner's settings: the default ones with the sweep up to ``max_opening``."""
-        return PlannerConfig(openings=sweep_up_to(self.max_opening))
+        return PlannerConfig.up_to(self.max_opening)
 
     def clock(self) -> Callable[[], float]:
         """The clock of the time budget: its readings [s] (:data:`BUDGET_CLOCKS`)."""

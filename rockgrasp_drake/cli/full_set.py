@@ -99,10 +99,10 @@ def _cmd_all(args: argparse.Namespace) -> dict:
             print("rockgrasp " + " ".join(command))
         return {"commands": len(commands)}
     parser = make_parser()
-    parsed = [(name, parser.parse_args(command)) for name, command in commands]  # all checked
+    parts = [parser.parse_args(command) for _, command in commands]  # every one checked first
     incomplete = []
-    for i, (name, part) in enumerate(parsed, 1):
-        print(f"[{i}/{len(parsed)}] rockgrasp {' '.join(commands[i - 1][1])}", file=sys.stderr)
+    for i, ((name, command), part) in enumerate(zip(commands, parts, strict=True), 1):
+        print(f"[{i}/{len(parts)}] rockgrasp {' '.join(command)}", file=sys.stderr)
         try:
             part.func(part)
         except IncompleteWorkError as err:  # the others still run; a rerun retries this one
@@ -114,7 +114,7 @@ def _cmd_all(args: argparse.Namespace) -> dict:
             f"{', '.join(incomplete)} did not finish every work item (rerun the same command to "
             f"retry them); the report of what finished is {md}"
         )
-    return {"parts": len(parsed), "report": str(md), "html": str(html)}
+    return {"parts": len(parts), "report": str(md), "html": str(html)}
 
 
 __all__ = ["FULL_SET", "add_full_set", "full_set_commands"]

@@ -102,7 +102,7 @@ def pile_grasps(
     rng = rng_for(seed, "agreement", index)
     points, normals = bench.perception.graspable_points()
     pool = sample_grasps(points, normals, POOL, rng)
-    config = PlannerConfig(openings=sweep_up_to(max_opening))
+    config = PlannerConfig.up_to(max_opening)
     planner = HandClosingPlanner(PerceivedScene(bench.perception.points_W), config)
     plans = [planner.plan(pool[i]) for i in range(len(pool))]
     quality = np.array([p.quality for p in plans])

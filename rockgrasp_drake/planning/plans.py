@@ -78,6 +78,11 @@ class PlannerConfig:
         if ops.ndim != 1 or ops.size == 0 or not np.all(np.isfinite(ops)) or np.any(ops <= 0):
             raise InputError("PlannerConfig.openings", "a non-empty sequence of positive lengths")
 
+    @classmethod
+    def up_to(cls, max_opening: float) -> PlannerConfig:
+        """The default settings with the sweep from 5 cm up to ``max_opening`` [m]."""
+        return cls(openings=sweep_up_to(max_opening))
+
 
 @dataclass(frozen=True)
 class GraspPlan:
