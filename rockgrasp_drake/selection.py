@@ -39,6 +39,7 @@ from rockgrasp_drake.grasp import (
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
+from rockgrasp_drake.planning import housing
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
@@ -203,6 +204,7 @@ def load_compiled_kernels(detector: GraspDetector) -> None:
     planner = HandClosingPlanner(PerceivedScene(points))
     for i in range(len(grasps)):
         planner.plan(grasps[i])
+    housing.warm_up()  # a path the dome reaches on some machines only
     _kernels_loaded = True
 
 

@@ -22,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["disk_column_z_range"]
+__all__ = ["disk_column_z_range", "warm_up"]
 
 
 _SIGNS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
@@ -54,6 +54,10 @@ def disk_column_z_range(centers: np.ndarray, half: np.ndarray, W: np.ndarray, ra
         v0s.append(centers[:, None, :] + (_EDGE_SIGNS[None] * half[:, None, others]) @ W[others])
     n_e = len(edge_j)
     v0 = np.stack(v0s) if n_e else np.empty((0, centers.shape[0], 4, 3))
+    # The kernel's arguments in one layout and dtype whatever the caller's views are (the
+    # products above keep the caller's, for their rounding), so that it has exactly one
+    # signature and the warm-up (:func:`warm_up`) loads the code every call runs.
+    k_centers, k_half, k_W = (np.ascontiguousarray(a, dtype=np.float64) for a in (centers, half, W))
     z_lo = np.empty((len(radii), centers.shape[0]))
     z_hi = np.empty_like(z_lo)
     for r, radius in enumerate(radii):
@@ -74,10 +78,10 @@ def disk_column_z_range(centers: np.ndarray, half: np.ndarray, W: np.ndarray, ra
             np.array(edge_j, dtype=np.int64),
             np.array(edge_a, dtype=np.float64),
             np.array(faces, dtype=np.float64).reshape(-1, 5),
-            centers,
-            half,
-            W,
-            radius * radius,
+            k_centers,
+            k_half,
+            k_W,
+            float(radius) * float(radius),
             z_lo[r],
             z_hi[r],
         )
@@ -133,3 +137,15 @@ def _disk_candidates(
                 if inside:
                     lo, hi = min(lo, z), max(hi, z)
         z_lo[i], z_hi[i] = lo, hi
+
+
+def warm_up() -> None:
+    """Load :func:`_disk_candidates` (compiled, cached on disk) on one tilted box under a disk.
+
+    The planner reaches this test only for column boxes near the palm's housing, which a given
+    scene may or may not have (on a synthetic warm-up scene it depends on BLAS's rounding, so on
+    the machine): :func:`rockgrasp_drake.selection.load_compiled_kernels` calls this so that the
+    first choice never spends its budget loading it."""
+    c, s = math.cos(0.3), math.sin(0.3)
+    W = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    disk_column_z_range(np.array([[0.01, 0.0, 0.05]]), np.array([[0.02, 0.02, 0.02]]), W, [0.03])
