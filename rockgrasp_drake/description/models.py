@@ -117,8 +117,13 @@ HAND_ACTUATORS: tuple[str, ...] = (
 #: velocities): the spread and the three proximal joints. The TorqueSwitch drives the distal ones.
 HAND_COMMANDED: tuple[str, ...] = ("bh_f1_spread", *HAND_PROXIMAL_JOINTS)
 
-#: Distal / proximal angle ratio with the TorqueSwitch clutch engaged (§2.3: 125/93.75 - 1).
-HAND_COUPLER_RATIO = 1.0 / 3.0
+#: Proximal / distal angle ratio with the TorqueSwitch clutch engaged (§2.3: the distal link
+#: turns a third as far, 125/93.75 - 1 = 1/3): the one source of the coupling, for the physics
+#: (:data:`HAND_COUPLER_RATIO`) and the planner's closing (``q / HAND_COUPLER_REDUCTION``, the
+#: same division the planner's labels were computed with).
+HAND_COUPLER_REDUCTION = 3.0
+#: Distal / proximal angle ratio with the clutch engaged.
+HAND_COUPLER_RATIO = 1.0 / HAND_COUPLER_REDUCTION
 #: Fixed bend of the distal link at zero (Barrett's Φ3 = 42°, §2.1) [rad].
 HAND_DISTAL_BEND = np.deg2rad(42.0)
 #: Flexion-axis height above the hand base (BH8-280, §2.2) [m].

@@ -31,6 +31,7 @@ from pydrake.multibody.tree import RevoluteJoint
 
 from rockgrasp_drake.description.models import (
     HAND_BASE_BODY,
+    HAND_COUPLER_REDUCTION,
     HAND_DISTAL_JOINTS,
     HAND_PALM_FRAME,
     HAND_PROXIMAL_JOINTS,
@@ -130,7 +131,7 @@ class HandModel:
         q = np.asarray(q_prox, dtype=np.float64)
         tips = []
         for f in range(N_FINGERS):
-            _, X_PD = self.finger_poses(q, q / 3.0, f)
+            _, X_PD = self.finger_poses(q, q / HAND_COUPLER_REDUCTION, f)
             tips.append(X_PD[:, :3, :3] @ self.tip_D[f] + X_PD[:, :3, 3])
         return np.linalg.norm(tips[2] - (tips[0] + tips[1]) / 2, axis=1)
 

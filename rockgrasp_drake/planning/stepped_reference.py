@@ -33,7 +33,11 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.description.models import HAND_DISTAL_LIMITS, HAND_PROXIMAL_LIMITS
+from rockgrasp_drake.description.models import (
+    HAND_COUPLER_REDUCTION,
+    HAND_DISTAL_LIMITS,
+    HAND_PROXIMAL_LIMITS,
+)
 from rockgrasp_drake.planning import compiled
 from rockgrasp_drake.planning.bh8_model import N_FINGERS, hand_model, shape_corners
 from rockgrasp_drake.planning.hand_graph import HandGraph
@@ -130,14 +134,15 @@ class SteppedReference:
         self._q_dist = np.minimum(dlo + cfg.finger_step * np.arange(n_dist + 1), dhi)
         self._open = hand.opening(self._q_prox)
         # The distal grid index at which a held proximal link's distal phase starts.
-        self._j_start = np.floor(self._q_prox / 3.0 / cfg.finger_step + 1e-9).astype(np.int64)
+        q_dist = self._q_prox / HAND_COUPLER_REDUCTION
+        self._j_start = np.floor(q_dist / cfg.finger_step + 1e-9).astype(np.int64)
         # The decreasing branch of the opening curve (fingers flat → pointing along a).
         k_min = int(np.argmin(self._open))
         self._open_branch = self._open[: k_min + 1]
         # Link poses on the grids, as RigidTransforms (coupled phase: distal = proximal / 3).
         self._X_PL, self._X_PDc, self._X_LD, self._X_PL_np, self._X_PDc_np = [], [], [], [], []
         for f in range(N_FINGERS):
-            X_PL, X_PD = hand.finger_poses(self._q_prox, self._q_prox / 3.0, f)
+            X_PL, X_PD = hand.finger_poses(self._q_prox, self._q_prox / HAND_COUPLER_REDUCTION, f)
             X_LD = hand.distal[f].poses(self._q_dist)
             self._X_PL_np.append(X_PL)
             self._X_PDc_np.append(X_PD)
@@ -405,7 +410,7 @@ class SteppedReference:
         """
         prox = self._q_prox[k_prox]
         coupled = free == j_start
-        dist = np.where(coupled, prox / 3.0, self._q_dist[free])
+        dist = np.where(coupled, prox / HAND_COUPLER_REDUCTION, self._q_dist[free])
         h = compiled.sweep_h(
             s,
             k_prox,
