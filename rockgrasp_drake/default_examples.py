@@ -8,6 +8,9 @@ another collision-surface grid is re-featurised instead of collected again. Buil
 of the simulated world, which is why it lives here and not beside the detector that reads it.
 """
 
+import ast
+import functools
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -16,6 +19,7 @@ from rockgrasp_drake.collect import clouds_path, collect, refeaturize
 from rockgrasp_drake.core.cache import cache_dir
 from rockgrasp_drake.core.executors import LocalExecutor
 from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.core.provenance import package_versions
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.learning.collision_surface import GridSpec
 from rockgrasp_drake.learning.dataset import SCHEMA_VERSION
@@ -24,19 +28,69 @@ from rockgrasp_drake.planning.plans import MAX_OPENING, sweep_up_to
 #: The default example set: the paper's 16 piles × 2,000 grasps.
 DEFAULT_PILES = 16
 DEFAULT_GRASPS = 2000
-#: Version of the station the default set is collected in. The labels and collision surfaces
-#: depend on what the camera sees and on the planner, so a station change that alters them
-#: (2: 3 cm tray walls instead of 5 cm; 3: the faster physics, whose piles settle otherwise;
-#: 4: rocks colliding as 96-corner hulls instead of 64; 5: as their full hulls again; 6: the
-#: planner's sweep up to 16 cm instead of 20, :data:`~rockgrasp_drake.planning.plans.
-#: MAX_OPENING`) names a new cache file and the set is collected again.
-DEFAULT_STATION_VERSION = 6
+#: What the default set's labels and collision surfaces depend on, relative to the package's
+#: parent folder: the station and its physics (what settles and what the camera sees), the grasp
+#: sampler, the planner that labels and the collection itself. Their digest names the cache file,
+#: so a change to any of them collects the set again; nothing is bumped by hand.
+LABEL_SOURCES = (
+    "rockgrasp_drake/collect.py",
+    "rockgrasp_drake/grasp.py",
+    "rockgrasp_drake/description",
+    "rockgrasp_drake/station",
+    "rockgrasp_drake/perception",
+    "rockgrasp_drake/planning",
+    "rockgrasp_drake/learning/collision_surface.py",
+    "models",
+    "diagrams/rock_pile.yaml",
+)
+
+
+def _normalized(path: Path) -> bytes:
+    """A source file as its labels see it: Python as its syntax tree without docstrings (so a
+    comment or a docstring changes no digest), any other file as its bytes."""
+    if path.suffix != ".py":
+        return path.read_bytes()
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (
+            isinstance(body, list)
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree).encode()
+
+
+def labels_digest(root: Path | None = None) -> str:
+    """12 hex digits of a SHA-256 over :data:`LABEL_SOURCES` under ``root`` (default: this
+    checkout's), each file's relative path and normalised content, and Drake's version."""
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    digest = hashlib.sha256(f"drake {package_versions().get('drake')}".encode())
+    for source in LABEL_SOURCES:
+        top = root / source
+        if not top.exists():
+            raise FileNotFoundError(f"{top}: a source of the default examples' labels is missing")
+        files = [top] if top.is_file() else sorted(top.rglob("*"))
+        for path in files:
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+                digest.update(_normalized(path) + b"\0")
+    return digest.hexdigest()[:12]
+
+
+@functools.cache
+def _this_checkouts_digest() -> str:
+    return labels_digest()
 
 
 def _collection_tag(max_opening: float) -> str:
-    """What a default collection's file name says of its labels: the schema, the station and,
-    unless it is the default, the planner's widest opening."""
-    tag = f"v{SCHEMA_VERSION}_station{DEFAULT_STATION_VERSION}"
+    """What a default collection's file name says of its labels: the schema, the digest of
+    their sources (:func:`labels_digest`) and, unless it is the default, the planner's widest
+    opening."""
+    tag = f"v{SCHEMA_VERSION}_{_this_checkouts_digest()}"
     widest = sweep_up_to(max_opening)[-1]  # widths of the same sweep share one set
     if widest != sweep_up_to(MAX_OPENING)[-1]:
         tag += f"_open{round(widest * 1000)}mm"
