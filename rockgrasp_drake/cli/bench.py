@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from rockgrasp_drake.cli.inputs import check_output_folder, detector, load_scenario_arg
+from rockgrasp_drake.cli.inputs import check_output_folder, detector, scenario_arg
 from rockgrasp_drake.cli.options import (
     add_examples,
     add_grasps,
@@ -57,7 +57,7 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         from rockgrasp_drake.benchmarks.optimizer import bench_optimizer
 
         return bench_optimizer(seed=args.seed)
-    scenario = load_scenario_arg(args.scenario)
+    scenario = scenario_arg(args)
     if args.which == "all":
         return _bench_all(args, scenario)
     if args.which == "episode":

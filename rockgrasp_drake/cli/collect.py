@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from rockgrasp_drake.cli.inputs import executor, load_scenario_arg
+from rockgrasp_drake.cli.inputs import executor, scenario_arg
 from rockgrasp_drake.cli.options import (
     add_executor_options,
     add_grasps,
@@ -42,7 +42,7 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
 
     check_collect_outputs(args.out)
     return collect(
-        load_scenario_arg(args.scenario, args.physics),
+        scenario_arg(args),
         args.out,
         piles=args.piles,
         grasps=args.grasps,

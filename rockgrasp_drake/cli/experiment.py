@@ -20,6 +20,7 @@ from rockgrasp_drake.cli.inputs import (
     examples_path,
     executor,
     load_scenario_arg,
+    scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
     Parser,
@@ -108,7 +109,7 @@ def _cmd_table1(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.table1 import run_table1
 
     check_output_folder(args.out, "table1.md")
-    scenario = load_scenario_arg(args.scenario, args.physics)
+    scenario = scenario_arg(args)
     knn = detector(args.examples, args.k)
     with OutputLock(args.out, "--out"):
         return run_table1(
@@ -146,7 +147,7 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.fig5 import run_fig5
 
     check_output_folder(args.out, "fig5.md")
-    scenario = load_scenario_arg(args.scenario, args.physics)
+    scenario = scenario_arg(args)
     knn = detector(args.examples)
     with OutputLock(args.out, "--out"):
         return run_fig5(
@@ -204,7 +205,7 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.agreement import run_agreement
 
     check_output_folder(args.out, "agreement.md")
-    scenario = load_scenario_arg(args.scenario, args.physics)
+    scenario = scenario_arg(args)
     knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
         return run_agreement(
@@ -287,7 +288,7 @@ def _cmd_physics(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.physics import SCENARIO, floor_candidate, run_physics
 
     check_output_folder(args.out, "physics.md")
-    scenario = load_scenario_arg(args.scenario)
+    scenario = scenario_arg(args)
     for path in args.candidates or ():
         load_scenario_arg(path)  # refuse a bad file now, not in a worker
     candidates = [*(args.time_steps or ()), *(str(p.resolve()) for p in args.candidates or ())]

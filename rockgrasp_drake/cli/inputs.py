@@ -30,13 +30,32 @@ def check_output_folder(folder: Path, *names: str) -> Path:
     return folder
 
 
-def load_scenario_arg(path: Path | None, physics: str = "scenario"):
-    """The scenario of ``--scenario`` (default ``diagrams/rock_pile.yaml``) under the physics
-    of ``--physics`` (:func:`rockgrasp_drake.description.physics.with_physics`)."""
+def load_scenario_arg(
+    path: Path | None,
+    physics: str = "scenario",
+    name: str | None = None,
+    text: str | None = None,
+):
+    """The scenario of ``--scenario`` (default ``diagrams/rock_pile.yaml``), its
+    ``--scenario-name`` and ``--scenario-text`` layers
+    (:func:`rockgrasp_drake.description.scenario.load_scenario`), under the physics of
+    ``--physics`` (:func:`rockgrasp_drake.description.physics.with_physics`)."""
     from rockgrasp_drake.description.physics import with_physics
     from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 
-    return with_physics(load_scenario(path or default_scenario_path()), physics)
+    scenario = load_scenario(path or default_scenario_path(), name=name, text=text)
+    return with_physics(scenario, physics)
+
+
+def scenario_arg(args: argparse.Namespace, default: Path | None = None):
+    """:func:`load_scenario_arg` of a command's scenario options (``default``: the file when
+    ``--scenario`` is not given)."""
+    return load_scenario_arg(
+        args.scenario or default,
+        getattr(args, "physics", "scenario"),
+        args.scenario_name,
+        args.scenario_text,
+    )
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -45,7 +64,7 @@ def scenario_from_args(args: argparse.Namespace):
     that a refusal names them."""
     from rockgrasp_drake.api import scenario_with
 
-    scenario = load_scenario_arg(args.scenario, args.physics)
+    scenario = scenario_arg(args)
     if args.objects is not None and not args.objects.is_dir():
         raise InputError(
             f"--objects {args.objects}", "an existing folder of mesh or URDF/SDF files"

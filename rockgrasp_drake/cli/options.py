@@ -132,11 +132,26 @@ SELECTOR_HELP = (
 def add_scenario(
     p, help: str = "scenario YAML (default diagrams/rock_pile.yaml)", physics: bool = True
 ) -> None:
-    """``--scenario``: the scenario file (loaded by :func:`.inputs.load_scenario_arg`), and
-    with ``physics`` ``--physics``: the scenario's own physics or the named reference."""
+    """``--scenario`` (the file), ``--scenario-name`` (a named scenario inside it) and
+    ``--scenario-text`` (overrides merged on top), the three layers of Drake's ``hardware_sim``
+    (loaded by :func:`.inputs.scenario_arg`), and with ``physics`` ``--physics``: the scenario's
+    own physics or a named one of ``diagrams/physics.yaml`` (the reference)."""
     from rockgrasp_drake.description.physics import PHYSICS_NAMES
 
     p.add_argument("--scenario", type=Path, default=None, help=help)
+    p.add_argument(
+        "--scenario-name",
+        default=None,
+        metavar="NAME",
+        help="the scenario NAME inside a --scenario file that holds several (a top-level key)",
+    )
+    p.add_argument(
+        "--scenario-text",
+        default=None,
+        metavar="YAML",
+        help="overrides merged into the scenario key by key, e.g. '{pile: {count: 3}}' or "
+        "'{plant_config: {time_step: 0.004}}'",
+    )
     if physics:
         p.add_argument(
             "--physics",

@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from rockgrasp_drake.cli.inputs import check_output_folder, load_scenario_arg
+from rockgrasp_drake.cli.inputs import check_output_folder, scenario_arg
 from rockgrasp_drake.cli.options import add_json, add_out, add_scenario
 from rockgrasp_drake.core.outputs import OutputLock
 
@@ -35,7 +35,7 @@ def _cmd_diagram(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.episode import write_diagram
 
     check_output_folder(args.out, "episode.dot", "episode.svg")
-    scenario = load_scenario_arg(args.scenario, args.physics)
+    scenario = scenario_arg(args)
     with OutputLock(args.out, "--out"):
         return write_diagram(scenario, args.out)
 

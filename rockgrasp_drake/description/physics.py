@@ -1,57 +1,56 @@
-"""Named physics: the scenario's own configuration, and the 2 ms reference it is checked against.
+"""Named physics: the scenario's own configuration, and named overrides such as the reference.
 
 The scenario's ``plant_config``, ``pile.collision_vertices`` and ``pile.wake_gap``
-(``diagrams/rock_pile.yaml``) are the physics every command runs by default. ``reference`` is the
-configuration the product ran before it was made faster: SAP at a 2 ms step with hydroelastic
-contact (``docs/drake_notes.md``, "Physics"), objects colliding as their full hulls, every object
-near the grasp awake for the whole action. A faster physics
-counts only if it does what the reference does on the same grasps
+(``diagrams/rock_pile.yaml``) are the physics every command runs by default. Every other physics
+is a named scenario override in ``diagrams/physics.yaml``, merged into the scenario like
+``--scenario-text``. ``reference`` is the configuration the product ran before it was made
+faster: SAP at a 2 ms step with hydroelastic contact (``docs/drake_notes.md``, "Physics"), objects
+colliding as their full hulls, every object near the grasp awake for the whole action. A faster
+physics counts only if it does what the reference does on the same grasps
 (:mod:`rockgrasp_drake.experiments.physics`), so every command that simulates takes
-``--physics reference`` to run the same work under it (``BENCHMARKS.md``, "Physics levers").
+``--physics reference`` to run the same work under it (``BENCHMARKS.md``).
 """
 
 from __future__ import annotations
 
-import copy
-import dataclasses
-
-from pydrake.multibody.plant import MultibodyPlantConfig
+import yaml
+from pydrake.common.yaml import yaml_load_typed
 
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.description.scenario import Scenario
 
-#: The names ``--physics`` takes: the scenario's own physics, or the reference.
-PHYSICS_NAMES = ("scenario", "reference")
-
-#: The reference physics: SAP, a 2 ms step, hydroelastic contact with point-contact fallback.
-REFERENCE_TIME_STEP = 0.002
+#: The file of named physics, each a scenario override.
+PHYSICS_FILE = DIAGRAMS_DIR / "physics.yaml"
 
 
-def reference_plant_config() -> MultibodyPlantConfig:
-    """The reference's plant configuration (a new object each call: configs are mutable)."""
-    return MultibodyPlantConfig(
-        time_step=REFERENCE_TIME_STEP,
-        discrete_contact_approximation="sap",
-        contact_model="hydroelastic_with_fallback",
-    )
+def _named_physics() -> tuple[str, ...]:
+    names = yaml.safe_load(PHYSICS_FILE.read_text())
+    if not isinstance(names, dict) or not names:
+        raise InputError(f"{PHYSICS_FILE}", "a mapping of named physics overrides")
+    return tuple(str(name) for name in names)
+
+
+#: The names ``--physics`` takes: the scenario's own physics, or one of ``physics.yaml``'s.
+PHYSICS_NAMES = ("scenario", *_named_physics())
 
 
 def with_physics(scenario: Scenario, name: str) -> Scenario:
     """``scenario`` under the physics named ``name`` (one of :data:`PHYSICS_NAMES`): itself for
-    ``scenario``; for ``reference``, a copy whose plant runs the reference configuration (the
-    rest of its ``plant_config`` is kept: penetration allowance, stiction tolerance), whose
-    objects collide as their full hulls and stay awake near the grasp for a whole action."""
+    ``scenario``; otherwise a copy with the override ``name`` of ``diagrams/physics.yaml``
+    merged in (what it does not give is kept, e.g. the plant's penetration allowance and
+    stiction tolerance)."""
     if name == "scenario":
         return scenario
-    if name != "reference":
+    if name not in PHYSICS_NAMES:
         raise InputError(f"--physics {name}", f"one of {', '.join(PHYSICS_NAMES)}")
-    reference = reference_plant_config()
-    plant = copy.copy(scenario.plant_config)  # a Drake config struct: copied, then set
-    plant.time_step = reference.time_step
-    plant.discrete_contact_approximation = reference.discrete_contact_approximation
-    plant.contact_model = reference.contact_model
-    pile = dataclasses.replace(scenario.pile, collision_vertices=None, wake_gap=None)
-    return dataclasses.replace(scenario, plant_config=plant, pile=pile)
+    return yaml_load_typed(
+        schema=Scenario, filename=str(PHYSICS_FILE), child_name=name, defaults=scenario
+    )
+
+
+#: The reference's time step [s] (``diagrams/physics.yaml``), for the tables that name it.
+REFERENCE_TIME_STEP = with_physics(Scenario(), "reference").plant_config.time_step
 
 
 def describe(scenario: Scenario) -> str:

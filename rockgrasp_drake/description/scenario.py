@@ -131,46 +131,117 @@ def default_scenario_path() -> Path:
 _UNKNOWN = re.compile(r"The fields \[(.*)\] were unknown to the schema")
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Load and check a scenario file; bad files raise :class:`InputError` naming the problem."""
+def load_scenario(
+    path: str | Path, *, name: str | None = None, text: str | None = None
+) -> Scenario:
+    """Load and check a scenario in three layers, as Drake's ``hardware_sim`` does
+    (``LoadScenario(filename, scenario_name, scenario_text)``): the file ``path``; within it the
+    scenario named ``name`` (a top-level key of a file that holds several; None: the file is one
+    scenario); then the override ``text`` (YAML of any subset of the keys, e.g.
+    ``{pile: {count: 3}}``), merged key by key into what the file gave. The checks run on the
+    result. Bad input raises :class:`InputError` naming the file, the name or the text, and the
+    key."""
     path = Path(path)
+    where = f"scenario {path}" + (f" (scenario {name})" if name else "")
+    raw = _read_yaml(path, f"scenario {path}")
+    if name is not None:
+        if name not in raw:
+            keys = ", ".join(str(k) for k in raw) or "none"
+            raise InputError(
+                where, f"a file whose top-level key {name} is a scenario (its keys: {keys})"
+            )
+        raw = raw[name]
+        if not isinstance(raw, dict):
+            raise InputError(where, "a YAML mapping of scenario keys (name, pile, ...)")
+    scenario = _typed(
+        where, raw, lambda: yaml_load_typed(schema=Scenario, filename=str(path), child_name=name)
+    )
+    if scenario.pile.mesh_dir and not Path(scenario.pile.mesh_dir).is_absolute():
+        # Like a model file's relative URI: relative to the scenario file, not the shell.
+        scenario.pile.mesh_dir = str((path.parent / scenario.pile.mesh_dir).resolve())
+    if text is not None:
+        scenario = override_scenario(scenario, text, "--scenario-text", relative_to=Path.cwd())
+    check_scenario(scenario, where if text is None else f"{where} with --scenario-text")
+    return scenario
+
+
+def override_scenario(
+    scenario: Scenario, text: str, where: str = "scenario text", relative_to: Path | None = None
+) -> Scenario:
+    """A copy of ``scenario`` with the YAML ``text``'s keys merged in (nested mappings key by
+    key, lists and scalars replaced; ``scenario`` is unchanged). A relative ``pile.mesh_dir``
+    in ``text`` is taken relative to ``relative_to`` (the shell's folder for a command-line
+    override). Not checked: the caller checks the final scenario (:func:`check_scenario`)."""
+    raw = _parse_yaml_text(text, where)
+    merged = _typed(
+        where, raw, lambda: yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+    )
+    given_dir = raw.get("pile", {}).get("mesh_dir") if isinstance(raw.get("pile"), dict) else None
+    if given_dir and not Path(given_dir).is_absolute() and relative_to is not None:
+        merged.pile.mesh_dir = str((relative_to / given_dir).resolve())
+    return merged
+
+
+def _read_yaml(path: Path, where: str) -> dict:
+    """The mapping of the YAML file ``path``, refused (naming ``where``) when missing, huge, not
+    YAML, holding an alias or a duplicate key, or not a mapping."""
     if not path.is_file():
-        raise InputError(f"scenario {path}", "an existing YAML file (e.g. diagrams/rock_pile.yaml)")
+        raise InputError(where, "an existing YAML file (e.g. diagrams/rock_pile.yaml)")
     size = path.stat().st_size
     if size > MAX_SCENARIO_BYTES:
         raise InputError(
-            f"scenario {path}", f"a scenario file of at most {MAX_SCENARIO_BYTES} bytes, got {size}"
+            where, f"a scenario file of at most {MAX_SCENARIO_BYTES} bytes, got {size}"
         )
-    text = path.read_text(errors="replace")
+    return _parse_yaml_text(path.read_text(errors="replace"), where)
+
+
+def _parse_yaml_text(text: str, where: str) -> dict:
+    if len(text.encode(errors="replace")) > MAX_SCENARIO_BYTES:
+        raise InputError(where, f"YAML of at most {MAX_SCENARIO_BYTES} bytes")
     try:
         if any(isinstance(event, yaml.AliasEvent) for event in yaml.parse(text)):
             # An alias can repeat a node a billion times in a few lines ("billion laughs").
-            raise InputError(f"scenario {path}", "YAML without aliases (*name): write it out")
+            raise InputError(where, "YAML without aliases (*name): write it out")
         raw = yaml.load(text, Loader=_TagKeepingLoader)
     except InputError as err:
-        raise InputError(f"scenario {path}: {err.what}", err.expected) from None
+        if err.what == where:
+            raise
+        raise InputError(f"{where}: {err.what}", err.expected) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise InputError(f"scenario {path}", f"valid YAML{where}") from None
+        line = f" (line {mark.line + 1})" if mark is not None else ""
+        raise InputError(where, f"valid YAML{line}") from None
     if not isinstance(raw, dict):
-        raise InputError(f"scenario {path}", "a YAML mapping of scenario keys (name, pile, ...)")
+        raise InputError(where, "a YAML mapping of scenario keys (name, pile, ...)")
+    return raw
+
+
+def _typed(where: str, raw: dict, load) -> Scenario:
+    """``load()`` (Drake's typed YAML read), its refusals turned into one line naming the key."""
     try:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
+        return load()
     except (RuntimeError, ValueError, TypeError, KeyError, AssertionError) as err:
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         match = _UNKNOWN.search(message)
         if match:
-            raise InputError(
-                f"scenario {path}", f"only known keys; unknown key(s) {match.group(1)}"
-            ) from None
+            raise InputError(where, f"only known keys; unknown key(s) {match.group(1)}") from None
         key = _first_bad_key(Scenario, raw)
-        where = f"scenario {path}: {key}" if key else f"scenario {path}"
-        raise InputError(where, f"a value of the right type ({message})") from None
-    if scenario.pile.mesh_dir and not Path(scenario.pile.mesh_dir).is_absolute():
-        # Like a model file's relative URI: relative to the scenario file, not the shell.
-        scenario.pile.mesh_dir = str((path.parent / scenario.pile.mesh_dir).resolve())
-    check_scenario(scenario, f"scenario {path}")
+        raise InputError(
+            f"{where}: {key}" if key else where, f"a value of the right type ({message})"
+        ) from None
+
+
+def scenario_yaml(scenario: Scenario) -> str:
+    """``scenario`` as Drake's typed YAML: what a work item carries to another process, read
+    back by :func:`scenario_from_yaml` to the same scenario."""
+    return yaml_dump_typed(scenario)
+
+
+def scenario_from_yaml(text: str, where: str = "scenario") -> Scenario:
+    """The scenario that :func:`scenario_yaml` wrote, checked."""
+    raw = _parse_yaml_text(text, where)
+    scenario = _typed(where, raw, lambda: yaml_load_typed(schema=Scenario, data=text))
+    check_scenario(scenario, where)
     return scenario
 
 
