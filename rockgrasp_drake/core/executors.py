@@ -8,7 +8,9 @@ process) that writes its own result atomically and returns a small summary. The 
 draw comes from the item's seed and key.
 
 * :class:`LocalExecutor` — ``workers`` processes (fresh interpreters, ``spawn``); a worker that
-  dies (killed, out of memory) only costs its item an attempt.
+  dies (killed, out of memory) only costs its item an attempt, and a worker whose parent dies
+  (even by SIGKILL, which no handler sees) ends itself within a second (a few, if it is still
+  starting up) instead of running on as an orphan on every core (:class:`_ParentBoundProcess`).
 * :class:`RayExecutor` — the same items as Ray tasks on ``address`` (a running cluster) or on a
   local one started for the job (``pip install 'rockgrasp-drake[ray]'``).
 
@@ -20,8 +22,15 @@ why that changes no result).
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import json
 import multiprocessing
+import multiprocessing.context
+import os
+import signal
+import sys
+import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -38,6 +47,12 @@ from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 EXECUTORS = ("local", "ray")
 #: CPUs a Ray task reserves (Ray's default), and so the threads its kernels use.
 RAY_TASK_CPUS = 1
+#: How often a local worker checks that its parent is still alive (the portable fallback).
+PARENT_POLL_SECONDS = 0.5
+#: The exit code of a worker that ended itself because its parent had died.
+ORPHAN_EXIT_CODE = 128 + signal.SIGKILL
+#: prctl(2)'s option that sends the calling process a signal when its parent dies.
+_PR_SET_PDEATHSIG = 1
 
 
 @dataclass(frozen=True)
@@ -61,6 +76,71 @@ def _call(fn: Callable, args: tuple, threads: int | None = None):
         return fn(*args)
     except Exception as err:  # sent back as text: exceptions of Drake objects do not pickle
         raise RuntimeError(_one_line(err) + "\n" + traceback.format_exc(limit=3)) from None
+
+
+def _kill_on_parent_death() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies (``prctl(PR_SET_PDEATHSIG)``);
+    False where that is not available (not Linux, no libc). SIGKILL, not SIGTERM: a worker has
+    no handler to run, its item's result is written atomically, and SIGKILL cannot be delayed by
+    a compiled call (Drake, numba) that holds the GIL."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int, pdeathsig: bool) -> None:
+    """End this worker process when ``parent_pid``, the process that started it, dies.
+
+    Two guards. On Linux, with ``pdeathsig`` (the worker was started from its parent's main
+    thread), the kernel kills it the moment the parent dies: a SIGKILL of the parent runs no
+    handler of its own, so nothing else would. ``PR_SET_PDEATHSIG`` fires when the *thread* that
+    started the child ends, not the process, so a worker started from another thread (which may
+    end while the parent works on) relies on the second guard only: a daemon thread that ends
+    the worker with :func:`os._exit` once ``os.getppid()`` is no longer ``parent_pid`` (an
+    orphan is adopted by init or a subreaper), checked every :data:`PARENT_POLL_SECONDS`. That
+    one needs the GIL, which a long compiled call may hold for a while. A parent that died
+    before the first guard was set is caught by the check right after it."""
+    if pdeathsig:
+        _kill_on_parent_death()
+    if os.getppid() != parent_pid:  # died already, before prctl took effect
+        os._exit(ORPHAN_EXIT_CODE)
+
+    def poll() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(ORPHAN_EXIT_CODE)
+
+    threading.Thread(target=poll, name="rockgrasp-parent-watch", daemon=True).start()
+
+
+class _ParentBoundProcess(multiprocessing.context.SpawnProcess):
+    """A spawned worker process that ends itself when its parent dies (:func:`_watch_parent`).
+
+    The guard is decided per process, where it starts: :class:`ProcessPoolExecutor` starts
+    workers from whichever thread calls ``submit`` and may start replacements from its
+    management thread, and only a worker started from the parent's main thread (which lives as
+    long as the parent) can use ``PR_SET_PDEATHSIG``. The guards are set where the worker's
+    ``run`` begins, after it has imported its parent's main module (for the CLI, the whole
+    command line: 2-4 s); a worker whose parent dies before then ends as soon as it gets there."""
+
+    def start(self) -> None:
+        self._watched_parent = os.getpid()
+        self._pdeathsig = threading.current_thread() is threading.main_thread()
+        super().start()
+
+    def run(self) -> None:  # in the worker, before the pool's initializer
+        _watch_parent(self._watched_parent, self._pdeathsig)
+        super().run()
+
+
+class _ParentBoundSpawnContext(multiprocessing.context.SpawnContext):
+    """The ``spawn`` context whose processes are :class:`_ParentBoundProcess`."""
+
+    Process = _ParentBoundProcess
 
 
 class LocalExecutor:
@@ -89,7 +169,7 @@ class LocalExecutor:
         attempts = {key: 0 for key, _ in items}
         args_of = dict(items)
         pending = [key for key, _ in items]
-        context = multiprocessing.get_context("spawn")
+        context = _ParentBoundSpawnContext()
         while pending:
             broken = False
             with _stopped_on_interrupt(
