@@ -1,14 +1,19 @@
-"""Write a folder of 12 object files of the kinds users have, for ``rockgrasp clear --objects``.
+"""Write a folder of 16 object files of the kinds users have, for ``rockgrasp clear --objects``.
 
 Other simulators' object sets, scans and CAD exports are often open, self-intersecting, concave,
-in millimetres, or wrapped in a URDF/SDF. This script makes one of each, with numpy and Open3D,
-so the import can be seen (and tested, ``tests/test_mesh_import.py``) on all of them::
+thin-walled, made of several touching parts, in millimetres, or wrapped in a URDF/SDF. This
+script makes one of each, with numpy and Open3D, so the import can be seen (and tested,
+``tests/test_mesh_import.py``, ``tests/test_diverging_meshes.py``) on all of them::
 
     python examples/mixed_meshes.py /tmp/mixed && rockgrasp clear --objects /tmp/mixed
 
 Sizes are 5-11 cm, in metres unless the file says otherwise: ``bolt_mm.stl`` is in millimetres
 and ``wedge_cm.stl`` in centimetres (their scale is in ``objects.yaml``), ``can.urdf`` and
-``stone.sdf`` name centimetre meshes with a scale, and the URDF gives a mass.
+``stone.sdf`` name centimetre meshes with a scale, and the URDF gives a mass. The thin-walled
+and multi-part ones (a U-channel of three touching boxes with 1 cm walls, issue #34; an
+L-bracket of two 4 mm plates; a bowl with 3 mm walls; two touching boxes) are the shapes whose
+V-HACD pieces diverge as compliant hydroelastic contact: the import's settle check
+(:func:`rockgrasp_drake.station.objects.settle_check`) gives them point contact instead.
 """
 
 from __future__ import annotations
@@ -68,6 +73,15 @@ def _box(size, offset=(0.0, 0.0, 0.0)) -> o3d.geometry.TriangleMesh:
     return o3d.geometry.TriangleMesh.create_box(*size).translate(offset)
 
 
+def _touching_boxes(*boxes) -> o3d.geometry.TriangleMesh:
+    """Several box shells ``(size, offset)`` in one mesh, touching face to face (not united),
+    as CAD exports of a part made of plates often are."""
+    mesh = o3d.geometry.TriangleMesh()
+    for size, offset in boxes:
+        mesh += _box(size, offset)
+    return mesh
+
+
 def _without(mesh: o3d.geometry.TriangleMesh, drop) -> o3d.geometry.TriangleMesh:
     """``mesh`` with the triangles whose centroid satisfies ``drop`` deleted (an open mesh)."""
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
@@ -76,7 +90,7 @@ def _without(mesh: o3d.geometry.TriangleMesh, drop) -> o3d.geometry.TriangleMesh
 
 
 def write_mixed_meshes(folder: Path) -> list[Path]:
-    """Write the 12 objects into ``folder`` (created); returns the object files, sorted."""
+    """Write the 16 objects into ``folder`` (created); returns the object files, sorted."""
     folder = Path(folder)
     (folder / "meshes").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(7)
@@ -101,6 +115,32 @@ def write_mixed_meshes(folder: Path) -> list[Path]:
         # Self-intersecting: two overlapping boxes, not united.
         "crossed_boxes.obj": _box((0.09, 0.03, 0.03), (-0.045, -0.015, 0.0))
         + _box((0.03, 0.09, 0.03), (-0.015, -0.045, 0.005)),
+        # Thin-walled and multi-part: a U-channel 8 x 4 x 3.5 cm with 1 cm walls (issue #34),
+        # an L-bracket of two 4 mm plates, a bowl with 3 mm walls, two touching boxes.
+        "u_channel.obj": _touching_boxes(
+            ((0.08, 0.04, 0.01), (0.0, 0.0, 0.0)),
+            ((0.08, 0.01, 0.025), (0.0, 0.0, 0.01)),
+            ((0.08, 0.01, 0.025), (0.0, 0.03, 0.01)),
+        ),
+        "l_bracket.obj": _touching_boxes(
+            ((0.06, 0.04, 0.004), (0.0, 0.0, 0.0)),
+            ((0.004, 0.04, 0.046), (0.0, 0.0, 0.004)),
+        ),
+        "thin_bowl.obj": lathe(
+            np.array(
+                [
+                    [0.0, 0.0],
+                    [0.04, 0.0],
+                    [0.046, 0.03],
+                    [0.043, 0.03],
+                    [0.037, 0.003],
+                    [0.0, 0.003],
+                ]
+            )
+        ),
+        "two_boxes.obj": _touching_boxes(
+            ((0.04, 0.03, 0.03), (0.0, 0.0, 0.0)), ((0.03, 0.03, 0.02), (0.04, 0.0, 0.0))
+        ),
         # A scan: a bumpy, partly missing stone surface (open, irregular).
         "scan_stone.obj": _scan_stone(rng),
         # Plain and convex, in metres.

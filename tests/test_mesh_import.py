@@ -92,7 +92,7 @@ def test_names_are_unique(tmp_path: Path) -> None:
     assert [o.name for o in load_object_files(tmp_path)] == ["mesh_3_stone", "stone", "stone_2"]
 
 
-def test_twelve_mixed_files_all_load(mixed) -> None:
+def test_sixteen_mixed_files_all_load(mixed) -> None:
     specs = mixed["specs"]
     assert sorted(specs) == sorted(
         [
@@ -101,12 +101,16 @@ def test_twelve_mixed_files_all_load(mixed) -> None:
             "can",
             "crossed_boxes",
             "cup",
+            "l_bracket",
             "l_rock",
             "open_box",
             "pebble",
             "ring",
             "scan_stone",
             "stone",
+            "thin_bowl",
+            "two_boxes",
+            "u_channel",
             "wedge_cm",
         ]
     )  # the meshes the URDF and SDF name are not objects of their own
@@ -123,6 +127,12 @@ def test_twelve_mixed_files_all_load(mixed) -> None:
     np.testing.assert_allclose(sorted(specs["bolt_mm"].dimensions)[-1], 0.070, rtol=1e-6)
     np.testing.assert_allclose(specs["wedge_cm"].dimensions, (0.09, 0.05, 0.04), rtol=1e-6)
     np.testing.assert_allclose(specs["stone"].dimensions, (0.096, 0.08, 0.064), rtol=1e-6)
+    # Thin walls and touching parts diverge as compliant hydroelastic pieces: the settle check
+    # gives them point contact (tests/test_diverging_meshes.py); the solid ones keep theirs.
+    for name in ("l_bracket", "thin_bowl", "two_boxes"):
+        assert specs[name].contact == "point", name
+    for name in ("pebble", "stone", "can", "wedge_cm"):
+        assert specs[name].contact == "hydroelastic", name
     # Masses the files give win over volume × density.
     assert specs["can"].mass == pytest.approx(0.35)
     assert specs["wedge_cm"].mass == pytest.approx(0.25)

@@ -21,13 +21,30 @@ unreferenced vertices removed; a closed inside-out mesh is turned outwards) and,
 decomposition (:mod:`.convex_decomposition`: one hull when the mesh is closed and nearly convex,
 else V-HACD's pieces, cached per machine). Mass = the pieces' volume × density, or the mass the
 file gives; the inertia is the pieces'.
+
+Before the pile is dropped, each object is dropped alone on a floor under the station's contact
+parameters (:func:`~.objects.settle_check`; docs/drake_notes.md, "Physics"): thin walls cut into
+V-HACD pieces a few millimetres thick, as compliant hydroelastic ``Convex`` at 5 ms, gain
+energy and end in Drake's "SceneGraph encountered a non-finite value" with no object named. An
+object that fails is
+tried again as safer representations, in order: its pieces with point contact (no hydroelastic
+properties: ``hydroelastic_with_fallback`` gives them point contact, which did not diverge on
+any tested shape), then its convex hull with point contact. An object for which every one fails
+is refused alone with a one-line warning naming its file and why, and the pile goes on with the
+rest; if every object is refused, the folder is (InputError). The verdict is cached beside the
+convex pieces (:func:`_verdict_path`), so each mesh is checked once per machine.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
 import re
+import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,13 +52,16 @@ import numpy as np
 import yaml
 from pydrake.multibody.tree import CalcSpatialInertia
 
-from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.cache import cache_dir
+from rockgrasp_drake.core.errors import InputError, one_line
+from rockgrasp_drake.core.outputs import atomic_write_bytes
 from rockgrasp_drake.station.convex_decomposition import DecompositionParams, convex_pieces
 from rockgrasp_drake.station.materials import ROCK_FRICTION
-from rockgrasp_drake.station.mesh_geometry import signed_volume, surface_mesh
-from rockgrasp_drake.station.objects import ObjectSpec
+from rockgrasp_drake.station.mesh_geometry import convex_hull, signed_volume, surface_mesh
+from rockgrasp_drake.station.objects import CheckPhysics, ObjectSpec, settle_check
 
 __all__ = [
+    "DEFAULT_CHECK",
     "MAX_TRIANGLES",
     "MESH_SUFFIXES",
     "MODEL_SUFFIXES",
@@ -58,6 +78,15 @@ SETTINGS_FILE = "objects.yaml"
 MAX_TRIANGLES = 20_000
 #: Named units for ``--object-scale``.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: The settle check every imported object passes before it joins a pile (the station's physics).
+DEFAULT_CHECK = CheckPhysics()
+#: The representations tried in order (see the module docstring) and what each is called.
+_STAGES = {
+    "hydroelastic": "its convex pieces, compliant hydroelastic",
+    "point": "its convex pieces by point contact",
+    "hull_point": "its convex hull by point contact",
+}
+_VERDICT_VERSION = 1
 
 
 def parse_scale(text: str | float) -> float:
@@ -326,18 +355,110 @@ def _import(
     )
 
 
+# --------------------------------------------------------------------------------------------
+# Does it settle? The check, the safer representations and the cached verdict
+# --------------------------------------------------------------------------------------------
+
+
+def _as_hull(spec: ObjectSpec) -> ObjectSpec:
+    """``spec`` colliding as the convex hull of its pieces, re-centred at the hull's centre of
+    mass (the camera still sees the file's surface); the file's mass, if it gave one, is kept."""
+    hull_v, hull_f = convex_hull(np.concatenate([v for v, _ in spec.hulls]))
+    volume = signed_volume(hull_v, hull_f)
+    density = spec.mass / volume
+    p_BoBcm = CalcSpatialInertia(surface_mesh(hull_v, hull_f), density).get_com()
+    return dataclasses.replace(
+        spec,
+        vertices=spec.vertices - p_BoBcm,
+        hulls=((hull_v - p_BoBcm, hull_f),),
+        density=density,
+    )
+
+
+def _verdict_path(spec: ObjectSpec, check: CheckPhysics) -> Path:
+    """The cache file of ``spec``'s verdict under ``check``: beside the convex pieces, named by
+    a hash of the pieces, the mass properties' inputs, the friction and the check."""
+    digest = hashlib.sha256()
+    digest.update(f"check v{_VERDICT_VERSION} {sorted(dataclasses.asdict(check).items())}".encode())
+    digest.update(f"{spec.mass!r} {spec.density!r} {spec.friction!r}".encode())
+    for v, f in spec.hulls:
+        digest.update(np.ascontiguousarray(v, dtype="<f8").tobytes())
+        digest.update(np.ascontiguousarray(f, dtype="<i8").tobytes())
+    return cache_dir() / "convex" / f"{digest.hexdigest()[:32]}.check.json"
+
+
+def _read_verdict(path: Path) -> dict | None:
+    """A cached verdict, or None when there is none or it is damaged (recomputed, never fatal)."""
+    try:
+        verdict = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(verdict, dict) or verdict.get("stage") not in (*_STAGES, "refused"):
+        return None
+    if not isinstance(verdict.get("reasons"), list):
+        return None
+    return verdict
+
+
+def _checked(
+    spec: ObjectSpec, check: CheckPhysics, file: Path, warn: Callable[[str], None]
+) -> ObjectSpec | None:
+    """``spec`` in the first representation that passes ``check`` (``_STAGES``), or None when
+    none does; a one-line ``warn`` names the file and says what was done and why."""
+    path = _verdict_path(spec, check)
+    verdict = _read_verdict(path)
+    candidates = {
+        "hydroelastic": lambda: spec,
+        "point": lambda: dataclasses.replace(spec, contact="point"),
+        "hull_point": lambda: dataclasses.replace(_as_hull(spec), contact="point"),
+    }
+    if verdict is None:
+        reasons: list[str] = []
+        stage, wall = "refused", 0.0
+        for name, make in candidates.items():
+            result = settle_check(make(), check)
+            wall += result.wall_s
+            if result.ok:
+                stage = name
+                break
+            reasons.append(f"as {_STAGES[name]} {result.reason}")
+        verdict = {"stage": stage, "reasons": reasons, "check_wall_s": round(wall, 3)}
+        atomic_write_bytes(path, json.dumps(verdict).encode())
+    stage, reasons = verdict["stage"], verdict["reasons"]
+    if stage == "refused":
+        warn(
+            f"{file}: refused, it diverges in the physics in a settle check alone on a floor "
+            f"({'; '.join(reasons)}); the pile goes on without it"
+        )
+        return None
+    if reasons:
+        warn(
+            f"{file}: {reasons[0]} in a settle check alone on a floor; it collides as "
+            f"{_STAGES[stage]} instead"
+        )
+    return candidates[stage]()
+
+
+def _print_warning(message: str) -> None:
+    """One line on stderr (the CLI's warnings)."""
+    print(f"warning: {one_line(message)}", file=sys.stderr)
+
+
 def load_object_files(
     folder: Path,
     density: float = 2650.0,
     friction: tuple[float, float] = ROCK_FRICTION,
     scale: float = 1.0,
     params: DecompositionParams | None = None,
+    check: CheckPhysics | None = DEFAULT_CHECK,
+    warn: Callable[[str], None] = _print_warning,
 ) -> list[ObjectSpec]:
     """Every object file directly in ``folder`` (see the module docstring), as kind "mesh".
 
     Names are the sanitised file stems, made unique with ``_2``, ``_3``, ... Each object is
     re-centred at its centre of mass. Raises InputError naming the folder or file for anything
-    unusable.
+    unusable. Each object passes ``check`` (None: no check) in a safer representation if need
+    be, or is left out with a one-line ``warn``; InputError when every object is left out.
     """
     folder = Path(folder)
     params = params or DecompositionParams()
@@ -368,5 +489,15 @@ def load_object_files(
         while name in used:
             name, k = f"{base}_{k}", k + 1
         used.add(name)
-        specs.append(_import(item, name, float(density), (mu_s, mu_k), params))
+        spec = _import(item, name, float(density), (mu_s, mu_k), params)
+        if check is not None:
+            spec = _checked(spec, check, item.path, warn)
+        if spec is not None:
+            specs.append(spec)
+    if not specs:
+        raise InputError(
+            f"mesh folder {folder}",
+            "at least one object the physics can settle (every one diverged in a settle check "
+            "alone on a floor, even by point contact as its convex hull; see the warnings)",
+        )
     return specs

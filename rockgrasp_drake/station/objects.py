@@ -25,21 +25,34 @@ Design choices
   made by :func:`obj_text`, *with* per-vertex normals (the VTK renderer refuses an in-memory OBJ
   without them). Normals are area-weighted with a crease angle: smooth across gentle hull edges,
   sharp across the flattened facets.
+* **Point contact where hydroelastic contact diverges.** A spec's ``contact`` is
+  ``"hydroelastic"`` (every generated object, and a user's mesh that passes its settle check)
+  or ``"point"``: its pieces carry friction but no hydroelastic properties, so the plant's
+  ``hydroelastic_with_fallback`` model gives them point contact. Compliant hydroelastic pieces
+  thin against one step's travel (a 1 cm wall at 5 ms) gain energy under SAP (Drake issue
+  #18241); point contact on the same pieces does not (:func:`settle_check`,
+  ``tests/test_diverging_meshes.py``).
+* **Divergence is named.** :func:`settle_check` drops an object alone on a floor before it
+  joins a pile; :func:`diverged_objects` names the objects whose state left the finite or
+  plausible once a pile or an episode fails inside Drake.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import time
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.common import MemoryFile
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import (
     AddCompliantHydroelasticProperties,
     AddContactMaterial,
+    AddRigidHydroelasticProperties,
     Box,
     Convex,
     Cylinder,
@@ -48,9 +61,16 @@ from pydrake.geometry import (
     ProximityProperties,
     Shape,
 )
-from pydrake.math import RigidTransform
-from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
 from pydrake.multibody.tree import CalcSpatialInertia, RigidBody, SpatialInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.station.materials import ROCK_TYPES, regular_colour, rock_colour
@@ -62,16 +82,25 @@ from rockgrasp_drake.station.mesh_geometry import (
 )
 
 __all__ = [
+    "CONTACT_KINDS",
+    "CheckPhysics",
     "ObjectSpec",
+    "SettleVerdict",
     "add_object_to_plant",
     "check_count",
     "check_name",
     "check_rng",
+    "diverged_objects",
+    "divergence_error",
     "drake_shapes",
     "obj_text",
+    "settle_check",
 ]
 
 _CREASE_ANGLE_DEG = 30.0
+#: How an object's collision pieces touch: compliant hydroelastic, or point contact (Drake's
+#: ``hydroelastic_with_fallback`` gives a geometry without hydroelastic properties point contact).
+CONTACT_KINDS = ("hydroelastic", "point")
 
 
 # --------------------------------------------------------------------------------------------
@@ -89,7 +118,9 @@ class ObjectSpec:
     in B, each closed and outward-oriented: its collision geometry and the source of its mass
     properties (empty for the generated objects). ``dimensions`` are (lx, ly, lz) for a box,
     (radius, length) for a cylinder (axis = Bz) and the bounding-box extents in B for a rock or
-    mesh. ``rgba`` is the display colour (None: a colour derived from the name).
+    mesh. ``rgba`` is the display colour (None: a colour derived from the name). ``contact`` is
+    one of :data:`CONTACT_KINDS`: how the collision pieces touch (``"point"`` for a user's mesh
+    whose hydroelastic pieces diverged in :func:`settle_check`).
     """
 
     name: str
@@ -103,12 +134,17 @@ class ObjectSpec:
     source: str
     rgba: tuple[float, float, float, float] | None = None
     hulls: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    contact: str = "hydroelastic"
 
     def __post_init__(self) -> None:
         if self.kind not in ("rock", "box", "cylinder", "mesh"):
             raise InputError(
                 f"object {self.name!r} kind {self.kind!r}",
                 "one of 'rock', 'box', 'cylinder', 'mesh'",
+            )
+        if self.contact not in CONTACT_KINDS:
+            raise InputError(
+                f"object {self.name!r} contact {self.contact!r}", "'hydroelastic' or 'point'"
             )
         vertices = np.array(self.vertices, dtype=np.float64)
         faces = np.array(self.faces, dtype=np.int64)
@@ -336,8 +372,9 @@ def add_object_to_plant(
     """Add ``spec`` as a free body (model instance and body both named ``spec.name``).
 
     Registers visual geometry with illustration and perception roles (diffuse ``rgba``, default
-    the spec's colour) and compliant-hydroelastic collision geometry with the spec's friction
-    (hulls of at most ``collision_vertices`` corners, :func:`drake_shapes`).
+    the spec's colour) and collision geometry with the spec's friction (hulls of at most
+    ``collision_vertices`` corners, :func:`drake_shapes`): compliant hydroelastic, or without
+    hydroelastic properties (point contact) when ``spec.contact`` is ``"point"``.
     The plant must be registered with a SceneGraph and not yet finalised.
     """
     if not isinstance(spec, ObjectSpec):
@@ -367,9 +404,209 @@ def add_object_to_plant(
     props = ProximityProperties()
     AddContactMaterial(props, friction=CoulombFriction(*spec.friction))
     resolution_hint = spec.dimensions[0] / 3.0 if spec.kind == "cylinder" else 0.01
-    AddCompliantHydroelasticProperties(resolution_hint, hydroelastic_modulus, props)
+    if spec.contact == "hydroelastic":
+        AddCompliantHydroelasticProperties(resolution_hint, hydroelastic_modulus, props)
     for i, collision in enumerate(collisions):
         # Every piece of a decomposed mesh is a compliant hydroelastic Convex of its own.
         name = f"{spec.name}_collision" + (f"_{i}" if len(collisions) > 1 else "")
         plant.RegisterCollisionGeometry(body, X_BG, collision, name, props)
     return body
+
+
+# --------------------------------------------------------------------------------------------
+# Does it settle? One object alone on a floor, before it joins a pile
+# --------------------------------------------------------------------------------------------
+
+_GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class CheckPhysics:
+    """The physics and the drop of :func:`settle_check`: the station's plant (``time_step``,
+    SAP, ``contact_model``, the pile's ``hydroelastic_modulus`` and ``collision_vertices``,
+    ``diagrams/rock_pile.yaml``) and a short drop: ``orientations`` copies of the object, each
+    with its lowest point ``drop_m`` above a rigid hydroelastic floor, simulated for
+    ``duration_s``. The object fails when its state becomes non-finite, or its kinetic energy
+    exceeds the potential energy it has lost by more than ``max_energy_gain_m`` × m g (a
+    passive object dropped on a floor cannot gain energy). Measured: sound objects (generated
+    rocks, household objects, the example meshes) gain at most 0.05 m at their first bounce at
+    5 ms, an open box or a cup up to about 0.1 m; a thin-walled U-channel (8 × 4 × 3.5 cm, 1 cm
+    walls) gains 0.7 m and a 8 × 4 × 1 cm plate 4 m within 0.1 s. The bound, 0.25 m, lies
+    between, so the cups keep their compliant contact.
+    Ten orientations: the same U-channel triangulated otherwise (``examples/mixed_meshes.py``)
+    gained 0.02 m in six of them and 0.97 m in ten (it rests still in some orientations and
+    jitters in others). Not asked: that it comes to rest in the time (rocks
+    still tumble and roll at 0.5 s).
+    """
+
+    time_step: float = 0.005
+    contact_model: str = "hydroelastic_with_fallback"
+    hydroelastic_modulus: float = 1.0e7
+    collision_vertices: int | None = None
+    duration_s: float = 0.5
+    orientations: int = 10
+    drop_m: float = 0.01
+    max_energy_gain_m: float = 0.25
+    sample_period_s: float = 0.01
+
+
+@dataclass(frozen=True)
+class SettleVerdict:
+    """What :func:`settle_check` found: ``ok`` (settled finitely), ``reason`` (why not, one
+    line), the largest energy gain [m of height] and point speed [m/s] seen, and the check's
+    wall time [s]."""
+
+    ok: bool
+    reason: str
+    energy_gain_m: float
+    max_speed_mps: float
+    wall_s: float
+
+
+def _check_orientations(count: int) -> list[RotationMatrix]:
+    """``count`` fixed orientations (the same for every object, so a verdict is the shape's)."""
+    rng = np.random.default_rng(20261213)
+    out = [RotationMatrix()]
+    while len(out) < count:
+        q = rng.normal(size=4)
+        out.append(RotationMatrix(Quaternion(q / np.linalg.norm(q))))
+    return out[:count]
+
+
+def settle_check(spec: ObjectSpec, physics: CheckPhysics | None = None) -> SettleVerdict:
+    """Drop ``spec`` alone (a few copies in fixed orientations, far apart) on a rigid floor in a
+    tiny ``MultibodyPlant`` with the station's contact parameters, and say whether it stays
+    finite and gains no energy (:class:`CheckPhysics`).
+
+    Why: a divergence inside a pile ends in Drake's "SceneGraph encountered a non-finite value
+    ... on a pose input port", naming no object. Measured on a thin-walled U-channel (three
+    1 cm boxes): as compliant hydroelastic ``Convex`` pieces at 5 ms it gains energy on a floor
+    within 0.2 s (speeds of 3-10 m/s at rest), and once it spins fast the free body's discrete
+    step lets its angular speed grow without bound. A check costs 0.02-2 s of wall time (a
+    12-piece mesh at 5 ms, ten copies; ``tests/test_diverging_meshes.py`` prints it).
+    """
+    physics = physics or CheckPhysics()
+    started = time.perf_counter()
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=physics.time_step,
+            discrete_contact_approximation="sap",
+            contact_model=physics.contact_model,
+        ),
+        builder,
+    )
+    floor = ProximityProperties()
+    AddRigidHydroelasticProperties(0.05, floor)
+    AddContactMaterial(floor, friction=CoulombFriction(0.6, 0.5))
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform([0.0, 0.0, -0.05]), Box(4.0, 4.0, 0.1), "floor", floor
+    )
+    radius = spec.bounding_radius()
+    rotations = _check_orientations(physics.orientations)
+    bodies = [
+        add_object_to_plant(
+            plant,
+            replace(spec, name=f"{spec.name}__check{i}"),
+            hydroelastic_modulus=physics.hydroelastic_modulus,
+            collision_vertices=physics.collision_vertices,
+        )
+        for i in range(len(rotations))
+    ]
+    plant.Finalize()
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    z0 = []
+    for i, (body, R_WB) in enumerate(zip(bodies, rotations, strict=True)):
+        lowest = float((R_WB.matrix() @ spec.vertices.T)[2].min())
+        p_WB = np.array([i * (2.0 * radius + 0.05), 0.0, physics.drop_m - lowest])
+        plant.SetFreeBodyPose(plant_context, body, RigidTransform(R_WB, p_WB))
+        z0.append(p_WB[2])
+    M_BBo_B = spec.spatial_inertia()
+    mass = M_BBo_B.get_mass()
+    I_BBo_B = M_BBo_B.CalcRotationalInertia().CopyToFullMatrix3()
+    gain, speed = -math.inf, 0.0
+
+    def verdict(ok: bool, reason: str) -> SettleVerdict:
+        return SettleVerdict(ok, reason, gain, speed, time.perf_counter() - started)
+
+    steps = max(1, round(physics.duration_s / physics.sample_period_s))
+    for k in range(steps):
+        try:
+            simulator.AdvanceTo((k + 1) * physics.sample_period_s)
+        except RuntimeError as err:  # SceneGraph's non-finite pose, SAP not converging
+            text = str(err).strip().splitlines()
+            return verdict(
+                False,
+                f"the physics failed at t = {context.get_time():.3f} s "
+                f"({text[0] if text else type(err).__name__})",
+            )
+        for body, z_start in zip(bodies, z0, strict=True):
+            X_WB = body.EvalPoseInWorld(plant_context)
+            V_WB = body.EvalSpatialVelocityInWorld(plant_context)
+            v_WBo, w_WB = V_WB.translational(), V_WB.rotational()
+            if not (
+                np.all(np.isfinite(X_WB.GetAsMatrix4())) and np.all(np.isfinite(V_WB.get_coeffs()))
+            ):
+                return verdict(
+                    False, f"its state became non-finite at t = {context.get_time():.3f} s"
+                )
+            w_B = X_WB.rotation().inverse() @ w_WB
+            kinetic = 0.5 * mass * float(v_WBo @ v_WBo) + 0.5 * float(w_B @ I_BBo_B @ w_B)
+            gain = max(gain, kinetic / (mass * _GRAVITY) - (z_start - X_WB.translation()[2]))
+            speed = max(speed, float(np.linalg.norm(v_WBo) + np.linalg.norm(w_WB) * radius))
+        if gain > physics.max_energy_gain_m:
+            return verdict(
+                False,
+                f"it gained energy on a floor (as if lifted {gain:.3g} m; up to {speed:.3g} m/s) "
+                f"by t = {context.get_time():.2f} s",
+            )
+    return verdict(True, "")
+
+
+def diverged_objects(
+    plant: MultibodyPlant,
+    plant_context,
+    bodies: Sequence[RigidBody],
+    specs: Sequence[ObjectSpec],
+    max_speed_mps: float = 20.0,
+) -> list[ObjectSpec]:
+    """The objects whose pose or velocity in ``plant_context`` is non-finite, or whose fastest
+    point moves faster than ``max_speed_mps`` (nothing dropped into a tray does): the ones a
+    failed physics step is about. Empty when every object looks sound."""
+    out = []
+    for body, spec in zip(bodies, specs, strict=True):
+        q = plant.GetPositions(plant_context, body.model_instance())
+        v = plant.GetVelocities(plant_context, body.model_instance())
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            out.append(spec)
+            continue
+        speed = np.linalg.norm(v[3:]) + np.linalg.norm(v[:3]) * spec.bounding_radius()
+        if speed > max_speed_mps:
+            out.append(spec)
+    return out
+
+
+def divergence_error(
+    plant: MultibodyPlant,
+    plant_context,
+    bodies: Sequence[RigidBody],
+    specs: Sequence[ObjectSpec],
+    during: str,
+    err: Exception,
+) -> InputError | None:
+    """The InputError that names the objects a failed physics step ``err`` is about
+    (:func:`diverged_objects`, with their files), or None when no object's state is unsound
+    (then it is not the objects' doing and ``err`` should stand)."""
+    culprits = diverged_objects(plant, plant_context, bodies, specs)
+    if not culprits:
+        return None
+    text = str(err).strip().splitlines()
+    names = ", ".join(f"{s.name} ({s.source})" for s in culprits)
+    return InputError(
+        f"object{'s' if len(culprits) > 1 else ''} {names}",
+        f"shapes the physics can settle: it diverged during {during} at "
+        f"t = {plant_context.get_time():.3f} s ({text[0] if text else type(err).__name__}); "
+        "leave the file out of the folder",
+    )

@@ -23,7 +23,7 @@ from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import PileConfig
 from rockgrasp_drake.station.household import make_regular_objects
 from rockgrasp_drake.station.mesh_import import load_object_files
-from rockgrasp_drake.station.objects import ObjectSpec
+from rockgrasp_drake.station.objects import CheckPhysics, ObjectSpec
 from rockgrasp_drake.station.rocks import make_rocks
 from rockgrasp_drake.station.stones import make_stones
 
@@ -45,7 +45,13 @@ def make_pile_objects(pile: PileConfig, seed: int) -> list[ObjectSpec]:
     if pile.kind == "mixed":
         n_regular = int(rng.integers(0, pile.count // 2 + 1))
         return make_rocks(pile.count - n_regular, rng) + make_regular_objects(n_regular, rng)
-    return load_object_files(Path(pile.mesh_dir), density=pile.mesh_density, scale=pile.mesh_scale)
+    # Each file is checked alone under the pile's contact parameters before it joins the pile.
+    check = CheckPhysics(
+        hydroelastic_modulus=pile.hydroelastic_modulus, collision_vertices=pile.collision_vertices
+    )
+    return load_object_files(
+        Path(pile.mesh_dir), density=pile.mesh_density, scale=pile.mesh_scale, check=check
+    )
 
 
 def drop_poses(objects: list[ObjectSpec], pile: PileConfig, seed: int) -> list[RigidTransform]:
