@@ -19,8 +19,15 @@ the selector perceives and chooses within its budget, the executor plans and run
 in physics and judges it from its hand's joints, and so on until the camera shows no object
 left in the pile area, ``max_actions`` actions were made, or the selector finds no candidate.
 Between simulator steps the runner locks the resting objects away from the grasp (a change of
-the plant's context that a LeafSystem cannot make), and turns a failing step into a failed
-action. The hands hold what they grasp with their
+the plant's context that a LeafSystem cannot make), and turns Drake's own failure to step (SAP
+not converging, a non-finite state) into a failed action and the end reason ``physics_fault``.
+
+Faults are named by their origin. Every system's update runs inside Drake's ``AdvanceTo``, so an
+exception there is not the physics': the selector, the executor and the logger raise theirs as a
+:class:`~rockgrasp_drake.core.errors.SystemFault` naming themselves, a user's selector plugin as a
+:class:`~rockgrasp_drake.core.errors.SelectorFault` naming its file and class. Such a fault stops
+the episode (it is no outcome of it): :func:`run_episode` closes the recording made so far (valid,
+with the fault as its last event) and raises it. The hands hold what they grasp with their
 torque-limited actuators: every finger joint is SAP PD-actuated (TorqueSwitch), and Drake cannot
 lock a PD-actuated joint.
 """
@@ -42,7 +49,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
 
 from rockgrasp_drake.blueprints import clear_blueprint
-from rockgrasp_drake.core.errors import InputError, Interrupted
+from rockgrasp_drake.core.errors import InputError, Interrupted, SystemFault
 from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
 from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
@@ -241,7 +248,13 @@ def run_episode(
     ``rest_objects`` locks objects at rest away from the action
     (:class:`~rockgrasp_drake.station.resting.RestingObjects`): several times faster; False
     simulates every object all the time (the reference). ``selector``: see
-    :func:`build_episode`."""
+    :func:`build_episode`.
+
+    Raises :class:`~rockgrasp_drake.core.errors.SystemFault` (a
+    :class:`~rockgrasp_drake.core.errors.SelectorFault` for a user's selector) when a system
+    fails: the recording so far is then closed at ``rrd_path``, valid, its last event the fault,
+    and the fault's ``recording`` names it. A physics fault is no error: it ends the episode,
+    whose summary says ``physics_fault``."""
     rec = None
     if rrd_path is not None:
         rec = open_recording(
@@ -261,6 +274,12 @@ def run_episode(
             rec.log("log/executor", rr.TextLog(f"episode interrupted ({how})", level="WARN"))
             close_recording(rec, rrd_path)
         raise
+    except SystemFault as fault:
+        # A system's own error (a user's selector, the executor, the logger): the episode stops,
+        # and what it recorded up to the fault is worth seeing, so it is closed (valid).
+        if rec is not None:
+            _close_after_fault(rec, rrd_path, fault)
+        raise
     except BaseException:
         if rec is not None:  # nothing is published for a failed run
             abandon_recording(rec, discard=True)
@@ -269,6 +288,30 @@ def run_episode(
         close_recording(rec, rrd_path)
         summary["rrd"] = str(rrd_path)
     return summary
+
+
+def _close_after_fault(rec: rr.RecordingStream, rrd_path: Path, fault: SystemFault) -> None:
+    """Close ``rec`` onto ``rrd_path`` with ``fault`` as its last event and name the file in
+    ``fault.recording``; if closing fails too (the logger may be what failed), nothing is
+    published, as for any failed run."""
+    try:
+        rec.log("log/executor", rr.TextLog(f"episode stopped by a fault: {fault}", level="ERROR"))
+        close_recording(rec, rrd_path)
+    except Exception:
+        abandon_recording(rec, discard=True)
+        return
+    fault.recording = str(rrd_path)
+
+
+def recorded_fault(episode: Episode) -> SystemFault | None:
+    """The first fault one of ``episode``'s systems recorded (their
+    :class:`~rockgrasp_drake.core.errors.FaultGuard`'s), if any: how the runner still names the
+    system when its fault reached the runner as some other exception."""
+    for system in (episode.selector, episode.executor, episode.logger):
+        fault = getattr(system, "fault", None)
+        if fault is not None:
+            return fault
+    return None
 
 
 def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, selector) -> dict:
@@ -368,7 +411,12 @@ def run_executor(
     locks them again once they rest (joint locks and collision filters,
     :class:`~rockgrasp_drake.station.resting.RestingObjects`), turns a failing physics step into
     the executor's ``physics_fault``, and reports each finished action. It reads the executor
-    through its ``status`` port and writes to it only through ``abort``."""
+    through its ``status`` port and writes to it only through ``abort``.
+
+    A failing physics step is a RuntimeError out of Drake's ``AdvanceTo`` with no system's fault
+    recorded (:func:`recorded_fault`). A system's error is its
+    :class:`~rockgrasp_drake.core.errors.SystemFault`, which pybind11 carries across
+    ``AdvanceTo`` as it is; it is raised from here, not turned into an outcome."""
     context = simulator.get_mutable_context()
     executor = episode.executor
     executor_context = executor.GetMyMutableContextFromRoot(context)
@@ -414,7 +462,11 @@ def run_executor(
                 t_next = boundary + executor.period + 1e-6
             try:
                 advance(simulator, t_next)
-            except RuntimeError as err:  # a diverging or failing step (e.g. SAP not converging)
+            except RuntimeError as err:
+                fault = recorded_fault(episode)
+                if fault is not None:  # a system's error, reaching here as a RuntimeError
+                    raise fault from err
+                # Drake's own failure to step (e.g. SAP not converging): the physics' fault.
                 text = str(err).strip()
                 detail = text.splitlines()[0] if text else type(err).__name__
                 executor.abort(executor_context, "physics_fault", detail)

@@ -16,9 +16,15 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from rockgrasp_drake.blueprints import scene_blueprint
 from rockgrasp_drake.core.progress import print_progress
-from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
+from rockgrasp_drake.core.recording import (
+    abandon_recording,
+    close_recording,
+    open_recording,
+    raise_if_write_failed,
+)
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.station.build import Station, build_station, set_object_poses
+from rockgrasp_drake.station.objects import divergence_error
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
@@ -117,18 +123,34 @@ def run_scene(
         last_report = [-1.0]
 
         def report(t: float, speed: float) -> None:
+            # A full disk stops the run here, within a second, not after the whole settling.
+            raise_if_write_failed(rec, rrd_path)
             if t - last_report[0] >= 0.5:
                 last_report[0] = t
                 progress(f"  t = {t:4.2f} s   max object speed {speed:.4f} m/s")
 
-        result = settle(
-            simulator,
-            station.plant,
-            station.object_bodies,
-            station.object_radii(),
-            scenario.pile,
-            progress=report,
-        )
+        try:
+            result = settle(
+                simulator,
+                station.plant,
+                station.object_bodies,
+                station.object_radii(),
+                scenario.pile,
+                progress=report,
+            )
+        except RuntimeError as err:  # a diverging object: name it, not Drake's internals
+            plant_context = station.plant.GetMyContextFromRoot(simulator.get_context())
+            named = divergence_error(
+                station.plant,
+                plant_context,
+                station.object_bodies,
+                station.objects,
+                "the pile's settle",
+                err,
+            )
+            if named is None:
+                raise
+            raise named from err
         context = simulator.get_context()
         diagram.ForcedPublish(context)
         station_context = station.diagram.GetMyContextFromRoot(context)

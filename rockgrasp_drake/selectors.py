@@ -27,14 +27,31 @@ experiments' ``--selector``, :class:`~rockgrasp_drake.selection.SelectorConfig`)
 
 Names travel as strings, so experiments' worker processes (spawned, fresh interpreters)
 resolve the same class themselves.
+
+A selector defined outside this package is a user's plugin, and its every answer is checked
+(:class:`GuardedOptimizer`): an exception from its code, an answer that is not a candidate (a
+``propose()`` that is not an index in range, or one already evaluated; a ``best()`` that is not
+an ``(index, finite value)`` pair; a ``done()`` that is not a bool; ``diagnostics()`` that are not
+a dict of the right shapes) or a choice on which it spends far more than its time budget
+(:func:`plugin_time_limit`) stops it with a :class:`~rockgrasp_drake.core.errors.SelectorFault`
+naming its file and class and what went wrong, never a silent fault blamed on the product.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
+import math
+import operator
 import os
+import reprlib
+import signal
 import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -42,7 +59,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.errors import InputError, SelectorFault, exception_line
 from rockgrasp_drake.grasp import GraspBatch
 from rockgrasp_drake.optimization import grasp_kernel
 from rockgrasp_drake.optimization.optimizers import (
@@ -57,9 +74,16 @@ from rockgrasp_drake.optimization.optimizers import (
 __all__ = [
     "BUILTIN_SELECTORS",
     "ENTRY_POINT_GROUP",
+    "OVERRUN_FACTOR",
+    "OVERRUN_GRACE_S",
+    "UNTIMED_LIMIT_S",
     "CandidateProblem",
+    "GuardedOptimizer",
     "Selector",
     "candidate_parameters",
+    "is_plugin",
+    "plugin_run",
+    "plugin_time_limit",
     "selector_class",
     "selector_names",
 ]
@@ -68,6 +92,18 @@ __all__ = [
 ENTRY_POINT_GROUP = "rockgrasp.selectors"
 #: GP length scale over the contact point when candidates come from several starts [m].
 CONTACT_LENGTH_SCALE = 0.02
+#: A user's selector may spend at most ``OVERRUN_FACTOR`` times the time budget plus
+#: ``OVERRUN_GRACE_S`` seconds of its own time (in its methods; the planner's evaluations are the
+#: product's and do not count) on one choice, on the wall clock whatever ``--budget-clock`` says
+#: (a hang sleeps as well as it computes). The built-ins stop within a small margin of the
+#: budget (:mod:`rockgrasp_drake.optimization.budget`); ten times it plus a few seconds is no
+#: slow method but a runaway one (a ``sleep``, an endless loop).
+OVERRUN_FACTOR = 10.0
+OVERRUN_GRACE_S = 5.0
+#: Without a time budget (planner evaluations only) there is no budget to overrun; a plugin is
+#: stopped only past this much of its own time [s] on one choice (the built-ins spend well under
+#: a second on 40 evaluations of 1,000 candidates).
+UNTIMED_LIMIT_S = 300.0
 
 
 def candidate_parameters(candidates: GraspBatch) -> np.ndarray:
@@ -103,6 +139,11 @@ class CandidateProblem:
         return candidate_parameters(self.candidates)
 
 
+def is_plugin(cls: type) -> bool:
+    """Whether the selector class ``cls`` is a user's plugin: defined outside this package."""
+    return cls.__module__.split(".")[0] != __name__.split(".")[0]
+
+
 class Selector:
     """Base of every selector: an anytime optimizer over ``problem.candidates``.
 
@@ -118,6 +159,22 @@ class Selector:
     name: ClassVar[str] = "selector"
     budgeted: ClassVar[bool] = True
     uses_detector: ClassVar[bool] = True
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        """A subclass that is a user's plugin (:func:`is_plugin`) gets its :meth:`for_problem`
+        guarded: the optimizer it builds is a :class:`GuardedOptimizer`, so whatever the
+        plugin does wrong is a :class:`~rockgrasp_drake.core.errors.SelectorFault` naming it.
+        Done here, once per class, so the class a name resolves to stays the user's own."""
+        super().__init_subclass__(**kwargs)
+        if not is_plugin(cls):
+            return
+        own = cls.__dict__.get("for_problem")
+        if own is None and getattr(cls.for_problem, "_rockgrasp_guarded", False):
+            return  # inherited from a guarded plugin class, whose guard names ``cls`` too
+        impl = next(
+            base.__dict__["for_problem"] for base in cls.__mro__ if "for_problem" in base.__dict__
+        )
+        cls.for_problem = _guarded_for_problem(impl, overridden=own is not None)
 
     def __init__(self, problem: CandidateProblem) -> None:
         self.problem = problem
@@ -154,6 +211,279 @@ class Selector:
     def diagnostics(self) -> dict:
         """What the recording logs after each step (override to add arrays)."""
         return {"n_evaluated": int(self.evaluated.sum())}
+
+
+# --------------------------------------------------------------------------------------------
+# A user's plugin, guarded
+# --------------------------------------------------------------------------------------------
+
+
+def plugin_time_limit(budget_s: float | None) -> float:
+    """The most of its own time [s] a user's selector may spend on one choice with a time
+    budget of ``budget_s`` seconds (None: evaluations only): ``OVERRUN_FACTOR · budget_s +
+    OVERRUN_GRACE_S``, else :data:`UNTIMED_LIMIT_S`."""
+    if budget_s is None:
+        return UNTIMED_LIMIT_S
+    return OVERRUN_FACTOR * float(budget_s) + OVERRUN_GRACE_S
+
+
+@dataclass(frozen=True)
+class _PluginRun:
+    spec: str
+    budget_s: float | None
+    limit_s: float
+
+
+_RUN: ContextVar[_PluginRun | None] = ContextVar("rockgrasp_plugin_run", default=None)
+
+
+@contextlib.contextmanager
+def plugin_run(spec: str, budget_s: float | None) -> Iterator[None]:
+    """Within this block, a user's selector's choices are named by ``spec`` (as the user wrote
+    it) and bounded by :func:`plugin_time_limit` of ``budget_s``; the GraspSelector opens one
+    around each choice. Outside any, a plugin is named by its file and class and has no time
+    limit (no budget is known)."""
+    token = _RUN.set(_PluginRun(spec, budget_s, plugin_time_limit(budget_s)))
+    try:
+        yield
+    finally:
+        _RUN.reset(token)
+
+
+class _Overrun(BaseException):
+    """Raised into a plugin's code by the watchdog's alarm: a BaseException, so that a plugin's
+    ``except Exception`` does not swallow it (and the alarm repeats every second if it does)."""
+
+
+def _shown(value: object) -> str:
+    return f"{reprlib.repr(value)} ({type(value).__name__})"
+
+
+def _source_file(cls: type) -> str | None:
+    module = sys.modules.get(cls.__module__)
+    file = getattr(module, "__file__", None)
+    return None if file is None else str(file)
+
+
+class _PluginGuard:
+    """Runs a plugin's calls for one choice: turns what goes wrong into a SelectorFault, and
+    keeps the time the plugin spent within :func:`plugin_time_limit` (a SIGALRM watchdog stops a
+    call that would run past it, where signals can be used: the main thread, no other timer;
+    elsewhere the time is checked after each call)."""
+
+    def __init__(self, cls: type, problem: CandidateProblem) -> None:
+        run = _RUN.get()
+        self.cls = cls
+        self.file = _source_file(cls)
+        self.spec = (
+            run.spec if run is not None else f"{self.file or cls.__module__}:{cls.__qualname__}"
+        )
+        self.budget_s = None if run is None else run.budget_s
+        self.limit_s = None if run is None else run.limit_s
+        self.problem = problem
+        self.spent = 0.0
+
+    def fault(self, detail: str) -> SelectorFault:
+        return SelectorFault(self.spec, detail, file=self.file, class_name=self.cls.__name__)
+
+    def _where(self, err: BaseException) -> str:
+        """`` at <file>:<line>``, the last line of the plugin's file in ``err``'s traceback."""
+        line, tb = None, err.__traceback__
+        while tb is not None:
+            if self.file is not None and tb.tb_frame.f_code.co_filename == self.file:
+                line = tb.tb_lineno
+            tb = tb.tb_next
+        return "" if line is None else f" at {Path(self.file).name}:{line}"
+
+    def _overrun(self, what: str) -> SelectorFault:
+        budget = (
+            f"its time budget is {self.budget_s:g} s, the limit {OVERRUN_FACTOR:g} x the budget "
+            f"+ {OVERRUN_GRACE_S:g} s"
+            if self.budget_s is not None
+            else "it has no time budget (evaluations only), the limit for that"
+        )
+        return self.fault(
+            f"overran its time budget by far: more than {self.limit_s:g} s of its own time on "
+            f"one choice, stopped in {what} ({budget})"
+        )
+
+    def call(self, what: str, fn: Callable, *args):
+        """``fn(*args)``, the plugin's ``what``; what it raises, or an overrun, is its fault."""
+        start = time.perf_counter()
+        try:
+            with self._watchdog():
+                result = fn(*args)
+        except _Overrun:
+            raise self._overrun(what) from None
+        except SelectorFault:
+            raise
+        except Exception as err:
+            raise self.fault(f"{what} raised {exception_line(err)}{self._where(err)}") from err
+        finally:
+            self.spent += time.perf_counter() - start
+        if self.limit_s is not None and self.spent > self.limit_s:
+            raise self._overrun(what)
+        return result
+
+    @contextlib.contextmanager
+    def _watchdog(self) -> Iterator[None]:
+        if (
+            self.limit_s is None
+            or threading.current_thread() is not threading.main_thread()
+            or signal.getitimer(signal.ITIMER_REAL)[0] > 0  # someone else's timer: keep it
+        ):
+            yield
+            return
+        armed = True
+
+        def on_alarm(signum, frame) -> None:
+            if armed:
+                raise _Overrun()
+
+        previous = signal.signal(signal.SIGALRM, on_alarm)
+        signal.setitimer(signal.ITIMER_REAL, max(self.limit_s - self.spent, 1e-3), 1.0)
+        try:
+            yield
+        finally:
+            armed = False
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, previous)
+
+    def index(self, value: object, what: str, evaluated: set[int] | None = None) -> int:
+        """``value`` as a candidate index (an integer in range, not yet ``evaluated``)."""
+        m = self.problem.m
+        if isinstance(value, bool | np.bool_):
+            raise self.fault(f"{what} returned {_shown(value)}, not a candidate index")
+        try:
+            index = operator.index(value)
+        except TypeError:
+            raise self.fault(
+                f"{what} returned {_shown(value)}, not a candidate index (an integer in [0, {m}))"
+            ) from None
+        if not 0 <= index < m:
+            raise self.fault(f"{what} returned {index}, not a candidate index in [0, {m})")
+        if evaluated is not None and index in evaluated:
+            raise self.fault(f"{what} returned candidate {index}, which is already evaluated")
+        return index
+
+    def number(self, value: object, what: str) -> float:
+        """``value`` as a finite real number."""
+        if isinstance(value, bool | np.bool_):
+            raise self.fault(f"{what} returned {_shown(value)}, not a number")
+        try:
+            number = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise self.fault(f"{what} returned {_shown(value)}, not a number") from None
+        if not math.isfinite(number):
+            raise self.fault(f"{what} returned {number}, not a finite number")
+        return number
+
+
+#: Diagnostics the recording reads, with the shape each must have (``m``: one per candidate).
+_DIAGNOSTIC_SHAPES = {"mean": "m", "std": "m", "p_max": "m", "entropy": "scalar"}
+
+
+class GuardedOptimizer:
+    """A user's plugin's optimizer of one frame, every answer checked (module docstring): what
+    the anytime loop and the recording ask of it passes through :class:`_PluginGuard`."""
+
+    def __init__(self, inner: object, guard: _PluginGuard) -> None:
+        self._inner = inner
+        self._guard = guard
+        self._evaluated: set[int] = set()
+
+    @property
+    def name(self) -> str:
+        return getattr(self._inner, "name", type(self._inner).__name__)
+
+    def propose(self) -> int:
+        value = self._guard.call("propose()", self._inner.propose)
+        return self._guard.index(value, "propose()", self._evaluated)
+
+    def observe(self, index: int, value: float) -> None:
+        self._guard.call("observe()", self._inner.observe, index, value)
+        self._evaluated.add(int(index))
+
+    def best(self) -> tuple[int, float]:
+        result = self._guard.call("best()", self._inner.best)
+        if not isinstance(result, tuple | list) or len(result) != 2:
+            raise self._guard.fault(f"best() returned {_shown(result)}, not a pair (index, value)")
+        index = self._guard.index(result[0], "best()'s index")
+        if index == 0 and not math.isfinite(self._guard.problem.start_value):
+            return 0, float(result[1])  # the k-NN's own value (not the plugin's) is not finite
+        return index, self._guard.number(result[1], f"best()'s value for candidate {index}")
+
+    def done(self) -> bool:
+        result = self._guard.call("done()", self._inner.done)
+        if not isinstance(result, bool | np.bool_):
+            raise self._guard.fault(f"done() returned {_shown(result)}, not True or False")
+        return bool(result)
+
+    def diagnostics(self) -> dict:
+        result = self._guard.call("diagnostics()", self._inner.diagnostics)
+        if not isinstance(result, dict):
+            raise self._guard.fault(f"diagnostics() returned {_shown(result)}, not a dict")
+        m = self._guard.problem.m
+        for key, shape in _DIAGNOSTIC_SHAPES.items():
+            value = result.get(key)
+            if value is None:
+                continue
+            if shape == "scalar":
+                self._guard.number(value, f"diagnostics()[{key!r}]")
+                continue
+            try:
+                array = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                array = None
+            if array is None or array.shape != (m,):
+                raise self._guard.fault(
+                    f"diagnostics()[{key!r}] is {_shown(value)}, not {m} numbers (one per "
+                    "candidate)"
+                )
+        return result
+
+    def __getattr__(self, name: str):
+        """Anything else of the optimizer; ``propose_cost_hint()`` (the loop's guess of the next
+        proposal's cost) guarded like the rest."""
+        attribute = getattr(self._inner, name)
+        if name == "propose_cost_hint" and callable(attribute):
+            guard = self._guard
+
+            def propose_cost_hint() -> float:
+                seconds = guard.number(guard.call(f"{name}()", attribute), f"{name}()")
+                if seconds < 0:
+                    raise guard.fault(f"{name}() returned {seconds}, not a time >= 0")
+                return seconds
+
+            return propose_cost_hint
+        return attribute
+
+
+def _guarded_for_problem(impl, *, overridden: bool) -> classmethod:
+    """``for_problem`` of a user's plugin class: ``impl`` (the one it defines or inherits,
+    called as the class would call it) under a :class:`_PluginGuard`, its result wrapped in a
+    :class:`GuardedOptimizer` (unless a guarded ``super().for_problem`` already wrapped it)."""
+
+    def for_problem(cls, problem: CandidateProblem):
+        guard = _PluginGuard(cls, problem)
+        what = "for_problem()" if overridden else f"{cls.__name__}(problem)"
+        optimizer = guard.call(what, impl.__get__(None, cls), problem)
+        if isinstance(optimizer, GuardedOptimizer):
+            return optimizer
+        missing = [
+            method
+            for method in ("propose", "observe", "best", "done", "diagnostics")
+            if not callable(getattr(optimizer, method, None))
+        ]
+        if missing:
+            raise guard.fault(
+                f"{what} returned {_shown(optimizer)}, not an optimizer (it has no "
+                f"{', '.join(missing)})"
+            )
+        return GuardedOptimizer(optimizer, guard)
+
+    for_problem._rockgrasp_guarded = True  # type: ignore[attr-defined]
+    return classmethod(for_problem)
 
 
 # --------------------------------------------------------------------------------------------

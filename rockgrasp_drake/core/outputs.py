@@ -12,6 +12,10 @@
   ``.<name>.lock`` beside its output while it works; a second run on the same output is refused
   at once, naming the output, instead of racing the first. The lock file is removed when the run
   ends.
+* **When the disk fails.** A write that fails on the file system (full, out of quota, an I/O
+  error, read-only: :data:`WRITE_FAILURES`) raises :class:`OutputWriteError`, one line naming
+  the output and the cause, after its temporary file is removed (the space is given back) and
+  with the file it would have replaced unchanged (:func:`write_failure`).
 * **What a killed run leaves.** A run killed without a chance to clean up (SIGKILL, power loss)
   leaves its ``.partial`` files. The next run on the same output, holding the lock, knows they are
   nobody's and removes them (:meth:`OutputLock.acquire`), saying so on stderr.
@@ -30,20 +34,37 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.errors import InputError, OutputWriteError
 
 __all__ = [
+    "WRITE_FAILURES",
     "OutputLock",
+    "OutputWriteError",
     "atomic_write",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_output",
     "claim_outputs",
+    "describe_os_error",
     "differences",
     "new_file_mode",
     "partial_files",
     "refuse_other_run",
+    "write_failure",
 ]
+
+#: The errors of a file system that cannot take what is written (not of the program): each
+#: becomes an :class:`OutputWriteError`. Other ``OSError``s (a bug, a missing input) pass as
+#: they are.
+WRITE_FAILURES = frozenset((errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EROFS, errno.EFBIG))
+#: What a user can do about each cause, appended to its ``strerror``.
+_HINTS = {
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "the disk quota is used up",
+    errno.EIO: "the disk reported an I/O error",
+    errno.EROFS: "the file system is read-only",
+    errno.EFBIG: "the file is larger than the file system allows",
+}
 
 _PARTIAL = ".partial"
 #: Lock files this process holds (absolute paths): a lock taken again inside is a no-op.
@@ -131,24 +152,48 @@ def partial_files(path: Path) -> list[Path]:
     return sorted(p for p in found if p.is_file() or p.is_symlink())
 
 
+def describe_os_error(err: OSError) -> str:
+    """``err``'s cause as a user reads it: ``"No space left on device (the disk is full)"``."""
+    text = err.strerror or str(err) or type(err).__name__
+    hint = _HINTS.get(err.errno)
+    return f"{text} ({hint})" if hint else text
+
+
+def write_failure(path: Path | str, err: OSError) -> OutputWriteError:
+    """The :class:`OutputWriteError` of ``path`` for the file system's error ``err``."""
+    return OutputWriteError(str(path), describe_os_error(err), err.errno)
+
+
 def atomic_write(path: Path | str, write: Callable[[BinaryIO], None]) -> Path:
     """Write ``path`` atomically: ``write(f)`` fills a unique temporary file beside it, which is
     flushed, given the replaced file's mode and renamed onto ``path`` (folders are created).
-    If ``write`` raises, the temporary file is removed and ``path`` is untouched."""
+    If ``write`` raises, the temporary file is removed and ``path`` is untouched.
+
+    Raises:
+        OutputWriteError: the file system failed (:data:`WRITE_FAILURES`: full, out of quota, an
+            I/O error ...), whether in ``write``, in the flush, the ``fsync`` (where a delayed
+            write's error shows) or the rename; the temporary file is already removed, so the
+            space it took is given back, and ``path`` is as it was.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = new_file_mode(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=_PARTIAL)
+    tmp: str | None = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        mode = new_file_mode(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=_PARTIAL)
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, mode)
         os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+    except BaseException as err:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        failing_disk = isinstance(err, OSError) and err.errno in WRITE_FAILURES
+        if failing_disk and not isinstance(err, OutputWriteError):
+            raise write_failure(path, err) from err
         raise
     return path
 

@@ -15,6 +15,19 @@ Typical use::
         rec.log("world/points", rr.Points3D(points))
     verify_recording(Path("logs/run.rrd"))
 
+When the disk fails (full, an I/O error), Rerun 0.41's file sink only logs the error
+("Failed to write log stream to ...: No space left on device") and its writer thread ends. A
+flush queued before that never gets its answer: the stream's forwarding thread waits for it
+forever, and so would every later ``disconnect``, the stream's destructor and Rerun's exit hook,
+all in native code, where no signal handler runs (a run was seen alive 7 minutes later,
+ignoring SIGTERM). So :func:`close_recording` and :func:`abandon_recording` never call Rerun's
+flush or disconnect on the main thread: a helper thread does, with a bounded timeout, while the
+main thread watches Rerun's ``file_writer`` thread (``/proc/self/task``) and the deadline,
+waking every 50 ms (signals are honoured). When the writer has died or the deadline passed, the
+stream is given up (:func:`_give_up`: never disconnected, its destructor and Rerun's exit hook
+disarmed, so the process still exits), its partial file removed, and
+:class:`~rockgrasp_drake.core.errors.OutputWriteError` names the output and the cause.
+
 Reading back (Rerun 0.41 has no ``rerun.dataframe``): :func:`entity_paths` lists the entities of a
 file, :func:`read_transform_track` returns one entity's ``Transform3D`` translations on a
 timeline and :func:`blueprint_views` the views of the blueprint stored in the file, all built on
@@ -24,11 +37,14 @@ timeline and :func:`blueprint_views` the views of the blueprint stored in the fi
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 import uuid
 import warnings
 from collections.abc import Callable, Iterator
@@ -37,8 +53,15 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.core.outputs import OutputLock, check_output, new_file_mode
+from rockgrasp_drake.core.errors import InputError, OutputWriteError
+from rockgrasp_drake.core.outputs import (
+    WRITE_FAILURES,
+    OutputLock,
+    check_output,
+    describe_os_error,
+    new_file_mode,
+    write_failure,
+)
 
 __all__ = [
     "RecordingVerifyError",
@@ -50,6 +73,7 @@ __all__ = [
     "on_close",
     "open_recording",
     "partial_path",
+    "raise_if_write_failed",
     "read_transform_track",
     "recording",
     "recording_id_for_seed",
@@ -77,6 +101,22 @@ _PARTIAL_ATTR = "_rockgrasp_partial_path"
 _LOCK_ATTR = "_rockgrasp_output_lock"
 #: Where :func:`on_close` keeps the callbacks :func:`close_recording` calls first.
 _ON_CLOSE_ATTR = "_rockgrasp_on_close"
+#: Where :func:`open_recording` keeps the id of the stream's Rerun ``file_writer`` thread.
+_WRITER_ATTR = "_rockgrasp_writer_tid"
+
+#: The name Rerun 0.41 gives the thread of a file sink (``re_log_encoding::rrd::file_sink``).
+_WRITER_THREAD_NAME = "file_writer"
+#: How long :func:`open_recording` looks for that thread after ``save`` (it names itself once it
+#: runs; typically within a millisecond).
+_WRITER_FIND_S = 0.5
+#: How often the main thread looks at a closing stream (and so how soon a signal is honoured).
+_POLL_S = 0.05
+#: How long a closing stream's helper may still take once Rerun's flush has answered (the
+#: disconnect: the footer is written, the writer thread joined).
+_DISCONNECT_S = 10.0
+#: Streams given up on a dead or stuck writer, kept referenced so that nothing ever drops them
+#: (dropping one joins its wedged forwarding thread: a hang).
+_GIVEN_UP: list[rr.RecordingStream] = []
 
 
 class RecordingVerifyError(RuntimeError):
@@ -154,10 +194,54 @@ def open_recording(
     )
     if not wall_clock:
         rec.set_log_time_enabled(False)
+    before = _threads()
     rec.save(partial)
+    setattr(rec, _WRITER_ATTR, _find_writer(before))
     setattr(rec, _PARTIAL_ATTR, partial)
     setattr(rec, _LOCK_ATTR, lock)
     return rec
+
+
+def _threads() -> dict[int, str]:
+    """``{thread id: name}`` of this process's threads (Linux ``/proc``; empty elsewhere)."""
+    out: dict[int, str] = {}
+    with contextlib.suppress(OSError):
+        for tid in os.listdir("/proc/self/task"):
+            with contextlib.suppress(OSError), open(f"/proc/self/task/{tid}/comm") as f:
+                out[int(tid)] = f.read().strip()
+    return out
+
+
+def _find_writer(before: dict[int, str]) -> int | None:
+    """The id of the ``file_writer`` thread that ``save`` started (one not in ``before``), or
+    None where it cannot be told (no ``/proc``): then only the timeouts guard the close."""
+    deadline = time.monotonic() + _WRITER_FIND_S
+    while True:
+        new = [
+            tid
+            for tid, name in _threads().items()
+            if name == _WRITER_THREAD_NAME and tid not in before
+        ]
+        if len(new) == 1:
+            return new[0]
+        if len(new) > 1 or time.monotonic() > deadline:  # another sink opened at once: unsure
+            return None
+        time.sleep(0.002)
+
+
+def _writer_alive(rec: rr.RecordingStream) -> bool:
+    """False once ``rec``'s Rerun file writer thread has ended (it ends on the first write
+    that fails, or when the stream is disconnected); True while it runs or cannot be told."""
+    tid = getattr(rec, _WRITER_ATTR, None)
+    return tid is None or os.path.exists(f"/proc/self/task/{tid}")
+
+
+def raise_if_write_failed(rec: rr.RecordingStream, path: Path) -> None:
+    """Raise :class:`OutputWriteError` (after giving ``rec`` up, its partial file removed) when
+    its Rerun file writer has already died, e.g. on a full disk: a job calls it between steps so
+    that it stops within seconds instead of simulating on into a dead file. Cheap (a ``stat``)."""
+    if not _writer_alive(rec):
+        _fail(rec, Path(path), "the Rerun file writer stopped")
 
 
 def on_close(rec: rr.RecordingStream, callback: Callable[[], None]) -> None:
@@ -178,19 +262,155 @@ def close_recording(rec: rr.RecordingStream, path: Path, timeout_sec: float = 30
     file.
     """
     path = Path(path)
-    partial = getattr(rec, _PARTIAL_ATTR, None) or partial_path(path)
+    partial = Path(getattr(rec, _PARTIAL_ATTR, None) or partial_path(path))
+    published = False
     try:
         for callback in getattr(rec, _ON_CLOSE_ATTR, ()):
             callback()
-        rec.flush(timeout_sec=timeout_sec)
-        rec.disconnect()
-        if not Path(partial).exists():
+        failure = _finish_stream(rec, timeout_sec)
+        if failure is not None:
+            _fail(rec, path, failure)
+        if not partial.exists():
             raise InputError(str(partial), "the partial recording file opened by open_recording()")
-        _compact(Path(partial))
-        os.chmod(partial, new_file_mode(path))
-        os.replace(partial, path)
+        _check_complete(partial, path)
+        _compact(partial)
+        try:
+            os.chmod(partial, new_file_mode(path))
+            os.replace(partial, path)
+        except OSError as err:
+            if err.errno in WRITE_FAILURES:
+                raise write_failure(path, err) from err
+            raise
+        published = True
     finally:
+        if not published:  # nothing is published: the partial file gives its space back
+            partial.unlink(missing_ok=True)
         _release(rec)
+
+
+def _finish_stream(rec: rr.RecordingStream, timeout_sec: float) -> str | None:
+    """Flush and disconnect ``rec`` without ever waiting on Rerun in the main thread; None when
+    done, else why not (the writer died, or the deadline passed).
+
+    A daemon helper thread calls ``flush(timeout_sec)`` then ``disconnect()``; the main thread
+    waits in :data:`_POLL_S` slices (a signal's handler runs between them, so SIGINT and
+    SIGTERM end the wait at once), and stops waiting when Rerun's file writer thread ended
+    before the flush answered (it failed a write: the flush will never answer) or at the
+    deadline. A stream left with its helper still running is given up (:func:`_give_up`).
+    """
+    if any(kept is rec for kept in _GIVEN_UP):
+        return "the Rerun file writer stopped"  # given up before: never waited on again
+    phase = ["flush"]
+    errors: list[BaseException] = []
+
+    def finish() -> None:
+        try:
+            rec.flush(timeout_sec=timeout_sec)
+        except Exception as err:  # "Flush timed out", "File-writer thread shut down prematurely"
+            errors.append(err)
+            return  # no disconnect: it would wait on the same dead writer, forever
+        phase[0] = "disconnect"
+        try:
+            rec.disconnect()
+        except Exception as err:
+            errors.append(err)
+        phase[0] = "done"
+
+    helper = threading.Thread(target=finish, name="rockgrasp-close-recording", daemon=True)
+    deadline = time.monotonic() + timeout_sec + _DISCONNECT_S
+    failure: str | None = None
+    try:
+        helper.start()
+        while helper.is_alive():
+            helper.join(_POLL_S)
+            if not helper.is_alive():
+                break
+            # In this order: a writer seen dead while the flush is still unanswered failed (a
+            # normal end comes only in the disconnect, after the phase has moved on).
+            if not _writer_alive(rec) and phase[0] == "flush":
+                failure = "the Rerun file writer stopped"
+                break
+            if time.monotonic() > deadline:
+                failure = f"the Rerun file writer did not finish within {timeout_sec:g} s"
+                break
+    except BaseException:
+        _give_up(rec)  # interrupted (SIGINT, SIGTERM) while Rerun may be stuck
+        raise
+    if failure is None and errors:
+        failure = f"the Rerun file writer failed ({_first_line(errors[0])})"
+    if failure is not None or helper.is_alive():
+        _give_up(rec)
+    return failure
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+def _give_up(rec: rr.RecordingStream) -> None:
+    """Make sure ``rec`` never blocks this process again: its Rerun forwarding thread may wait
+    forever on a dead writer, and anything that drops the stream joins that thread (its
+    destructor's orphan sweep, Rerun's ``atexit`` shutdown). So the stream is kept referenced,
+    its destructor's hooks are made no-ops and Rerun's exit hook is unregistered (the streams
+    this project writes are all closed explicitly, so that hook has nothing left to do). The
+    process then exits normally; the wedged native threads end with it."""
+    if any(kept is rec for kept in _GIVEN_UP):
+        return
+    _GIVEN_UP.append(rec)
+    with contextlib.suppress(Exception):
+        # RecordingStream.__del__ calls these cached hooks: the sweep would join the wedged thread
+        rec._flush = lambda **_: None
+        rec._disconnect_orphaned_recordings = lambda: None
+    with contextlib.suppress(Exception):
+        rr.unregister_shutdown()
+
+
+def _write_cause(folder: Path) -> tuple[str, int | None]:
+    """Why writing into ``folder`` failed, found out afresh (Rerun's file sink only logs its
+    error): no free blocks means the disk is full; else a small written and synced probe file
+    shows the error (an I/O error, a read-only file system) or that the disk takes writes."""
+    with contextlib.suppress(OSError):
+        st = os.statvfs(folder)
+        if st.f_bavail == 0 or st.f_favail == 0:
+            err = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            return describe_os_error(err), errno.ENOSPC
+    try:
+        with tempfile.TemporaryFile(dir=folder) as probe:
+            probe.write(b"\0" * 65536)
+            probe.flush()
+            os.fsync(probe.fileno())
+    except OSError as err:
+        return describe_os_error(err), err.errno
+    return "", None
+
+
+def _fail(rec: rr.RecordingStream, path: Path, failure: str) -> None:
+    """Give ``rec`` up, remove its partial file, release its lock and raise the
+    :class:`OutputWriteError` of ``path``: the cause the file system shows, else ``failure``."""
+    partial = Path(getattr(rec, _PARTIAL_ATTR, None) or partial_path(path))
+    _give_up(rec)
+    cause, code = _write_cause(partial.parent)
+    partial.unlink(missing_ok=True)
+    _release(rec)
+    if not cause:
+        cause = f"{failure} (its message is above)"
+    raise OutputWriteError(str(path), cause, code)
+
+
+def _check_complete(partial: Path, path: Path) -> None:
+    """Raise :class:`OutputWriteError` when the disk filled up as the stream ended: Rerun writes
+    the footer last, in the disconnect, and a failure there is only logged. Looked at only when
+    the file system has no free blocks left (the footer's read is cheap, but not free)."""
+    with contextlib.suppress(OSError):
+        st = os.statvfs(partial.parent)
+        if st.f_bavail > 0:
+            return
+    try:
+        check_recording(partial, "recording")
+    except InputError:
+        cause, code = _write_cause(partial.parent)
+        raise OutputWriteError(str(path), cause or "the recording was cut short", code) from None
 
 
 def _compact(partial: Path) -> None:
@@ -229,16 +449,20 @@ def abandon_recording(
 ) -> Path | None:
     """Close ``rec`` after a failure *without* publishing it; returns the partial file, which
     is kept for post-mortem inspection (until the next run on the same output) or, with
-    ``discard``, removed before the output's lock is released."""
-    with contextlib.suppress(Exception):
-        rec.flush(timeout_sec=timeout_sec)
-    with contextlib.suppress(Exception):
-        rec.disconnect()
+    ``discard``, removed before the output's lock is released.
+
+    Bounded: Rerun is waited for at most about ``timeout_sec`` (:func:`_finish_stream`), and a
+    signal ends the wait at once. A partial file whose writer failed (a full disk) is removed
+    even without ``discard``: it is cut short, and it holds the space."""
     partial = getattr(rec, _PARTIAL_ATTR, None)
-    if discard and partial is not None:
-        Path(partial).unlink(missing_ok=True)
-    _release(rec)
-    return Path(partial) if partial is not None else None
+    failed = True
+    try:
+        failed = _finish_stream(rec, timeout_sec) is not None
+    finally:
+        if partial is not None and (discard or failed):
+            Path(partial).unlink(missing_ok=True)
+        _release(rec)
+    return Path(partial) if partial is not None and Path(partial).exists() else None
 
 
 @contextlib.contextmanager

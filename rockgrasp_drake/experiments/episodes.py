@@ -9,16 +9,25 @@ start afresh, rather than overwritten or mixed in. Cells run on an
 :mod:`~rockgrasp_drake.core.executors` executor (local processes or Ray), each with its own Drake
 diagram; the results do not depend on what ran them (every random draw comes from the cell's
 seed).
+
+An episode that ended on a physics fault is data: its summary (``end_reason`` ``physics_fault``,
+the faulted action a failure) is stored and counted like any other. A user's selector plugin
+that fails (:class:`~rockgrasp_drake.core.errors.SelectorFault`) is not: no summary is stored
+for its cell, it is not retried, and the experiment stops at once with its one-line error.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing
+import os
+import signal
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from rockgrasp_drake.core.errors import SelectorFault
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.core.progress import print_progress
@@ -53,8 +62,12 @@ class EpisodeCell:
 _detectors: dict = {}
 
 
-def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
-    """Run one cell's episode (in this process) and write its summary; returns it."""
+def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
+    """Run one cell's episode (in this process) and write its summary; returns it. A user's
+    selector plugin that fails is returned, not raised, and nothing is written: an executor
+    retries what raises (a plugin's fault would fail the same way again) and reports it as a
+    failed item, where :func:`run_cells` is to stop with it (it pickles, for worker
+    processes)."""
     from rockgrasp_drake.description.physics import with_physics
     from rockgrasp_drake.description.scenario import load_scenario
     from rockgrasp_drake.detector import GraspDetector
@@ -78,14 +91,24 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict:
             _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
         detector = _detectors[cell.examples_path]
     rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
-    summary = run_episode(
-        scenario,
-        detector,
-        config,
-        max_actions=cell.max_actions,
-        rrd_path=rrd,
-        progress=lambda _: None,
-    )
+    try:
+        summary = run_episode(
+            scenario,
+            detector,
+            config,
+            max_actions=cell.max_actions,
+            rrd_path=rrd,
+            progress=lambda _: None,
+        )
+    except SelectorFault as fault:
+        return fault
+    except KeyboardInterrupt as stop:
+        if multiprocessing.parent_process() is not None:
+            # A worker process asked to stop (its pool is being shut down: Ctrl-C, SIGTERM, or
+            # another cell's plugin fault) ends here. Caught by the pool's worker loop, the
+            # interrupt would leave it idle in the pool, which its parent then waits for at exit.
+            os._exit(128 + int(getattr(stop, "signum", signal.SIGINT)))
+        raise
     summary["cell"] = asdict(cell)
     summary["parameters"] = cell_parameters(cell)
     atomic_write_text(result_path(out_dir, cell), json.dumps(summary, indent=1))
@@ -153,7 +176,8 @@ def run_cells(
     """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
     ``executor`` (default: this process). Progress: one line per finished cell. Raises
     :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` after the rest finished if some cells
-    kept failing."""
+    kept failing, and a cell's :class:`~rockgrasp_drake.core.errors.SelectorFault` at once (the
+    cells still running are stopped)."""
     out_dir = Path(out_dir)
     executor = executor or LocalExecutor(1)
     results: dict[str, dict] = {}
@@ -167,17 +191,31 @@ def run_cells(
     if len(results):
         progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
     failures = []
-    for key, summary in executor.run(run_cell, [(c.key, (c, out_dir)) for c in todo]):
+    finished = executor.run(run_cell, [(c.key, (c, out_dir)) for c in todo])
+    try:
+        _gather(finished, results, failures, len(cells), progress)
+    finally:
+        close = getattr(finished, "close", None)
+        if close is not None:  # after a plugin's fault: the workers still running are stopped
+            close()
+    if failures:
+        raise incomplete(failures, "episode")
+    return {cell.key: results[cell.key] for cell in cells}
+
+
+def _gather(finished, results: dict, failures: list, total: int, progress) -> None:
+    """The finished cells into ``results`` (failed ones into ``failures``), each reported; a
+    user's plugin's fault is raised as soon as it arrives."""
+    for key, summary in finished:
+        if isinstance(summary, SelectorFault):
+            raise summary
         if isinstance(summary, ItemFailure):
             failures.append(summary)
             progress(f"  {key}: failed ({summary.error})")
             continue
         results[key] = summary
         progress(
-            f"  [{len(results)}/{len(cells)}] {key}: {summary['successes']}/{summary['actions']} "
+            f"  [{len(results)}/{total}] {key}: {summary['successes']}/{summary['actions']} "
             f"successful actions, {summary['cleared']}/{summary['objects']} cleared "
             f"({summary['end_reason']}), {summary['total_wall_s']:.0f} s"
         )
-    if failures:
-        raise incomplete(failures, "episode")
-    return {cell.key: results[cell.key] for cell in cells}

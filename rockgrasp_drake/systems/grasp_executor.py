@@ -29,6 +29,12 @@ State (in the Context): one immutable :class:`ExecutorState`, replaced at each c
 :class:`~rockgrasp_drake.systems.records.ExecutorStatus`, the episode runner's one window on the
 executor). Each action's record is an :class:`~rockgrasp_drake.systems.records.ActionRecord`.
 An action that takes longer than :data:`ACTION_TIMEOUT_S` ends the episode as ``stuck``.
+
+An exception that escapes the update or an output's calc is the executor's own
+:class:`~rockgrasp_drake.core.errors.SystemFault`
+(:class:`~rockgrasp_drake.core.errors.FaultGuard`): a bug named by its origin, not a physics
+fault, even when Drake's step is what called the calc (the plant reads the arms' desired
+states inside its own update).
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from rockgrasp_drake.choice import NoCandidate, Selection
+from rockgrasp_drake.core.errors import FaultGuard, SystemFault
 from rockgrasp_drake.description.models import HAND_OPEN_Q, HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
@@ -127,6 +134,7 @@ class GraspExecutor(LeafSystem):
         self._bins = [np.asarray(b, dtype=float) for b in bins_W]
         self._max_actions = int(max_actions)
         self._recording = recording
+        self._guard = guard = FaultGuard("the grasp executor")
         self.period = float(period)
         n = len(arm_names)
         self._arm_bin = [self._nearest_bin(i) for i in range(n)]
@@ -144,12 +152,15 @@ class GraspExecutor(LeafSystem):
         ticket = {self.abstract_state_ticket(self._state), self.time_ticket()}
         for i, (wam, hand) in enumerate(arm_names):
             self.DeclareVectorOutputPort(
-                f"{wam}.desired_state", 14, self._arm_output(i), prerequisites_of_calc=ticket
+                f"{wam}.desired_state",
+                14,
+                guard.wrap(self._arm_output(i)),
+                prerequisites_of_calc=ticket,
             )
             self.DeclareVectorOutputPort(
                 f"{hand}.desired_state",
                 2 * len(HAND_OPEN_Q),
-                self._hand_output(i),
+                guard.wrap(self._hand_output(i)),
                 prerequisites_of_calc=ticket,
             )
         self.DeclareVectorOutputPort(
@@ -161,22 +172,27 @@ class GraspExecutor(LeafSystem):
         self.DeclareAbstractOutputPort(
             "avoid",
             lambda: Value[object](np.zeros((0, 3))),
-            lambda context, out: out.set_value(self.avoid_points(self.state(context))),
+            guard.wrap(lambda context, out: out.set_value(self.avoid_points(self.state(context)))),
             prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
         self.DeclareAbstractOutputPort(
             "action",
             lambda: Value[object](None),
-            lambda context, out: out.set_value(self._in_progress(self.state(context))),
+            guard.wrap(lambda context, out: out.set_value(self._in_progress(self.state(context)))),
             prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
         self.DeclareAbstractOutputPort(
             "status",
             lambda: Value[object](None),
-            lambda context, out: out.set_value(self._status(context)),
+            guard.wrap(lambda context, out: out.set_value(self._status(context))),
             prerequisites_of_calc={self.abstract_state_ticket(self._state)},
         )
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, guard.wrap(self._update))
+
+    @property
+    def fault(self) -> SystemFault | None:
+        """The first fault raised out of this system's callbacks (None while all is well)."""
+        return self._guard.fault
 
     # ------------------------------------------------------------------ outputs --
 
@@ -451,9 +467,7 @@ class GraspExecutor(LeafSystem):
         if self._recording is not None:
             level = "INFO" if record.outcome == "success" else "WARN"
             self._recording.log(OUTCOME_ENTITY, rr.TextLog(text, level=level))
-            self._recording.log(
-                "episode/success", rr.Scalars(float(record.outcome == "success"))
-            )
+            self._recording.log("episode/success", rr.Scalars(float(record.outcome == "success")))
             self._recording.log("episode/actions", rr.Scalars(float(record.action)))
             outcomes = [r.outcome for r in (*earlier, record)]
             self._recording.log(

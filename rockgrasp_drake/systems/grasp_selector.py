@@ -24,8 +24,14 @@ and σ and ``P_max`` over the candidates and the entropy after each planner eval
 choice. The chosen grasp's own GP mean ± σ and ``P_max`` and the entropy go to
 ``selection/decision/*``: one point per evaluation on ``eval`` only, and the final values, one
 point per decision, on ``sim_time`` (a time-series view plots against the active timeline).
-"""
 
+Faults are named by their origin: an exception that escapes the update is the grasp selector's
+:class:`~rockgrasp_drake.core.errors.SystemFault` (a bug of the product), except what a user's
+selector plugin does wrong, which its guard (:mod:`rockgrasp_drake.selectors`) raises as a
+:class:`~rockgrasp_drake.core.errors.SelectorFault` naming the plugin's file and class; either
+ends the episode (never a "physics fault"). Each choice runs in a
+:func:`~rockgrasp_drake.selectors.plugin_run`, which bounds a plugin's time by its budget.
+"""
 
 import numpy as np
 import rerun as rr
@@ -35,7 +41,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
 from rockgrasp_drake.choice import NoCandidate, Selection, SelectionStep
-from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.errors import FaultGuard, InputError, SystemFault
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
@@ -45,6 +51,7 @@ from rockgrasp_drake.selection import (
     load_compiled_kernels,
     select_grasp,
 )
+from rockgrasp_drake.selectors import plugin_run
 
 _SERVED, _SELECTION = 0, 1
 
@@ -203,6 +210,7 @@ class GraspSelector(LeafSystem):
         self._workspace = workspace
         self._seed = seed
         self._recording = recording
+        self._guard = FaultGuard(f"the grasp selector (selector {config.selector})")
         if recording is not None:
             log_decision_style(recording)
         self._depth = self.DeclareAbstractInputPort(
@@ -227,7 +235,12 @@ class GraspSelector(LeafSystem):
             ),
             prerequisites_of_calc={self.abstract_state_ticket(self._served)},
         )
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._guard.wrap(self._update))
+
+    @property
+    def fault(self) -> SystemFault | None:
+        """The first fault raised out of this system's update (None while all is well)."""
+        return self._guard.fault
 
     def _update(self, context, state) -> None:
         request = round(float(self._request.Eval(context)[0]))
@@ -277,15 +290,16 @@ class GraspSelector(LeafSystem):
     def _select(
         self, perception: Perception, request: int, started: float, avoid=None
     ) -> Selection:
-        return select_grasp(
-            perception,
-            self._detector,
-            self._config,
-            rng_for(self._seed, "select", request),
-            started=started,
-            record_steps=self._recording is not None,
-            avoid_W=avoid,
-        )
+        with plugin_run(self._config.selector, self._config.budget_s):
+            return select_grasp(
+                perception,
+                self._detector,
+                self._config,
+                rng_for(self._seed, "select", request),
+                started=started,
+                record_steps=self._recording is not None,
+                avoid_W=avoid,
+            )
 
     def _output(self, context, output) -> None:
         output.set_value(context.get_abstract_state(self._selection).get_value())

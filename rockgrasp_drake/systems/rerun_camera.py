@@ -26,9 +26,7 @@ def pinhole(info: CameraInfo) -> rr.Pinhole:
 
 def depth_image(image: ImageDepth32F) -> rr.DepthImage:
     """A Drake depth image as a Rerun ``DepthImage`` in metres (no return, ±inf or NaN: 0)."""
-    depth = np.array(image.data, dtype=np.float32, copy=True).reshape(
-        image.height(), image.width()
-    )
+    depth = np.array(image.data, dtype=np.float32, copy=True).reshape(image.height(), image.width())
     depth[~np.isfinite(depth)] = 0.0
     return rr.DepthImage(depth, meter=1.0)
 

@@ -19,6 +19,9 @@ Moving bodies' poses are kept per body and sent as columns (:mod:`.rerun_poses`:
 to :data:`POSE_ROWS_PER_CHUNK` rows per body), not one ``log`` call each. :meth:`RerunLogger.flush`
 sends what is kept; :func:`~rockgrasp_drake.core.recording.close_recording` calls it for a logger
 on a stream from :func:`~rockgrasp_drake.core.recording.open_recording`.
+
+An exception that escapes one of its events is the logger's own
+:class:`~rockgrasp_drake.core.errors.SystemFault` ("the Rerun logger"), not a physics fault.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from pydrake.perception import PointCloud
 from pydrake.systems.framework import Context, InputPort, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
+from rockgrasp_drake.core.errors import FaultGuard, SystemFault
 from rockgrasp_drake.core.recording import on_close
 from rockgrasp_drake.systems.rerun_bodies import (
     body_entity_path,
@@ -128,14 +132,15 @@ class RerunLogger(LeafSystem):
             self._X_WC_port = self.DeclareAbstractInputPort("X_WC", Value(RigidTransform()))
             self._cloud_port = self.DeclareAbstractInputPort("point_cloud", Value(PointCloud()))
 
-        self.DeclareInitializationPublishEvent(self._on_initialize)
-        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._on_publish_bodies)
-        self.DeclareForcedPublishEvent(self._on_forced_publish)
+        self._guard = guard = FaultGuard("the Rerun logger")
+        self.DeclareInitializationPublishEvent(guard.wrap(self._on_initialize))
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, guard.wrap(self._on_publish_bodies))
+        self.DeclareForcedPublishEvent(guard.wrap(self._on_forced_publish))
         if camera_info is not None:
             period = publish_period if camera_period is None else float(camera_period)
             if period <= 0:
                 raise ValueError(f"camera_period must be > 0, got {period}")
-            self.DeclarePeriodicPublishEvent(period, 0.0, self._on_publish_camera)
+            self.DeclarePeriodicPublishEvent(period, 0.0, guard.wrap(self._on_publish_camera))
         if send_blueprint:
             recording.send_blueprint(self.make_blueprint())
         on_close(recording, self.flush)
@@ -175,6 +180,11 @@ class RerunLogger(LeafSystem):
         if self._cloud_port is None:
             raise RuntimeError("RerunLogger was built without camera_info: no point_cloud port")
         return self._cloud_port
+
+    @property
+    def fault(self) -> SystemFault | None:
+        """The first fault raised out of this system's events (None while all is well)."""
+        return self._guard.fault
 
     @property
     def recording(self) -> rr.RecordingStream:
