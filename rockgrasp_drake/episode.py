@@ -51,7 +51,12 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, Leaf
 from rockgrasp_drake.blueprints import clear_blueprint
 from rockgrasp_drake.core.errors import InputError, Interrupted, SystemFault
 from rockgrasp_drake.core.progress import print_progress
-from rockgrasp_drake.core.recording import abandon_recording, close_recording, open_recording
+from rockgrasp_drake.core.recording import (
+    abandon_recording,
+    close_recording,
+    open_recording,
+    raise_if_write_failed,
+)
 from rockgrasp_drake.description.models import HAND_PROXIMAL_JOINTS
 from rockgrasp_drake.description.physics import describe as describe_physics
 from rockgrasp_drake.description.scenario import Scenario
@@ -61,6 +66,7 @@ from rockgrasp_drake.perception.perceive import workspace_of
 from rockgrasp_drake.scene import initialize_scene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.build import Station, build_station
+from rockgrasp_drake.station.objects import divergence_error
 from rockgrasp_drake.station.pile import make_pile_objects, settle
 from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.grasp_executor import (
@@ -262,9 +268,22 @@ def run_episode(
             application_id="rockgrasp",
             recording_id=f"clear-{scenario.name}-seed{scenario.seed}-{config.selector}",
         )
+
+    def check_recording() -> None:  # a full disk stops the episode within a step, not at its end
+        if rec is not None:
+            raise_if_write_failed(rec, rrd_path)
+
     try:
         summary = _run(
-            scenario, detector, config, max_actions, rec, progress, rest_objects, selector
+            scenario,
+            detector,
+            config,
+            max_actions,
+            rec,
+            progress,
+            rest_objects,
+            selector,
+            check_recording,
         )
     except KeyboardInterrupt as err:
         # Stopped by the user (Ctrl-C) or a scheduler (SIGTERM): what happened so far is worth
@@ -314,7 +333,9 @@ def recorded_fault(episode: Episode) -> SystemFault | None:
     return None
 
 
-def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, selector) -> dict:
+def _run(
+    scenario, detector, config, max_actions, rec, progress, rest_objects, selector, check_recording
+) -> dict:
     wall0 = time.perf_counter()
     episode = build_episode(
         scenario, detector, config, max_actions=max_actions, rec=rec, selector=selector
@@ -334,7 +355,12 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
         + f", candidates: {config.n_rotations} rotations about the k-NN's {config.n_starts} best"
     )
     settled = settle(
-        simulator, station.plant, station.object_bodies, station.object_radii(), scenario.pile
+        simulator,
+        station.plant,
+        station.object_bodies,
+        station.object_radii(),
+        scenario.pile,
+        progress=lambda t, speed: check_recording(),
     )
     progress(f"  pile settled after {settled.sim_s:.2f} s simulated")
     executor = episode.executor
@@ -344,7 +370,9 @@ def _run(scenario, detector, config, max_actions, rec, progress, rest_objects, s
     wall_start = time.perf_counter()
     resting = RestingObjects.of_station(station, scenario.pile.wake_gap) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
-        run_executor(simulator, episode, resting, progress, interrupted)
+        run_executor(
+            simulator, episode, resting, progress, interrupted, between_steps=check_recording
+        )
     st = executor.GetOutputPort("status").Eval(executor_context)
     referee_context = episode.referee.GetMyContextFromRoot(context)
     score = episode.referee.score(referee_context)
@@ -400,10 +428,12 @@ def run_executor(
     progress: Callable[[str], None],
     interrupted: Callable[[], int | None] = lambda: None,
     until: Callable[[ExecutorStatus], bool] = _episode_done,
+    between_steps: Callable[[], None] = lambda: None,
 ) -> None:
     """Advance the episode until ``until(status)`` holds for the executor's ``status`` output
     (default: the executor is done; a grasp trial, :mod:`rockgrasp_drake.trials`, stops once its
-    grasp is judged).
+    grasp is judged). ``between_steps`` runs before each step (the episode's check that its
+    recording is still being written: a full disk stops the run there).
 
     The end is Drake's: a Simulator monitor returns ``ReachedTermination`` at the first step at
     which ``until`` holds. The runner does only what events inside the systems cannot: it wakes
@@ -439,6 +469,7 @@ def run_executor(
             signum = interrupted()
             if signum is not None:
                 raise Interrupted(signum)
+            between_steps()
             now = status()
             if resting is not None:
                 # Objects near the grasp are simulated while the hand is at the pile; afterwards
@@ -466,10 +497,13 @@ def run_executor(
                 fault = recorded_fault(episode)
                 if fault is not None:  # a system's error, reaching here as a RuntimeError
                     raise fault from err
-                # Drake's own failure to step (e.g. SAP not converging): the physics' fault.
-                text = str(err).strip()
-                detail = text.splitlines()[0] if text else type(err).__name__
-                executor.abort(executor_context, "physics_fault", detail)
+                # Drake's own failure to step (e.g. SAP not converging): the physics' fault,
+                # naming the objects whose state diverged, if any did.
+                executor.abort(
+                    executor_context,
+                    "physics_fault",
+                    physics_fault_detail(episode.station, context, err),
+                )
             records = status().records
             judged = {r.action: r for r in episode.referee.state(referee_context).records}
             current = episode.referee.state(referee_context).record
@@ -480,6 +514,21 @@ def run_executor(
             reported = len(records)
     finally:
         simulator.clear_monitor()
+
+
+def physics_fault_detail(station: Station, context, err: RuntimeError) -> str:
+    """One line on a physics step that failed (``err``, from ``AdvanceTo``; ``context`` the
+    root context): the objects whose state diverged, with their files, when some did
+    (:func:`~rockgrasp_drake.station.objects.divergence_error`), else the first line of Drake's
+    message."""
+    plant_context = station.plant.GetMyContextFromRoot(context)
+    named = divergence_error(
+        station.plant, plant_context, station.object_bodies, station.objects, "an action", err
+    )
+    if named is not None:
+        return str(named)
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
 
 
 @contextmanager

@@ -187,3 +187,26 @@ def test_random_unions_of_boxes_and_plates_settle_or_are_refused(tmp_path_factor
     assert all("\n" not in w and str(path) in w for w in warnings)
     verdict = settle_check(spec, DEFAULT_CHECK)  # accepted: it settles finitely as given
     assert verdict.ok, verdict.reason
+
+
+def test_a_physics_fault_in_an_episode_names_the_diverged_object(small_scenario) -> None:
+    """The episode's physics fault names the runaway object when one ran away, and is Drake's
+    own first line when none did (the runner's :func:`physics_fault_detail`)."""
+    from rockgrasp_drake.episode import physics_fault_detail
+    from rockgrasp_drake.station.build import build_station
+    from rockgrasp_drake.station.pile import make_pile_objects
+
+    objects = make_pile_objects(small_scenario.pile, small_scenario.seed)
+    station = build_station(small_scenario, objects)
+    context = station.diagram.CreateDefaultContext()
+    err = RuntimeError("SceneGraph encountered a non-finite value\nmore of Drake's text")
+    assert physics_fault_detail(station, context, err) == (
+        "SceneGraph encountered a non-finite value"
+    )
+    plant_context = station.plant.GetMyMutableContextFromRoot(context)
+    runaway = station.object_bodies[2]
+    station.plant.SetVelocities(plant_context, runaway.model_instance(), np.full(6, 1e3))
+    detail = physics_fault_detail(station, context, err)
+    assert objects[2].name in detail and "diverged during an action" in detail
+    assert all(o.name not in detail for i, o in enumerate(objects) if i != 2)
+    assert "\n" not in detail

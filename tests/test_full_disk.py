@@ -146,6 +146,39 @@ def test_scene_on_a_full_disk_ends_at_once_with_one_line(tiny_disk: Path) -> Non
     assert _free_bytes(tiny_disk) > 1_900_000  # the space is given back
 
 
+@pytest.mark.slow
+def test_clear_on_a_full_disk_stops_within_seconds(tiny_disk: Path, small_examples: Path) -> None:
+    """An episode whose recording does not fit stops at the next step after the disk filled,
+    not at the episode's end: exit 2, one line naming the path and the cause, nothing left."""
+    rrd = tiny_disk / "clear.rrd"
+    filler = tiny_disk / "filler"  # leaves 64 KiB: less than the first actions' recording
+    filler.write_bytes(b"\0" * (_free_bytes(tiny_disk) - 64 * 1024))
+    free = _free_bytes(tiny_disk)
+    args = ["clear", "--seed", "3", "--count", "6", "--max-actions", "8"]
+    args += ["--examples", str(small_examples), "--rrd", str(rrd)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rockgrasp_drake.cli", *args],
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    before, full_at = _read_until(proc, "No space left")
+    rest = proc.stderr.read()
+    code = proc.wait(timeout=600)
+    ended = time.monotonic()
+    stderr = "".join(before) + rest
+    assert full_at is not None, stderr[-3000:]
+    assert code == 2, stderr[-3000:]
+    assert ended - full_at < EXIT_BOUND_S, f"{ended - full_at:.1f} s after the disk filled"
+    ours = _our_lines(stderr, "rockgrasp clear")
+    assert len(ours) == 1 and f"cannot write {rrd}" in ours[0], stderr[-3000:]
+    assert "No space left on device" in ours[0]
+    assert "Traceback" not in stderr and "internal error" not in stderr
+    assert list(tiny_disk.iterdir()) == [filler]
+    assert _free_bytes(tiny_disk) >= free  # the space is given back
+
+
 def test_atomic_write_of_a_large_blob_on_a_full_disk(tiny_disk: Path) -> None:
     """More than the disk holds: OutputWriteError naming the path and ENOSPC, nothing left."""
     target = tiny_disk / "examples.npz"
