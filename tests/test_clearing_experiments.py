@@ -1,13 +1,14 @@
 """The clearing experiments' statistics and their resumable episode store."""
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.executors import LocalExecutor, ResultStore
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
+from rockgrasp_drake.description.scenario import load_scenario
 from rockgrasp_drake.experiments.clearing import wilson_interval
 from rockgrasp_drake.experiments.episodes import (
     EpisodeCell,
@@ -15,6 +16,7 @@ from rockgrasp_drake.experiments.episodes import (
     result_path,
     run_cells,
 )
+from rockgrasp_drake.selection import SelectorConfig
 
 
 @pytest.mark.parametrize(
@@ -41,17 +43,31 @@ def test_wilson_interval_contains_the_rate_and_narrows_with_n():
     )
 
 
-def _cell(key: str, seed: int) -> EpisodeCell:
-    return EpisodeCell(
-        key=key,
-        scenario_path="diagrams/rock_pile.yaml",
-        seed=seed,
-        selector="ges",
-        budget_s=None,
-        budget_evals=8,
-        max_actions=3,
-        examples_path=None,
-    )
+ROCKS = load_scenario(DIAGRAMS_DIR / "rock_pile.yaml")
+EIGHT = SelectorConfig(selector="ges", budget_s=None, budget_evals=8)
+
+
+def _cell(key: str, seed: int, **config) -> EpisodeCell:
+    return EpisodeCell.of(key, ROCKS, seed, replace(EIGHT, **config), 3, examples_path=None)
+
+
+def test_a_cell_carries_its_whole_scenario_and_config_to_a_worker(tmp_path):
+    """A cell holds the scenario as typed YAML (its override text and seed in it) and the
+    SelectorConfig whole: it pickles, and reads back to the same scenario."""
+    import pickle
+
+    from rockgrasp_drake.description.scenario import scenario_from_yaml
+
+    three = load_scenario(DIAGRAMS_DIR / "rock_pile.yaml", text="{pile: {count: 3}}")
+    cell = EpisodeCell.of("a", three, 7, EIGHT, 3, examples_path=None)
+    back = pickle.loads(pickle.dumps(cell))
+    assert back == cell
+    scenario = scenario_from_yaml(back.scenario)
+    assert (scenario.seed, scenario.pile.count, three.seed) == (7, 3, ROCKS.seed)
+    assert back.config.budget_evals == 8 and back.config.selector == "ges"
+    # Another scenario (here: another count) is another run; the same scenario is the same.
+    assert cell_parameters(cell) == cell_parameters(EpisodeCell.of("a", three, 7, EIGHT, 3, None))
+    assert cell_parameters(cell) != cell_parameters(_cell("a", 7))
 
 
 def test_finished_cells_are_read_back_not_rerun(tmp_path):
@@ -78,25 +94,24 @@ def test_stored_episodes_of_another_run_are_refused_not_replaced(tmp_path):
         {"successes": 1, "actions": 3, "cell": asdict(cell), "parameters": cell_parameters(cell)}
     )
     path.write_text(text)
-    longer = EpisodeCell(**{**asdict(cell), "max_actions": 40})
+    longer = replace(cell, max_actions=40)
     with pytest.raises(InputError, match=r"max_actions 3 -> 40.*remove .*episodes"):
         run_cells([longer], tmp_path, progress=lambda _: None)
     assert path.read_text() == text
     # Whether a cell is recorded changes nothing it computes: not another run.
-    recorded = EpisodeCell(**{**asdict(cell), "record": True})
+    recorded = replace(cell, record=True)
     assert run_cells([recorded], tmp_path, progress=lambda _: None)["a"]["successes"] == 1
 
 
 def test_a_run_planning_with_another_sweep_is_another_run(tmp_path):
-    """The default sweep is not recorded (episodes stored before it was a setting resume);
-    the paper's 20 cm sweep is, and a stored episode of the default is not reused for it."""
+    """The planner's sweep is part of a cell's config: a stored episode of the default sweep
+    is not reused for the paper's 20 cm one."""
     cell = _cell("a", 1)
-    assert "max_opening" not in cell_parameters(cell)
     path = result_path(tmp_path, cell)
     path.parent.mkdir(parents=True)
     stored = {"successes": 1, "cell": asdict(cell), "parameters": cell_parameters(cell)}
     path.write_text(json.dumps(stored))
-    paper = EpisodeCell(**{**asdict(cell), "max_opening": 0.2})
+    paper = _cell("a", 1, max_opening=0.2)
     assert cell_parameters(paper)["max_opening"] == 0.2
     with pytest.raises(InputError, match=r"max_opening .*0\.2"):
         run_cells([paper], tmp_path, progress=lambda _: None)
@@ -116,23 +131,13 @@ def test_budget_sweep_in_seconds_runs_each_choice_on_its_time_budget(tmp_path, s
     """A real sweep in time mode, on the CPU clock: one 3-rock pile, one action a point. The
     budgeted selector stops on time (never on a count it was not given), its cells are keyed and
     reported by their seconds, and the selector without a budget is one point beside them."""
-    from rockgrasp_drake.experiments.clearing import run_budget_sweep
+    from rockgrasp_drake.experiments.clearing import EpisodeRuns, run_budget_sweep
 
-    scenario = tmp_path / "three.yaml"
-    scenario.write_text(
-        (DIAGRAMS_DIR / "rock_pile.yaml").read_text().replace("count: 11", "count: 3")
-    )
+    three = load_scenario(DIAGRAMS_DIR / "rock_pile.yaml", text="{pile: {count: 3}}")
+    runs = EpisodeRuns(three, SelectorConfig(budget_clock="cpu"), piles=1, max_actions=1)
     out = tmp_path / "sweep"
     result = run_budget_sweep(
-        out,
-        small_examples,
-        scenario_path=scenario,
-        piles=1,
-        budgets=(0.3,),
-        selectors=("ges", "knn"),
-        max_actions=1,
-        budget_mode="time",
-        budget_clock="cpu",
+        out, small_examples, runs, budgets=(0.3,), selectors=("ges", "knn"), budget_mode="time"
     )
     rows = {r["selector"]: r for r in result["rows"]}
     assert rows["ges"]["budget_s"] == 0.3 and rows["knn"]["budget_s"] == 0.0
@@ -152,3 +157,33 @@ def test_budget_sweep_in_seconds_runs_each_choice_on_its_time_budget(tmp_path, s
     assert rows["knn"]["evaluations_median"] == 0
     assert "seconds a choice" in (out / "budget_sweep.md").read_text()
     assert (out / "budget_sweep.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_scenario_text_and_physics_reach_the_episodes_of_fig6(tmp_path, small_examples):
+    """``--scenario-text`` and ``--physics`` on an experiment reach its worker processes: the
+    cells' scenario is the file with the override merged and the physics applied."""
+    import subprocess
+    import sys
+
+    from rockgrasp_drake.description.scenario import scenario_from_yaml
+
+    out = tmp_path / "fig6"
+    args = ["experiment", "fig6", "--out", str(out), "--examples", str(small_examples)]
+    args += ["--piles", "1", "--max-actions", "1", "--selector", "ges", "--workers", "1"]
+    args += ["--scenario-text", "{pile: {count: 2}}", "--physics", "reference", "--no-record"]
+    done = subprocess.run(
+        [sys.executable, "-m", "rockgrasp_drake.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    episodes = sorted((out / "episodes").glob("*.json"))
+    assert len(episodes) == 2  # ges at the short and the long budget, one pile each
+    for path in episodes:
+        stored = json.loads(path.read_text())
+        assert stored["objects"] == 2
+        scenario = scenario_from_yaml(stored["cell"]["scenario"])
+        assert scenario.pile.count == 2
+        assert scenario.plant_config.time_step == pytest.approx(0.002)  # the reference's

@@ -466,16 +466,11 @@ def test_a_failing_plugin_ends_clear_in_one_line_naming_it(
 
 
 def _cell(key: str, one_rock: Path, small_examples: Path, selector: str) -> EpisodeCell:
-    return EpisodeCell(
-        key=key,
-        scenario_path=str(one_rock),
-        seed=0,
-        selector=selector,
-        budget_s=None,
-        budget_evals=2,
-        max_actions=1,
-        examples_path=str(small_examples),
-    )
+    from rockgrasp_drake.description.scenario import load_scenario
+    from rockgrasp_drake.selection import SelectorConfig
+
+    config = SelectorConfig(selector=selector, budget_s=None, budget_evals=2)
+    return EpisodeCell.of(key, load_scenario(one_rock), 0, config, 1, small_examples)
 
 
 @pytest.mark.slow

@@ -11,7 +11,7 @@ from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     examples_path,
     executor,
-    load_scenario_arg,
+    scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
     add_budget_clock,
@@ -108,29 +108,42 @@ def _sweep_budget(text: str) -> int | float:
     return budget_seconds(text)
 
 
-def _episode_experiment(args: argparse.Namespace, name: str, default_scenario: Path) -> dict:
-    """The options every clearing experiment shares, checked before any episode starts."""
+def _episode_runs(args: argparse.Namespace, name: str, default_scenario: Path):
+    """What every episode of a clearing experiment shares
+    (:class:`~rockgrasp_drake.experiments.clearing.EpisodeRuns`), from the options: the
+    scenario in its three layers under ``--physics``, the selector's settings, the piles;
+    all checked before any episode starts."""
+    from rockgrasp_drake.experiments.clearing import EpisodeRuns
+    from rockgrasp_drake.selection import SelectorConfig
+
     check_output_folder(args.out, f"{name}.md")
-    scenario = args.scenario or default_scenario
-    load_scenario_arg(scenario)  # refuse a bad file now, not in a worker
-    return {
-        "scenario_path": scenario,
-        "physics": args.physics,
-        "piles": args.piles,
-        "seed": args.seed,
-        "max_actions": args.max_actions,
-        "executor": executor(args),
-        "record": not args.no_record,
+    settings = {
+        field: getattr(args, option)
+        for field, option in (
+            ("n_starts", "starts"),
+            ("budget_clock", "budget_clock"),
+            ("max_opening", "max_opening"),
+        )
+        if hasattr(args, option)
     }
+    return EpisodeRuns(
+        scenario=scenario_arg(args, default_scenario),
+        config=SelectorConfig(**settings),
+        piles=args.piles,
+        seed=args.seed,
+        max_actions=args.max_actions,
+        executor=executor(args),
+        record=not args.no_record,
+    )
 
 
 def _cmd_fig4(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.core.paths import DIAGRAMS_DIR
     from rockgrasp_drake.experiments.clearing import run_fig4
 
-    common = _episode_experiment(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
+    runs = _episode_runs(args, "fig4", DIAGRAMS_DIR / "regular_objects.yaml")
     with OutputLock(args.out, "--out"):
-        return run_fig4(args.out, **common)
+        return run_fig4(args.out, runs)
 
 
 def _cmd_fig6(args: argparse.Namespace) -> dict:
@@ -138,18 +151,15 @@ def _cmd_fig6(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.clearing import FIG6_SELECTORS, run_fig6
 
     _check_clock(args.budget_mode, args.budget_clock)
-    common = _episode_experiment(args, "fig6", default_scenario_path())
+    runs = _episode_runs(args, "fig6", default_scenario_path())
     examples = examples_path(args.examples, args.max_opening)
     with OutputLock(args.out, "--out"):
         return run_fig6(
             args.out,
             examples,
+            runs,
             budget_mode=args.budget_mode,
-            budget_clock=args.budget_clock,
-            max_opening=args.max_opening,
-            starts=args.starts,
             selectors=tuple(args.selector or FIG6_SELECTORS),
-            **common,
         )
 
 
@@ -158,19 +168,16 @@ def _cmd_budget_sweep(args: argparse.Namespace) -> dict:
     from rockgrasp_drake.experiments.clearing import SWEEP_SELECTORS, run_budget_sweep
 
     budgets = _sweep_budgets(args.budgets, args.budget_mode, args.budget_clock)
-    common = _episode_experiment(args, "budget_sweep", default_scenario_path())
+    runs = _episode_runs(args, "budget_sweep", default_scenario_path())
     examples = examples_path(args.examples, args.max_opening)
     with OutputLock(args.out, "--out"):
         return run_budget_sweep(
             args.out,
             examples,
+            runs,
             budgets=budgets,
-            starts=args.starts,
             selectors=tuple(args.selector or SWEEP_SELECTORS),
             budget_mode=args.budget_mode,
-            budget_clock=args.budget_clock,
-            max_opening=args.max_opening,
-            **common,
         )
 
 

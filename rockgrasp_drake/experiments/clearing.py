@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 
@@ -28,12 +28,12 @@ import numpy as np
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
+from rockgrasp_drake.description.scenario import Scenario, load_scenario
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.paired import paired_difference
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper
-from rockgrasp_drake.planning.plans import MAX_OPENING
-from rockgrasp_drake.selection import DEFAULT_STARTS
+from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.selectors import selector_class
 
 #: Matched budgets: the paper's seconds and the planner evaluations they bought it.
@@ -107,35 +107,49 @@ def _plot(path: Path, draw) -> None:
     plt.close(fig)
 
 
-def run_fig4(
-    out_dir: Path,
-    *,
-    scenario_path: Path | None = None,
-    physics: str = "scenario",
-    piles: int = 5,
-    seed: int = 0,
-    max_actions: int = 20,
-    executor=None,
-    record: bool = True,
-) -> dict:
-    """Figure 4: the facet planner on ``piles`` piles of regular objects."""
-    scenario_path = scenario_path or DIAGRAMS_DIR / "regular_objects.yaml"
+@dataclass(frozen=True)
+class EpisodeRuns:
+    """What every episode of a clearing experiment shares: the scenario its piles are drawn
+    from (overrides and physics applied), the selector's configuration that a level's
+    selector and budget are put into, the piles and their length, where they run."""
+
+    scenario: Scenario
+    config: SelectorConfig
+    piles: int
+    seed: int = 0
+    max_actions: int = 40
+    executor: object = None
+    record: bool = True
+
+
+def default_runs(scenario_file: str = "rock_pile.yaml", **given) -> EpisodeRuns:
+    """:class:`EpisodeRuns` on ``diagrams/<scenario_file>`` with the default
+    :class:`~rockgrasp_drake.selection.SelectorConfig`, the ``given`` fields set."""
+    return EpisodeRuns(
+        scenario=load_scenario(DIAGRAMS_DIR / scenario_file), config=SelectorConfig(), **given
+    )
+
+
+def run_fig4(out_dir: Path, runs: EpisodeRuns | None = None) -> dict:
+    """Figure 4: the facet planner (``runs.config`` with the selector ``facets``) on
+    ``runs.piles`` piles of regular objects (default: 5 piles of
+    ``diagrams/regular_objects.yaml``, 20 actions each)."""
+    runs = runs or default_runs("regular_objects.yaml", piles=5, max_actions=20, record=True)
+    facets = replace(runs.config, selector="facets", budget_s=None, budget_evals=None)
+    piles, max_actions, scenario = runs.piles, runs.max_actions, runs.scenario
     cells = [
-        EpisodeCell(
-            key=f"fig4_pile{i + 1}",
-            scenario_path=str(scenario_path),
-            physics=physics,
-            seed=pile_seed(seed, "fig4", i),
-            selector="facets",
-            budget_s=None,
-            budget_evals=None,
-            max_actions=max_actions,
+        EpisodeCell.of(
+            f"fig4_pile{i + 1}",
+            scenario,
+            pile_seed(runs.seed, "fig4", i),
+            facets,
+            max_actions,
             examples_path=None,
-            record=record,
+            record=runs.record,
         )
         for i in range(piles)
     ]
-    results = run_cells(cells, out_dir, executor=executor)
+    results = run_cells(cells, out_dir, executor=runs.executor)
     rows = [{"pile": i + 1, **_pile_row(results[c.key])} for i, c in enumerate(cells)]
     total = {
         "pile": "total",
@@ -151,7 +165,7 @@ def run_fig4(
         "fig4",
         rows,
         title="Figure 4: the geometric planner alone on facet grasps, piles of regular objects",
-        notes=f"{piles} piles of the scenario {Path(scenario_path).name}, at most "
+        notes=f"{piles} piles of the scenario {scenario.name}, at most "
         f"{max_actions} actions each. Success = actions that lifted an object / actions.",
         paper_rows=read_paper("figure4_planner_regular_objects"),
     )
@@ -170,47 +184,32 @@ class _Level:
 
 
 def _run_levels(
-    experiment: str,
-    levels: list[_Level],
-    out_dir: Path,
-    examples_path: Path,
-    *,
-    scenario_path: Path,
-    physics: str,
-    piles: int,
-    seed: int,
-    max_actions: int,
-    starts: int,
-    executor,
-    record: bool,
-    budget_clock: str = "wall",
-    max_opening: float = MAX_OPENING,
+    experiment: str, levels: list[_Level], out_dir: Path, examples_path: Path, runs: EpisodeRuns
 ) -> list[list[dict]]:
     """Each level's episode summaries, one a pile in pile order; every level's piles are the
     same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together."""
     planned = [
         (
             level,
-            EpisodeCell(
-                key=f"{experiment}_{_key(level.selector)}_{level.tag}_pile{i + 1}",
-                scenario_path=str(scenario_path),
-                physics=physics,
-                seed=pile_seed(seed, experiment, i),
-                selector=level.selector,
-                budget_s=level.budget_s,
-                budget_evals=level.budget_evals,
-                max_actions=max_actions,
-                examples_path=str(examples_path),
-                record=record,
-                starts=starts,
-                budget_clock=budget_clock,
-                max_opening=max_opening,
+            EpisodeCell.of(
+                f"{experiment}_{_key(level.selector)}_{level.tag}_pile{i + 1}",
+                runs.scenario,
+                pile_seed(runs.seed, experiment, i),
+                replace(
+                    runs.config,
+                    selector=level.selector,
+                    budget_s=level.budget_s,
+                    budget_evals=level.budget_evals,
+                ),
+                runs.max_actions,
+                examples_path,
+                record=runs.record,
             ),
         )
         for level in levels
-        for i in range(piles)
+        for i in range(runs.piles)
     ]
-    results = run_cells([cell for _, cell in planned], out_dir, executor=executor)
+    results = run_cells([cell for _, cell in planned], out_dir, executor=runs.executor)
     # A level named twice (the same selector and budget) gets the cells of both.
     return [[results[cell.key] for lv, cell in planned if lv == level] for level in levels]
 
@@ -218,28 +217,21 @@ def _run_levels(
 def run_fig6(
     out_dir: Path,
     examples_path: Path,
+    runs: EpisodeRuns | None = None,
     *,
-    scenario_path: Path | None = None,
-    physics: str = "scenario",
-    piles: int = 5,
-    seed: int = 0,
     budget_mode: str = "evals",
-    max_actions: int = 40,
-    starts: int = DEFAULT_STARTS,
     selectors: tuple[str, ...] = FIG6_SELECTORS,
-    executor=None,
-    record: bool = True,
-    budget_clock: str = "wall",
-    max_opening: float = MAX_OPENING,
 ) -> dict:
     """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
     :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
-    ``piles`` rock piles, with ``starts`` k-NN starting points in each choice's candidate
-    list. In ``budget_mode`` ``"time"`` the budgets are seconds on ``budget_clock``
-    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`). The planner sweeps its openings up to
-    ``max_opening`` (the paper's: 0.20 m)."""
+    ``runs.piles`` rock piles (default: 5 piles of ``diagrams/rock_pile.yaml``, 40 actions
+    each). Each level's selector and budget go into ``runs.config``, which sets the rest
+    (the k-NN starts, the planner's widest opening, the budget's clock). In ``budget_mode``
+    ``"time"`` the budgets are seconds on ``runs.config.budget_clock``
+    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
+    runs = runs or default_runs(piles=5, max_actions=40)
     in_time = budget_mode == "time"
-    on_cpu = in_time and budget_clock == "cpu"
+    on_cpu = in_time and runs.config.budget_clock == "cpu"
     plan = [
         (method, budget, seconds, evals)
         for method in selectors
@@ -254,22 +246,8 @@ def run_fig6(
         )
         for method, budget, seconds, evals in plan
     ]
-    summaries = _run_levels(
-        "fig6",
-        levels,
-        out_dir,
-        examples_path,
-        scenario_path=scenario_path or DIAGRAMS_DIR / "rock_pile.yaml",
-        physics=physics,
-        piles=piles,
-        seed=seed,
-        max_actions=max_actions,
-        starts=starts,
-        executor=executor,
-        record=record,
-        budget_clock=budget_clock,
-        max_opening=max_opening,
-    )
+    summaries = _run_levels("fig6", levels, out_dir, examples_path, runs)
+    piles, max_actions = runs.piles, runs.max_actions
     rows, summary_rows = [], []
     by_level: dict[tuple[str, str], list[float]] = {}
     for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
@@ -386,30 +364,23 @@ def _draw_fig6(ax, *, summary_rows: list[dict], paper: list[dict]) -> None:
 def run_budget_sweep(
     out_dir: Path,
     examples_path: Path,
+    runs: EpisodeRuns | None = None,
     *,
-    scenario_path: Path | None = None,
-    physics: str = "scenario",
-    piles: int = SWEEP_PILES,
-    seed: int = 0,
     budgets: tuple[float, ...] = SWEEP_EVALS,
     selectors: tuple[str, ...] = SWEEP_SELECTORS,
-    max_actions: int = SWEEP_ACTIONS,
-    starts: int = DEFAULT_STARTS,
-    executor=None,
-    record: bool = False,
     budget_mode: str = "evals",
-    budget_clock: str = "wall",
-    max_opening: float = MAX_OPENING,
 ) -> dict:
     """Success rate vs budget for each selector (one that needs no budget, such as ``knn``: one
-    level). ``budgets`` are planner evaluations (``budget_mode="evals"``) or seconds from the
-    depth image to the choice, selection overhead included, on ``budget_clock`` (``"time"``:
-    the paper's question, what a robot does with 1 s or 5 s). The planner sweeps its openings
-    up to ``max_opening``."""
+    level), on ``runs`` (default: :data:`SWEEP_PILES` piles of ``diagrams/rock_pile.yaml``, their
+    first :data:`SWEEP_ACTIONS` actions, not recorded). ``budgets`` are planner evaluations
+    (``budget_mode="evals"``) or seconds from the depth image to the choice, selection overhead
+    included, on ``runs.config.budget_clock`` (``"time"``: the paper's question, what a robot
+    does with 1 s or 5 s)."""
     if budget_mode not in ("evals", "time"):
         raise InputError(f"--budget-mode {budget_mode!r}", "evals or time")
+    runs = runs or default_runs(piles=SWEEP_PILES, max_actions=SWEEP_ACTIONS, record=False)
     in_time = budget_mode == "time"
-    on_cpu = in_time and budget_clock == "cpu"
+    on_cpu = in_time and runs.config.budget_clock == "cpu"
 
     def level(selector: str, budget: float | None) -> _Level:
         if budget is None:
@@ -429,22 +400,8 @@ def run_budget_sweep(
         for selector in selectors
         for budget in (budgets if _budgeted(selector) else (None,))
     ]
-    summaries = _run_levels(
-        "sweep",
-        levels,
-        out_dir,
-        examples_path,
-        scenario_path=scenario_path or DIAGRAMS_DIR / "rock_pile.yaml",
-        physics=physics,
-        piles=piles,
-        seed=seed,
-        max_actions=max_actions,
-        starts=starts,
-        executor=executor,
-        record=record,
-        budget_clock=budget_clock,
-        max_opening=max_opening,
-    )
+    summaries = _run_levels("sweep", levels, out_dir, examples_path, runs)
+    piles, max_actions = runs.piles, runs.max_actions
     unit = "budget_s" if in_time else "budget_evals"
     rows = []
     by_level: dict[tuple[str, str], list[float]] = {}

@@ -18,6 +18,7 @@ for its cell, it is not retried, and the experiment stops at once with its one-l
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import multiprocessing
@@ -31,32 +32,52 @@ from rockgrasp_drake.core.errors import SelectorFault
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.core.progress import print_progress
-from rockgrasp_drake.planning.plans import MAX_OPENING
-from rockgrasp_drake.selection import DEFAULT_STARTS
+from rockgrasp_drake.description.scenario import Scenario, scenario_from_yaml, scenario_yaml
+from rockgrasp_drake.experiments.stored_items import scenario_digest
+from rockgrasp_drake.selection import SelectorConfig
 
 
 @dataclass(frozen=True)
 class EpisodeCell:
-    """One clearing episode of an experiment."""
+    """One clearing episode of an experiment: what it runs on, how it chooses, how long.
+
+    ``scenario`` is the whole scenario as Drake's typed YAML
+    (:func:`~rockgrasp_drake.description.scenario.scenario_yaml`: the file, its named child and
+    its override text merged, the physics applied, the pile's seed set), so whatever a user
+    sets with ``--scenario``, ``--scenario-name``, ``--scenario-text`` or ``--physics`` reaches
+    the worker process as it is, and a new scenario setting needs no field here. ``config`` is
+    the :class:`~rockgrasp_drake.selection.SelectorConfig` the episode chooses with, whole
+    (its selector travels as a name, resolved in the worker)."""
 
     key: str
-    scenario_path: str
-    seed: int
-    selector: str
-    budget_s: float | None
-    budget_evals: int | None
+    scenario: str
+    config: SelectorConfig
     max_actions: int
     examples_path: str | None
     record: bool = False
-    #: k-NN starting points of the candidate list (:attr:`SelectorConfig.n_starts`).
-    starts: int = DEFAULT_STARTS
-    #: The physics the scenario runs under (:data:`~rockgrasp_drake.description.physics.
-    #: PHYSICS_NAMES`).
-    physics: str = "scenario"
-    #: What ``budget_s`` counts (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`).
-    budget_clock: str = "wall"
-    #: The planner's widest opening [m] (:attr:`SelectorConfig.max_opening`).
-    max_opening: float = MAX_OPENING
+
+    @classmethod
+    def of(
+        cls,
+        key: str,
+        scenario: Scenario,
+        seed: int,
+        config: SelectorConfig,
+        max_actions: int,
+        examples_path: str | Path | None,
+        record: bool = False,
+    ) -> EpisodeCell:
+        """The cell of ``scenario`` with its pile's seed set to ``seed``."""
+        seeded = copy.deepcopy(scenario)
+        seeded.seed = int(seed)
+        return cls(
+            key=key,
+            scenario=scenario_yaml(seeded),
+            config=config,
+            max_actions=int(max_actions),
+            examples_path=None if examples_path is None else str(examples_path),
+            record=record,
+        )
 
 
 _detectors: dict = {}
@@ -68,23 +89,11 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
     retries what raises (a plugin's fault would fail the same way again) and reports it as a
     failed item, where :func:`run_cells` is to stop with it (it pickles, for worker
     processes)."""
-    from rockgrasp_drake.description.physics import with_physics
-    from rockgrasp_drake.description.scenario import load_scenario
     from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.episode import run_episode
-    from rockgrasp_drake.selection import SelectorConfig
 
-    scenario = with_physics(load_scenario(cell.scenario_path), cell.physics)
-    scenario.seed = cell.seed
-    # The selector travels as its name and is resolved here, in the worker's own interpreter.
-    config = SelectorConfig(
-        selector=cell.selector,
-        budget_s=cell.budget_s,
-        budget_evals=cell.budget_evals,
-        budget_clock=cell.budget_clock,
-        n_starts=cell.starts,
-        max_opening=cell.max_opening,
-    )
+    scenario = scenario_from_yaml(cell.scenario, f"cell {cell.key}'s scenario")
+    config = cell.config
     detector = None
     if config.selector_class().uses_detector:
         if cell.examples_path not in _detectors:
@@ -120,8 +129,8 @@ def result_path(out_dir: Path, cell: EpisodeCell) -> Path:
 
 
 def _file_digest(path: str | None) -> str | None:
-    """A digest of a cell's input file (its scenario or example set): a file changed between
-    two runs of an experiment is another run."""
+    """A digest of a cell's example set: a file changed between two runs of an experiment is
+    another run."""
     if path is None:
         return None
     digest = hashlib.sha256()
@@ -132,18 +141,16 @@ def _file_digest(path: str | None) -> str | None:
 
 
 def cell_parameters(cell: EpisodeCell) -> dict:
-    """What a cell's episode depends on: its fields (but whether it is recorded) and the
-    contents of its input files."""
-    fields = asdict(cell)
-    fields.pop("record")
-    # Runs stored before these were settings used their defaults: the same cells.
-    if fields["budget_clock"] == "wall":
-        fields.pop("budget_clock")
-    if fields["max_opening"] == MAX_OPENING:
-        fields.pop("max_opening")
-    fields["scenario_digest"] = _file_digest(cell.scenario_path)
-    fields["examples_digest"] = _file_digest(cell.examples_path)
-    return fields
+    """What a cell's episode depends on: its scenario (by digest), its selector's whole
+    configuration, its length and its example set's contents (not whether it is recorded)."""
+    return {
+        "key": cell.key,
+        "scenario_digest": scenario_digest(cell.scenario),
+        **asdict(cell.config),  # field by field, so that a refusal names the one that differs
+        "max_actions": cell.max_actions,
+        "examples_path": cell.examples_path,
+        "examples_digest": _file_digest(cell.examples_path),
+    }
 
 
 def _stored_summary(out_dir: Path, cell: EpisodeCell) -> dict | None:
