@@ -6,13 +6,27 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.description.scenario import (
+    default_scenario_path,
+    load_scenario,
+    scenario_yaml,
+)
 
 # CI runs the property tests on a fixed sequence of examples (a red CI names a real failure, not
 # a lucky draw); elsewhere each run draws new ones.
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+
+def rock_pile_file(folder: Path, count: int) -> Path:
+    """A scenario file of the default rock pile with ``count`` rocks, made through the
+    scenarios' own override layer (not by editing the YAML's text), for commands that take
+    ``--scenario FILE``."""
+    path = Path(folder) / f"rock_pile_{count}.yaml"
+    scenario = load_scenario(default_scenario_path(), text=f"{{pile: {{count: {count}}}}}")
+    path.write_text(scenario_yaml(scenario))
+    return path
 
 
 @pytest.fixture(scope="session")

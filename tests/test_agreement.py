@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import rock_pile_file
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.experiments.agreement import run_agreement, stratified_choice, summarize
@@ -128,12 +129,7 @@ def test_experiment_agreement_small_writes_its_report_and_resumes(tmp_path, smal
 
     from rockgrasp_drake.core.recording import verify_recording
 
-    scenario = tmp_path / "five.yaml"
-    scenario.write_text(
-        (Path(__file__).parent.parent / "diagrams" / "rock_pile.yaml")
-        .read_text()
-        .replace("count: 11", "count: 5")
-    )
+    scenario = rock_pile_file(tmp_path, 5)
     out = tmp_path / "agreement"
     command = [
         sys.executable, "-m", "rockgrasp_drake.cli", "experiment", "agreement",

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import rock_pile_file
 
 from rockgrasp_drake.collect import collect, parts_dir
 from rockgrasp_drake.core.cores import usable_cores
@@ -147,9 +148,4 @@ def test_collect_killed_midway_resumes_with_every_pile_exactly_once(tmp_path):
 
 
 def _small_scenario_file(tmp_path: Path) -> Path:
-    from rockgrasp_drake.description.scenario import default_scenario_path
-
-    text = default_scenario_path().read_text().replace("count: 11", "count: 4")
-    path = tmp_path / "small.yaml"
-    path.write_text(text)
-    return path
+    return rock_pile_file(tmp_path, 4)

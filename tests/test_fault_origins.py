@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import rock_pile_file
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
@@ -28,7 +29,7 @@ from test_episode import ScriptedSelector, _one_rock_scenario
 
 import rockgrasp_drake.episode as episode_module
 import rockgrasp_drake.selectors as selectors_module
-from rockgrasp_drake import DIAGRAMS_DIR, REPO_ROOT
+from rockgrasp_drake import REPO_ROOT
 from rockgrasp_drake.choice import NoCandidate
 from rockgrasp_drake.cli.outcome import EXIT_PHYSICS_FAULT, EXIT_PLUGIN_FAULT, run_command
 from rockgrasp_drake.core.errors import FaultGuard, SelectorFault, SystemFault
@@ -414,11 +415,7 @@ def plugin_file(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def one_rock(tmp_path_factory) -> Path:
-    text = (DIAGRAMS_DIR / "rock_pile.yaml").read_text()
-    assert "count: 11" in text
-    path = tmp_path_factory.mktemp("scenario") / "one_rock.yaml"
-    path.write_text(text.replace("count: 11", "count: 1"))
-    return path
+    return rock_pile_file(tmp_path_factory.mktemp("scenario"), 1)
 
 
 @pytest.mark.slow

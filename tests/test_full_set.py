@@ -4,6 +4,7 @@ its folder, and the report written over what ran."""
 from pathlib import Path
 
 import pytest
+from conftest import rock_pile_file
 
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.cli import full_set, main, make_parser
@@ -38,10 +39,7 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
 def test_the_full_set_runs_each_part_into_its_folder_and_reports(
     tmp_path: Path, small_examples, monkeypatch
 ) -> None:
-    scenario = tmp_path / "three.yaml"
-    scenario.write_text(
-        (DIAGRAMS_DIR / "rock_pile.yaml").read_text().replace("count: 11", "count: 3")
-    )
+    scenario = rock_pile_file(tmp_path, 3)
     tiny_fig5 = (
         "fig5", "--scenario", str(scenario), "--piles", "1", "--starts", "2",
         "--rotations", "8", "--examples", str(small_examples),

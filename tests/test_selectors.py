@@ -5,10 +5,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import rock_pile_file
 from test_cli import run_cli
 
 from examples.my_selector import RotationHillClimb
-from rockgrasp_drake import DIAGRAMS_DIR, REPO_ROOT
+from rockgrasp_drake import REPO_ROOT
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
@@ -111,11 +112,7 @@ def test_clear_refuses_a_bad_selector_in_one_line() -> None:
 
 @pytest.fixture(scope="module")
 def three_rocks(tmp_path_factory) -> Path:
-    text = (DIAGRAMS_DIR / "rock_pile.yaml").read_text()
-    assert "count: 11" in text
-    path = tmp_path_factory.mktemp("scenario") / "three_rocks.yaml"
-    path.write_text(text.replace("count: 11", "count: 3"))
-    return path
+    return rock_pile_file(tmp_path_factory.mktemp("scenario"), 3)
 
 
 @pytest.mark.slow
