@@ -217,6 +217,7 @@ def select_grasp(
     started: float | None = None,
     record_steps: bool = False,
     avoid_W: np.ndarray | None = None,
+    plan_memo: dict | None = None,
 ) -> Selection:
     """Choose a grasp on ``perception`` within ``config``'s budget.
 
@@ -224,6 +225,11 @@ def select_grasp(
     now); a time budget runs from it. No contact is sampled within :data:`AVOID_RADIUS` of the
     points ``avoid_W`` (K, 3) (e.g. where the last grasps failed: the same spot, seen the same
     way, would be chosen again), unless that leaves nothing to grasp.
+
+    ``plan_memo``, a dict kept by the caller across choices on the same ``perception``, holds
+    every plan made: the planner is deterministic, so a candidate planned before (by another
+    method or budget choosing from the same frame, :mod:`rockgrasp_drake.experiments.decisions`)
+    is read back, not planned again. It still counts as one evaluation of the budget.
     """
     clock = config.clock()
     started = clock() if started is None else started
@@ -256,7 +262,13 @@ def select_grasp(
         planner = HandClosingPlanner(PerceivedScene(perception.points_W), config.planner_config())
 
     def evaluate(index: int) -> float:
-        plans[index] = planner.plan(candidates[index])
+        if plan_memo is None:
+            plans[index] = planner.plan(candidates[index])
+        else:
+            key = (candidate_key(candidates[index]), config.max_opening)
+            if key not in plan_memo:
+                plan_memo[key] = planner.plan(candidates[index])
+            plans[index] = plan_memo[key]
         return plans[index].quality
 
     def record(step) -> None:
@@ -292,6 +304,18 @@ def select_grasp(
         run=run,
         steps=steps,
     )
+
+
+def candidate_key(grasp: Grasp) -> bytes:
+    """The exact bytes of a grasp's parameters (approach, rotation, contact; the opening is the
+    planner's to choose): equal keys are the same candidate, whatever method proposed it."""
+    return np.concatenate(
+        [
+            np.asarray(grasp.approach, float),
+            [float(grasp.rotation)],
+            np.asarray(grasp.contact, float),
+        ]
+    ).tobytes()
 
 
 def _random_grasps(

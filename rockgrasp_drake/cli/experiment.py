@@ -34,6 +34,8 @@ from rockgrasp_drake.cli.options import (
     add_piles,
     add_scenario,
     add_seed,
+    add_selectors_argument,
+    add_starts_argument,
     int_in,
 )
 from rockgrasp_drake.core.errors import InputError
@@ -52,6 +54,7 @@ def add_experiment(sub) -> None:
     _add_table1(which)
     _add_fig5(which)
     _add_agreement(which)
+    _add_decisions(which)
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
@@ -219,6 +222,77 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             record=not args.no_record,
             max_opening=args.max_opening,
             deciles=None if args.deciles is None else tuple(args.deciles),
+        )
+
+
+def _add_decisions(which) -> None:
+    from rockgrasp_drake.experiments.decisions import BUDGETS, MAX_OBJECTS, METHODS, STATES
+    from rockgrasp_drake.selection import MAX_BUDGET_EVALS
+
+    de = which.add_parser(
+        "decisions",
+        help="every method and budget choosing from the same settled states, paired (decision "
+        "trials)",
+        description=f"Settled piles of 1 to {MAX_OBJECTS} rocks, each seen once: every method "
+        "at every budget chooses from the same depth frame with the same random draws, and its "
+        "grasp is executed in physics from the saved state. A plan or an outcome two choices "
+        "share is computed once. Success per method and budget (95 % Wilson), paired "
+        "differences per budget (bootstrap over states, McNemar's exact test), a plot. "
+        "States resume when rerun.",
+    )
+    add_scenario(de)
+    de.add_argument(
+        "--states",
+        type=int_in(1, 100_000),
+        default=STATES,
+        help=f"settled states to decide on ({STATES})",
+    )
+    add_selectors_argument(de, "compare", ", ".join(METHODS))
+    de.add_argument(
+        "--budgets",
+        type=int_in(1, MAX_BUDGET_EVALS),
+        nargs="+",
+        default=None,
+        metavar="N",
+        help=f"planner-evaluation budgets ({' '.join(map(str, BUDGETS))})",
+    )
+    add_starts_argument(de)
+    add_seed(de)
+    add_max_opening(de)
+    de.add_argument(
+        "--no-memo",
+        action="store_true",
+        help="plan and execute every choice afresh (the memo's check: the same results)",
+    )
+    add_examples(de)
+    add_executor_options(de, "states")
+    add_out(de)
+    add_json(de)
+    de.set_defaults(func=_cmd_decisions)
+
+
+def _cmd_decisions(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.decisions import BUDGETS, METHODS, run_decisions
+    from rockgrasp_drake.selection import SelectorConfig
+
+    check_output_folder(args.out, "decisions.md")
+    scenario = scenario_arg(args)
+    knn = detector(examples_path(args.examples, args.max_opening))
+    config = SelectorConfig(
+        budget_s=None, budget_evals=1, n_starts=args.starts, max_opening=args.max_opening
+    )
+    with OutputLock(args.out, "--out"):
+        return run_decisions(
+            scenario,
+            knn,
+            args.out,
+            states=args.states,
+            methods=tuple(args.selector or METHODS),
+            budgets=tuple(args.budgets or BUDGETS),
+            config=config,
+            seed=args.seed,
+            memo=not args.no_memo,
+            executor=executor(args),
         )
 
 

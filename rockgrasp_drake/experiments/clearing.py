@@ -31,7 +31,7 @@ from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.description.scenario import Scenario, load_scenario
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.paired import paired_difference
-from rockgrasp_drake.experiments.report import save_png, write_table
+from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.paper_results import read as read_paper
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.selectors import selector_class
@@ -92,19 +92,6 @@ def _median_evaluations(summaries: list[dict]) -> float:
         if action.get("evaluations") is not None
     ]
     return float(np.median(counts)) if counts else float("nan")
-
-
-def _plot(path: Path, draw) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    draw(ax)
-    fig.tight_layout()
-    save_png(fig, path)
-    plt.close(fig)
 
 
 @dataclass(frozen=True)
@@ -290,7 +277,9 @@ def run_fig6(
         paper_rows=paper,
         paper_title="The paper's averages (Figure 6)",
     )
-    _plot(Path(out_dir) / "fig6.png", partial(_draw_fig6, summary_rows=summary_rows, paper=paper))
+    plot_png(
+        Path(out_dir) / "fig6.png", partial(_draw_fig6, summary_rows=summary_rows, paper=paper)
+    )
     return {"rows": summary_rows, "paired": paired, "out": str(out_dir)}
 
 
@@ -453,23 +442,24 @@ def run_budget_sweep(
             "mean, bootstrap 95 % interval and the Wilcoxon signed-rank p, as in "
             "fig6_paired.md.",
         )
-    _plot(
+    plot_png(
         Path(out_dir) / "budget_sweep.png",
-        partial(_draw_sweep, rows=rows, selectors=selectors, unit=unit, on_cpu=on_cpu),
+        partial(draw_success_vs_budget, rows=rows, selectors=selectors, unit=unit, on_cpu=on_cpu),
     )
     return {"rows": rows, "paired": paired, "out": str(out_dir)}
 
 
-def _draw_sweep(
+def draw_success_vs_budget(
     ax,
     *,
     rows: list[dict],
     selectors: tuple[str, ...],
     unit: str = "budget_evals",
     on_cpu: bool = False,
+    title: str = "Success rate vs budget",
 ) -> None:
     """Each budgeted selector's success against its budget (95 % error bars); one without a
-    budget as a band."""
+    budget as a band. ``rows`` hold ``selector``, ``unit``, ``success`` and ``ci95_low/high``."""
     for selector in selectors:
         mine = [r for r in rows if r["selector"] == selector]
         if not _budgeted(selector):
@@ -494,5 +484,5 @@ def _draw_sweep(
     )
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1)
-    ax.set_title("Success rate vs budget")
+    ax.set_title(title)
     ax.legend()

@@ -284,9 +284,7 @@ def _record_curves(rrd: Path, means: dict[str, _MeanCurves], m: int, seed: int) 
         close_recording(rec, rrd)
 
 
-def _plot(
-    path: Path, means: dict[str, _MeanCurves], t_grid: np.ndarray, m: int, runs: int
-) -> None:
+def _plot(path: Path, means: dict[str, _MeanCurves], t_grid: np.ndarray, m: int, runs: int) -> None:
     """Figure 5(d, e, f) side by side."""
     import matplotlib
 

@@ -27,9 +27,7 @@ MAX_RECORDINGS = 20
 #: A table of more rows than this (one row per trial, a curve's points) is linked, not copied.
 MAX_EMBEDDED_ROWS = 60
 #: The order of the sections, by the experiments' main tables; others follow by name.
-ORDER = (
-    "table1", "fig4", "fig5", "fig6", "budget_sweep", "agreement", "physics", "knn_params"
-)
+ORDER = ("table1", "fig4", "fig5", "fig6", "budget_sweep", "agreement", "physics", "knn_params")
 
 _LINK = re.compile(r"(!?\[[^\]]*\]\()([^)\s]+)(\))")
 _HEADING = re.compile(r"^(#+)(\s)")
@@ -234,7 +232,7 @@ def report_html(text: str, title: str) -> str:
     """The report's Markdown as one self-contained HTML page (images stay linked files)."""
     body = markdown.markdown(text, extensions=["tables", "fenced_code"])
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{title}</title><style>{_STYLE}</style></head>\n<body>\n{body}\n</body></html>\n"
     )
 

@@ -49,7 +49,10 @@ class PairedDifference:
 
 
 def bootstrap_mean_interval(
-    values: Sequence[float], *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+    values: Sequence[float],
+    *,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
 ) -> tuple[float, float]:
     """The percentile bootstrap interval of the mean of ``values``."""

@@ -12,6 +12,21 @@ def save_png(fig, path: Path, dpi: int = 110) -> Path:
     return atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi))
 
 
+def plot_png(path: Path, draw, figsize: tuple[float, float] = (7.5, 4.5)) -> Path:
+    """One matplotlib axes drawn by ``draw(ax)``, written to ``path`` (:func:`save_png`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=figsize)
+    draw(ax)
+    fig.tight_layout()
+    save_png(fig, path)
+    plt.close(fig)
+    return Path(path)
+
+
 def _fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"

@@ -1,0 +1,320 @@
+"""Decision trials: every method and budget chooses from the same states, paired grasp by grasp.
+
+A clearing episode is a poor unit for telling two selection methods apart: after their first
+action the two never face the same pile again, so their difference carries the whole pile's
+noise, and most of an episode's time goes to motions whose outcome no method changes. Here the
+unit is one decision:
+
+1. **States.** Settled piles of 1 to 11 rocks (state ``i`` holds ``1 + i mod 11``, each its own
+   seeded pile), the mix an 11-rock clearing passes through from the full pile to the last rock.
+   Each is dropped and settled once and seen once by the camera (:class:`~rockgrasp_drake.
+   trials.TrialBench`): one depth frame per state.
+2. **The same choice problem.** Every method and budget chooses from that frame with the same
+   random generator (the same 2,000 random grasps, the same k-NN map, the same candidates;
+   :func:`~rockgrasp_drake.selection.select_grasp`). The planner is deterministic, so a
+   candidate's plan is made at most once per state and shared (``plan_memo``).
+3. **Execution.** The chosen grasp is executed in physics from the saved state and judged as in
+   an episode (:meth:`~rockgrasp_drake.trials.TrialBench.try_grasp`). Outcomes are memoized per
+   (state, grasp): a grasp two methods or two budgets choose runs once.
+4. **Report.** Per method and budget, the success rate with its 95 % Wilson interval; per pair of
+   methods at a budget, over the states both chose on, the paired difference with its bootstrap
+   interval (states resampled) and McNemar's exact test on the discordant states.
+
+A grasp the arm cannot execute (``no_ik``, ``collision``) is a failed decision here, as it is a
+failed action in an episode; a state on which a method finds no candidate is left out of its
+rate and of its pairs. Budgets are planner evaluations (deterministic on any machine).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from scipy.stats import binomtest
+
+from rockgrasp_drake.choice import NoCandidate
+from rockgrasp_drake.collect import pile_seed
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import Scenario
+from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, wilson_interval
+from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
+from rockgrasp_drake.experiments.report import plot_png, write_table
+from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
+from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_grasp
+from rockgrasp_drake.selectors import selector_class
+from rockgrasp_drake.trials import TrialBench
+
+#: The methods compared unless told others, and their budgets in planner evaluations.
+METHODS = ("ges", "grid", "mces", "random", "knn")
+BUDGETS = (2, 4, 8, 16, 32)
+#: States a run decides on unless told otherwise: 200 paired decisions a point.
+STATES = 200
+#: The largest pile of the state mix (the default scenario's 11 rocks).
+MAX_OBJECTS = 11
+#: What each level sets itself (the rest of the config is shared).
+_LEVEL_FIELDS = ("selector", "budget_s", "budget_evals")
+
+
+@dataclasses.dataclass(frozen=True)
+class Level:
+    """One method at one budget (``budget_evals`` None for a method without a budget)."""
+
+    selector: str
+    budget_evals: int | None
+
+    @property
+    def name(self) -> str:
+        return (
+            self.selector if self.budget_evals is None else f"{self.selector}@{self.budget_evals}"
+        )
+
+
+def levels_of(methods: tuple[str, ...], budgets: tuple[int, ...]) -> list[Level]:
+    """Every method at every budget; a method without a budget (``knn``) once."""
+    return [
+        Level(method, budget)
+        for method in methods
+        for budget in (budgets if selector_class(method).budgeted else (None,))
+    ]
+
+
+def state_scenario(scenario: Scenario, seed: int, index: int) -> Scenario:
+    """State ``index``'s pile: ``1 + index mod MAX_OBJECTS`` objects of ``scenario``'s kind,
+    its own seeded drop."""
+    pile = dataclasses.replace(scenario.pile, count=1 + index % MAX_OBJECTS)
+    return dataclasses.replace(scenario, pile=pile, seed=pile_seed(seed, "decisions", index))
+
+
+def decide_state(
+    scenario_yaml: str,
+    detector: GraspDetector,
+    seed: int,
+    index: int,
+    levels: tuple[Level, ...],
+    config: dict,
+    memo: bool = True,
+) -> dict:
+    """One work item: state ``index`` settled and seen once, every level's choice on its frame,
+    each distinct chosen grasp executed once (every one, with ``memo`` False)."""
+    base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+    scenario = state_scenario(base, seed, index)
+    bench = TrialBench(scenario)
+    plan_memo: dict | None = {} if memo else None
+    outcomes: dict[bytes, object] = {}
+    planner_calls = 0
+    results = {}
+    for level in levels:
+        level_config = SelectorConfig(
+            **{**config, "selector": level.selector, "budget_s": None},
+            budget_evals=level.budget_evals,
+        )
+        rng = rng_for(seed, "decisions", index)  # the same draws for every level
+        before = None if plan_memo is None else len(plan_memo)
+        try:
+            selection = select_grasp(
+                bench.perception, detector, level_config, rng, plan_memo=plan_memo
+            )
+        except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
+            selection = NoCandidate(str(err))
+        if isinstance(selection, NoCandidate):
+            results[level.name] = {"outcome": "no_candidate", "success": None}
+            continue
+        planner_calls += selection.evaluations if plan_memo is None else len(plan_memo) - before
+        key = candidate_key(selection.grasp) + np.float64(selection.grasp.opening).tobytes()
+        if key not in outcomes or not memo:
+            outcomes[key] = bench.try_grasp(
+                selection.grasp, selection.plan, selection.predicted_quality
+            )
+        result = outcomes[key]
+        results[level.name] = {
+            "outcome": result.outcome,
+            "robot_outcome": result.robot_outcome,
+            "success": bool(result.success),
+            "evaluations": selection.evaluations,
+            "planned_quality": selection.planned_quality,
+            "grasp": hashlib.sha256(key).hexdigest()[:16],
+        }
+    decisions = sum(r["success"] is not None for r in results.values())
+    return {
+        "state": index,
+        "objects": scenario.pile.count,
+        "pile_seed": scenario.seed,
+        "levels": results,
+        "decisions": decisions,
+        "executions": len(outcomes) if memo else decisions,
+        "planner_calls": planner_calls,
+        "evaluations": sum(r.get("evaluations", 0) for r in results.values()),
+    }
+
+
+def mcnemar_exact(a_only: int, b_only: int) -> float:
+    """McNemar's exact two-sided p-value from the discordant pairs: states where only ``a``
+    succeeded and where only ``b`` did (a binomial test of ``a_only`` out of their sum at 1/2;
+    1 when there is no discordant pair)."""
+    n = a_only + b_only
+    return 1.0 if n == 0 else float(binomtest(a_only, n, 0.5).pvalue)
+
+
+def level_rows(states: list[dict], levels: list[Level]) -> list[dict]:
+    """Each level's success over the states it chose on, with its 95 % Wilson interval."""
+    rows = []
+    for level in levels:
+        outcomes = [s["levels"][level.name]["success"] for s in states]
+        decided = [o for o in outcomes if o is not None]
+        n, k = len(decided), sum(decided)
+        low, high = wilson_interval(k, n)
+        rows.append(
+            {
+                "selector": level.selector,
+                "budget_evals": level.budget_evals or 0,
+                "states": n,
+                "successes": k,
+                "success": round(k / n, 3) if n else float("nan"),
+                "ci95_low": round(low, 3),
+                "ci95_high": round(high, 3),
+                "ci95_half_width": round((high - low) / 2, 3),
+            }
+        )
+    return rows
+
+
+def paired_rows(states: list[dict], levels: list[Level]) -> list[dict]:
+    """Every pair of methods at each budget (a method without a budget paired at every one)
+    over the states both chose on: the mean difference of success (a − b), its bootstrap 95 %
+    interval over states, and McNemar's exact p on the discordant states."""
+    budgets = sorted({lv.budget_evals for lv in levels if lv.budget_evals is not None})
+    rows = []
+    for budget in budgets or [None]:
+        here = [lv for lv in levels if lv.budget_evals in (budget, None)]
+        for j, a in enumerate(here):
+            for b in here[:j]:
+                pairs = [
+                    (s["levels"][a.name]["success"], s["levels"][b.name]["success"]) for s in states
+                ]
+                pairs = [(x, y) for x, y in pairs if x is not None and y is not None]
+                if not pairs:
+                    continue
+                d = [float(x) - float(y) for x, y in pairs]
+                low, high = bootstrap_mean_interval(d)
+                a_only = sum(x and not y for x, y in pairs)
+                b_only = sum(y and not x for x, y in pairs)
+                rows.append(
+                    {
+                        "budget_evals": budget or 0,
+                        "a": a.name,
+                        "b": b.name,
+                        "states": len(pairs),
+                        "mean_difference": round(float(np.mean(d)), 3),
+                        "ci_low": round(low, 3),
+                        "ci_high": round(high, 3),
+                        "a_only": a_only,
+                        "b_only": b_only,
+                        "mcnemar_p": round(mcnemar_exact(a_only, b_only), 4),
+                    }
+                )
+    return rows
+
+
+def run_decisions(
+    scenario: Scenario,
+    detector: GraspDetector,
+    out_dir: Path,
+    *,
+    states: int = STATES,
+    methods: tuple[str, ...] = METHODS,
+    budgets: tuple[int, ...] = BUDGETS,
+    config: SelectorConfig | None = None,
+    seed: int = 0,
+    memo: bool = True,
+    executor=None,
+) -> dict:
+    """Decision trials on ``states`` states (see the module docstring): decisions.md/.csv with
+    every level's rate, decisions_paired.md/.csv, a plot. ``config`` sets what the levels share
+    (the k-NN starts, the planner's sweep); each level sets the selector and its budget. One
+    work item per state, so an interrupted run resumes at the state."""
+    if states < 1:
+        raise InputError(f"--states {states}", "a positive number of states")
+    config = config or SelectorConfig(budget_s=None, budget_evals=1)
+    shared = {k: v for k, v in dataclasses.asdict(config).items() if k not in _LEVEL_FIELDS}
+    levels = levels_of(tuple(methods), tuple(budgets))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scenario_yaml = yaml_dump_typed(scenario)
+    items = [
+        (f"state {i}", (scenario_yaml, detector, seed, i, tuple(levels), shared, memo))
+        for i in range(states)
+    ]
+    fingerprint = {
+        "scenario": scenario_digest(scenario_yaml),
+        "detector": detector.fingerprint(),
+        "seed": seed,
+        "levels": [lv.name for lv in levels],
+        "config": shared,
+        "memo": memo,
+    }
+    done = run_items(
+        "decisions",
+        decide_state,
+        items,
+        out_dir,
+        fingerprint,
+        executor=executor,
+        what="state",
+        describe=lambda key, r: (
+            f"{key} ({r['objects']} objects): {r['decisions']} decisions, "
+            f"{r['executions']} executed"
+        ),
+    )
+    results = [done[key] for key, _ in items]
+    rows = level_rows(results, levels)
+    paired = paired_rows(results, levels)
+    decisions = sum(r["decisions"] for r in results)
+    executions = sum(r["executions"] for r in results)
+    calls = sum(r["planner_calls"] for r in results)
+    evaluations = sum(r["evaluations"] for r in results)
+    cost = {
+        "states": states,
+        "decisions": decisions,
+        "physics_executions": executions,
+        "executions_saved": decisions - executions,
+        "planner_calls": calls,
+        "planner_calls_saved": evaluations - calls,
+    }
+    widest = max((r["ci95_half_width"] for r in rows), default=float("nan"))
+    write_table(
+        out_dir,
+        "decisions",
+        rows,
+        title="Decision trials: success rate per method and budget, on the same states",
+        notes=f"{states} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method "
+        "and budget chose from each state's one depth frame with the same random draws, and "
+        "its grasp was executed in physics from the saved state. 95 % Wilson intervals, the "
+        f"widest ± {widest:.3f}. {decisions} decisions took {executions} physics executions "
+        f"and {calls} planner calls (the memo saved {decisions - executions} executions and "
+        f"{evaluations - calls} planner calls). Pairs: decisions_paired.md.",
+    )
+    write_table(
+        out_dir,
+        "decisions_paired",
+        paired,
+        title="Decision trials, paired: a − b on the same states at each budget",
+        notes="mean_difference: the mean over states of a's success minus b's; ci_low/ci_high "
+        "its bootstrap 95 % interval (states resampled); a_only/b_only the discordant states; "
+        "mcnemar_p McNemar's exact two-sided p on them.",
+    )
+    plot_png(
+        out_dir / "decisions.png",
+        partial(
+            draw_success_vs_budget,
+            rows=rows,
+            selectors=tuple(methods),
+            title="Decision trials: success vs budget, every method on the same states",
+        ),
+    )
+    return {"rows": rows, "paired": paired, "cost": cost, "out": str(out_dir)}

@@ -1,0 +1,124 @@
+"""Decision trials: the paired statistics against worked examples, and real trials on real
+settled states (every method on the same frame, a shared plan or grasp computed once)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import binom
+
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.experiments.decisions import (
+    Level,
+    level_rows,
+    levels_of,
+    mcnemar_exact,
+    paired_rows,
+    state_scenario,
+)
+from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
+
+
+@pytest.mark.parametrize(("a_only", "b_only"), [(0, 0), (5, 0), (1, 9), (3, 4), (12, 30)])
+def test_mcnemar_exact_is_the_two_sided_binomial_tail(a_only: int, b_only: int) -> None:
+    """Against the closed form: twice the smaller tail of Binomial(a_only + b_only, 1/2)."""
+    n = a_only + b_only
+    expected = 1.0 if n == 0 else min(1.0, 2 * binom.cdf(min(a_only, b_only), n, 0.5))
+    assert mcnemar_exact(a_only, b_only) == pytest.approx(expected, rel=1e-9)
+    assert mcnemar_exact(5, 0) == pytest.approx(2 / 32)  # the worked example: 2 · (1/2)^5
+
+
+def _states(outcomes: dict[str, list[bool | None]]) -> list[dict]:
+    n = len(next(iter(outcomes.values())))
+    return [
+        {"levels": {name: {"success": values[i]} for name, values in outcomes.items()}}
+        for i in range(n)
+    ]
+
+
+def test_paired_rows_on_a_worked_example() -> None:
+    """Ten states: a holds on 7, b on 4; a alone on 4 states, b alone on 1; a state where b
+    found no candidate is left out of the pair (and of b's rate)."""
+    a = [True, True, True, True, True, True, True, False, False, False]
+    b = [True, True, False, False, False, False, True, True, False, None]
+    levels = [Level("ges", 8), Level("grid", 8)]
+    states = _states({"ges@8": a, "grid@8": b})
+    (row,) = paired_rows(states, levels)
+    assert (row["a"], row["b"], row["states"]) == ("grid@8", "ges@8", 9)
+    assert (row["a_only"], row["b_only"]) == (1, 4)  # a is grid: grid alone on state 7
+    d = [float(y) - float(x) for x, y in zip(a[:9], b[:9], strict=True)]
+    assert row["mean_difference"] == round(np.mean(d), 3) == -0.333
+    low, high = bootstrap_mean_interval(d)
+    assert (row["ci_low"], row["ci_high"]) == (round(low, 3), round(high, 3))
+    assert row["mcnemar_p"] == round(2 * binom.cdf(1, 5, 0.5), 4) == 0.375
+    rates = {r["selector"]: r for r in level_rows(states, levels)}
+    assert (rates["ges"]["states"], rates["ges"]["successes"]) == (10, 7)
+    assert (rates["grid"]["states"], rates["grid"]["successes"]) == (9, 4)
+
+
+def test_a_method_without_a_budget_is_one_level_paired_at_every_budget() -> None:
+    levels = levels_of(("ges", "knn"), (2, 8))
+    assert [lv.name for lv in levels] == ["ges@2", "ges@8", "knn"]
+    states = _states({"ges@2": [True, False], "ges@8": [True, True], "knn": [False, False]})
+    pairs = [(r["budget_evals"], r["a"], r["b"]) for r in paired_rows(states, levels)]
+    assert pairs == [(2, "knn", "ges@2"), (8, "knn", "ges@8")]
+
+
+def test_the_state_mix_runs_from_one_object_to_the_full_pile() -> None:
+    scenario = load_scenario(default_scenario_path())
+    mix = [state_scenario(scenario, 0, i) for i in range(12)]
+    assert [s.pile.count for s in mix] == [*range(1, 12), 1]
+    assert len({s.seed for s in mix}) == 12  # each state its own pile
+    assert state_scenario(scenario, 0, 3).seed == mix[3].seed  # seeded: the same again
+    assert scenario.pile.count == 11  # the base scenario is not changed
+
+
+@pytest.mark.slow
+def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
+    tmp_path: Path, small_examples: Path
+) -> None:
+    """Real decision trials on two settled states (1 and 2 rocks), Greedy ES at 2 and 4
+    evaluations and the k-NN: with the memo, each distinct grasp ran in physics once and the
+    plans of ges@2 (the first two of ges@4's, the same draws) were read back; without it, every
+    choice ran afresh, with the same outcomes."""
+    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.experiments.decisions import run_decisions
+
+    scenario = load_scenario(default_scenario_path())
+    detector = GraspDetector.from_file(small_examples)
+    runs = {}
+    for memo in (True, False):
+        runs[memo] = run_decisions(
+            scenario,
+            detector,
+            tmp_path / f"memo_{memo}",
+            states=2,
+            methods=("ges", "knn"),
+            budgets=(2, 4),
+            memo=memo,
+        )
+    with_memo, without = runs[True], runs[False]
+    assert with_memo["rows"] == without["rows"] and with_memo["paired"] == without["paired"]
+    assert with_memo["cost"]["decisions"] == without["cost"]["decisions"] == 6
+    assert without["cost"]["physics_executions"] == 6
+    assert with_memo["cost"]["planner_calls_saved"] >= 2 * 2  # ges@2's two, on each state
+    assert without["cost"]["planner_calls_saved"] == 0
+    # Each state's choices are stored, so a rerun resumes without trials; with the memo, one
+    # execution per distinct grasp chosen on a state.
+    items = sorted((tmp_path / "memo_True" / "items").glob("*.json"))
+    assert len(items) == 2
+    stored = [json.loads(p.read_text())["result"] for p in items]
+    assert sorted(s["objects"] for s in stored) == [1, 2]
+    distinct = sum(len({v["grasp"] for v in s["levels"].values()}) for s in stored)
+    assert with_memo["cost"]["physics_executions"] == distinct
+    again = run_decisions(
+        scenario,
+        detector,
+        tmp_path / "memo_True",
+        states=2,
+        methods=("ges", "knn"),
+        budgets=(2, 4),
+    )
+    assert again["rows"] == with_memo["rows"]
+    assert (tmp_path / "memo_True" / "decisions.png").read_bytes()[:4] == b"\x89PNG"
