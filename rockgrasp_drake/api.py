@@ -194,6 +194,7 @@ def run_episode(
     budget_s: float | None = None,
     budget_evals: int | None = None,
     budget_clock: str = "wall",
+    planner_cost: float | None = None,
     starts: int | None = None,
     max_opening: float | None = None,
     max_actions: int = 40,
@@ -207,8 +208,10 @@ def run_episode(
     ``file.py:Class`` (:mod:`rockgrasp_drake.selectors`). The budget per choice:
     ``budget_s`` seconds and/or ``budget_evals`` planner evaluations (both limits apply when
     both are given); neither: 8 evaluations (the paper's 1 s regime; deterministic).
-    ``budget_clock``: what ``budget_s`` counts, ``"wall"`` (the robot's clock) or ``"cpu"``
-    (this process's CPU time, :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`).
+    ``budget_clock``: what ``budget_s`` counts, ``"wall"`` (the robot's clock), ``"cpu"``
+    (this process's CPU time) or ``"model"`` (seconds charged from a cost model, the same on
+    every machine: :mod:`rockgrasp_drake.optimization.model_clock`), whose ``planner_cost``
+    [s] is what a planner call costs (default: this planner's median).
     ``starts``: the k-NN's best grasps whose rotations are the candidates (default 10).
     ``max_opening``: the planner's widest fingertip opening [m] (default 0.16; the paper's 0.20).
     ``examples``: the k-NN's examples (default: the built-in set labelled with the same sweep,
@@ -232,6 +235,7 @@ def run_episode(
         budget_s=budget_s,
         budget_evals=8 if budget_s is None and budget_evals is None else budget_evals,
         budget_clock=budget_clock,
+        planner_cost_s=planner_cost,
         n_starts=DEFAULT_STARTS if starts is None else starts,
         max_opening=MAX_OPENING if max_opening is None else max_opening,
     )

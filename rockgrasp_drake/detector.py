@@ -27,6 +27,8 @@ from rockgrasp_drake.learning.knn import KnnRegressor
 #: knn-params``): at the 4 cm default grid k = 10 gave RMSE 0.659 and 48 % top-5 % overlap; k = 5
 #: 0.674 / 48 %, k = 20 0.660 / 49 %.
 DEFAULT_K = 10
+
+
 @dataclass
 class Prediction:
     """Predicted qualities of a batch of grasps, with the time it took (features included).

@@ -37,6 +37,13 @@ from rockgrasp_drake.grasp import (
     tilt_from_walls,
 )
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.optimization.model_clock import (
+    OWN_PLANNER_S,
+    ChargedOptimizer,
+    CostModel,
+    ModelClock,
+    check_planner_cost,
+)
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
 from rockgrasp_drake.planning import housing
@@ -67,10 +74,13 @@ MAX_BUDGET_EVALS = 100_000
 #: choice (the paper's 1 s and 5 s). ``cpu``: this process's CPU time (``time.process_time``,
 #: all its threads), so a budget buys the same computation whatever else runs on the machine;
 #: an experiment's workers each get a fixed share of the cores (:mod:`rockgrasp_drake.core.
-#: cores`), on which CPU time and wall time agree when nothing else runs.
+#: cores`), on which CPU time and wall time agree when nothing else runs. ``model``: seconds
+#: charged from a cost model, the same on every machine (:mod:`rockgrasp_drake.optimization.
+#: model_clock`; a fresh :class:`ModelClock` for each choice).
 BUDGET_CLOCKS: dict[str, Callable[[], float]] = {
     "wall": time.perf_counter,
     "cpu": time.process_time,
+    "model": ModelClock,
 }
 
 
@@ -99,12 +109,23 @@ class SelectorConfig:
     #: The planner's widest fingertip opening [m]: it sweeps 5 cm up to this in 0.5 cm steps
     #: (:func:`~rockgrasp_drake.planning.plans.sweep_up_to`; the paper's sweep: 0.20).
     max_opening: float = MAX_OPENING
+    #: What the model clock charges a planner evaluation [s] (``budget_clock`` ``model`` only;
+    #: None: this planner's own median, :data:`~rockgrasp_drake.optimization.model_clock.
+    #: OWN_PLANNER_S`).
+    planner_cost_s: float | None = None
 
     def __post_init__(self) -> None:
         """Refuse settings no run can honour, naming the CLI option that sets each."""
         budgeted = self.selector_class().budgeted
         if self.budget_clock not in BUDGET_CLOCKS:
             raise InputError(f"--budget-clock {self.budget_clock!r}", " or ".join(BUDGET_CLOCKS))
+        if self.planner_cost_s is not None:
+            if self.budget_clock != "model":
+                raise InputError(
+                    f"--planner-cost {self.planner_cost_s:g}",
+                    "--budget-clock model with it (the other clocks measure the planner)",
+                )
+            check_planner_cost(self.planner_cost_s)
         if self.budget_s is None and self.budget_evals is None and budgeted:
             raise InputError("--budget", "a time (seconds) or an evaluation count")
         if self.budget_s is not None and not 0 < self.budget_s <= MAX_BUDGET_S:
@@ -148,8 +169,16 @@ class SelectorConfig:
         return PlannerConfig.up_to(self.max_opening)
 
     def clock(self) -> Callable[[], float]:
-        """The clock of the time budget: its readings [s] (:data:`BUDGET_CLOCKS`)."""
+        """The clock of the time budget: its readings [s] (:data:`BUDGET_CLOCKS`); a new
+        :class:`ModelClock`, at 0, for the model clock."""
+        if self.budget_clock == "model":
+            return ModelClock()
         return BUDGET_CLOCKS[self.budget_clock]
+
+    def cost_model(self) -> CostModel:
+        """What the model clock charges (:class:`~rockgrasp_drake.optimization.model_clock.
+        CostModel`)."""
+        return CostModel(planner_s=self.planner_cost_s or OWN_PLANNER_S)
 
 
 class EmptyPileError(InputError):
@@ -236,10 +265,14 @@ def select_grasp(
     method = config.selector_class()
     if issubclass(method, FacetPlanner):
         return select_facet_grasp(perception, rng, started=started, avoid_W=avoid_W, clock=clock)
+    model = clock if isinstance(clock, ModelClock) else None
+    cost = config.cost_model()
     budget = None
     if method.budgeted:
         budget = Budget(seconds=config.budget_s, evaluations=config.budget_evals, clock=clock)
         budget.start(at=started)
+    if model is not None:  # the perception and the k-NN map, charged from the model
+        model.charge(cost.overhead_s)
     random = _random_grasps(perception, config, rng, avoid_W)
     prediction = detector.predict(perception.points_W, random)
     predicted = prediction.quality
@@ -255,6 +288,8 @@ def select_grasp(
             n_samples=config.n_samples,
         )
     )
+    if model is not None:
+        optimizer = ChargedOptimizer(optimizer, model, len(candidates))
     plans: dict[int, GraspPlan] = {}
     steps: list[SelectionStep] = []
     planner = None
@@ -269,6 +304,8 @@ def select_grasp(
             if key not in plan_memo:
                 plan_memo[key] = planner.plan(candidates[index])
             plans[index] = plan_memo[key]
+        if model is not None:
+            model.charge(cost.planner_s)
         return plans[index].quality
 
     def record(step) -> None:
@@ -280,11 +317,12 @@ def select_grasp(
             optimizer,
             evaluate,
             budget,
-            step_cost_estimate=_planner_seconds.estimate(),
+            step_cost_estimate=cost.planner_s if model else _planner_seconds.estimate(),
             on_step=record if record_steps else None,
         )
-        for step in run.trace:
-            _planner_seconds.add(step.evaluate_time)
+        if model is None:  # what this machine's planner took: the next choice's first guard
+            for step in run.trace:
+                _planner_seconds.add(step.evaluate_time)
     best_index, _ = optimizer.best()
     plan = plans.get(best_index)
     grasp = candidates[best_index]

@@ -78,10 +78,11 @@ def test_the_state_mix_runs_from_one_object_to_the_full_pile() -> None:
 def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     tmp_path: Path, small_examples: Path
 ) -> None:
-    """Real decision trials on two settled states (1 and 2 rocks), Greedy ES at 2 and 4
-    evaluations and the k-NN: with the memo, each distinct grasp ran in physics once and the
-    plans of ges@2 (the first two of ges@4's, the same draws) were read back; without it, every
-    choice ran afresh, with the same outcomes."""
+    """Real decision trials on two settled states (1 and 2 rocks), Greedy ES, MC ES and Grid
+    at 2 and 4 evaluations and the k-NN: with the memo, each distinct grasp ran in physics once,
+    each method ran once (its budget of 2 read off its run of 4) and a plan made for one method
+    was read back for another; without it, every choice ran afresh, with the same choices and
+    outcomes."""
     from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.experiments.decisions import run_decisions
 
@@ -94,14 +95,14 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
             detector,
             tmp_path / f"memo_{memo}",
             states=2,
-            methods=("ges", "knn"),
+            methods=("ges", "mces", "grid", "knn"),
             budgets=(2, 4),
             memo=memo,
         )
     with_memo, without = runs[True], runs[False]
     assert with_memo["rows"] == without["rows"] and with_memo["paired"] == without["paired"]
-    assert with_memo["cost"]["decisions"] == without["cost"]["decisions"] == 6
-    assert without["cost"]["physics_executions"] == 6
+    assert with_memo["cost"]["decisions"] == without["cost"]["decisions"] == 14
+    assert without["cost"]["physics_executions"] == 14
     assert with_memo["cost"]["planner_calls_saved"] >= 2 * 2  # ges@2's two, on each state
     assert without["cost"]["planner_calls_saved"] == 0
     # Each state's choices are stored, so a rerun resumes without trials; with the memo, one
@@ -112,12 +113,19 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     assert sorted(s["objects"] for s in stored) == [1, 2]
     distinct = sum(len({v["grasp"] for v in s["levels"].values()}) for s in stored)
     assert with_memo["cost"]["physics_executions"] == distinct
+    # Choice by choice the same: a smaller budget read off the longer run (the anytime
+    # property) is what a run of that budget chooses.
+    fresh = sorted((tmp_path / "memo_False" / "items").glob("*.json"))
+    for a, b in zip(items, fresh, strict=True):
+        assert json.loads(a.read_text())["result"]["levels"] == (
+            json.loads(b.read_text())["result"]["levels"]
+        )
     again = run_decisions(
         scenario,
         detector,
         tmp_path / "memo_True",
         states=2,
-        methods=("ges", "knn"),
+        methods=("ges", "mces", "grid", "knn"),
         budgets=(2, 4),
     )
     assert again["rows"] == with_memo["rows"]

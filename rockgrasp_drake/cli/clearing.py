@@ -122,6 +122,7 @@ def _episode_runs(args: argparse.Namespace, name: str, default_scenario: Path):
         for field, option in (
             ("n_starts", "starts"),
             ("budget_clock", "budget_clock"),
+            ("planner_cost_s", "planner_cost"),
             ("max_opening", "max_opening"),
         )
         if hasattr(args, option)

@@ -36,7 +36,9 @@ from rockgrasp_drake.cli.options import (
     add_seed,
     add_selectors_argument,
     add_starts_argument,
+    budget_seconds,
     int_in,
+    planner_cost,
 )
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
@@ -227,7 +229,6 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
 
 def _add_decisions(which) -> None:
     from rockgrasp_drake.experiments.decisions import BUDGETS, MAX_OBJECTS, METHODS, STATES
-    from rockgrasp_drake.selection import MAX_BUDGET_EVALS
 
     de = which.add_parser(
         "decisions",
@@ -249,12 +250,28 @@ def _add_decisions(which) -> None:
     )
     add_selectors_argument(de, "compare", ", ".join(METHODS))
     de.add_argument(
+        "--budget-mode",
+        choices=["evals", "model"],
+        default="evals",
+        help="evals: --budgets are planner evaluations; model: seconds on the model clock "
+        "(--planner-cost a planner call, the optimizers' measured step costs)",
+    )
+    de.add_argument(
         "--budgets",
-        type=int_in(1, MAX_BUDGET_EVALS),
+        type=str,
         nargs="+",
         default=None,
-        metavar="N",
-        help=f"planner-evaluation budgets ({' '.join(map(str, BUDGETS))})",
+        metavar="B",
+        help=f"evaluation counts ({' '.join(map(str, BUDGETS))}), or with --budget-mode model "
+        "seconds such as 0.5 or 500ms",
+    )
+    de.add_argument(
+        "--planner-cost",
+        type=planner_cost,
+        default=None,
+        metavar="S",
+        help="with --budget-mode model: what a planner call costs, e.g. 0.1 or 100ms, paper "
+        "(0.1 s) or own (this planner's median, the default)",
     )
     add_starts_argument(de)
     add_seed(de)
@@ -272,15 +289,24 @@ def _add_decisions(which) -> None:
 
 
 def _cmd_decisions(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.decisions import BUDGETS, METHODS, run_decisions
+    from rockgrasp_drake.experiments.decisions import METHODS, run_decisions
     from rockgrasp_drake.selection import SelectorConfig
 
     check_output_folder(args.out, "decisions.md")
     scenario = scenario_arg(args)
-    knn = detector(examples_path(args.examples, args.max_opening))
+    in_seconds = args.budget_mode == "model"
+    budgets = _decision_budgets(args.budgets, in_seconds)
+    if args.planner_cost is not None and not in_seconds:
+        raise InputError(f"--planner-cost {args.planner_cost:g}", "--budget-mode model with it")
     config = SelectorConfig(
-        budget_s=None, budget_evals=1, n_starts=args.starts, max_opening=args.max_opening
+        budget_s=None,
+        budget_evals=1,
+        budget_clock="model" if in_seconds else "wall",
+        planner_cost_s=args.planner_cost,
+        n_starts=args.starts,
+        max_opening=args.max_opening,
     )
+    knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
         return run_decisions(
             scenario,
@@ -288,12 +314,30 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             args.out,
             states=args.states,
             methods=tuple(args.selector or METHODS),
-            budgets=tuple(args.budgets or BUDGETS),
+            budgets=budgets,
+            in_seconds=in_seconds,
             config=config,
             seed=args.seed,
             memo=not args.no_memo,
             executor=executor(args),
         )
+
+
+def _decision_budgets(given: list[str] | None, in_seconds: bool) -> tuple:
+    """``--budgets`` of the decision trials: evaluation counts, or model seconds."""
+    from rockgrasp_drake.experiments.decisions import BUDGETS, MODEL_BUDGETS_S
+    from rockgrasp_drake.selection import MAX_BUDGET_EVALS
+
+    if given is None:
+        return MODEL_BUDGETS_S if in_seconds else BUDGETS
+    parse = budget_seconds if in_seconds else int_in(1, MAX_BUDGET_EVALS)
+    values = []
+    for text in given:
+        try:
+            values.append(parse(text))
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f"--budgets {text}", str(err)) from None
+    return tuple(values)
 
 
 def _time_step_ms(text: str) -> str:

@@ -292,17 +292,46 @@ def add_selector_arguments(p) -> None:
 
 
 #: ``--budget-clock`` choices: the keys of :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`.
-BUDGET_CLOCK_NAMES = ("wall", "cpu")
+BUDGET_CLOCK_NAMES = ("wall", "cpu", "model")
+
+
+def planner_cost(text: str) -> float:
+    """``--planner-cost``: ``paper`` (0.1 s), ``own`` (this planner's median) or a time such as
+    ``0.1``, ``100ms`` or ``1s``."""
+    from rockgrasp_drake.optimization.model_clock import (
+        MAX_PLANNER_S,
+        OWN_PLANNER_S,
+        PAPER_PLANNER_S,
+    )
+
+    named = {"paper": PAPER_PLANNER_S, "own": OWN_PLANNER_S}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    value = budget_seconds(text)
+    if value > MAX_PLANNER_S:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected at most {MAX_PLANNER_S:g} s a call")
+    return value
 
 
 def add_budget_clock(p) -> None:
-    """``--budget-clock wall|cpu``: what a time budget counts."""
+    """``--budget-clock wall|cpu|model`` (what a time budget counts) and ``--planner-cost``
+    (what the model clock charges a planner call)."""
     p.add_argument(
         "--budget-clock",
         choices=BUDGET_CLOCK_NAMES,
         default="wall",
-        help="what a time budget counts: wall, the robot's clock (the paper's; default), or "
-        "cpu, this process's CPU time (the same computation whatever else runs on the machine)",
+        help="what a time budget counts: wall, the robot's clock (the paper's; default); cpu, "
+        "this process's CPU time (the same computation whatever else runs on the machine); or "
+        "model, seconds charged from a cost model (--planner-cost a planner call, the "
+        "optimizers' measured step costs): the same choices on any machine",
+    )
+    p.add_argument(
+        "--planner-cost",
+        type=planner_cost,
+        default=None,
+        metavar="S",
+        help="with --budget-clock model: what a planner call costs, e.g. 0.1 or 100ms, paper "
+        "(0.1 s, the paper's planner) or own (this planner's median, 1.57 ms; the default)",
     )
 
 

@@ -53,6 +53,7 @@ def _cmd_clear(args: argparse.Namespace) -> dict:
         budget_s=args.budget,
         budget_evals=args.budget_evals,
         budget_clock=args.budget_clock,
+        planner_cost=args.planner_cost,
         starts=args.starts,
         max_opening=args.max_opening,
         max_actions=args.max_actions,

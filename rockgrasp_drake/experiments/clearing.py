@@ -160,6 +160,33 @@ def run_fig4(out_dir: Path, runs: EpisodeRuns | None = None) -> dict:
 
 
 @dataclass(frozen=True)
+class _Clock:
+    """How a time budget's clock shows in the cells' keys, the labels and the notes."""
+
+    name: str = "wall"
+    tag: str = ""
+    label: str = ""
+    words: str = "on the wall clock"
+    axis: str = "seconds"
+
+    @classmethod
+    def of(cls, config: SelectorConfig) -> _Clock:
+        if config.budget_clock == "cpu":
+            return cls("cpu", "_cpu", " CPU", "counted in each worker's CPU time", "CPU seconds")
+        if config.budget_clock == "model":
+            ms = config.cost_model().planner_s * 1000
+            return cls(
+                "model",
+                f"_model{ms:g}ms",
+                " model",
+                f"charged by the model clock ({ms:g} ms a planner call, the optimizers' "
+                "measured step costs)",
+                "model seconds",
+            )
+        return cls()
+
+
+@dataclass(frozen=True)
 class _Level:
     """A point of a clearing experiment: one selector at one budget, run on every pile.
     ``tag`` names the budget in the cells' keys."""
@@ -218,7 +245,7 @@ def run_fig6(
     (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
     runs = runs or default_runs(piles=5, max_actions=40)
     in_time = budget_mode == "time"
-    on_cpu = in_time and runs.config.budget_clock == "cpu"
+    clock = _Clock.of(runs.config) if in_time else _Clock()
     plan = [
         (method, budget, seconds, evals)
         for method in selectors
@@ -227,7 +254,7 @@ def run_fig6(
     levels = [
         _Level(
             method,
-            f"{budget}_{budget_mode}" + ("_cpu" if on_cpu else ""),
+            f"{budget}_{budget_mode}" + clock.tag,
             seconds if in_time else None,
             evals if budget_mode == "evals" else None,
         )
@@ -238,7 +265,7 @@ def run_fig6(
     rows, summary_rows = [], []
     by_level: dict[tuple[str, str], list[float]] = {}
     for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
-        label = f"{seconds:g} s" + (" CPU" if on_cpu else "") if in_time else f"{evals} evaluations"
+        label = f"{seconds:g} s{clock.label}" if in_time else f"{evals} evaluations"
         pile_rows = [_pile_row(summary) for summary in pile_summaries]
         for i, row in enumerate(pile_rows):
             rows.append({"method": method, "budget": label, "pile": i + 1, **row})
@@ -266,8 +293,8 @@ def run_fig6(
         notes=f"{piles} piles of 11 rocks, at most {max_actions} actions each; success = "
         "actions that lifted a rock / actions, mean ± std over the piles. Budgets as "
         + (
-            "the paper's seconds, counted in each worker's CPU time (not what else ran)."
-            if on_cpu
+            f"the paper's seconds, {clock.words} (not what else ran)."
+            if clock.name != "wall"
             else "the paper's wall-clock seconds (machine-dependent)."
             if in_time
             else "planner evaluations matched to the paper's regime (its planner took about "
@@ -369,19 +396,19 @@ def run_budget_sweep(
         raise InputError(f"--budget-mode {budget_mode!r}", "evals or time")
     runs = runs or default_runs(piles=SWEEP_PILES, max_actions=SWEEP_ACTIONS, record=False)
     in_time = budget_mode == "time"
-    on_cpu = in_time and runs.config.budget_clock == "cpu"
+    clock = _Clock.of(runs.config) if in_time else _Clock()
 
     def level(selector: str, budget: float | None) -> _Level:
         if budget is None:
             return _Level(selector, "0", None, None)
         if in_time:  # e.g. 250ms, 1000ms_cpu: the cells' keys of each clock apart
-            tag = f"{round(budget * 1000)}ms" + ("_cpu" if on_cpu else "")
+            tag = f"{round(budget * 1000)}ms" + clock.tag
             return _Level(selector, tag, float(budget), None)
         return _Level(selector, f"{int(budget)}", None, int(budget))
 
     def label(lv: _Level) -> str:
         if lv.budget_s is not None:
-            return f"{lv.budget_s:g} s" + (" CPU" if on_cpu else "")
+            return f"{lv.budget_s:g} s{clock.label}"
         return f"{lv.budget_evals or 0} evaluations"
 
     levels = [
@@ -416,8 +443,7 @@ def run_budget_sweep(
         )
     widest = max(r["ci95_half_width"] for r in rows)
     budget_words = (
-        "seconds a choice, selection overhead included, "
-        + ("counted in each worker's CPU time" if on_cpu else "on the wall clock")
+        "seconds a choice, selection overhead included, " + clock.words
         if in_time
         else "planner evaluations a choice"
     )
@@ -444,7 +470,9 @@ def run_budget_sweep(
         )
     plot_png(
         Path(out_dir) / "budget_sweep.png",
-        partial(draw_success_vs_budget, rows=rows, selectors=selectors, unit=unit, on_cpu=on_cpu),
+        partial(
+            draw_success_vs_budget, rows=rows, selectors=selectors, unit=unit, clock=clock.axis
+        ),
     )
     return {"rows": rows, "paired": paired, "out": str(out_dir)}
 
@@ -455,7 +483,7 @@ def draw_success_vs_budget(
     rows: list[dict],
     selectors: tuple[str, ...],
     unit: str = "budget_evals",
-    on_cpu: bool = False,
+    clock: str = "seconds",
     title: str = "Success rate vs budget",
 ) -> None:
     """Each budgeted selector's success against its budget (95 % error bars); one without a
@@ -477,11 +505,7 @@ def draw_success_vs_budget(
         )
         ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=selector)
     ax.set_xscale("log", base=2)
-    ax.set_xlabel(
-        ("CPU seconds" if on_cpu else "seconds") + " per choice"
-        if unit == "budget_s"
-        else "planner evaluations per choice"
-    )
+    ax.set_xlabel(f"{clock} per choice" if unit == "budget_s" else "planner evaluations per choice")
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1)
     ax.set_title(title)

@@ -22,7 +22,9 @@ unit is one decision:
 
 A grasp the arm cannot execute (``no_ik``, ``collision``) is a failed decision here, as it is a
 failed action in an episode; a state on which a method finds no candidate is left out of its
-rate and of its pairs. Budgets are planner evaluations (deterministic on any machine).
+rate and of its pairs. Budgets are planner evaluations, or seconds on the model clock
+(:mod:`rockgrasp_drake.optimization.model_clock`: a planner call and each optimizer's step
+charged from a cost model); both make the same choices on any machine.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from scipy.stats import binomtest
 
-from rockgrasp_drake.choice import NoCandidate
+from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.seeding import rng_for
@@ -46,6 +48,8 @@ from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, wilson_
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
+from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.planning.hand_closing import GraspPlan
 from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_grasp
 from rockgrasp_drake.selectors import selector_class
 from rockgrasp_drake.trials import TrialBench
@@ -53,6 +57,9 @@ from rockgrasp_drake.trials import TrialBench
 #: The methods compared unless told others, and their budgets in planner evaluations.
 METHODS = ("ges", "grid", "mces", "random", "knn")
 BUDGETS = (2, 4, 8, 16, 32)
+#: The budgets in model seconds: five points a factor of about 2 apart through the paper's 1 s
+#: and 5 s.
+MODEL_BUDGETS_S = (0.25, 0.5, 1.0, 2.0, 5.0)
 #: States a run decides on unless told otherwise: 200 paired decisions a point.
 STATES = 200
 #: The largest pile of the state mix (the default scenario's 11 rocks).
@@ -63,22 +70,35 @@ _LEVEL_FIELDS = ("selector", "budget_s", "budget_evals")
 
 @dataclasses.dataclass(frozen=True)
 class Level:
-    """One method at one budget (``budget_evals`` None for a method without a budget)."""
+    """One method at one budget: planner evaluations, or model seconds when ``in_seconds``
+    (``budget`` None for a method without a budget)."""
 
     selector: str
-    budget_evals: int | None
+    budget: float | None
+    in_seconds: bool = False
 
     @property
     def name(self) -> str:
-        return (
-            self.selector if self.budget_evals is None else f"{self.selector}@{self.budget_evals}"
+        if self.budget is None:
+            return self.selector
+        return f"{self.selector}@{self.budget:g}" + ("s" if self.in_seconds else "")
+
+    def config(self, shared: dict) -> SelectorConfig:
+        """The level's SelectorConfig: ``shared`` (the rest of the run's) with its selector and
+        budget (in seconds: on the model clock)."""
+        seconds = self.budget if self.in_seconds else None
+        evals = None if self.in_seconds or self.budget is None else int(self.budget)
+        return SelectorConfig(
+            **{**shared, "selector": self.selector, "budget_s": seconds, "budget_evals": evals}
         )
 
 
-def levels_of(methods: tuple[str, ...], budgets: tuple[int, ...]) -> list[Level]:
+def levels_of(
+    methods: tuple[str, ...], budgets: tuple[float, ...], in_seconds: bool = False
+) -> list[Level]:
     """Every method at every budget; a method without a budget (``knn``) once."""
     return [
-        Level(method, budget)
+        Level(method, budget, in_seconds and budget is not None)
         for method in methods
         for budget in (budgets if selector_class(method).budgeted else (None,))
     ]
@@ -91,6 +111,74 @@ def state_scenario(scenario: Scenario, seed: int, index: int) -> Scenario:
     return dataclasses.replace(scenario, pile=pile, seed=pile_seed(seed, "decisions", index))
 
 
+@dataclasses.dataclass(frozen=True)
+class _Choice:
+    """What a level chose: the grasp as planned (None: no candidate), and what it cost."""
+
+    grasp: Grasp | None
+    plan: GraspPlan | None
+    predicted: float
+    evaluations: int
+    reason: str | None = None
+
+
+def _choose(bench, detector, level_config, rng, plan_memo) -> Selection | NoCandidate:
+    try:
+        return select_grasp(bench.perception, detector, level_config, rng, plan_memo=plan_memo)
+    except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
+        return NoCandidate(str(err))
+
+
+def _after(selection: Selection | NoCandidate, n: int, plan_memo: dict, max_opening: float):
+    """The choice a run of ``n`` evaluations makes, read off a longer run on the same draws:
+    under an evaluation budget the loop's steps do not depend on the budget (it only stops),
+    so the best after ``n`` of them is what budget ``n`` returns (the anytime property)."""
+    if isinstance(selection, NoCandidate):
+        return _Choice(None, None, float("nan"), 0, selection.reason)
+    trace = selection.run.trace
+    done = min(n, len(trace))
+    best = trace[done - 1].best_index if done else 0
+    grasp = selection.candidates[best]
+    planned = {step.index for step in trace[:done]}  # this run's, not another method's
+    plan = plan_memo.get((candidate_key(grasp), max_opening)) if best in planned else None
+    if plan is not None:
+        grasp = Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact)
+    return _Choice(grasp, plan, selection.predicted_quality, done)
+
+
+def _choices(bench, detector, levels, config, seed, index, plan_memo) -> dict[str, _Choice]:
+    """Every level's choice on the state's frame, each with the same draws. With a plan memo
+    and evaluation budgets, each method runs once, at its largest budget, and its smaller
+    budgets are read off that run (:func:`_after`); otherwise every level runs on its own."""
+    choices: dict[str, _Choice] = {}
+    by_method: dict[str, list[Level]] = {}
+    for level in levels:
+        by_method.setdefault(level.selector, []).append(level)
+    for mine in by_method.values():
+        prefix = plan_memo is not None and all(
+            lv.budget is not None and not lv.in_seconds for lv in mine
+        )
+        runs = [max(mine, key=lambda lv: lv.budget)] if prefix else mine
+        for run in runs:
+            level_config = run.config(config)
+            rng = rng_for(seed, "decisions", index)  # the same draws for every level
+            selection = _choose(bench, detector, level_config, rng, plan_memo)
+            if prefix:
+                for level in mine:
+                    n = int(level.budget)
+                    choices[level.name] = _after(selection, n, plan_memo, config["max_opening"])
+            elif isinstance(selection, NoCandidate):
+                choices[run.name] = _Choice(None, None, float("nan"), 0, selection.reason)
+            else:
+                choices[run.name] = _Choice(
+                    selection.grasp,
+                    selection.plan,
+                    selection.predicted_quality,
+                    selection.evaluations,
+                )
+    return choices
+
+
 def decide_state(
     scenario_yaml: str,
     detector: GraspDetector,
@@ -100,57 +188,51 @@ def decide_state(
     config: dict,
     memo: bool = True,
 ) -> dict:
-    """One work item: state ``index`` settled and seen once, every level's choice on its frame,
-    each distinct chosen grasp executed once (every one, with ``memo`` False)."""
+    """One work item: state ``index`` settled and seen once, every level's choice on its frame
+    (:func:`_choices`), each distinct chosen grasp executed once (every one, with ``memo``
+    False: the memo's check)."""
     base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     scenario = state_scenario(base, seed, index)
     bench = TrialBench(scenario)
     plan_memo: dict | None = {} if memo else None
+    choices = _choices(bench, detector, levels, config, seed, index, plan_memo)
     outcomes: dict[bytes, object] = {}
-    planner_calls = 0
+    executions = 0
     results = {}
     for level in levels:
-        level_config = SelectorConfig(
-            **{**config, "selector": level.selector, "budget_s": None},
-            budget_evals=level.budget_evals,
-        )
-        rng = rng_for(seed, "decisions", index)  # the same draws for every level
-        before = None if plan_memo is None else len(plan_memo)
-        try:
-            selection = select_grasp(
-                bench.perception, detector, level_config, rng, plan_memo=plan_memo
-            )
-        except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
-            selection = NoCandidate(str(err))
-        if isinstance(selection, NoCandidate):
+        choice = choices[level.name]
+        if choice.grasp is None:
             results[level.name] = {"outcome": "no_candidate", "success": None}
             continue
-        planner_calls += selection.evaluations if plan_memo is None else len(plan_memo) - before
-        key = candidate_key(selection.grasp) + np.float64(selection.grasp.opening).tobytes()
+        key = candidate_key(choice.grasp) + np.float64(choice.grasp.opening).tobytes()
         if key not in outcomes or not memo:
-            outcomes[key] = bench.try_grasp(
-                selection.grasp, selection.plan, selection.predicted_quality
-            )
+            outcomes[key] = bench.try_grasp(choice.grasp, choice.plan, choice.predicted)
+            executions += 1
         result = outcomes[key]
         results[level.name] = {
             "outcome": result.outcome,
             "robot_outcome": result.robot_outcome,
             "success": bool(result.success),
-            "evaluations": selection.evaluations,
-            "planned_quality": selection.planned_quality,
+            "evaluations": choice.evaluations,
+            "planned_quality": None if choice.plan is None else choice.plan.quality,
             "grasp": hashlib.sha256(key).hexdigest()[:16],
         }
-    decisions = sum(r["success"] is not None for r in results.values())
+    evaluations = sum(r.get("evaluations", 0) for r in results.values())
     return {
         "state": index,
         "objects": scenario.pile.count,
         "pile_seed": scenario.seed,
         "levels": results,
-        "decisions": decisions,
-        "executions": len(outcomes) if memo else decisions,
-        "planner_calls": planner_calls,
-        "evaluations": sum(r.get("evaluations", 0) for r in results.values()),
+        "decisions": sum(r["success"] is not None for r in results.values()),
+        "executions": executions,
+        "planner_calls": evaluations if plan_memo is None else len(plan_memo),
+        "evaluations": evaluations,
     }
+
+
+def _unit(levels: list[Level]) -> str:
+    """The rows' budget column: ``budget_s`` (model seconds) or ``budget_evals``."""
+    return "budget_s" if any(lv.in_seconds for lv in levels) else "budget_evals"
 
 
 def mcnemar_exact(a_only: int, b_only: int) -> float:
@@ -172,7 +254,7 @@ def level_rows(states: list[dict], levels: list[Level]) -> list[dict]:
         rows.append(
             {
                 "selector": level.selector,
-                "budget_evals": level.budget_evals or 0,
+                _unit(levels): level.budget or 0,
                 "states": n,
                 "successes": k,
                 "success": round(k / n, 3) if n else float("nan"),
@@ -188,10 +270,10 @@ def paired_rows(states: list[dict], levels: list[Level]) -> list[dict]:
     """Every pair of methods at each budget (a method without a budget paired at every one)
     over the states both chose on: the mean difference of success (a − b), its bootstrap 95 %
     interval over states, and McNemar's exact p on the discordant states."""
-    budgets = sorted({lv.budget_evals for lv in levels if lv.budget_evals is not None})
+    budgets = sorted({lv.budget for lv in levels if lv.budget is not None})
     rows = []
     for budget in budgets or [None]:
-        here = [lv for lv in levels if lv.budget_evals in (budget, None)]
+        here = [lv for lv in levels if lv.budget in (budget, None)]
         for j, a in enumerate(here):
             for b in here[:j]:
                 pairs = [
@@ -206,7 +288,7 @@ def paired_rows(states: list[dict], levels: list[Level]) -> list[dict]:
                 b_only = sum(y and not x for x, y in pairs)
                 rows.append(
                     {
-                        "budget_evals": budget or 0,
+                        _unit(levels): budget or 0,
                         "a": a.name,
                         "b": b.name,
                         "states": len(pairs),
@@ -228,21 +310,26 @@ def run_decisions(
     *,
     states: int = STATES,
     methods: tuple[str, ...] = METHODS,
-    budgets: tuple[int, ...] = BUDGETS,
+    budgets: tuple[float, ...] = BUDGETS,
+    in_seconds: bool = False,
     config: SelectorConfig | None = None,
     seed: int = 0,
     memo: bool = True,
     executor=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring): decisions.md/.csv with
-    every level's rate, decisions_paired.md/.csv, a plot. ``config`` sets what the levels share
-    (the k-NN starts, the planner's sweep); each level sets the selector and its budget. One
-    work item per state, so an interrupted run resumes at the state."""
+    every level's rate, decisions_paired.md/.csv, a plot. ``budgets`` are planner evaluations,
+    or with ``in_seconds`` seconds on the model clock (``config.planner_cost_s`` a planner call:
+    :mod:`rockgrasp_drake.optimization.model_clock`). ``config`` sets what the levels share
+    (the k-NN starts, the planner's sweep, the planner's cost); each level sets the selector and
+    its budget. One work item per state, so an interrupted run resumes at the state."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
+    if in_seconds and config.budget_clock != "model":
+        config = dataclasses.replace(config, budget_clock="model")
     shared = {k: v for k, v in dataclasses.asdict(config).items() if k not in _LEVEL_FIELDS}
-    levels = levels_of(tuple(methods), tuple(budgets))
+    levels = levels_of(tuple(methods), tuple(budgets), in_seconds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
@@ -314,6 +401,8 @@ def run_decisions(
             draw_success_vs_budget,
             rows=rows,
             selectors=tuple(methods),
+            unit=_unit(levels),
+            clock="model seconds",
             title="Decision trials: success vs budget, every method on the same states",
         ),
     )

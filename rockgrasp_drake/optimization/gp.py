@@ -337,7 +337,6 @@ class GaussianProcess:
         return -0.5 * float(r @ r) - 0.5 * logdet - 0.5 * t * math.log(TWO_PI)
 
 
-
 # ``grasp_kernel`` is re-exported for the modules that still import it from here; its home is
 # optimization.kernels, and every public name is importable from rockgrasp_drake.optimization.
 __all__ = [

@@ -357,8 +357,20 @@ def _checked_settings(
         )
     camera = None if p_W_camera is None else as_vec3(p_W_camera, "p_W_camera")
     return _Settings(
-        thr, cos_normal, radius, min_pts, min_w, max_f, eps, cos_tilt, n_hyp, n_score, seed,
-        exclude_support, (lo_q, hi_q), camera,
+        thr,
+        cos_normal,
+        radius,
+        min_pts,
+        min_w,
+        max_f,
+        eps,
+        cos_tilt,
+        n_hyp,
+        n_score,
+        seed,
+        exclude_support,
+        (lo_q, hi_q),
+        camera,
     )
 
 
@@ -481,11 +493,19 @@ def segment_facets(
     """
     pts = as_points(points_W, "points_W", allow_empty=False)
     s = _checked_settings(
-        distance_threshold=distance_threshold, normal_angle_deg=normal_angle_deg,
-        normal_radius=normal_radius, min_points=min_points, min_width=min_width,
-        max_facets=max_facets, cluster_eps=cluster_eps, exclude_support=exclude_support,
-        support_max_tilt_deg=support_max_tilt_deg, extent_percentiles=extent_percentiles,
-        n_hypotheses=n_hypotheses, n_score_points=n_score_points, seed=seed,
+        distance_threshold=distance_threshold,
+        normal_angle_deg=normal_angle_deg,
+        normal_radius=normal_radius,
+        min_points=min_points,
+        min_width=min_width,
+        max_facets=max_facets,
+        cluster_eps=cluster_eps,
+        exclude_support=exclude_support,
+        support_max_tilt_deg=support_max_tilt_deg,
+        extent_percentiles=extent_percentiles,
+        n_hypotheses=n_hypotheses,
+        n_score_points=n_score_points,
+        seed=seed,
         p_W_camera=p_W_camera,
     )
     normals, normals_given = _unit_normals(pts, normals_W, s.normal_radius)
