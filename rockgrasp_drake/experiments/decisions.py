@@ -49,6 +49,7 @@ from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.optimization.model_clock import STEP_MS
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_grasp
 from rockgrasp_drake.selectors import selector_class
@@ -374,6 +375,18 @@ def run_decisions(
         "planner_calls_saved": evaluations - calls,
     }
     widest = max((r["ci95_half_width"] for r in rows), default=float("nan"))
+    model = config.cost_model()
+    clock = (
+        {"planner_s": model.planner_s, "overhead_s": model.overhead_s, "step_ms": STEP_MS}
+        if in_seconds
+        else None
+    )
+    budgets_are = (
+        f"model seconds (a planner call {model.planner_s * 1000:g} ms, the perception "
+        f"{model.overhead_s:g} s, each optimizer's step as bench optimizer measured it)"
+        if in_seconds
+        else "planner evaluations"
+    )
     write_table(
         out_dir,
         "decisions",
@@ -381,7 +394,8 @@ def run_decisions(
         title="Decision trials: success rate per method and budget, on the same states",
         notes=f"{states} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method "
         "and budget chose from each state's one depth frame with the same random draws, and "
-        "its grasp was executed in physics from the saved state. 95 % Wilson intervals, the "
+        f"its grasp was executed in physics from the saved state. Budgets in {budgets_are}. "
+        "95 % Wilson intervals, the "
         f"widest ± {widest:.3f}. {decisions} decisions took {executions} physics executions "
         f"and {calls} planner calls (the memo saved {decisions - executions} executions and "
         f"{evaluations - calls} planner calls). Pairs: decisions_paired.md.",
@@ -406,4 +420,4 @@ def run_decisions(
             title="Decision trials: success vs budget, every method on the same states",
         ),
     )
-    return {"rows": rows, "paired": paired, "cost": cost, "out": str(out_dir)}
+    return {"rows": rows, "paired": paired, "cost": cost, "clock": clock, "out": str(out_dir)}
