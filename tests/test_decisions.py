@@ -130,3 +130,49 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     )
     assert again["rows"] == with_memo["rows"]
     assert (tmp_path / "memo_True" / "decisions.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_difference_is_turned_around_when_its_pair_is_stored_the_other_way() -> None:
+    from rockgrasp_drake.experiments.decisions import difference
+
+    stored = [
+        {"budget_s": 1.0, "a": "grid@1s", "b": "ges@1s", "mean_difference": -0.2, "ci_low": -0.3,
+         "ci_high": -0.1, "a_only": 1, "b_only": 5, "states": 20, "mcnemar_p": 0.2},
+    ]  # fmt: skip
+    row = difference(stored, "ges", "grid", 1.0)
+    assert (row["a"], row["b"], row["mean_difference"]) == ("ges@1s", "grid@1s", 0.2)
+    assert (row["ci_low"], row["ci_high"], row["a_only"], row["b_only"]) == (0.1, 0.3, 5, 1)
+    assert difference(stored, "grid", "ges", 1.0)["mean_difference"] == -0.2
+    assert difference(stored, "ges", "grid", 5.0) is None
+
+
+@pytest.mark.slow
+def test_the_planner_cost_curve_runs_decision_trials_at_each_cost(
+    tmp_path: Path, small_examples: Path
+) -> None:
+    """One state, two costs: at 1 s a call a 1 s budget buys one evaluation at most (the
+    perception takes 0.1 s), at this planner's own cost many; a row per cost and pair."""
+    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.experiments.decisions import run_planner_cost_curve
+
+    scenario = load_scenario(default_scenario_path(), text="{pile: {count: 2}}")
+    result = run_planner_cost_curve(
+        scenario,
+        GraspDetector.from_file(small_examples),
+        tmp_path,
+        states=1,
+        costs=(1.57e-3, 1.0),
+        budgets=(1.0,),
+    )
+    assert [(r["planner_cost_s"], r["difference"]) for r in result["rows"]] == [
+        (1.57e-3, "ges - grid"), (1.57e-3, "mces - ges"), (1.0, "ges - grid"), (1.0, "mces - ges")
+    ]  # fmt: skip
+    for cost, most in (("1.57ms", None), ("1000ms", 1)):
+        (item,) = (tmp_path / f"cost_{cost}" / "items").glob("*.json")
+        levels = json.loads(item.read_text())["result"]["levels"]
+        evaluations = {name: v["evaluations"] for name, v in levels.items()}
+        if most is None:
+            assert evaluations["ges@1s"] > 50
+        else:
+            assert max(evaluations.values()) <= most
+    assert (tmp_path / "planner_cost.png").read_bytes()[:4] == b"\x89PNG"

@@ -57,6 +57,7 @@ def add_experiment(sub) -> None:
     _add_fig5(which)
     _add_agreement(which)
     _add_decisions(which)
+    _add_planner_cost(which)
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
@@ -319,6 +320,65 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             config=config,
             seed=args.seed,
             memo=not args.no_memo,
+            executor=executor(args),
+        )
+
+
+def _add_planner_cost(which) -> None:
+    from rockgrasp_drake.experiments.decisions import CURVE_BUDGETS_S, STATES
+
+    pc = which.add_parser(
+        "planner-cost",
+        help="Greedy ES - Grid and MC ES - Greedy ES against the planner's cost (decision trials "
+        "on the model clock)",
+        description="The paper's closing claim, that Greedy ES's advantage is more pronounced "
+        "when the planner takes longer, tested: decision trials of Greedy ES, Grid and MC ES in "
+        f"model seconds ({' and '.join(f'{b:g} s' for b in CURVE_BUDGETS_S)}) at each "
+        "--costs planner cost, each into OUT/cost_<ms>ms; the paired differences against the "
+        "cost in a table and a plot. States resume when rerun.",
+    )
+    add_scenario(pc)
+    pc.add_argument(
+        "--states", type=int_in(1, 100_000), default=STATES, help=f"states a cost ({STATES})"
+    )
+    pc.add_argument(
+        "--costs",
+        type=planner_cost,
+        nargs="+",
+        default=None,
+        metavar="S",
+        help="planner costs a call: own (this planner's median), 0.01, paper (0.1 s), 1s "
+        "(the default: all four)",
+    )
+    add_starts_argument(pc)
+    add_seed(pc)
+    add_max_opening(pc)
+    add_examples(pc)
+    add_executor_options(pc, "states")
+    add_out(pc)
+    add_json(pc)
+    pc.set_defaults(func=_cmd_planner_cost)
+
+
+def _cmd_planner_cost(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.experiments.decisions import CURVE_COSTS, run_planner_cost_curve
+    from rockgrasp_drake.selection import SelectorConfig
+
+    check_output_folder(args.out, "planner_cost.md")
+    scenario = scenario_arg(args)
+    config = SelectorConfig(
+        budget_s=None, budget_evals=1, n_starts=args.starts, max_opening=args.max_opening
+    )
+    knn = detector(examples_path(args.examples, args.max_opening))
+    with OutputLock(args.out, "--out"):
+        return run_planner_cost_curve(
+            scenario,
+            knn,
+            args.out,
+            states=args.states,
+            costs=tuple(args.costs or CURVE_COSTS),
+            config=config,
+            seed=args.seed,
             executor=executor(args),
         )
 

@@ -49,7 +49,12 @@ from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.optimization.model_clock import STEP_MS
+from rockgrasp_drake.optimization.model_clock import (
+    OWN_PLANNER_S,
+    PAPER_PLANNER_S,
+    STEP_MS,
+    check_planner_cost,
+)
 from rockgrasp_drake.planning.hand_closing import GraspPlan
 from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_grasp
 from rockgrasp_drake.selectors import selector_class
@@ -421,3 +426,113 @@ def run_decisions(
         ),
     )
     return {"rows": rows, "paired": paired, "cost": cost, "clock": clock, "out": str(out_dir)}
+
+
+#: The planner costs of the curve [s]: this planner's own, 10 ms, the paper's 0.1 s, and 1 s (a
+#: dynamics planner such as GraspIt); the budgets [model s] and the differences it follows.
+CURVE_COSTS = (OWN_PLANNER_S, 0.01, PAPER_PLANNER_S, 1.0)
+CURVE_BUDGETS_S = (1.0, 5.0)
+CURVE_PAIRS = (("ges", "grid"), ("mces", "ges"))
+_CURVE_COLUMNS = ("states", "mean_difference", "ci_low", "ci_high", "a_only", "b_only", "mcnemar_p")
+
+
+def difference(paired: list[dict], a: str, b: str, budget: float) -> dict | None:
+    """The paired row ``a − b`` at ``budget`` from :func:`paired_rows` (which orders each pair
+    its own way: a row of ``b − a`` is turned around)."""
+    names = {f"{a}@{budget:g}s", a}, {f"{b}@{budget:g}s", b}
+    for row in paired:
+        if row["budget_s"] != budget:
+            continue
+        if row["a"] in names[0] and row["b"] in names[1]:
+            return row
+        if row["a"] in names[1] and row["b"] in names[0]:
+            return {
+                **row,
+                "a": row["b"],
+                "b": row["a"],
+                "mean_difference": -row["mean_difference"],
+                "ci_low": -row["ci_high"],
+                "ci_high": -row["ci_low"],
+                "a_only": row["b_only"],
+                "b_only": row["a_only"],
+            }
+    return None
+
+
+def run_planner_cost_curve(
+    scenario: Scenario,
+    detector: GraspDetector,
+    out_dir: Path,
+    *,
+    states: int = STATES,
+    costs: tuple[float, ...] = CURVE_COSTS,
+    budgets: tuple[float, ...] = CURVE_BUDGETS_S,
+    config: SelectorConfig | None = None,
+    seed: int = 0,
+    executor=None,
+) -> dict:
+    """The paper's closing claim, that Greedy ES's advantage "is more pronounced when the grasp
+    planner requires more time", tested: decision trials in model seconds
+    (:func:`run_decisions`, Greedy ES, Grid and MC ES on the same states) at each planner cost
+    of ``costs``, each into ``out_dir/cost_<ms>ms``; then Greedy ES − Grid and MC ES − Greedy
+    ES at each budget against the planner's cost (planner_cost.md/.csv, planner_cost.png)."""
+    config = config or SelectorConfig(budget_s=None, budget_evals=1)
+    out_dir = Path(out_dir)
+    methods = tuple(dict.fromkeys(m for pair in CURVE_PAIRS for m in pair))
+    rows = []
+    for cost in costs:
+        at_cost = dataclasses.replace(
+            config, budget_clock="model", planner_cost_s=check_planner_cost(cost)
+        )
+        result = run_decisions(
+            scenario,
+            detector,
+            out_dir / f"cost_{cost * 1000:g}ms",
+            states=states,
+            methods=methods,
+            budgets=budgets,
+            in_seconds=True,
+            config=at_cost,
+            seed=seed,
+            executor=executor,
+        )
+        for budget in budgets:
+            for a, b in CURVE_PAIRS:
+                row = difference(result["paired"], a, b, budget)
+                if row is not None:
+                    rows.append(
+                        {
+                            "planner_cost_s": cost,
+                            "budget_s": budget,
+                            "difference": f"{a} - {b}",
+                            **{k: row[k] for k in _CURVE_COLUMNS},
+                        }
+                    )
+    write_table(
+        out_dir,
+        "planner_cost",
+        rows,
+        title="What a method's advantage depends on: paired differences against the planner's cost",
+        notes=f"Decision trials in model seconds on {states} states at each planner cost "
+        "(each cost's tables in its cost_<ms>ms folder): a − b over the same states, bootstrap "
+        "95 % interval, McNemar's exact p. The paper: Greedy ES's advantage 'is more pronounced "
+        "when the grasp planner requires more time'.",
+    )
+    plot_png(out_dir / "planner_cost.png", partial(_draw_curve, rows=rows))
+    return {"rows": rows, "out": str(out_dir)}
+
+
+def _draw_curve(ax, *, rows: list[dict]) -> None:
+    """Each difference at each budget against the planner's cost, with its 95 % interval."""
+    for key in dict.fromkeys((r["difference"], r["budget_s"]) for r in rows):
+        mine = [r for r in rows if (r["difference"], r["budget_s"]) == key]
+        x = np.array([r["planner_cost_s"] for r in mine])
+        y = np.array([r["mean_difference"] for r in mine])
+        err = np.array([y - [r["ci_low"] for r in mine], [r["ci_high"] for r in mine] - y])
+        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"{key[0]}, {key[1]:g} s")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("planner cost per call [s] (model clock)")
+    ax.set_ylabel("paired difference of success")
+    ax.set_title("Greedy ES's advantage against the planner's cost")
+    ax.legend()
