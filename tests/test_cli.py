@@ -231,14 +231,15 @@ def test_scene_with_user_meshes(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_clear_with_twelve_mixed_object_files(tmp_path: Path, small_examples, monkeypatch) -> None:
-    """Open, self-intersecting, concave, millimetre and URDF/SDF objects settle and are grasped."""
+def test_clear_with_mixed_object_files(tmp_path: Path, small_examples, monkeypatch) -> None:
+    """Open, self-intersecting, concave, thin-walled, millimetre and URDF/SDF objects settle and
+    are grasped: every file the example writes is one object of the pile."""
     from examples.mixed_meshes import write_mixed_meshes
 
     monkeypatch.setenv("ROCKGRASP_CACHE", str(tmp_path / "cache"))  # decompositions go here
 
     folder = tmp_path / "mixed"
-    write_mixed_meshes(folder)
+    files = write_mixed_meshes(folder)
     rrd = tmp_path / "mixed.rrd"
     done = run_cli(
         "clear",
@@ -254,7 +255,7 @@ def test_clear_with_twelve_mixed_object_files(tmp_path: Path, small_examples, mo
     )
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout.strip().splitlines()[-1])
-    assert result["objects"] == 12 and result["actions"] == 1
+    assert result["objects"] == len(files) == 16 and result["actions"] == 1
     assert result["end_reason"] == "max_actions"  # settled, seen, one grasp executed
     verify_recording(rrd)
 
