@@ -538,24 +538,40 @@ def _interrupt_between_steps() -> Iterator[Callable[[], int | None]]:
     Python callback Drake happens to be running (a test that presses Ctrl-C once saw it lost
     about once in three runs of the whole suite). A second signal raises at once. The flag
     reads as the signal's number. Off the main thread (where signals cannot be handled)
-    nothing changes."""
+    nothing changes.
+
+    A signal is never lost: one that arrived but was not raised (the episode ended, or a
+    system's fault ended it, before the loop's next check) is sent again once the previous
+    handlers are back, so it does what it would have done outside the episode (a worker
+    process told to stop by SIGTERM ends, instead of going back to its pool's queue).
+    """
     if threading.current_thread() is not threading.main_thread():
         yield lambda: None
         return
     received: list[int] = []
+    raised: list[bool] = []
 
     def handler(signum, frame) -> None:
         if received:
+            raised.append(True)
             raise Interrupted(signum)
         received.append(signum)
+
+    def check() -> int | None:
+        if received:
+            raised.append(True)  # the loop raises it
+            return received[0]
+        return None
 
     handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     previous = {signum: signal.signal(signum, handler) for signum in handled}
     try:
-        yield lambda: received[0] if received else None
+        yield check
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)
+        if received and not raised:
+            signal.raise_signal(received[0])
 
 
 def _describe(record: ActionRecord, referee: RefereeRecord | None = None) -> str:

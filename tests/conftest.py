@@ -18,6 +18,17 @@ settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
+#: Fixtures that settle a pile, build an example set or simulate a scene: a test that uses one
+#: is ``slow`` (``pytest -m "not slow"``, the fast lane, leaves it out), whatever it asserts.
+SLOW_FIXTURES = frozenset({"small_examples", "settled_frame", "simulated", "mixed"})
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Mark every test that uses one of :data:`SLOW_FIXTURES` ``slow``."""
+    for item in items:
+        if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
 
 def rock_pile_file(folder: Path, count: int) -> Path:
     """A scenario file of the default rock pile with ``count`` rocks, made through the

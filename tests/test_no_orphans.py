@@ -297,3 +297,29 @@ def test_rockgrasp_clear_killed_while_building_its_examples_leaves_no_process(tm
         for proc in procs:
             _kill_session(proc.pid)
             proc.wait(timeout=30)
+
+
+def test_a_signal_an_episode_did_not_raise_is_sent_again_after_it() -> None:
+    """A SIGTERM that reaches a worker during an episode which then ends by a fault (a plugin's,
+    before the loop's next check) is not swallowed: it is sent again once the episode's handler
+    is gone, so the worker ends instead of going back to its pool (once seen: a fig6 whose
+    plugin failed waited on such a worker at exit). Here SIGHUP stands for it."""
+    import signal
+
+    from rockgrasp_drake.episode import _interrupt_between_steps
+
+    seen = []
+    previous = signal.signal(signal.SIGHUP, lambda signum, frame: seen.append(signum))
+    try:
+        with pytest.raises(ValueError, match="the plugin's fault"):
+            with _interrupt_between_steps():
+                os.kill(os.getpid(), signal.SIGHUP)
+                assert seen == []  # held by the episode's flag, not delivered yet
+                raise ValueError("the plugin's fault")
+        assert seen == [signal.SIGHUP]
+        with _interrupt_between_steps() as interrupted:  # raised by the loop: not sent again
+            os.kill(os.getpid(), signal.SIGHUP)
+            assert interrupted() == signal.SIGHUP
+        assert seen == [signal.SIGHUP]
+    finally:
+        signal.signal(signal.SIGHUP, previous)

@@ -218,10 +218,30 @@ def _stopped_on_interrupt(pool: ProcessPoolExecutor) -> Iterator[ProcessPoolExec
         yield pool
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
-        for child in multiprocessing.active_children():
-            child.terminate()
+        _end_children()
         raise
     pool.shutdown(wait=True)
+
+
+#: How long a terminated worker may take to end before it is killed [s].
+TERMINATE_GRACE_S = 5.0
+
+
+def _end_children() -> None:
+    """SIGTERM to every child process, then SIGKILL to any still alive after
+    :data:`TERMINATE_GRACE_S`: a worker that catches SIGTERM (an episode turns it into an
+    interrupt between steps) and is then held up must not keep its parent from exiting, which
+    joins its children at exit (once seen: a fig6 whose plugin failed printed its line and then
+    waited on a worker for ten minutes)."""
+    children = multiprocessing.active_children()
+    for child in children:
+        child.terminate()
+    deadline = time.monotonic() + TERMINATE_GRACE_S
+    for child in children:
+        child.join(max(0.0, deadline - time.monotonic()))
+        if child.is_alive():
+            child.kill()
+            child.join(1.0)
 
 
 class RayExecutor:
