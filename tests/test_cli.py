@@ -139,6 +139,7 @@ def _bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
     ]
 
 
+@pytest.mark.slow
 def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
     out = tmp_path / "out"
     cases = _bad_cases(tmp_path)
@@ -158,6 +159,7 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path: Path) -> None:
     assert written == [], f"a refused run wrote {written}"
 
 
+@pytest.mark.slow
 def test_every_command_has_help() -> None:
     for args in (
         ["--help"],
@@ -171,6 +173,7 @@ def test_every_command_has_help() -> None:
         assert "usage" in done.stdout
 
 
+@pytest.mark.slow
 def test_diagram_writes_the_episode_wiring(tmp_path: Path) -> None:
     done = run_cli("diagram", "--out", str(tmp_path), "--json")
     assert done.returncode == 0, done.stderr[-2000:]

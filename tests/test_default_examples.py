@@ -5,6 +5,8 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
+
 from rockgrasp_drake.default_examples import LABEL_SOURCES, default_examples_path, labels_digest
 
 CHECKOUT = Path(__file__).resolve().parent.parent
@@ -21,6 +23,7 @@ def _copy_sources(to: Path) -> Path:
     return to
 
 
+@pytest.mark.slow
 def test_the_digest_follows_the_planner_and_the_station_but_not_their_prose(tmp_path) -> None:
     root = _copy_sources(tmp_path)
     before = labels_digest(root)

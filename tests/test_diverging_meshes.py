@@ -81,6 +81,7 @@ def _folder(tmp_path: Path) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_the_u_channel_is_found_out_and_settles_as_point_contact(tmp_path: Path) -> None:
     warnings: list[str] = []
     started = time.perf_counter()
@@ -139,6 +140,7 @@ def test_diverged_objects_names_the_runaway_one(tmp_path: Path) -> None:
     assert [s.name for s in diverged_objects(plant, context, bodies, specs)] == ["u_channel"]
 
 
+@pytest.mark.slow
 def test_scene_with_the_u_channel_ends_in_a_clear_success(tmp_path: Path) -> None:
     """The real command, as the issue ran it: never "internal error"."""
     folder = _folder(tmp_path)
@@ -170,6 +172,7 @@ _BOX = st.tuples(
 )
 
 
+@pytest.mark.slow
 @FEW
 @given(boxes=st.lists(_BOX, min_size=1, max_size=4))
 def test_random_unions_of_boxes_and_plates_settle_or_are_refused(tmp_path_factory, boxes) -> None:

@@ -96,6 +96,7 @@ def _top_down_grasp(scenario) -> Selection:
     return _selection(Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact), plan)
 
 
+@pytest.mark.slow
 def test_executor_reports_no_ik_then_grasps_lifts_and_bins_a_rock(tmp_path, monkeypatch):
     """Also: the lifted rock is simulated while the hand may hold it (never locked), not on
     the way home, and rests (locked) in the bin."""
@@ -200,6 +201,7 @@ def test_same_seed_gives_the_same_episode(three_rocks, small_examples):
     assert first["actions"] == 2
 
 
+@pytest.mark.slow
 def test_a_fault_in_the_physics_fails_the_action_and_ends_the_episode_cleanly(
     monkeypatch, tmp_path
 ):
@@ -233,6 +235,7 @@ def test_a_fault_in_the_physics_fails_the_action_and_ends_the_episode_cleanly(
     assert len(read_text_log(rrd, OUTCOME_ENTITY)) == 1
 
 
+@pytest.mark.slow
 def test_the_episode_ends_at_the_step_its_executor_is_done():
     """A Simulator monitor ends the episode at the step at which the executor's ``status`` says
     it is done (here the first selection offers nothing), not at the end of the runner's next

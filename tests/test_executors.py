@@ -43,6 +43,7 @@ def die_once(marker: str, x: int) -> int:
     return -x
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_local_executor_retries_and_reports_failures_while_the_rest_finish(tmp_path, workers):
     executor = LocalExecutor(workers, retries=1)
@@ -74,6 +75,7 @@ def threads_in_use(_: int) -> tuple[int, list[int], int]:
     return compute_threads(), blas, numba.get_num_threads()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(usable_cores() < 2, reason="needs 2 cores to share")
 def test_each_worker_uses_its_share_of_the_cores():
     share = usable_cores() // 2
@@ -83,6 +85,7 @@ def test_each_worker_uses_its_share_of_the_cores():
         assert blas and all(n == share for n in blas)
 
 
+@pytest.mark.slow
 def test_a_dying_worker_costs_its_item_one_attempt(tmp_path):
     executor = LocalExecutor(2, retries=1)
     items = [("x", (die_once, str(tmp_path / "x"), 3)), ("y", (square, 5))]
@@ -90,6 +93,7 @@ def test_a_dying_worker_costs_its_item_one_attempt(tmp_path):
     assert out == {"x": -3, "y": 25}
 
 
+@pytest.mark.slow
 def test_ray_collect_equals_local_collect(small_scenario, tmp_path):
     local = collect(small_scenario, tmp_path / "local.npz", piles=2, grasps=12, seed=5)
     ray_executor = RayExecutor(workers=2)
@@ -108,6 +112,7 @@ def test_ray_collect_equals_local_collect(small_scenario, tmp_path):
     np.testing.assert_array_equal(a.grasps.contact, b.grasps.contact)
 
 
+@pytest.mark.slow
 def test_collect_killed_midway_resumes_with_every_pile_exactly_once(tmp_path):
     out = tmp_path / "examples.npz"
     cmd = [

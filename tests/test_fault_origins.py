@@ -312,6 +312,7 @@ def _nothing_to_grasp_episode(rrd: Path | None = None, **kwargs) -> dict:
     )
 
 
+@pytest.mark.slow
 def test_drake_failing_to_step_is_still_a_physics_fault(monkeypatch) -> None:
     def failing(simulator, t):  # the injected fault: Drake's own RuntimeError out of AdvanceTo
         raise RuntimeError("injected: the SAP solver failed to converge")
@@ -322,6 +323,7 @@ def test_drake_failing_to_step_is_still_a_physics_fault(monkeypatch) -> None:
     assert summary["end_detail"] == "injected: the SAP solver failed to converge"
 
 
+@pytest.mark.slow
 def test_a_fault_a_system_recorded_is_not_taken_for_the_physics(monkeypatch, tmp_path) -> None:
     """Were a system's exception to reach the runner changed into a RuntimeError, the fault its
     guard recorded still names it."""
@@ -342,6 +344,7 @@ def test_a_fault_a_system_recorded_is_not_taken_for_the_physics(monkeypatch, tmp
     check_recording(tmp_path / "x.rrd")
 
 
+@pytest.mark.slow
 def test_a_bug_in_the_executor_is_the_executors_fault(monkeypatch, tmp_path) -> None:
     def broken(self, context, st):
         raise KeyError("a bug put into the executor")

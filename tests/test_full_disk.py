@@ -235,6 +235,7 @@ _STUCK_CLOSE = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_sigterm_ends_a_process_whose_flush_is_stuck(tiny_disk: Path) -> None:
     """Rerun's flush stuck on the full disk (its writer dead, the flush unanswered): SIGTERM
     still ends the process within seconds, its partial file removed, the old file intact."""

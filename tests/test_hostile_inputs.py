@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rerun as rr
 from test_dataset import _dataset, _rewrite
 
@@ -342,6 +343,7 @@ def _run(argv: list[str], out: Path, capsys) -> tuple[int, str]:
     return code, capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_hostile_corpus_ends_with_exit_2_and_one_line(
     tmp_path: Path, capsys, monkeypatch
 ) -> None:
@@ -366,6 +368,7 @@ def test_the_hostile_corpus_ends_with_exit_2_and_one_line(
     assert Path("/dev/null").is_char_device() and Path("/dev/full").is_char_device()
 
 
+@pytest.mark.slow
 def test_a_directives_file_that_includes_itself_is_refused_in_a_real_process(
     tmp_path: Path,
 ) -> None:
@@ -410,6 +413,7 @@ def test_an_unexpected_error_is_one_line_with_exit_1(capsys, monkeypatch) -> Non
     assert "Traceback" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_run_killed_without_warning_leaves_nothing_the_next_run_trips_on(
     tmp_path: Path,
 ) -> None:

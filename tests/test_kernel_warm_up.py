@@ -15,6 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import rockgrasp_drake
 
 PACKAGE = Path(rockgrasp_drake.__file__).parent
@@ -58,6 +60,7 @@ def kernels_called_from_python() -> set[str]:
     return called
 
 
+@pytest.mark.slow
 def test_the_source_reading_finds_the_housing_kernel() -> None:
     """The reading itself: the kernel that the dome missed on some machines is in the set, and a
     kernel only ever called from compiled code (the SAT pair test) is not."""
@@ -96,6 +99,7 @@ print("missing", *missing)
 """
 
 
+@pytest.mark.slow
 def test_the_warm_up_loads_every_kernel_python_calls() -> None:
     called = sorted(kernels_called_from_python())
     done = subprocess.run(

@@ -54,6 +54,7 @@ def _inside_some_piece(spec, q) -> bool:
     return any(Delaunay(v).find_simplex(q) >= 0 for v, _ in spec.hulls)
 
 
+@pytest.mark.slow
 def test_closed_convex_meshes_are_their_own_hull(tmp_path: Path) -> None:
     radius, (a, b, c) = 0.04, (0.05, 0.03, 0.02)
     _write(o3d.geometry.TriangleMesh.create_sphere(radius, 40), tmp_path / "ball.obj")
@@ -76,6 +77,7 @@ def test_closed_convex_meshes_are_their_own_hull(tmp_path: Path) -> None:
         assert np.linalg.norm(signed_volume_and_centroid(*obj.solid())[1]) < 1e-9
 
 
+@pytest.mark.slow
 def test_very_fine_meshes_are_simplified_first(tmp_path: Path) -> None:
     fine = o3d.geometry.TriangleMesh.create_sphere(0.04, 120)
     assert len(fine.triangles) > 2 * MAX_TRIANGLES
@@ -162,6 +164,7 @@ def test_decompositions_are_cached(mixed, tmp_path_factory) -> None:
             np.testing.assert_array_equal(v1, v2)
 
 
+@pytest.mark.slow
 def test_a_ball_dropped_in_the_cup_stays_inside() -> None:
     """A concave object rests and holds like it looks: not like its convex hull."""
     folder_specs = None

@@ -399,6 +399,7 @@ def test_spread_coupler_mirrors_f1():
     np.testing.assert_allclose(p1 * [1, -1, 1], p2, atol=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compliant", [False, True], ids=["point", "hydroelastic"])
 def test_thumb_blocked_at_its_proximal_link_breaks_away_and_curls(compliant: bool):
     # The open thumb F3 lies flat along +x; closing swings its proximal link up through the

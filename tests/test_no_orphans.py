@@ -153,6 +153,7 @@ def _wait_for(condition, seconds: float, proc: subprocess.Popen, what: str, log:
     [(signal.SIGKILL, "main"), (signal.SIGTERM, "main"), (signal.SIGKILL, "thread")],
     ids=["SIGKILL", "SIGTERM", "SIGKILL-pool-in-thread"],
 )
+@pytest.mark.slow
 def test_workers_end_when_their_parent_is_killed(tmp_path, signum, where):
     script = tmp_path / "parent.py"
     script.write_text(PARENT)
@@ -192,6 +193,7 @@ def sleep_then(seconds: float, value: int) -> int:
     return value
 
 
+@pytest.mark.slow
 def test_workers_started_from_a_thread_that_ends_keep_working():
     """PR_SET_PDEATHSIG fires when the *thread* that started a worker ends: a pool started from
     a thread that ends while the parent works on must not lose its workers."""
@@ -311,11 +313,10 @@ def test_a_signal_an_episode_did_not_raise_is_sent_again_after_it() -> None:
     seen = []
     previous = signal.signal(signal.SIGHUP, lambda signum, frame: seen.append(signum))
     try:
-        with pytest.raises(ValueError, match="the plugin's fault"):
-            with _interrupt_between_steps():
-                os.kill(os.getpid(), signal.SIGHUP)
-                assert seen == []  # held by the episode's flag, not delivered yet
-                raise ValueError("the plugin's fault")
+        with pytest.raises(ValueError, match="the plugin's fault"), _interrupt_between_steps():
+            os.kill(os.getpid(), signal.SIGHUP)
+            assert seen == []  # held by the episode's flag, not delivered yet
+            raise ValueError("the plugin's fault")
         assert seen == [signal.SIGHUP]
         with _interrupt_between_steps() as interrupted:  # raised by the loop: not sent again
             os.kill(os.getpid(), signal.SIGHUP)

@@ -72,6 +72,7 @@ def _mc(seed: int, start: int, **kw) -> MonteCarloEntropySearch:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("family", ["gp_draw", "sinusoids"])
 def test_entropy_search_reaches_zero_regret_before_grid(family):
     make = _gp_function if family == "gp_draw" else _sinusoids
@@ -220,6 +221,7 @@ def test_wall_clock_budgets_hold_within_5_percent(seconds):
         assert res.best_value == max(s.value for s in res.trace)
 
 
+@pytest.mark.slow
 def test_a_cpu_time_budget_counts_computation_not_waiting():
     # A planner that waits 20 ms (another process has the core) and one that computes 20 ms:
     # on the CPU clock the waiting is free, on the wall clock both spend the budget.

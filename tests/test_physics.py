@@ -62,6 +62,7 @@ def test_the_floor_is_the_reference_with_a_step_5_percent_longer():
     assert reference.plant_config.time_step == REFERENCE_TIME_STEP  # a copy was changed
 
 
+@pytest.mark.slow
 def test_a_bench_started_from_another_tries_grasps_on_the_same_pile(one_rock):  # noqa: F811
     scenario, bench, good = one_rock
     twin = TrialBench(scenario, start_from=bench)

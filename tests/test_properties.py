@@ -16,6 +16,7 @@ import string
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -85,6 +86,7 @@ DOCUMENT = yaml.load((DIAGRAMS_DIR / "rock_pile.yaml").read_text(), Loader=_TagK
 LEAVES = _leaves(DOCUMENT)
 
 
+@pytest.mark.slow
 @SLOW
 @given(where=st.sampled_from(LEAVES), value=VALUES)
 def test_a_scenario_with_any_one_value_changed_loads_or_is_refused_in_one_line(
@@ -145,6 +147,7 @@ TEXTS = st.one_of(
     ),
     text=TEXTS,
 )
+@pytest.mark.slow
 def test_every_option_parses_or_is_refused_in_one_line(command, text: str) -> None:
     words, required, option = command
     err = io.StringIO()

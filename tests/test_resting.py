@@ -1,6 +1,7 @@
 """Resting objects: locked while at rest away from the action, their contacts filtered."""
 
 import numpy as np
+import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 
@@ -35,6 +36,7 @@ def _settled_pile(scenario):
     return simulator, station, simulator.get_mutable_context()
 
 
+@pytest.mark.slow
 def test_resting_objects_lock_stay_put_and_wake(small_scenario):
     simulator, station, context = _settled_pile(small_scenario)
     plant, bodies = station.plant, station.object_bodies
@@ -87,6 +89,7 @@ def _object_distances(station, context, k: int) -> np.ndarray:
     return out
 
 
+@pytest.mark.slow
 def test_wake_gap_sleeps_the_action_and_wakes_what_moves_near(small_scenario):
     """With a wake gap, nothing near the grasp is kept awake; an object wakes when a moving
     object or a robot link comes within the gap of it, exactly the ones pairwise distances

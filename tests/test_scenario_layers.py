@@ -101,6 +101,7 @@ def test_a_scenario_travels_as_typed_yaml_and_comes_back_the_same() -> None:
     assert scenario_yaml(back) == text and back.pile.count == 2
 
 
+@pytest.mark.slow
 def test_every_command_that_reads_a_scenario_takes_its_layers() -> None:
     """``--scenario-text`` reaches the scenario: a bad override is refused by every command
     (exit 2, one line naming it) before any work."""

@@ -97,6 +97,7 @@ def test_the_example_climbs_the_rotations_within_the_budget() -> None:
     assert everything.stop_reason == "done" and everything.evaluations == problem.m
 
 
+@pytest.mark.slow
 def test_clear_refuses_a_bad_selector_in_one_line() -> None:
     for spec, needle in (
         ("no_such_module:Thing", "was not found"),

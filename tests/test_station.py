@@ -47,6 +47,7 @@ def test_station_ports_and_joints(scenario) -> None:
         assert diagram.HasOutputPort(name), name
 
 
+@pytest.mark.slow
 def test_arms_hold_home(scenario) -> None:
     diagram, station, _ = build_scene_diagram(scenario)
     simulator = initialize_scene(diagram, station, scenario)

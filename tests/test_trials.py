@@ -28,6 +28,7 @@ def one_rock():
     return scenario, bench, good
 
 
+@pytest.mark.slow
 def test_a_trial_is_what_the_same_grasp_does_in_a_full_episode(one_rock):
     scenario, bench, good = one_rock
     trial = bench.try_grasp(good.grasp, good.plan)
