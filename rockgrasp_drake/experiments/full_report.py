@@ -27,7 +27,18 @@ MAX_RECORDINGS = 20
 #: A table of more rows than this (one row per trial, a curve's points) is linked, not copied.
 MAX_EMBEDDED_ROWS = 60
 #: The order of the sections, by the experiments' main tables; others follow by name.
-ORDER = ("table1", "fig4", "fig5", "fig6", "budget_sweep", "agreement", "physics", "knn_params")
+ORDER = (
+    "table1",
+    "fig4",
+    "fig5",
+    "fig6",
+    "budget_sweep",
+    "decisions",
+    "planner_cost",
+    "agreement",
+    "physics",
+    "knn_params",
+)
 
 _LINK = re.compile(r"(!?\[[^\]]*\]\()([^)\s]+)(\))")
 _HEADING = re.compile(r"^(#+)(\s)")
