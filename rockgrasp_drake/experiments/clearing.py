@@ -71,6 +71,17 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def rate_columns(successes: int, n: int) -> dict:
+    """A success rate's table columns: the rate and its 95 % Wilson interval and half-width."""
+    lo, hi = wilson_interval(successes, n)
+    return {
+        "success": round(successes / n, 3) if n else float("nan"),
+        "ci95_low": round(lo, 3),
+        "ci95_high": round(hi, 3),
+        "ci95_half_width": round((hi - lo) / 2, 3),
+    }
+
+
 def _pile_row(summary: dict) -> dict:
     actions = summary["actions"]
     return {
@@ -427,17 +438,13 @@ def run_budget_sweep(
         ]
         successes = sum(summary["successes"] for summary in pile_summaries)
         actions = sum(summary["actions"] for summary in pile_summaries)
-        lo, hi = wilson_interval(successes, actions)
         rows.append(
             {
                 "selector": lv.selector,
                 unit: (lv.budget_s or 0.0) if in_time else (lv.budget_evals or 0),
                 "actions": actions,
                 "successes": successes,
-                "success": round(successes / actions, 3) if actions else float("nan"),
-                "ci95_low": round(lo, 3),
-                "ci95_high": round(hi, 3),
-                "ci95_half_width": round((hi - lo) / 2, 3),
+                **rate_columns(successes, actions),
                 "evaluations_median": _median_evaluations(pile_summaries),
             }
         )

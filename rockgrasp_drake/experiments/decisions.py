@@ -44,7 +44,7 @@ from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, wilson_interval
+from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, rate_columns
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
@@ -256,17 +256,13 @@ def level_rows(states: list[dict], levels: list[Level]) -> list[dict]:
         outcomes = [s["levels"][level.name]["success"] for s in states]
         decided = [o for o in outcomes if o is not None]
         n, k = len(decided), sum(decided)
-        low, high = wilson_interval(k, n)
         rows.append(
             {
                 "selector": level.selector,
                 _unit(levels): level.budget or 0,
                 "states": n,
                 "successes": k,
-                "success": round(k / n, 3) if n else float("nan"),
-                "ci95_low": round(low, 3),
-                "ci95_high": round(high, 3),
-                "ci95_half_width": round((high - low) / 2, 3),
+                **rate_columns(k, n),
             }
         )
     return rows
