@@ -208,7 +208,11 @@ def decide_state(
     for level in levels:
         choice = choices[level.name]
         if choice.grasp is None:
-            results[level.name] = {"outcome": "no_candidate", "success": None}
+            results[level.name] = {
+                "outcome": "no_candidate",
+                "success": None,
+                "detail": choice.reason,
+            }
             continue
         key = candidate_key(choice.grasp) + np.float64(choice.grasp.opening).tobytes()
         if key not in outcomes or not memo:
