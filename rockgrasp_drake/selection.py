@@ -19,6 +19,7 @@ budget counts planner calls only (deterministic, for tests and the paper's regim
 perceived cloud is used here (docs/design.md, the wall): no object pose or mesh.
 """
 
+import hashlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from rockgrasp_drake.grasp import (
     sample_grasps,
     tilt_from_walls,
 )
+from rockgrasp_drake.optimization import mc_winners
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
 from rockgrasp_drake.optimization.model_clock import (
     OWN_PLANNER_S,
@@ -43,6 +45,14 @@ from rockgrasp_drake.optimization.model_clock import (
     CostModel,
     ModelClock,
     check_planner_cost,
+    step_seconds,
+)
+from rockgrasp_drake.optimization.replay import (
+    ProposalMemo,
+    RecordedProposals,
+    remember,
+    replay_for,
+    steps_at_most,
 )
 from rockgrasp_drake.perception.facets import facet_grasp_candidates, segment_facets
 from rockgrasp_drake.perception.perceive import Perception
@@ -234,6 +244,7 @@ def load_compiled_kernels(detector: GraspDetector) -> None:
     for i in range(len(grasps)):
         planner.plan(grasps[i])
     housing.warm_up()  # a path the dome reaches on some machines only
+    mc_winners.warm_up()  # MC ES's step, reached only by that method
     _kernels_loaded = True
 
 
@@ -247,6 +258,7 @@ def select_grasp(
     record_steps: bool = False,
     avoid_W: np.ndarray | None = None,
     plan_memo: dict | None = None,
+    proposal_memo: ProposalMemo | None = None,
 ) -> Selection:
     """Choose a grasp on ``perception`` within ``config``'s budget.
 
@@ -259,6 +271,11 @@ def select_grasp(
     every plan made: the planner is deterministic, so a candidate planned before (by another
     method or budget choosing from the same frame, :mod:`rockgrasp_drake.experiments.decisions`)
     is read back, not planned again. It still counts as one evaluation of the budget.
+
+    ``proposal_memo``, kept the same way, holds each method's proposals on this choice problem
+    (:mod:`rockgrasp_drake.optimization.replay`): a run no longer than one recorded reads its
+    proposals back instead of computing them, and a longer one is recorded. Only under an
+    evaluation budget or on the model clock, where proposals do not depend on the budget.
     """
     clock = config.clock()
     started = clock() if started is None else started
@@ -288,6 +305,13 @@ def select_grasp(
             n_samples=config.n_samples,
         )
     )
+    recorder = None
+    if budget is not None and proposal_memo is not None:
+        replay_key = _problem_key(config, candidates)
+        recorder = RecordedProposals(
+            optimizer, replay_for(proposal_memo, replay_key, _steps_bound(config, model, optimizer))
+        )
+        optimizer = recorder
     if model is not None:
         optimizer = ChargedOptimizer(optimizer, model, len(candidates))
     plans: dict[int, GraspPlan] = {}
@@ -323,6 +347,8 @@ def select_grasp(
         if model is None:  # what this machine's planner took: the next choice's first guard
             for step in run.trace:
                 _planner_seconds.add(step.evaluate_time)
+        if recorder is not None:
+            remember(proposal_memo, replay_key, recorder.proposed)
     best_index, _ = optimizer.best()
     plan = plans.get(best_index)
     grasp = candidates[best_index]
@@ -342,6 +368,32 @@ def select_grasp(
         run=run,
         steps=steps,
     )
+
+
+def _steps_bound(config: SelectorConfig, model: ModelClock | None, optimizer) -> int | None:
+    """The most steps this run can take (:func:`~rockgrasp_drake.optimization.replay.
+    steps_at_most`); None (no replay) for a time budget off the model clock."""
+    if config.budget_s is not None and model is None:
+        return None
+    cost = config.cost_model()
+    return steps_at_most(
+        config.budget_evals,
+        config.budget_s,
+        planner_s=cost.planner_s,
+        step_s=step_seconds(getattr(optimizer, "name", ""), optimizer.m),
+        overhead_s=cost.overhead_s,
+        m=optimizer.m,
+    )
+
+
+def _problem_key(config: SelectorConfig, candidates: GraspBatch) -> str:
+    """A method and its choice problem: the selector, what shapes its steps (the samples, the
+    planner's sweep) and the exact candidates."""
+    digest = hashlib.sha256()
+    for part in (candidates.approach, candidates.rotation, candidates.opening, candidates.contact):
+        digest.update(np.ascontiguousarray(part).tobytes())
+    digest.update(f"{config.n_samples}:{config.max_opening!r}".encode())
+    return f"{config.selector}:{digest.hexdigest()[:24]}"
 
 
 def candidate_key(grasp: Grasp) -> bytes:

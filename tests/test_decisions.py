@@ -132,6 +132,50 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     assert (tmp_path / "memo_True" / "decisions.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
+def test_a_run_in_model_seconds_reuses_the_memo_of_a_run_in_evaluations(
+    tmp_path: Path, small_examples: Path
+) -> None:
+    """Decision trials in evaluations, then in model seconds at the paper's planner cost on
+    the same state and memo folder: the second executes only grasps the first did not choose
+    and reads each method's proposals back, and its results are those of the same run with no
+    memo at all."""
+    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.experiments.decisions import run_decisions
+    from rockgrasp_drake.selection import SelectorConfig
+
+    scenario = load_scenario(default_scenario_path())
+    detector = GraspDetector.from_file(small_examples)
+    methods = ("ges", "mces", "grid")
+    memo = tmp_path / "memo"
+    run_decisions(
+        scenario, detector, tmp_path / "evals", states=1, methods=methods, budgets=(2, 4),
+        memo_dir=memo,
+    )  # fmt: skip
+    (kept,) = memo.glob("state_*.json")
+    proposals = json.loads(kept.read_text())["proposals"]
+    assert sorted(k.split(":")[0] for k in proposals) == sorted(methods)
+    assert all(len(v) == 4 for v in proposals.values())  # each method's longest run, recorded
+    model = SelectorConfig(budget_s=None, budget_evals=1, budget_clock="model", planner_cost_s=0.1)
+    runs = {}
+    for name, kw in (("shared", {"memo_dir": memo}), ("alone", {"memo": False})):
+        runs[name] = run_decisions(
+            scenario, detector, tmp_path / name, states=1, methods=methods, budgets=(0.3, 0.5),
+            in_seconds=True, config=model, **kw,
+        )  # fmt: skip
+    shared, alone = runs["shared"], runs["alone"]
+    assert shared["rows"] == alone["rows"] and shared["paired"] == alone["paired"]
+    levels = {
+        name: json.loads(next((tmp_path / name / "items").glob("*.json")).read_text())["result"]
+        for name in runs
+    }
+    assert levels["shared"]["levels"] == levels["alone"]["levels"]
+    # 0.5 s at 0.1 s a call, after 0.1 s of perception, buys Greedy ES 3 evaluations (a fourth
+    # does not fit with the loop's safety factor): proposals of the run in evaluations.
+    assert levels["shared"]["levels"]["ges@0.5s"]["evaluations"] == 3
+    assert shared["cost"]["physics_executions"] < alone["cost"]["physics_executions"] == 6
+
+
 def test_a_difference_is_turned_around_when_its_pair_is_stored_the_other_way() -> None:
     from rockgrasp_drake.experiments.decisions import difference
 

@@ -98,7 +98,7 @@ def test_the_papers_second_buys_eight_grid_evaluations_at_the_papers_planner_cos
 
 
 def test_mc_es_pays_for_its_expensive_steps(frame):
-    """With this planner's own cost MC ES's second step (1.7 s over 1,000 candidates) does not
+    """With this planner's own cost MC ES's second step (0.9 s over 1,000 candidates) does not
     fit into 1 s: it plans its start and stops; Greedy ES, 1.8 ms a step, plans on."""
     mces = _choose(frame, selector="mces", budget_s=1.0)
     assert mces.evaluations == 1 and mces.stop_reason == "no_time_for_next_step"

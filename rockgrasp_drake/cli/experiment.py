@@ -282,11 +282,32 @@ def _add_decisions(which) -> None:
         action="store_true",
         help="plan and execute every choice afresh (the memo's check: the same results)",
     )
+    _add_memo_dir(de)
     add_examples(de)
     add_executor_options(de, "states")
     add_out(de)
     add_json(de)
     de.set_defaults(func=_cmd_decisions)
+
+
+def _add_memo_dir(p) -> None:
+    p.add_argument(
+        "--memo-dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="where each state's proposals and grasp outcomes are kept (default OUT/memo): "
+        "decision trials on the same states with another budget mode or planner cost reuse "
+        "them, so a grasp they share runs in physics once",
+    )
+
+
+def _decisions_summary(result: dict, as_json: bool) -> dict:
+    """What the command prints: everything as JSON, else the tables' places and the costs
+    (the rates are in the tables)."""
+    if as_json:
+        return result
+    return {k: v for k, v in result.items() if k not in ("rows", "paired")}
 
 
 def _cmd_decisions(args: argparse.Namespace) -> dict:
@@ -309,7 +330,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
     )
     knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
-        return run_decisions(
+        result = run_decisions(
             scenario,
             knn,
             args.out,
@@ -320,8 +341,10 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             config=config,
             seed=args.seed,
             memo=not args.no_memo,
+            memo_dir=args.memo_dir,
             executor=executor(args),
         )
+    return _decisions_summary(result, args.json)
 
 
 def _add_planner_cost(which) -> None:
@@ -353,6 +376,7 @@ def _add_planner_cost(which) -> None:
     add_starts_argument(pc)
     add_seed(pc)
     add_max_opening(pc)
+    _add_memo_dir(pc)
     add_examples(pc)
     add_executor_options(pc, "states")
     add_out(pc)
@@ -371,7 +395,7 @@ def _cmd_planner_cost(args: argparse.Namespace) -> dict:
     )
     knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
-        return run_planner_cost_curve(
+        result = run_planner_cost_curve(
             scenario,
             knn,
             args.out,
@@ -379,8 +403,10 @@ def _cmd_planner_cost(args: argparse.Namespace) -> dict:
             costs=tuple(args.costs or CURVE_COSTS),
             config=config,
             seed=args.seed,
+            memo_dir=args.memo_dir,
             executor=executor(args),
         )
+    return _decisions_summary(result, args.json)
 
 
 def _decision_budgets(given: list[str] | None, in_seconds: bool) -> tuple:

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 from functools import partial
 from pathlib import Path
 
@@ -38,9 +39,9 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from scipy.stats import binomtest
 
-from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
@@ -128,61 +129,92 @@ class _Choice:
     reason: str | None = None
 
 
-def _choose(bench, detector, level_config, rng, plan_memo) -> Selection | NoCandidate:
-    try:
-        return select_grasp(bench.perception, detector, level_config, rng, plan_memo=plan_memo)
-    except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
-        return NoCandidate(str(err))
+def _longest_first(level: Level, config: dict) -> tuple:
+    """An order of the levels in which each method's longest run tends to come first, so the
+    others read its proposals back: evaluation budgets by size, then model budgets by the
+    evaluations their seconds could buy."""
+    if level.budget is None:
+        return (2, 0.0)
+    if not level.in_seconds:
+        return (0, -level.budget)
+    return (1, -level.budget / level.config(config).cost_model().planner_s)
 
 
-def _after(selection: Selection | NoCandidate, n: int, plan_memo: dict, max_opening: float):
-    """The choice a run of ``n`` evaluations makes, read off a longer run on the same draws:
-    under an evaluation budget the loop's steps do not depend on the budget (it only stops),
-    so the best after ``n`` of them is what budget ``n`` returns (the anytime property)."""
-    if isinstance(selection, NoCandidate):
-        return _Choice(None, None, float("nan"), 0, selection.reason)
-    trace = selection.run.trace
-    done = min(n, len(trace))
-    best = trace[done - 1].best_index if done else 0
-    grasp = selection.candidates[best]
-    planned = {step.index for step in trace[:done]}  # this run's, not another method's
-    plan = plan_memo.get((candidate_key(grasp), max_opening)) if best in planned else None
-    if plan is not None:
-        grasp = Grasp(grasp.approach, grasp.rotation, plan.opening, grasp.contact)
-    return _Choice(grasp, plan, selection.predicted_quality, done)
-
-
-def _choices(bench, detector, levels, config, seed, index, plan_memo) -> dict[str, _Choice]:
-    """Every level's choice on the state's frame, each with the same draws. With a plan memo
-    and evaluation budgets, each method runs once, at its largest budget, and its smaller
-    budgets are read off that run (:func:`_after`); otherwise every level runs on its own."""
+def _choices(bench, detector, levels, config, seed, index, memo, plan_memo) -> dict[str, _Choice]:
+    """Every level's choice on the state's frame, each with the same draws. With ``memo`` (a
+    :class:`StateMemo`) and ``plan_memo``, plans are shared between levels and each method's
+    longest run is recorded, its shorter ones replayed (:mod:`rockgrasp_drake.optimization.
+    replay`)."""
+    proposals = None if memo is None else memo.proposals
     choices: dict[str, _Choice] = {}
-    by_method: dict[str, list[Level]] = {}
-    for level in levels:
-        by_method.setdefault(level.selector, []).append(level)
-    for mine in by_method.values():
-        prefix = plan_memo is not None and all(
-            lv.budget is not None and not lv.in_seconds for lv in mine
+    for level in sorted(levels, key=lambda lv: _longest_first(lv, config)):
+        rng = rng_for(seed, "decisions", index)  # the same draws for every level
+        try:
+            selection = select_grasp(
+                bench.perception,
+                detector,
+                level.config(config),
+                rng,
+                plan_memo=plan_memo,
+                proposal_memo=proposals,
+            )
+        except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
+            choices[level.name] = _Choice(None, None, float("nan"), 0, str(err))
+            continue
+        choices[level.name] = _Choice(
+            selection.grasp, selection.plan, selection.predicted_quality, selection.evaluations
         )
-        runs = [max(mine, key=lambda lv: lv.budget)] if prefix else mine
-        for run in runs:
-            level_config = run.config(config)
-            rng = rng_for(seed, "decisions", index)  # the same draws for every level
-            selection = _choose(bench, detector, level_config, rng, plan_memo)
-            if prefix:
-                for level in mine:
-                    n = int(level.budget)
-                    choices[level.name] = _after(selection, n, plan_memo, config["max_opening"])
-            elif isinstance(selection, NoCandidate):
-                choices[run.name] = _Choice(None, None, float("nan"), 0, selection.reason)
-            else:
-                choices[run.name] = _Choice(
-                    selection.grasp,
-                    selection.plan,
-                    selection.predicted_quality,
-                    selection.evaluations,
-                )
     return choices
+
+
+@dataclasses.dataclass
+class StateMemo:
+    """What one state's decisions computed that other runs on the same state can reuse: each
+    method's proposals (by choice problem) and each executed grasp's outcome (by grasp). Kept
+    as a small JSON file per state in a memo folder, so that decision trials in evaluations,
+    in model seconds and at every planner cost share their physics and their MC ES steps."""
+
+    path: Path | None
+    key: str
+    proposals: dict[str, list[int]] = dataclasses.field(default_factory=dict)
+    outcomes: dict[str, dict] = dataclasses.field(default_factory=dict)
+
+    @classmethod
+    def load(cls, folder: Path | None, key: str) -> StateMemo:
+        """The memo of state ``key`` in ``folder`` (empty if none is kept, or one of another
+        state is found there)."""
+        if folder is None:
+            return cls(None, key)
+        path = Path(folder) / f"state_{key}.json"
+        try:
+            kept = json.loads(path.read_text())
+        except FileNotFoundError:
+            return cls(path, key)
+        except (OSError, ValueError) as err:
+            raise InputError(
+                f"decision memo {path}", f"a readable JSON memo (delete it to start afresh): {err}"
+            ) from None
+        if kept.get("key") != key:
+            return cls(path, key)
+        return cls(path, key, kept["proposals"], kept["outcomes"])
+
+    def save(self) -> None:
+        """Write the memo (atomically), if it has a file."""
+        if self.path is None:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        data = {"key": self.key, "proposals": self.proposals, "outcomes": self.outcomes}
+        atomic_write_text(self.path, json.dumps(data, sort_keys=True))
+
+
+def _state_key(scenario: Scenario, detector: GraspDetector, config: dict) -> str:
+    """What a state's proposals and outcomes depend on: its pile and physics, the detector and
+    the search's sizes (not the selector, budget, clock or planner cost, which a memo spans)."""
+    search = {k: v for k, v in config.items() if k not in ("budget_clock", "planner_cost_s")}
+    text = yaml_dump_typed(scenario) + json.dumps(
+        [detector.fingerprint(), search], sort_keys=True, default=str
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 def decide_state(
@@ -193,16 +225,22 @@ def decide_state(
     levels: tuple[Level, ...],
     config: dict,
     memo: bool = True,
+    memo_dir: str | None = None,
 ) -> dict:
     """One work item: state ``index`` settled and seen once, every level's choice on its frame
     (:func:`_choices`), each distinct chosen grasp executed once (every one, with ``memo``
-    False: the memo's check)."""
+    False: the memo's check). ``memo_dir`` keeps the state's :class:`StateMemo` for other runs
+    on the same state."""
     base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     scenario = state_scenario(base, seed, index)
     bench = TrialBench(scenario)
-    plan_memo: dict | None = {} if memo else None
-    choices = _choices(bench, detector, levels, config, seed, index, plan_memo)
-    outcomes: dict[bytes, object] = {}
+    state_memo = None
+    if memo:
+        key = _state_key(scenario, detector, config)
+        state_memo = StateMemo.load(None if memo_dir is None else Path(memo_dir), key)
+    plan_memo: dict | None = None if state_memo is None else {}
+    choices = _choices(bench, detector, levels, config, seed, index, state_memo, plan_memo)
+    outcomes = {} if state_memo is None else state_memo.outcomes
     executions = 0
     results = {}
     for level in levels:
@@ -215,18 +253,23 @@ def decide_state(
             }
             continue
         key = candidate_key(choice.grasp) + np.float64(choice.grasp.opening).tobytes()
-        if key not in outcomes or not memo:
-            outcomes[key] = bench.try_grasp(choice.grasp, choice.plan, choice.predicted)
+        grasp = hashlib.sha256(key).hexdigest()[:32]
+        if grasp not in outcomes or not memo:
+            tried = bench.try_grasp(choice.grasp, choice.plan, choice.predicted)
+            outcomes[grasp] = {
+                "outcome": tried.outcome,
+                "robot_outcome": tried.robot_outcome,
+                "success": bool(tried.success),
+            }
             executions += 1
-        result = outcomes[key]
         results[level.name] = {
-            "outcome": result.outcome,
-            "robot_outcome": result.robot_outcome,
-            "success": bool(result.success),
+            **outcomes[grasp],
             "evaluations": choice.evaluations,
             "planned_quality": None if choice.plan is None else choice.plan.quality,
-            "grasp": hashlib.sha256(key).hexdigest()[:16],
+            "grasp": grasp[:16],
         }
+    if state_memo is not None:
+        state_memo.save()
     evaluations = sum(r.get("evaluations", 0) for r in results.values())
     return {
         "state": index,
@@ -321,6 +364,7 @@ def run_decisions(
     config: SelectorConfig | None = None,
     seed: int = 0,
     memo: bool = True,
+    memo_dir: Path | None = None,
     executor=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring): decisions.md/.csv with
@@ -328,7 +372,10 @@ def run_decisions(
     or with ``in_seconds`` seconds on the model clock (``config.planner_cost_s`` a planner call:
     :mod:`rockgrasp_drake.optimization.model_clock`). ``config`` sets what the levels share
     (the k-NN starts, the planner's sweep, the planner's cost); each level sets the selector and
-    its budget. One work item per state, so an interrupted run resumes at the state."""
+    its budget. One work item per state, so an interrupted run resumes at the state. With
+    ``memo``, each state's proposals and outcomes are kept in ``memo_dir`` (default
+    ``out_dir/memo``; :class:`StateMemo`), where other runs on the same states (another budget
+    mode, another planner cost) find them."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
@@ -339,8 +386,9 @@ def run_decisions(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
+    memo_folder = str(memo_dir or out_dir / "memo") if memo else None
     items = [
-        (f"state {i}", (scenario_yaml, detector, seed, i, tuple(levels), shared, memo))
+        (f"state {i}", (scenario_yaml, detector, seed, i, tuple(levels), shared, memo, memo_folder))
         for i in range(states)
     ]
     fingerprint = {
@@ -469,13 +517,16 @@ def run_planner_cost_curve(
     budgets: tuple[float, ...] = CURVE_BUDGETS_S,
     config: SelectorConfig | None = None,
     seed: int = 0,
+    memo_dir: Path | None = None,
     executor=None,
 ) -> dict:
     """The paper's closing claim, that Greedy ES's advantage "is more pronounced when the grasp
     planner requires more time", tested: decision trials in model seconds
     (:func:`run_decisions`, Greedy ES, Grid and MC ES on the same states) at each planner cost
     of ``costs``, each into ``out_dir/cost_<ms>ms``; then Greedy ES − Grid and MC ES − Greedy
-    ES at each budget against the planner's cost (planner_cost.md/.csv, planner_cost.png)."""
+    ES at each budget against the planner's cost (planner_cost.md/.csv, planner_cost.png).
+    Every cost decides on the same states, sharing their memo (``memo_dir``, default
+    ``out_dir/memo``): a grasp two costs choose runs in physics once."""
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
     out_dir = Path(out_dir)
     methods = tuple(dict.fromkeys(m for pair in CURVE_PAIRS for m in pair))
@@ -494,6 +545,7 @@ def run_planner_cost_curve(
             in_seconds=True,
             config=at_cost,
             seed=seed,
+            memo_dir=memo_dir or out_dir / "memo",
             executor=executor,
         )
         for budget in budgets:

@@ -28,11 +28,12 @@ import numpy as np
 from rockgrasp_drake.core.errors import InputError
 
 #: Median ``propose + observe`` [ms] per decision step at m candidates, 1,000 joint samples, as
-#: ``rockgrasp bench optimizer`` measured it (BENCHMARKS.md, *Optimizer*: AMD EPYC, 2026-12-17,
-#: commit 88008db). Grid, Random and the k-NN's choice cost microseconds: nothing is charged.
+#: ``rockgrasp bench optimizer`` measured it (BENCHMARKS.md, *Optimizer*: AMD EPYC, 2026-12-25,
+#: MC ES with its compiled step). Grid, Random and the k-NN's choice cost microseconds: nothing
+#: is charged.
 STEP_MS: dict[str, dict[int, float]] = {
-    "greedy_es": {100: 0.40, 1000: 1.83},
-    "mc_es": {100: 117.0, 1000: 1734.0},
+    "greedy_es": {100: 0.54, 1000: 1.79},
+    "mc_es": {100: 116.0, 1000: 907.0},
     "grid": {100: 0.0, 1000: 0.0},
     "random": {100: 0.0, 1000: 0.0},
     "knn": {100: 0.0, 1000: 0.0},

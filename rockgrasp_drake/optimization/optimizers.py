@@ -35,10 +35,8 @@ from rockgrasp_drake.optimization.candidates import as_candidates
 from rockgrasp_drake.optimization.entropy import entropy, entropy_terms, p_max_from_samples
 from rockgrasp_drake.optimization.gp import DEFAULT_NOISE, GaussianProcess
 from rockgrasp_drake.optimization.kernels import Kernel
+from rockgrasp_drake.optimization.mc_winners import moved_sample_winners
 from rockgrasp_drake.optimization.sampling import PathwiseSampler
-
-#: Bytes allowed for one chunk of MC ES's fantasised samples (candidates × fantasies × S × m).
-DEFAULT_MC_MEMORY_BYTES = 4 * 2**20
 
 
 @runtime_checkable
@@ -354,9 +352,10 @@ class MonteCarloEntropySearch(_EntropySearchBase):
     re-estimated from the moved samples, and the candidate with the lowest expected entropy
     ``E_y[H(P_max | y)]`` is evaluated next. Common random numbers: the same samples ``f_s``,
     noises ``ε_s`` and fantasy quantiles ``u_j`` for every candidate, so differences between
-    candidates are not Monte Carlo noise. Vectorised over chunks of candidates × fantasies ×
-    samples × m (bounded by ``memory_bytes``); it costs O(p F S m) per step against Greedy's
-    O(S m), hence the benchmark's ratio.
+    candidates are not Monte Carlo noise. Each moved sample's maximum is found by a compiled
+    step that scans only the candidates near ``x_i`` and bounds the rest
+    (:mod:`~rockgrasp_drake.optimization.mc_winners`, exact): O(p S m + p F S |J|) per step
+    against the dense O(p F S m), and Greedy's O(S m).
 
     ``max_proposals`` bounds the shortlist ``p``: the unevaluated candidates ranked by the
     Greedy score ``−P log P``, then by the upper bound ``μ + 2σ`` (candidates that could still
@@ -380,7 +379,6 @@ class MonteCarloEntropySearch(_EntropySearchBase):
         prior_mean: float | None = None,
         empirical_mean: bool = True,
         dtype: type = np.float32,
-        memory_bytes: int = DEFAULT_MC_MEMORY_BYTES,
     ) -> None:
         super().__init__(
             candidates,
@@ -398,7 +396,6 @@ class MonteCarloEntropySearch(_EntropySearchBase):
         self.max_proposals = (
             None if max_proposals is None else positive_int(max_proposals, "max_proposals")
         )
-        self.memory_bytes = positive_int(memory_bytes, "memory_bytes")
         self._expected = np.full(self.m, np.nan)
         self._seconds_per_proposal: float | None = None
 
@@ -424,24 +421,13 @@ class MonteCarloEntropySearch(_EntropySearchBase):
         eps = gp.noise * self.rng.standard_normal(S)  # fantasised observation noise per sample
         mu = gp.mean
         y = mu[proposals, None] + np.sqrt(s2)[:, None] * u[None, :]  # (p, F)
-        out = np.empty(proposals.size)
-        per_candidate = F * S * m * dt.itemsize
-        chunk = max(1, self.memory_bytes // per_candidate)
-        rows = np.arange(chunk * F)[:, None] * m
-        for a in range(0, proposals.size, chunk):
-            b = min(a + chunk, proposals.size)
-            idx = proposals[a:b]
-            # innovation y − f_s(x_i) − ε_s: (chunk, F, S)
-            delta = (y[a:b, :, None] - f[:, idx].T[:, None, :] - eps[None, None, :]).astype(dt)
-            moved = np.multiply(delta[..., None], c[a:b, None, None, :])
-            moved += f[None, None, :, :]
-            winners = np.argmax(moved, axis=-1).reshape((b - a) * F, S)
-            counts = np.bincount(
-                (winners + rows[: (b - a) * F]).ravel(), minlength=(b - a) * F * m
-            ).reshape(b - a, F, m)
-            h = entropy(counts / S, axis=-1)  # (chunk, F)
-            out[a:b] = np.mean(h, axis=1)
-        return out
+        # innovation y − f_s(x_i) − ε_s: (p, F, S); the winner of each moved sample, compiled
+        delta = (y[:, :, None] - f[:, proposals].T[:, None, :] - eps[None, None, :]).astype(dt)
+        winners = moved_sample_winners(f, c, delta).reshape(proposals.size * F, S)
+        rows = np.arange(proposals.size * F)[:, None] * m
+        counts = np.bincount((winners + rows).ravel(), minlength=proposals.size * F * m)
+        h = entropy(counts.reshape(proposals.size, F, m) / S, axis=-1)  # (p, F)
+        return np.mean(h, axis=1)
 
     def propose(self) -> int:
         """The shortlisted candidate with the lowest expected entropy (lowest index on ties)."""
