@@ -20,19 +20,23 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
     parts = {name: parser.parse_args(command) for name, command in commands}
     for name, part in parts.items():
         assert part.out == out / name and part.workers == 2 and part.executor == "local"
-    # Figure 6 and the budget sweep in both budget modes, and on the stones the detector never saw.
-    for experiment in ("fig6", "budget_sweep"):
-        assert parts[experiment].budget_mode == "evals"
-        timed = parts[f"{experiment}_time"]
-        assert (timed.budget_mode, timed.budget_clock) == ("time", "cpu")
-        assert parts[f"{experiment}_stones"].scenario == DIAGRAMS_DIR / "stone_pile.yaml"
+    # The questions of a budget by decision trials, all sharing one memo folder: in
+    # evaluations (set beside Figure 6's episodes), in model seconds at the paper's planner
+    # cost, at every planner cost, and on the stones the detector never saw.
+    trials = ("decisions", "decisions_model", "planner_cost", "decisions_stones")
+    assert {parts[name].memo_dir for name in trials} == {out / "decision_memo"}
+    assert parts["decisions"].episodes == out / "fig6" and parts["decisions"].budget_mode == "evals"
+    model = parts["decisions_model"]
+    assert (model.budget_mode, model.planner_cost) == ("model", 0.1)
+    assert parts["decisions_stones"].scenario == DIAGRAMS_DIR / "stone_pile.yaml"
+    assert parts["fig6"].piles == 20
     # --no-record reaches exactly the parts that record.
     quiet = parser.parse_args(["experiment", "all", "--out", str(out), "--no-record"])
     for name, command in full_set_commands(quiet):
         part = parser.parse_args(command)
         assert getattr(part, "no_record", True), name
-    only = parser.parse_args(["experiment", "all", "--out", str(out), "--only", "fig6_time"])
-    assert [name for name, _ in full_set_commands(only)] == ["fig6_time"]
+    only = parser.parse_args(["experiment", "all", "--out", str(out), "--only", "planner_cost"])
+    assert [name for name, _ in full_set_commands(only)] == ["planner_cost"]
 
 
 @pytest.mark.slow

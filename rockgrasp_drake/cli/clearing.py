@@ -25,6 +25,7 @@ from rockgrasp_drake.cli.options import (
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.experiments.clearing import (
+    FIG6_PILES,
     SWEEP_ACTIONS,
     SWEEP_EVALS,
     SWEEP_PILES,
@@ -50,7 +51,7 @@ def add_clearing_experiments(which) -> None:
         "budget: success mean +- std over piles, the paper's beside, a bar plot. Budgets "
         "as matched planner evaluations (8 / 40, default) or the paper's 1 s / 5 s.",
     )
-    add_episode_options(f6, piles=5, max_actions=40)
+    add_episode_options(f6, piles=FIG6_PILES, max_actions=40)
     add_starts_argument(f6)
     add_selectors_argument(f6, "compare", "grid and ges")
     f6.add_argument(

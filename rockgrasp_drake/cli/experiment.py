@@ -283,6 +283,14 @@ def _add_decisions(which) -> None:
         help="plan and execute every choice afresh (the memo's check: the same results)",
     )
     _add_memo_dir(de)
+    de.add_argument(
+        "--episodes",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a Figure 6 folder: set each method and evaluation budget it ran beside its "
+        "episodes' success per action (decisions_vs_episodes.md)",
+    )
     add_examples(de)
     add_executor_options(de, "states")
     add_out(de)
@@ -342,6 +350,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             seed=args.seed,
             memo=not args.no_memo,
             memo_dir=args.memo_dir,
+            episodes=args.episodes,
             executor=executor(args),
         )
     return _decisions_summary(result, args.json)

@@ -19,25 +19,28 @@ from rockgrasp_drake.cli.options import add_executor_options, add_json, add_no_r
 from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 
-_TIME = ("--budget-mode", "time", "--budget-clock", "cpu")
 _STONES = ("--scenario", str(DIAGRAMS_DIR / "stone_pile.yaml"))
+#: The decision trials of the set share one memo of proposals and outcomes per state, so a
+#: grasp that two budget modes or planner costs choose runs in physics once.
+_MEMO = ("--memo-dir", "{out}/decision_memo")
 #: The full set: each experiment's folder under DIR and its command line (``rockgrasp
-#: experiment`` and the arguments, ``--out`` and the executor options left out). Time budgets
-#: count each worker's CPU time, so the result does not depend on what else the machine runs.
+#: experiment`` and the arguments, ``--out`` and the executor options left out; ``{out}`` is
+#: DIR). Questions of a budget are answered by decision trials (every method on the same
+#: states, in evaluations and in model seconds, at every planner cost); Figure 6's episodes
+#: are what the trials are checked against.
 FULL_SET: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("table1", ("table1",)),
     ("fig4", ("fig4",)),
     ("fig5", ("fig5",)),
     ("fig6", ("fig6",)),
-    ("fig6_time", ("fig6", *_TIME)),
-    ("fig6_stones", ("fig6", *_STONES)),
+    ("decisions", ("decisions", *_MEMO, "--episodes", "{out}/fig6")),
+    ("decisions_model", ("decisions", "--budget-mode", "model", "--planner-cost", "paper", *_MEMO)),
+    ("planner_cost", ("planner-cost", *_MEMO)),
+    ("decisions_stones", ("decisions", *_STONES, *_MEMO)),
     ("agreement", ("agreement",)),
-    ("budget_sweep", ("budget-sweep",)),
-    ("budget_sweep_time", ("budget-sweep", *_TIME)),
-    ("budget_sweep_stones", ("budget-sweep", *_STONES)),
 )
 #: Experiments that write recordings unless told not to (``--no-record``).
-_RECORDING = ("fig4", "fig6", "agreement", "budget-sweep")
+_RECORDING = ("fig4", "fig6", "agreement")
 
 
 def add_full_set(which) -> None:
@@ -81,6 +84,7 @@ def full_set_commands(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
     for name, argv in FULL_SET:
         if args.only is not None and name not in args.only:
             continue
+        argv = tuple(a.replace("{out}", str(args.out)) for a in argv)
         command = ["experiment", *argv, "--out", str(args.out / name), *shared]
         if args.no_record and argv[0] in _RECORDING:
             command.append("--no-record")

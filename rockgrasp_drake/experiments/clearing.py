@@ -2,8 +2,9 @@
 
 * **Figure 4** (paper, *Planning* experiments): the geometric planner alone on facet grasps, five
   piles of ten regular objects: objects, actions, failures and success per pile and in total.
-* **Figure 6** (paper, *Autonomous clearing of rock clutters*): five rock piles cleared with Grid
-  search and Greedy ES under a short and a long budget, success mean ± std over the piles.
+* **Figure 6** (paper, *Autonomous clearing of rock clutters*): rock piles (the paper's five; 20
+  by default here, paired) cleared with Grid search and Greedy ES under a short and a long
+  budget, success mean ± std over the piles.
   Budgets are given as planner evaluations matched to the paper's regime by default (its planner
   took ≈ 0.1 s a call, so 1 s ≈ 8 and 5 s ≈ 40 evaluations after perception and the k-NN), or as
   the paper's wall-clock seconds (``budget_mode="time"``, machine-dependent).
@@ -40,6 +41,9 @@ from rockgrasp_drake.selectors import selector_class
 BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
 #: The methods each experiment compares unless told others (``--selector``, repeatable).
 FIG6_SELECTORS = ("grid", "ges")
+#: Figure 6's piles: 20 paired piles (the paper cleared 5), so that its rates have intervals
+#: to compare with the decision trials'.
+FIG6_PILES = 20
 SWEEP_SELECTORS = ("ges", "grid", "mces", "random", "knn")
 #: The budget sweep's default budgets in each mode: five points, a factor of about 2 apart,
 #: through the paper's two (8 evaluations ≈ 1 s, 32-40 ≈ 5 s).
@@ -249,12 +253,12 @@ def run_fig6(
 ) -> dict:
     """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
     :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
-    ``runs.piles`` rock piles (default: 5 piles of ``diagrams/rock_pile.yaml``, 40 actions
-    each). Each level's selector and budget go into ``runs.config``, which sets the rest
+    ``runs.piles`` rock piles (default: :data:`FIG6_PILES` piles of ``diagrams/rock_pile.yaml``,
+    40 actions each). Each level's selector and budget go into ``runs.config``, which sets the rest
     (the k-NN starts, the planner's widest opening, the budget's clock). In ``budget_mode``
     ``"time"`` the budgets are seconds on ``runs.config.budget_clock``
     (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
-    runs = runs or default_runs(piles=5, max_actions=40)
+    runs = runs or default_runs(piles=FIG6_PILES, max_actions=40)
     in_time = budget_mode == "time"
     clock = _Clock.of(runs.config) if in_time else _Clock()
     plan = [

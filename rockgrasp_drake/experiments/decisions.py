@@ -49,6 +49,7 @@ from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, rate_co
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
+from rockgrasp_drake.experiments.trials_vs_episodes import compare, episode_actions
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.optimization.model_clock import (
     OWN_PLANNER_S,
@@ -61,9 +62,11 @@ from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_gras
 from rockgrasp_drake.selectors import selector_class
 from rockgrasp_drake.trials import TrialBench
 
-#: The methods compared unless told others, and their budgets in planner evaluations.
+#: The methods compared unless told others, and their budgets in planner evaluations: five
+#: points a factor of about 2 apart, through Figure 6's 8 and 40 (the paper's 1 s and 5 s of its
+#: 0.1 s planner), so that trials and episodes can be compared at the same budgets.
 METHODS = ("ges", "grid", "mces", "random", "knn")
-BUDGETS = (2, 4, 8, 16, 32)
+BUDGETS = (2, 4, 8, 16, 40)
 #: The budgets in model seconds: five points a factor of about 2 apart through the paper's 1 s
 #: and 5 s.
 MODEL_BUDGETS_S = (0.25, 0.5, 1.0, 2.0, 5.0)
@@ -365,6 +368,7 @@ def run_decisions(
     seed: int = 0,
     memo: bool = True,
     memo_dir: Path | None = None,
+    episodes: Path | None = None,
     executor=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring): decisions.md/.csv with
@@ -375,7 +379,9 @@ def run_decisions(
     its budget. One work item per state, so an interrupted run resumes at the state. With
     ``memo``, each state's proposals and outcomes are kept in ``memo_dir`` (default
     ``out_dir/memo``; :class:`StateMemo`), where other runs on the same states (another budget
-    mode, another planner cost) find them."""
+    mode, another planner cost) find them. With ``episodes`` (a Figure 6 folder), each level
+    with an evaluation budget of its episodes is set beside them: decisions_vs_episodes.md
+    (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`)."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
@@ -383,6 +389,10 @@ def run_decisions(
         config = dataclasses.replace(config, budget_clock="model")
     shared = {k: v for k, v in dataclasses.asdict(config).items() if k not in _LEVEL_FIELDS}
     levels = levels_of(tuple(methods), tuple(budgets), in_seconds)
+    episode_runs = None  # read before the trials: a wrong folder is said at once
+    if episodes is not None:
+        folder = Path(episodes) / "episodes"
+        episode_runs = episode_actions(folder if folder.is_dir() else Path(episodes))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
@@ -462,6 +472,9 @@ def run_decisions(
         "its bootstrap 95 % interval (states resampled); a_only/b_only the discordant states; "
         "mcnemar_p McNemar's exact two-sided p on them.",
     )
+    versus = None
+    if episode_runs is not None:
+        versus = _versus_episodes(results, levels, episode_runs, Path(episodes), out_dir)
     plot_png(
         out_dir / "decisions.png",
         partial(
@@ -473,7 +486,49 @@ def run_decisions(
             title="Decision trials: success vs budget, every method on the same states",
         ),
     )
-    return {"rows": rows, "paired": paired, "cost": cost, "clock": clock, "out": str(out_dir)}
+    return {
+        "rows": rows,
+        "paired": paired,
+        "versus_episodes": versus,
+        "cost": cost,
+        "clock": clock,
+        "out": str(out_dir),
+    }
+
+
+def _versus_episodes(
+    results: list[dict], levels: list[Level], found: dict, folder: Path, out_dir: Path
+) -> list[dict]:
+    """decisions_vs_episodes.md/.csv: each level that has episodes (``found``, read from
+    ``folder``) at its evaluation budget, its trials beside their success per action."""
+    rows = []
+    for level in levels:
+        if level.in_seconds or level.budget is None:
+            continue
+        episodes = found.get((level.selector, int(level.budget)))
+        if not episodes:
+            continue
+        by_size: dict[int, list[bool]] = {}
+        for state in results:
+            success = state["levels"][level.name]["success"]
+            if success is not None:
+                by_size.setdefault(state["objects"], []).append(success)
+        row = compare(by_size, episodes)
+        if row:
+            rows.append({"selector": level.selector, "budget_evals": int(level.budget), **row})
+    write_table(
+        out_dir,
+        "decisions_vs_episodes",
+        rows,
+        title="Do decision trials predict episodes? Trials beside Figure 6's success per action",
+        notes=f"Episodes from {folder}. trials: the decision trials' success over all states; "
+        "trials_reweighted: their success at each pile size weighted by the episodes' share of "
+        "actions at that size (the objects not yet delivered); episodes_per_action: the "
+        "episodes' successes over their actions. difference = trials_reweighted − "
+        "episodes_per_action, with a bootstrap 95 % interval (states resampled within each "
+        "size, episodes resampled whole); agree: the interval holds 0.",
+    )
+    return rows
 
 
 #: The planner costs of the curve [s]: this planner's own, 10 ms, the paper's 0.1 s, and 1 s (a
