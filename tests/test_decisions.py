@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.experiments.decisions import (
     Level,
@@ -79,30 +80,30 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     tmp_path: Path, small_examples: Path
 ) -> None:
     """Real decision trials on two settled states (1 and 2 rocks), Greedy ES, MC ES and Grid
-    at 2 and 4 evaluations and the k-NN: with the memo, each distinct grasp ran in physics once,
-    each method ran once (its budget of 2 read off its run of 4) and a plan made for one method
-    was read back for another; without it, every choice ran afresh, with the same choices and
-    outcomes."""
+    at 2 and 4 evaluations and in 0.3 and 0.5 model seconds at the paper's planner cost, and
+    the k-NN: with the memo, each distinct grasp ran in physics once, each method's optimizer
+    once (its shorter runs read back) and a plan made for one level was read back for
+    another; without it, every choice ran afresh, with the same choices and outcomes."""
     from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.experiments.decisions import run_decisions
+    from rockgrasp_drake.experiments.decisions import Questions, run_decisions
 
     scenario = load_scenario(default_scenario_path())
     detector = GraspDetector.from_file(small_examples)
+    questions = Questions(
+        methods=("ges", "mces", "grid", "knn"), budgets=(2, 4), budgets_s=(0.3, 0.5),
+        curve_costs=(),
+    )  # fmt: skip
     runs = {}
     for memo in (True, False):
         runs[memo] = run_decisions(
-            scenario,
-            detector,
-            tmp_path / f"memo_{memo}",
-            states=2,
-            methods=("ges", "mces", "grid", "knn"),
-            budgets=(2, 4),
+            scenario, detector, tmp_path / f"memo_{memo}", questions=questions, states=2,
             memo=memo,
-        )
+        )  # fmt: skip
     with_memo, without = runs[True], runs[False]
-    assert with_memo["rows"] == without["rows"] and with_memo["paired"] == without["paired"]
-    assert with_memo["cost"]["decisions"] == without["cost"]["decisions"] == 14
-    assert without["cost"]["physics_executions"] == 14
+    for key in ("rows", "paired", "model_rows", "model_paired"):
+        assert with_memo[key] == without[key], key
+    assert with_memo["cost"]["decisions"] == without["cost"]["decisions"] == 2 * 13
+    assert without["cost"]["physics_executions"] == 26
     assert with_memo["cost"]["planner_calls_saved"] >= 2 * 2  # ges@2's two, on each state
     assert without["cost"]["planner_calls_saved"] == 0
     # Each state's choices are stored, so a rerun resumes without trials; with the memo, one
@@ -113,66 +114,56 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     assert sorted(s["objects"] for s in stored) == [1, 2]
     distinct = sum(len({v["grasp"] for v in s["levels"].values()}) for s in stored)
     assert with_memo["cost"]["physics_executions"] == distinct
-    # Choice by choice the same: a smaller budget read off the longer run (the anytime
+    # 0.5 s at 0.1 s a call, after 0.1 s of perception, buys Greedy ES 3 evaluations (a fourth
+    # does not fit with the loop's safety factor).
+    assert stored[0]["levels"]["ges@0.5s/100ms"]["evaluations"] == 3
+    # Choice by choice the same: a shorter run read back from the longer one (the anytime
     # property) is what a run of that budget chooses.
     fresh = sorted((tmp_path / "memo_False" / "items").glob("*.json"))
     for a, b in zip(items, fresh, strict=True):
-        assert json.loads(a.read_text())["result"]["levels"] == (
-            json.loads(b.read_text())["result"]["levels"]
-        )
+        mine, theirs = (json.loads(x.read_text())["result"]["levels"] for x in (a, b))
+        assert mine == theirs
     again = run_decisions(
-        scenario,
-        detector,
-        tmp_path / "memo_True",
-        states=2,
-        methods=("ges", "mces", "grid", "knn"),
-        budgets=(2, 4),
+        scenario, detector, tmp_path / "memo_True", questions=questions, states=2
     )
     assert again["rows"] == with_memo["rows"]
-    assert (tmp_path / "memo_True" / "decisions.png").read_bytes()[:4] == b"\x89PNG"
+    for name in ("decisions.png", "decisions_model.png"):
+        assert (tmp_path / "memo_True" / name).read_bytes()[:4] == b"\x89PNG"
 
 
 @pytest.mark.slow
-def test_a_run_in_model_seconds_reuses_the_memo_of_a_run_in_evaluations(
+def test_a_later_run_on_the_same_states_reuses_the_memo_folder(
     tmp_path: Path, small_examples: Path
 ) -> None:
-    """Decision trials in evaluations, then in model seconds at the paper's planner cost on
-    the same state and memo folder: the second executes only grasps the first did not choose
-    and reads each method's proposals back, and its results are those of the same run with no
-    memo at all."""
+    """Decision trials in evaluations, then in model seconds on the same state and memo
+    folder: the second executes only grasps the first did not choose and reads each method's
+    proposals back, and its results are those of the same run with no memo at all."""
     from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.experiments.decisions import run_decisions
-    from rockgrasp_drake.selection import SelectorConfig
+    from rockgrasp_drake.experiments.decisions import Questions, run_decisions
 
     scenario = load_scenario(default_scenario_path())
     detector = GraspDetector.from_file(small_examples)
     methods = ("ges", "mces", "grid")
     memo = tmp_path / "memo"
-    run_decisions(
-        scenario, detector, tmp_path / "evals", states=1, methods=methods, budgets=(2, 4),
-        memo_dir=memo,
-    )  # fmt: skip
+    first = Questions(methods=methods, budgets=(2, 4), budgets_s=(), curve_costs=())
+    run_decisions(scenario, detector, tmp_path / "evals", questions=first, states=1, memo_dir=memo)
     (kept,) = memo.glob("state_*.json")
     proposals = json.loads(kept.read_text())["proposals"]
     assert sorted(k.split(":")[0] for k in proposals) == sorted(methods)
     assert all(len(v) == 4 for v in proposals.values())  # each method's longest run, recorded
-    model = SelectorConfig(budget_s=None, budget_evals=1, budget_clock="model", planner_cost_s=0.1)
+    later = Questions(methods=methods, budgets=(), budgets_s=(0.3, 0.5), curve_costs=())
     runs = {}
     for name, kw in (("shared", {"memo_dir": memo}), ("alone", {"memo": False})):
         runs[name] = run_decisions(
-            scenario, detector, tmp_path / name, states=1, methods=methods, budgets=(0.3, 0.5),
-            in_seconds=True, config=model, **kw,
-        )  # fmt: skip
+            scenario, detector, tmp_path / name, questions=later, states=1, **kw
+        )
     shared, alone = runs["shared"], runs["alone"]
-    assert shared["rows"] == alone["rows"] and shared["paired"] == alone["paired"]
+    assert shared["model_rows"] == alone["model_rows"]
     levels = {
         name: json.loads(next((tmp_path / name / "items").glob("*.json")).read_text())["result"]
         for name in runs
     }
     assert levels["shared"]["levels"] == levels["alone"]["levels"]
-    # 0.5 s at 0.1 s a call, after 0.1 s of perception, buys Greedy ES 3 evaluations (a fourth
-    # does not fit with the loop's safety factor): proposals of the run in evaluations.
-    assert levels["shared"]["levels"]["ges@0.5s"]["evaluations"] == 3
     assert shared["cost"]["physics_executions"] < alone["cost"]["physics_executions"] == 6
 
 
@@ -180,14 +171,35 @@ def test_a_difference_is_turned_around_when_its_pair_is_stored_the_other_way() -
     from rockgrasp_drake.experiments.decisions import difference
 
     stored = [
-        {"budget_s": 1.0, "a": "grid@1s", "b": "ges@1s", "mean_difference": -0.2, "ci_low": -0.3,
-         "ci_high": -0.1, "a_only": 1, "b_only": 5, "states": 20, "mcnemar_p": 0.2},
+        {"budget_s": 1.0, "a": "grid@1s/100ms", "b": "ges@1s/100ms", "mean_difference": -0.2,
+         "ci_low": -0.3, "ci_high": -0.1, "a_only": 1, "b_only": 5, "states": 20,
+         "mcnemar_p": 0.2},
     ]  # fmt: skip
     row = difference(stored, "ges", "grid", 1.0)
-    assert (row["a"], row["b"], row["mean_difference"]) == ("ges@1s", "grid@1s", 0.2)
+    assert (row["a"], row["b"], row["mean_difference"]) == ("ges@1s/100ms", "grid@1s/100ms", 0.2)
     assert (row["ci_low"], row["ci_high"], row["a_only"], row["b_only"]) == (0.1, 0.3, 5, 1)
     assert difference(stored, "grid", "ges", 1.0)["mean_difference"] == -0.2
     assert difference(stored, "ges", "grid", 5.0) is None
+
+
+def test_every_level_of_every_question_once() -> None:
+    """The questions share levels where they meet: the curve at the paper's cost is the
+    model sweep's 1 s and 5 s, and the k-NN is one level."""
+    from rockgrasp_drake.experiments.decisions import Questions
+
+    questions = Questions(
+        methods=("ges", "grid", "mces", "knn"), budgets=(8,), budgets_s=(1.0, 5.0),
+        planner_cost_s=0.1, curve_costs=(0.1, 1.0), curve_budgets_s=(1.0, 5.0),
+    )  # fmt: skip
+    names = [lv.name for lv in questions.levels()]
+    assert len(names) == len(set(names))
+    assert names[:4] == ["ges@8", "grid@8", "mces@8", "knn"]
+    assert "ges@5s/100ms" in names and "mces@1s/1000ms" in names
+    assert len(names) == 4 + 6 + 6  # evaluations, model seconds, the curve at 1 s a call
+    with pytest.raises(InputError, match="at least one of them"):
+        Questions(budgets=(), budgets_s=(), curve_costs=())
+    with pytest.raises(InputError, match="--curve-costs"):
+        Questions(curve_costs=(0.0,))
 
 
 @pytest.mark.slow
@@ -197,26 +209,22 @@ def test_the_planner_cost_curve_runs_decision_trials_at_each_cost(
     """One state, two costs: at 1 s a call a 1 s budget buys one evaluation at most (the
     perception takes 0.1 s), at this planner's own cost many; a row per cost and pair."""
     from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.experiments.decisions import run_planner_cost_curve
+    from rockgrasp_drake.experiments.decisions import Questions, run_decisions
 
     scenario = load_scenario(default_scenario_path(), text="{pile: {count: 2}}")
-    result = run_planner_cost_curve(
-        scenario,
-        GraspDetector.from_file(small_examples),
-        tmp_path,
-        states=1,
-        costs=(1.57e-3, 1.0),
-        budgets=(1.0,),
+    questions = Questions(
+        methods=("ges",), budgets=(), budgets_s=(), curve_costs=(1.57e-3, 1.0),
+        curve_budgets_s=(1.0,),
+    )  # fmt: skip
+    result = run_decisions(
+        scenario, GraspDetector.from_file(small_examples), tmp_path, questions=questions, states=1
     )
-    assert [(r["planner_cost_s"], r["difference"]) for r in result["rows"]] == [
+    assert [(r["planner_cost_s"], r["difference"]) for r in result["curve"]] == [
         (1.57e-3, "ges - grid"), (1.57e-3, "mces - ges"), (1.0, "ges - grid"), (1.0, "mces - ges")
     ]  # fmt: skip
-    for cost, most in (("1.57ms", None), ("1000ms", 1)):
-        (item,) = (tmp_path / f"cost_{cost}" / "items").glob("*.json")
-        levels = json.loads(item.read_text())["result"]["levels"]
-        evaluations = {name: v["evaluations"] for name, v in levels.items()}
-        if most is None:
-            assert evaluations["ges@1s"] > 50
-        else:
-            assert max(evaluations.values()) <= most
+    (item,) = (tmp_path / "items").glob("*.json")
+    levels = json.loads(item.read_text())["result"]["levels"]
+    evaluations = {name: level["evaluations"] for name, level in levels.items()}
+    assert evaluations["ges@1s/1.57ms"] > 50
+    assert max(v for k, v in evaluations.items() if k.endswith("/1000ms")) <= 1
     assert (tmp_path / "planner_cost.png").read_bytes()[:4] == b"\x89PNG"

@@ -20,23 +20,19 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
     parts = {name: parser.parse_args(command) for name, command in commands}
     for name, part in parts.items():
         assert part.out == out / name and part.workers == 2 and part.executor == "local"
-    # The questions of a budget by decision trials, all sharing one memo folder: in
-    # evaluations (set beside Figure 6's episodes), in model seconds at the paper's planner
-    # cost, at every planner cost, and on the stones the detector never saw.
-    trials = ("decisions", "decisions_model", "planner_cost", "decisions_stones")
-    assert {parts[name].memo_dir for name in trials} == {out / "decision_memo"}
-    assert parts["decisions"].episodes == out / "fig6" and parts["decisions"].budget_mode == "evals"
-    model = parts["decisions_model"]
-    assert (model.budget_mode, model.planner_cost) == ("model", 0.1)
-    assert parts["decisions_stones"].scenario == DIAGRAMS_DIR / "stone_pile.yaml"
-    assert parts["fig6"].piles == 20
+    # The questions of a budget by decision trials, set beside Figure 6's episodes, and on
+    # the stones the detector never saw.
+    assert parts["decisions"].episodes == out / "fig6" and parts["fig6"].piles == 20
+    stones = parts["decisions_stones"]
+    assert stones.scenario == DIAGRAMS_DIR / "stone_pile.yaml"
+    assert (stones.budgets_s, stones.curve_costs) == (["none"], ["none"])
     # --no-record reaches exactly the parts that record.
     quiet = parser.parse_args(["experiment", "all", "--out", str(out), "--no-record"])
     for name, command in full_set_commands(quiet):
         part = parser.parse_args(command)
         assert getattr(part, "no_record", True), name
-    only = parser.parse_args(["experiment", "all", "--out", str(out), "--only", "planner_cost"])
-    assert [name for name, _ in full_set_commands(only)] == ["planner_cost"]
+    only = parser.parse_args(["experiment", "all", "--out", str(out), "--only", "decisions"])
+    assert [name for name, _ in full_set_commands(only)] == ["decisions"]
 
 
 @pytest.mark.slow

@@ -57,7 +57,6 @@ def add_experiment(sub) -> None:
     _add_fig5(which)
     _add_agreement(which)
     _add_decisions(which)
-    _add_planner_cost(which)
     _add_physics(which)
     add_clearing_experiments(which)
     _add_knn_params(which)
@@ -229,18 +228,30 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
 
 
 def _add_decisions(which) -> None:
-    from rockgrasp_drake.experiments.decisions import BUDGETS, MAX_OBJECTS, METHODS, STATES
+    from rockgrasp_drake.experiments.decisions import (
+        BUDGETS,
+        CURVE_BUDGETS_S,
+        MAX_OBJECTS,
+        METHODS,
+        MODEL_BUDGETS_S,
+        STATES,
+    )
 
     de = which.add_parser(
         "decisions",
-        help="every method and budget choosing from the same settled states, paired (decision "
-        "trials)",
+        help="every method and budget choosing from the same settled states, paired, in "
+        "evaluations, in model seconds and against the planner's cost (decision trials)",
         description=f"Settled piles of 1 to {MAX_OBJECTS} rocks, each seen once: every method "
         "at every budget chooses from the same depth frame with the same random draws, and its "
-        "grasp is executed in physics from the saved state. A plan or an outcome two choices "
-        "share is computed once. Success per method and budget (95 % Wilson), paired "
-        "differences per budget (bootstrap over states, McNemar's exact test), a plot. "
-        "States resume when rerun.",
+        "grasp is executed in physics from the saved state. Three questions on the same "
+        "states: the methods at --budgets planner evaluations (decisions.md), at --budgets-s "
+        "seconds on the model clock at --planner-cost a call (decisions_model.md), and Greedy "
+        "ES - Grid and MC ES - Greedy ES at "
+        f"{' and '.join(f'{b:g} s' for b in CURVE_BUDGETS_S)} against --curve-costs "
+        "(planner_cost.md). A plan, an optimizer's proposals or a grasp's outcome that two "
+        "choices share is computed once. Success per method and budget (95 % Wilson), paired "
+        "differences (bootstrap over states, McNemar's exact test), plots. States resume when "
+        "rerun.",
     )
     add_scenario(de)
     de.add_argument(
@@ -251,28 +262,34 @@ def _add_decisions(which) -> None:
     )
     add_selectors_argument(de, "compare", ", ".join(METHODS))
     de.add_argument(
-        "--budget-mode",
-        choices=["evals", "model"],
-        default="evals",
-        help="evals: --budgets are planner evaluations; model: seconds on the model clock "
-        "(--planner-cost a planner call, the optimizers' measured step costs)",
-    )
-    de.add_argument(
         "--budgets",
-        type=str,
         nargs="+",
         default=None,
-        metavar="B",
-        help=f"evaluation counts ({' '.join(map(str, BUDGETS))}), or with --budget-mode model "
-        "seconds such as 0.5 or 500ms",
+        metavar="N",
+        help=f"evaluation budgets ({' '.join(map(str, BUDGETS))}), or none",
+    )
+    de.add_argument(
+        "--budgets-s",
+        nargs="+",
+        default=None,
+        metavar="S",
+        help="budgets in model seconds such as 0.5 or 500ms "
+        f"({' '.join(f'{b:g}' for b in MODEL_BUDGETS_S)}), or none",
     )
     de.add_argument(
         "--planner-cost",
         type=planner_cost,
+        default="paper",
+        metavar="S",
+        help="what the model clock charges a planner call for --budgets-s: paper (0.1 s, the "
+        "default), own (this planner's median) or a time such as 10ms",
+    )
+    de.add_argument(
+        "--curve-costs",
+        nargs="+",
         default=None,
         metavar="S",
-        help="with --budget-mode model: what a planner call costs, e.g. 0.1 or 100ms, paper "
-        "(0.1 s) or own (this planner's median, the default)",
+        help="the planner costs of the curve: own 0.01 paper 1s (the default), or none",
     )
     add_starts_argument(de)
     add_seed(de)
@@ -282,7 +299,14 @@ def _add_decisions(which) -> None:
         action="store_true",
         help="plan and execute every choice afresh (the memo's check: the same results)",
     )
-    _add_memo_dir(de)
+    de.add_argument(
+        "--memo-dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="where each state's proposals and grasp outcomes are kept (default OUT/memo): "
+        "another run on the same states (other budgets, another cost) reuses them",
+    )
     de.add_argument(
         "--episodes",
         type=Path,
@@ -298,43 +322,43 @@ def _add_decisions(which) -> None:
     de.set_defaults(func=_cmd_decisions)
 
 
-def _add_memo_dir(p) -> None:
-    p.add_argument(
-        "--memo-dir",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="where each state's proposals and grasp outcomes are kept (default OUT/memo): "
-        "decision trials on the same states with another budget mode or planner cost reuse "
-        "them, so a grasp they share runs in physics once",
-    )
-
-
-def _decisions_summary(result: dict, as_json: bool) -> dict:
-    """What the command prints: everything as JSON, else the tables' places and the costs
-    (the rates are in the tables)."""
-    if as_json:
-        return result
-    return {k: v for k, v in result.items() if k not in ("rows", "paired")}
+def _values(option: str, given: list[str] | None, default: tuple, parse) -> tuple:
+    """A list option of the decision trials: its default, none (empty) or parsed values."""
+    if given is None:
+        return default
+    if [g.lower() for g in given] == ["none"]:
+        return ()
+    values = []
+    for text in given:
+        try:
+            values.append(parse(text))
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f"{option} {text}", str(err)) from None
+    return tuple(dict.fromkeys(values))
 
 
 def _cmd_decisions(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.decisions import METHODS, run_decisions
-    from rockgrasp_drake.selection import SelectorConfig
+    from rockgrasp_drake.experiments.decisions import (
+        BUDGETS,
+        CURVE_COSTS,
+        METHODS,
+        MODEL_BUDGETS_S,
+        Questions,
+        run_decisions,
+    )
+    from rockgrasp_drake.selection import MAX_BUDGET_EVALS, SelectorConfig
 
     check_output_folder(args.out, "decisions.md")
     scenario = scenario_arg(args)
-    in_seconds = args.budget_mode == "model"
-    budgets = _decision_budgets(args.budgets, in_seconds)
-    if args.planner_cost is not None and not in_seconds:
-        raise InputError(f"--planner-cost {args.planner_cost:g}", "--budget-mode model with it")
-    config = SelectorConfig(
-        budget_s=None,
-        budget_evals=1,
-        budget_clock="model" if in_seconds else "wall",
+    questions = Questions(
+        methods=tuple(args.selector or METHODS),
+        budgets=_values("--budgets", args.budgets, BUDGETS, int_in(1, MAX_BUDGET_EVALS)),
+        budgets_s=_values("--budgets-s", args.budgets_s, MODEL_BUDGETS_S, budget_seconds),
         planner_cost_s=args.planner_cost,
-        n_starts=args.starts,
-        max_opening=args.max_opening,
+        curve_costs=_values("--curve-costs", args.curve_costs, CURVE_COSTS, planner_cost),
+    )
+    config = SelectorConfig(
+        budget_s=None, budget_evals=1, n_starts=args.starts, max_opening=args.max_opening
     )
     knn = detector(examples_path(args.examples, args.max_opening))
     with OutputLock(args.out, "--out"):
@@ -342,10 +366,8 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             scenario,
             knn,
             args.out,
+            questions=questions,
             states=args.states,
-            methods=tuple(args.selector or METHODS),
-            budgets=budgets,
-            in_seconds=in_seconds,
             config=config,
             seed=args.seed,
             memo=not args.no_memo,
@@ -353,86 +375,9 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             episodes=args.episodes,
             executor=executor(args),
         )
-    return _decisions_summary(result, args.json)
-
-
-def _add_planner_cost(which) -> None:
-    from rockgrasp_drake.experiments.decisions import CURVE_BUDGETS_S, STATES
-
-    pc = which.add_parser(
-        "planner-cost",
-        help="Greedy ES - Grid and MC ES - Greedy ES against the planner's cost (decision trials "
-        "on the model clock)",
-        description="The paper's closing claim, that Greedy ES's advantage is more pronounced "
-        "when the planner takes longer, tested: decision trials of Greedy ES, Grid and MC ES in "
-        f"model seconds ({' and '.join(f'{b:g} s' for b in CURVE_BUDGETS_S)}) at each "
-        "--costs planner cost, each into OUT/cost_<ms>ms; the paired differences against the "
-        "cost in a table and a plot. States resume when rerun.",
-    )
-    add_scenario(pc)
-    pc.add_argument(
-        "--states", type=int_in(1, 100_000), default=STATES, help=f"states a cost ({STATES})"
-    )
-    pc.add_argument(
-        "--costs",
-        type=planner_cost,
-        nargs="+",
-        default=None,
-        metavar="S",
-        help="planner costs a call: own (this planner's median), 0.01, paper (0.1 s), 1s "
-        "(the default: all four)",
-    )
-    add_starts_argument(pc)
-    add_seed(pc)
-    add_max_opening(pc)
-    _add_memo_dir(pc)
-    add_examples(pc)
-    add_executor_options(pc, "states")
-    add_out(pc)
-    add_json(pc)
-    pc.set_defaults(func=_cmd_planner_cost)
-
-
-def _cmd_planner_cost(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.experiments.decisions import CURVE_COSTS, run_planner_cost_curve
-    from rockgrasp_drake.selection import SelectorConfig
-
-    check_output_folder(args.out, "planner_cost.md")
-    scenario = scenario_arg(args)
-    config = SelectorConfig(
-        budget_s=None, budget_evals=1, n_starts=args.starts, max_opening=args.max_opening
-    )
-    knn = detector(examples_path(args.examples, args.max_opening))
-    with OutputLock(args.out, "--out"):
-        result = run_planner_cost_curve(
-            scenario,
-            knn,
-            args.out,
-            states=args.states,
-            costs=tuple(args.costs or CURVE_COSTS),
-            config=config,
-            seed=args.seed,
-            memo_dir=args.memo_dir,
-            executor=executor(args),
-        )
-    return _decisions_summary(result, args.json)
-
-
-def _decision_budgets(given: list[str] | None, in_seconds: bool) -> tuple:
-    """``--budgets`` of the decision trials: evaluation counts, or model seconds."""
-    from rockgrasp_drake.experiments.decisions import BUDGETS, MODEL_BUDGETS_S
-    from rockgrasp_drake.selection import MAX_BUDGET_EVALS
-
-    if given is None:
-        return MODEL_BUDGETS_S if in_seconds else BUDGETS
-    parse = budget_seconds if in_seconds else int_in(1, MAX_BUDGET_EVALS)
-    values = []
-    for text in given:
-        try:
-            values.append(parse(text))
-        except argparse.ArgumentTypeError as err:
-            raise InputError(f"--budgets {text}", str(err)) from None
-    return tuple(values)
+    if args.json:
+        return result
+    return {k: v for k, v in result.items() if k in ("cost", "out")}
 
 
 def _time_step_ms(text: str) -> str:

@@ -20,23 +20,25 @@ from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 
 _STONES = ("--scenario", str(DIAGRAMS_DIR / "stone_pile.yaml"))
-#: The decision trials of the set share one memo of proposals and outcomes per state, so a
-#: grasp that two budget modes or planner costs choose runs in physics once.
-_MEMO = ("--memo-dir", "{out}/decision_memo")
+#: The stones' questions: Greedy ES, Grid and the k-NN at Figure 6's 8 and 40 evaluations, on
+#: 66 states (six of each pile size).
+_STONES_QUESTIONS = (
+    "--states", "66", "--selector", "ges", "--selector", "grid", "--selector", "knn",
+    "--budgets", "8", "40", "--budgets-s", "none", "--curve-costs", "none",
+)  # fmt: skip
 #: The full set: each experiment's folder under DIR and its command line (``rockgrasp
 #: experiment`` and the arguments, ``--out`` and the executor options left out; ``{out}`` is
-#: DIR). Questions of a budget are answered by decision trials (every method on the same
-#: states, in evaluations and in model seconds, at every planner cost); Figure 6's episodes
-#: are what the trials are checked against.
+#: DIR). The questions of a budget are answered by decision trials: every method on the same
+#: 200 states, in evaluations (set beside Figure 6's episodes), in model seconds at the paper's
+#: planner cost, and against the planner's cost; on the stones the detector never saw, the
+#: paper's two methods and the k-NN at Figure 6's budgets.
 FULL_SET: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("table1", ("table1",)),
     ("fig4", ("fig4",)),
     ("fig5", ("fig5",)),
     ("fig6", ("fig6",)),
-    ("decisions", ("decisions", *_MEMO, "--episodes", "{out}/fig6")),
-    ("decisions_model", ("decisions", "--budget-mode", "model", "--planner-cost", "paper", *_MEMO)),
-    ("planner_cost", ("planner-cost", *_MEMO)),
-    ("decisions_stones", ("decisions", *_STONES, *_MEMO)),
+    ("decisions", ("decisions", "--episodes", "{out}/fig6")),
+    ("decisions_stones", ("decisions", *_STONES, *_STONES_QUESTIONS)),
     ("agreement", ("agreement",)),
 )
 #: Experiments that write recordings unless told not to (``--no-record``).

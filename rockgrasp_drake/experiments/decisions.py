@@ -54,6 +54,7 @@ from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.optimization.model_clock import (
     OWN_PLANNER_S,
     PAPER_PLANNER_S,
+    SELECTION_OVERHEAD_S,
     STEP_MS,
     check_planner_cost,
 )
@@ -68,50 +69,108 @@ from rockgrasp_drake.trials import TrialBench
 METHODS = ("ges", "grid", "mces", "random", "knn")
 BUDGETS = (2, 4, 8, 16, 40)
 #: The budgets in model seconds: five points a factor of about 2 apart through the paper's 1 s
-#: and 5 s.
+#: and 5 s, at the paper's planner cost unless told another.
 MODEL_BUDGETS_S = (0.25, 0.5, 1.0, 2.0, 5.0)
+#: The planner costs of the curve [s]: this planner's own, 10 ms, the paper's 0.1 s, and 1 s (a
+#: dynamics planner such as GraspIt); the budgets [model s] and the differences it follows.
+CURVE_COSTS = (OWN_PLANNER_S, 0.01, PAPER_PLANNER_S, 1.0)
+CURVE_BUDGETS_S = (1.0, 5.0)
+CURVE_PAIRS = (("ges", "grid"), ("mces", "ges"))
 #: States a run decides on unless told otherwise: 200 paired decisions a point.
 STATES = 200
 #: The largest pile of the state mix (the default scenario's 11 rocks).
 MAX_OBJECTS = 11
 #: What each level sets itself (the rest of the config is shared).
-_LEVEL_FIELDS = ("selector", "budget_s", "budget_evals")
+_LEVEL_FIELDS = ("selector", "budget_s", "budget_evals", "budget_clock", "planner_cost_s")
 
 
 @dataclasses.dataclass(frozen=True)
 class Level:
-    """One method at one budget: planner evaluations, or model seconds when ``in_seconds``
-    (``budget`` None for a method without a budget)."""
+    """One method at one budget: planner evaluations, or model seconds at ``planner_cost_s`` a
+    planner call (``budget`` None for a method without a budget)."""
 
     selector: str
     budget: float | None
-    in_seconds: bool = False
+    planner_cost_s: float | None = None
+
+    @property
+    def in_seconds(self) -> bool:
+        return self.planner_cost_s is not None and self.budget is not None
 
     @property
     def name(self) -> str:
         if self.budget is None:
             return self.selector
-        return f"{self.selector}@{self.budget:g}" + ("s" if self.in_seconds else "")
+        if not self.in_seconds:
+            return f"{self.selector}@{self.budget:g}"
+        return f"{self.selector}@{self.budget:g}s/{self.planner_cost_s * 1000:g}ms"
 
     def config(self, shared: dict) -> SelectorConfig:
         """The level's SelectorConfig: ``shared`` (the rest of the run's) with its selector and
-        budget (in seconds: on the model clock)."""
-        seconds = self.budget if self.in_seconds else None
-        evals = None if self.in_seconds or self.budget is None else int(self.budget)
-        return SelectorConfig(
-            **{**shared, "selector": self.selector, "budget_s": seconds, "budget_evals": evals}
-        )
+        budget (in seconds: on the model clock at its planner cost)."""
+        own = {"selector": self.selector, "budget_s": None, "budget_evals": None}
+        if self.in_seconds:
+            own |= {"budget_s": self.budget, "budget_clock": "model"}
+            own["planner_cost_s"] = self.planner_cost_s
+        elif self.budget is not None:
+            own["budget_evals"] = int(self.budget)
+        return SelectorConfig(**{"budget_clock": "wall", "planner_cost_s": None, **shared, **own})
 
 
 def levels_of(
-    methods: tuple[str, ...], budgets: tuple[float, ...], in_seconds: bool = False
+    methods: tuple[str, ...], budgets: tuple[float, ...], planner_cost_s: float | None = None
 ) -> list[Level]:
-    """Every method at every budget; a method without a budget (``knn``) once."""
+    """Every method at every budget (model seconds at ``planner_cost_s``, if given); a method
+    without a budget (``knn``) once."""
     return [
-        Level(method, budget, in_seconds and budget is not None)
+        Level(method, budget, planner_cost_s if budget is not None else None)
         for method in methods
         for budget in (budgets if selector_class(method).budgeted else (None,))
     ]
+
+
+@dataclasses.dataclass(frozen=True)
+class Questions:
+    """What a run of decision trials asks on every state, all answered from the same frames,
+    draws, plans and outcomes: the methods at evaluation budgets (``budgets``), in model
+    seconds at ``planner_cost_s`` a call (``budgets_s``), and the planner-cost curve
+    (:data:`CURVE_PAIRS` at ``curve_budgets_s`` for each of ``curve_costs``). An empty tuple
+    leaves a question out."""
+
+    methods: tuple[str, ...] = METHODS
+    budgets: tuple[int, ...] = BUDGETS
+    budgets_s: tuple[float, ...] = MODEL_BUDGETS_S
+    planner_cost_s: float = PAPER_PLANNER_S
+    curve_costs: tuple[float, ...] = CURVE_COSTS
+    curve_budgets_s: tuple[float, ...] = CURVE_BUDGETS_S
+
+    def __post_init__(self) -> None:
+        if not self.methods:
+            raise InputError("--selector", "at least one method")
+        check_planner_cost(self.planner_cost_s)
+        for cost in self.curve_costs:
+            check_planner_cost(cost, "--curve-costs")
+        if not (self.budgets or self.budgets_s or self.curve_costs):
+            raise InputError("--budgets, --budgets-s and --curve-costs", "at least one of them")
+
+    def evaluation_levels(self) -> list[Level]:
+        return levels_of(self.methods, self.budgets) if self.budgets else []
+
+    def model_levels(self) -> list[Level]:
+        if not self.budgets_s:
+            return []
+        return levels_of(self.methods, self.budgets_s, self.planner_cost_s)
+
+    def curve_levels(self, cost: float) -> list[Level]:
+        methods = tuple(dict.fromkeys(m for pair in CURVE_PAIRS for m in pair))
+        return levels_of(methods, self.curve_budgets_s, cost)
+
+    def levels(self) -> list[Level]:
+        """Every level of every question, each once."""
+        every = self.evaluation_levels() + self.model_levels()
+        for cost in self.curve_costs:
+            every += self.curve_levels(cost)
+        return list(dict.fromkeys(every))
 
 
 def state_scenario(scenario: Scenario, seed: int, index: int) -> Scenario:
@@ -360,10 +419,8 @@ def run_decisions(
     detector: GraspDetector,
     out_dir: Path,
     *,
+    questions: Questions | None = None,
     states: int = STATES,
-    methods: tuple[str, ...] = METHODS,
-    budgets: tuple[float, ...] = BUDGETS,
-    in_seconds: bool = False,
     config: SelectorConfig | None = None,
     seed: int = 0,
     memo: bool = True,
@@ -371,24 +428,23 @@ def run_decisions(
     episodes: Path | None = None,
     executor=None,
 ) -> dict:
-    """Decision trials on ``states`` states (see the module docstring): decisions.md/.csv with
-    every level's rate, decisions_paired.md/.csv, a plot. ``budgets`` are planner evaluations,
-    or with ``in_seconds`` seconds on the model clock (``config.planner_cost_s`` a planner call:
-    :mod:`rockgrasp_drake.optimization.model_clock`). ``config`` sets what the levels share
-    (the k-NN starts, the planner's sweep, the planner's cost); each level sets the selector and
-    its budget. One work item per state, so an interrupted run resumes at the state. With
-    ``memo``, each state's proposals and outcomes are kept in ``memo_dir`` (default
-    ``out_dir/memo``; :class:`StateMemo`), where other runs on the same states (another budget
-    mode, another planner cost) find them. With ``episodes`` (a Figure 6 folder), each level
-    with an evaluation budget of its episodes is set beside them: decisions_vs_episodes.md
-    (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`)."""
+    """Decision trials on ``states`` states (see the module docstring), every level of
+    ``questions`` on each, into ``out_dir``: in evaluations decisions.md/.csv with every
+    level's rate, decisions_paired.md/.csv and decisions.png; in model seconds the same as
+    decisions_model*; the planner-cost curve as planner_cost.md/.csv and planner_cost.png.
+    ``config`` sets what the levels share (the k-NN starts, the planner's sweep); each level
+    sets its selector, its budget and its clock. One work item per state, so an interrupted
+    run resumes at the state. With ``memo``, each state's proposals and outcomes are also kept
+    in ``memo_dir`` (default ``out_dir/memo``; :class:`StateMemo`), where another run on the
+    same states (other budgets, another planner cost) finds them. With ``episodes`` (a Figure 6
+    folder), each level with an evaluation budget of its episodes is set beside them:
+    decisions_vs_episodes.md (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`)."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
+    questions = questions or Questions()
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
-    if in_seconds and config.budget_clock != "model":
-        config = dataclasses.replace(config, budget_clock="model")
     shared = {k: v for k, v in dataclasses.asdict(config).items() if k not in _LEVEL_FIELDS}
-    levels = levels_of(tuple(methods), tuple(budgets), in_seconds)
+    levels = questions.levels()
     episode_runs = None  # read before the trials: a wrong folder is said at once
     if episodes is not None:
         folder = Path(episodes) / "episodes"
@@ -423,77 +479,90 @@ def run_decisions(
         ),
     )
     results = [done[key] for key, _ in items]
-    rows = level_rows(results, levels)
-    paired = paired_rows(results, levels)
     decisions = sum(r["decisions"] for r in results)
     executions = sum(r["executions"] for r in results)
     calls = sum(r["planner_calls"] for r in results)
     evaluations = sum(r["evaluations"] for r in results)
     cost = {
         "states": states,
+        "levels": len(levels),
         "decisions": decisions,
         "physics_executions": executions,
         "executions_saved": decisions - executions,
         "planner_calls": calls,
         "planner_calls_saved": evaluations - calls,
     }
+    what = (
+        f"{states} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method and "
+        "budget chose from each state's one depth frame with the same random draws, and its "
+        "grasp was executed in physics from the saved state. "
+        f"All {len(levels)} levels of the run took {executions} physics executions for "
+        f"{decisions} decisions and {calls} planner calls for {evaluations} evaluations (the "
+        f"memo saved {decisions - executions} executions and {evaluations - calls} calls)."
+    )
+    out: dict = {"cost": cost, "out": str(out_dir)}
+    if questions.budgets:
+        evaluation = questions.evaluation_levels()
+        out["rows"], out["paired"] = _sweep(
+            results, evaluation, out_dir, "decisions", what, "planner evaluations"
+        )
+        if episode_runs is not None:
+            out["versus_episodes"] = _versus_episodes(
+                results, evaluation, episode_runs, Path(episodes), out_dir
+            )
+    if questions.budgets_s:
+        cost_ms = f"{questions.planner_cost_s * 1000:g} ms"
+        unit = (
+            f"model seconds (a planner call {cost_ms}, the perception {SELECTION_OVERHEAD_S:g} "
+            "s, each optimizer's step as bench optimizer measured it)"
+        )
+        out["model_rows"], out["model_paired"] = _sweep(
+            results, questions.model_levels(), out_dir, "decisions_model", what, unit
+        )
+        out["clock"] = {
+            "planner_s": questions.planner_cost_s,
+            "overhead_s": SELECTION_OVERHEAD_S,
+            "step_ms": STEP_MS,
+        }
+    if questions.curve_costs:
+        out["curve"] = _curve(results, questions, out_dir, what)
+    return out
+
+
+def _sweep(results, levels, out_dir: Path, name: str, what: str, unit: str):
+    """One question's tables and plot: each level's rate, the pairs at each budget."""
+    rows = level_rows(results, levels)
+    paired = paired_rows(results, levels)
     widest = max((r["ci95_half_width"] for r in rows), default=float("nan"))
-    model = config.cost_model()
-    clock = (
-        {"planner_s": model.planner_s, "overhead_s": model.overhead_s, "step_ms": STEP_MS}
-        if in_seconds
-        else None
-    )
-    budgets_are = (
-        f"model seconds (a planner call {model.planner_s * 1000:g} ms, the perception "
-        f"{model.overhead_s:g} s, each optimizer's step as bench optimizer measured it)"
-        if in_seconds
-        else "planner evaluations"
-    )
     write_table(
         out_dir,
-        "decisions",
+        name,
         rows,
         title="Decision trials: success rate per method and budget, on the same states",
-        notes=f"{states} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method "
-        "and budget chose from each state's one depth frame with the same random draws, and "
-        f"its grasp was executed in physics from the saved state. Budgets in {budgets_are}. "
-        "95 % Wilson intervals, the "
-        f"widest ± {widest:.3f}. {decisions} decisions took {executions} physics executions "
-        f"and {calls} planner calls (the memo saved {decisions - executions} executions and "
-        f"{evaluations - calls} planner calls). Pairs: decisions_paired.md.",
+        notes=f"{what} Budgets in {unit}. 95 % Wilson intervals, the widest ± {widest:.3f}. "
+        f"Pairs: {name}_paired.md.",
     )
     write_table(
         out_dir,
-        "decisions_paired",
+        f"{name}_paired",
         paired,
         title="Decision trials, paired: a − b on the same states at each budget",
         notes="mean_difference: the mean over states of a's success minus b's; ci_low/ci_high "
         "its bootstrap 95 % interval (states resampled); a_only/b_only the discordant states; "
         "mcnemar_p McNemar's exact two-sided p on them.",
     )
-    versus = None
-    if episode_runs is not None:
-        versus = _versus_episodes(results, levels, episode_runs, Path(episodes), out_dir)
     plot_png(
-        out_dir / "decisions.png",
+        out_dir / f"{name}.png",
         partial(
             draw_success_vs_budget,
             rows=rows,
-            selectors=tuple(methods),
+            selectors=tuple(dict.fromkeys(lv.selector for lv in levels)),
             unit=_unit(levels),
             clock="model seconds",
-            title="Decision trials: success vs budget, every method on the same states",
+            title=f"Decision trials: success vs budget ({unit.split(' (')[0]}), same states",
         ),
     )
-    return {
-        "rows": rows,
-        "paired": paired,
-        "versus_episodes": versus,
-        "cost": cost,
-        "clock": clock,
-        "out": str(out_dir),
-    }
+    return rows, paired
 
 
 def _versus_episodes(
@@ -531,24 +600,16 @@ def _versus_episodes(
     return rows
 
 
-#: The planner costs of the curve [s]: this planner's own, 10 ms, the paper's 0.1 s, and 1 s (a
-#: dynamics planner such as GraspIt); the budgets [model s] and the differences it follows.
-CURVE_COSTS = (OWN_PLANNER_S, 0.01, PAPER_PLANNER_S, 1.0)
-CURVE_BUDGETS_S = (1.0, 5.0)
-CURVE_PAIRS = (("ges", "grid"), ("mces", "ges"))
-_CURVE_COLUMNS = ("states", "mean_difference", "ci_low", "ci_high", "a_only", "b_only", "mcnemar_p")
-
-
 def difference(paired: list[dict], a: str, b: str, budget: float) -> dict | None:
-    """The paired row ``a − b`` at ``budget`` from :func:`paired_rows` (which orders each pair
-    its own way: a row of ``b − a`` is turned around)."""
-    names = {f"{a}@{budget:g}s", a}, {f"{b}@{budget:g}s", b}
+    """The paired row ``a − b`` at ``budget`` from :func:`paired_rows` over one planner cost's
+    levels (which orders each pair its own way: a row of ``b − a`` is turned around)."""
     for row in paired:
         if row["budget_s"] != budget:
             continue
-        if row["a"] in names[0] and row["b"] in names[1]:
+        names = (row["a"].split("@")[0], row["b"].split("@")[0])
+        if names == (a, b):
             return row
-        if row["a"] in names[1] and row["b"] in names[0]:
+        if names == (b, a):
             return {
                 **row,
                 "a": row["b"],
@@ -562,50 +623,20 @@ def difference(paired: list[dict], a: str, b: str, budget: float) -> dict | None
     return None
 
 
-def run_planner_cost_curve(
-    scenario: Scenario,
-    detector: GraspDetector,
-    out_dir: Path,
-    *,
-    states: int = STATES,
-    costs: tuple[float, ...] = CURVE_COSTS,
-    budgets: tuple[float, ...] = CURVE_BUDGETS_S,
-    config: SelectorConfig | None = None,
-    seed: int = 0,
-    memo_dir: Path | None = None,
-    executor=None,
-) -> dict:
+_CURVE_COLUMNS = ("states", "mean_difference", "ci_low", "ci_high", "a_only", "b_only", "mcnemar_p")
+
+
+def _curve(results: list[dict], questions: Questions, out_dir: Path, what: str) -> list[dict]:
     """The paper's closing claim, that Greedy ES's advantage "is more pronounced when the grasp
-    planner requires more time", tested: decision trials in model seconds
-    (:func:`run_decisions`, Greedy ES, Grid and MC ES on the same states) at each planner cost
-    of ``costs``, each into ``out_dir/cost_<ms>ms``; then Greedy ES − Grid and MC ES − Greedy
-    ES at each budget against the planner's cost (planner_cost.md/.csv, planner_cost.png).
-    Every cost decides on the same states, sharing their memo (``memo_dir``, default
-    ``out_dir/memo``): a grasp two costs choose runs in physics once."""
-    config = config or SelectorConfig(budget_s=None, budget_evals=1)
-    out_dir = Path(out_dir)
-    methods = tuple(dict.fromkeys(m for pair in CURVE_PAIRS for m in pair))
+    planner requires more time", tested: Greedy ES − Grid and MC ES − Greedy ES in model seconds
+    at each budget of the curve, against the planner's cost (planner_cost.md/.csv,
+    planner_cost.png)."""
     rows = []
-    for cost in costs:
-        at_cost = dataclasses.replace(
-            config, budget_clock="model", planner_cost_s=check_planner_cost(cost)
-        )
-        result = run_decisions(
-            scenario,
-            detector,
-            out_dir / f"cost_{cost * 1000:g}ms",
-            states=states,
-            methods=methods,
-            budgets=budgets,
-            in_seconds=True,
-            config=at_cost,
-            seed=seed,
-            memo_dir=memo_dir or out_dir / "memo",
-            executor=executor,
-        )
-        for budget in budgets:
+    for cost in questions.curve_costs:
+        paired = paired_rows(results, questions.curve_levels(cost))
+        for budget in questions.curve_budgets_s:
             for a, b in CURVE_PAIRS:
-                row = difference(result["paired"], a, b, budget)
+                row = difference(paired, a, b, budget)
                 if row is not None:
                     rows.append(
                         {
@@ -620,13 +651,12 @@ def run_planner_cost_curve(
         "planner_cost",
         rows,
         title="What a method's advantage depends on: paired differences against the planner's cost",
-        notes=f"Decision trials in model seconds on {states} states at each planner cost "
-        "(each cost's tables in its cost_<ms>ms folder): a − b over the same states, bootstrap "
-        "95 % interval, McNemar's exact p. The paper: Greedy ES's advantage 'is more pronounced "
-        "when the grasp planner requires more time'.",
+        notes=f"{what} Budgets in model seconds at each planner cost: a − b over the same "
+        "states, bootstrap 95 % interval, McNemar's exact p. The paper: Greedy ES's advantage "
+        "'is more pronounced when the grasp planner requires more time'.",
     )
     plot_png(out_dir / "planner_cost.png", partial(_draw_curve, rows=rows))
-    return {"rows": rows, "out": str(out_dir)}
+    return rows
 
 
 def _draw_curve(ax, *, rows: list[dict]) -> None:
