@@ -20,9 +20,10 @@ perceived cloud is used here (docs/design.md, the wall): no object pose or mesh.
 """
 
 import hashlib
+import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -248,6 +249,19 @@ def load_compiled_kernels(detector: GraspDetector) -> None:
     _kernels_loaded = True
 
 
+@dataclass
+class FrameMemo:
+    """What choices on one frame share (:func:`select_grasp`'s ``memo``): the choice problems
+    by the generator's state and the search's sizes, the planners by widest opening, the plans
+    by candidate, and each method's recorded proposals by problem
+    (:data:`~rockgrasp_drake.optimization.replay.ProposalMemo`)."""
+
+    problems: dict = field(default_factory=dict)
+    planners: dict = field(default_factory=dict)
+    plans: dict = field(default_factory=dict)
+    proposals: ProposalMemo = field(default_factory=dict)
+
+
 def select_grasp(
     perception: Perception,
     detector: GraspDetector,
@@ -257,8 +271,7 @@ def select_grasp(
     started: float | None = None,
     record_steps: bool = False,
     avoid_W: np.ndarray | None = None,
-    plan_memo: dict | None = None,
-    proposal_memo: ProposalMemo | None = None,
+    memo: FrameMemo | None = None,
 ) -> Selection:
     """Choose a grasp on ``perception`` within ``config``'s budget.
 
@@ -267,15 +280,14 @@ def select_grasp(
     points ``avoid_W`` (K, 3) (e.g. where the last grasps failed: the same spot, seen the same
     way, would be chosen again), unless that leaves nothing to grasp.
 
-    ``plan_memo``, a dict kept by the caller across choices on the same ``perception``, holds
-    every plan made: the planner is deterministic, so a candidate planned before (by another
-    method or budget choosing from the same frame, :mod:`rockgrasp_drake.experiments.decisions`)
-    is read back, not planned again. It still counts as one evaluation of the budget.
-
-    ``proposal_memo``, kept the same way, holds each method's proposals on this choice problem
-    (:mod:`rockgrasp_drake.optimization.replay`): a run no longer than one recorded reads its
-    proposals back instead of computing them, and a longer one is recorded. Only under an
-    evaluation budget or on the model clock, where proposals do not depend on the budget.
+    ``memo``, kept by the caller across choices on the same ``perception`` from generators in
+    the same state (:mod:`rockgrasp_drake.experiments.decisions`), shares what those choices
+    compute alike (:class:`FrameMemo`): the random grasps, the k-NN map and the candidates
+    (and the generator's state after drawing them), the planner, every plan (the planner is
+    deterministic; a plan read back still counts as one evaluation of the budget), and each
+    method's proposals (:mod:`rockgrasp_drake.optimization.replay`: a run no longer than one
+    recorded reads its proposals back; only under an evaluation budget or on the model clock,
+    where proposals do not depend on the budget). Each choice is what it would be without it.
     """
     clock = config.clock()
     started = clock() if started is None else started
@@ -290,26 +302,24 @@ def select_grasp(
         budget.start(at=started)
     if model is not None:  # the perception and the k-NN map, charged from the model
         model.charge(cost.overhead_s)
-    random = _random_grasps(perception, config, rng, avoid_W)
-    prediction = detector.predict(perception.points_W, random)
-    predicted = prediction.quality
-    starts, start_value = _starts(random, prediction, config.n_starts)
-    candidates = GraspBatch.concat([rotations_about(g, config.n_rotations) for g in starts])
+    problem = _problem(perception, detector, config, rng, avoid_W, memo)
+    random, predicted, start_value, candidates, n_starts = problem
     optimizer = method.for_problem(
         CandidateProblem(
             candidates,
             start_value,
-            n_starts=len(starts),
+            n_starts=n_starts,
             n_rotations=config.n_rotations,
             rng=rng,
             n_samples=config.n_samples,
         )
     )
     recorder = None
-    if budget is not None and proposal_memo is not None:
+    if budget is not None and memo is not None:
         replay_key = _problem_key(config, candidates)
         recorder = RecordedProposals(
-            optimizer, replay_for(proposal_memo, replay_key, _steps_bound(config, model, optimizer))
+            optimizer,
+            replay_for(memo.proposals, replay_key, _steps_bound(config, model, optimizer)),
         )
         optimizer = recorder
     if model is not None:
@@ -318,16 +328,21 @@ def select_grasp(
     steps: list[SelectionStep] = []
     planner = None
     if budget is not None:  # built once per frame, before the loop: not a per-step cost
-        planner = HandClosingPlanner(PerceivedScene(perception.points_W), config.planner_config())
+        if memo is None or config.max_opening not in memo.planners:
+            scene = PerceivedScene(perception.points_W)
+            planner = HandClosingPlanner(scene, config.planner_config())
+            if memo is not None:
+                memo.planners[config.max_opening] = planner
+        planner = planner if memo is None else memo.planners[config.max_opening]
 
     def evaluate(index: int) -> float:
-        if plan_memo is None:
+        if memo is None:
             plans[index] = planner.plan(candidates[index])
         else:
             key = (candidate_key(candidates[index]), config.max_opening)
-            if key not in plan_memo:
-                plan_memo[key] = planner.plan(candidates[index])
-            plans[index] = plan_memo[key]
+            if key not in memo.plans:
+                memo.plans[key] = planner.plan(candidates[index])
+            plans[index] = memo.plans[key]
         if model is not None:
             model.charge(cost.planner_s)
         return plans[index].quality
@@ -348,7 +363,7 @@ def select_grasp(
             for step in run.trace:
                 _planner_seconds.add(step.evaluate_time)
         if recorder is not None:
-            remember(proposal_memo, replay_key, recorder.proposed)
+            remember(memo.proposals, replay_key, recorder.proposed)
     best_index, _ = optimizer.best()
     plan = plans.get(best_index)
     grasp = candidates[best_index]
@@ -368,6 +383,29 @@ def select_grasp(
         run=run,
         steps=steps,
     )
+
+
+def _problem(perception, detector, config, rng, avoid_W, memo):
+    """The random grasps, their predicted qualities, the best start's prediction, the
+    candidates and the number of starts: read back from ``memo`` when a choice from a generator
+    in the same state drew them (the generator is then set to where drawing them left it), else
+    drawn."""
+    key = None
+    if memo is not None and avoid_W is None:
+        state = json.dumps(rng.bit_generator.state, sort_keys=True, default=str)
+        key = (state, config.n_random, config.n_starts, config.n_rotations)
+        if key in memo.problems:
+            *problem, after = memo.problems[key]
+            rng.bit_generator.state = after
+            return tuple(problem)
+    random = _random_grasps(perception, config, rng, avoid_W)
+    prediction = detector.predict(perception.points_W, random)
+    starts, start_value = _starts(random, prediction, config.n_starts)
+    candidates = GraspBatch.concat([rotations_about(g, config.n_rotations) for g in starts])
+    problem = (random, prediction.quality, start_value, candidates, len(starts))
+    if key is not None:
+        memo.problems[key] = (*problem, rng.bit_generator.state)
+    return problem
 
 
 def _steps_bound(config: SelectorConfig, model: ModelClock | None, optimizer) -> int | None:

@@ -53,10 +53,11 @@ def test_the_first_proposal_is_free_and_each_next_costs_the_models_step() -> Non
     assert charged.propose_cost_hint() == 0.0
     charged.propose()
     assert clock() == 0.0
-    assert charged.propose_cost_hint() == pytest.approx(1.734)
+    step = STEP_MS["mc_es"][1000] / 1e3  # the measured step, charged as measured
+    assert charged.propose_cost_hint() == pytest.approx(step)
     charged.propose()
     charged.propose()
-    assert clock() == pytest.approx(2 * 1.734)
+    assert clock() == pytest.approx(2 * step)
 
 
 def test_a_planner_cost_needs_the_model_clock() -> None:

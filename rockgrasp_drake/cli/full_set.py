@@ -3,10 +3,11 @@ folder, then ``rockgrasp report`` on it.
 
 Each experiment of :data:`FULL_SET` runs as its own command would (``rockgrasp experiment
 <name> …``) into ``DIR/<folder>``, with the executor options given here: the experiments of
-episodes and trials resume where they stopped, and each part can be rerun alone. Figure 6
-runs in both budget modes and on an object family the detector never saw
-(``diagrams/stone_pile.yaml``), and so does the budget sweep; the report gathers them beside
-the paper's tables.
+episodes and trials resume where they stopped, and each part can be rerun alone. The
+questions of a budget are answered by decision trials on the same settled states (in
+evaluations, in model seconds, against the planner's cost, and on an object family the
+detector never saw, ``diagrams/stone_pile.yaml``), checked against Figure 6's episodes; the
+report gathers them beside the paper's tables.
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ FULL_SET: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("decisions_stones", ("decisions", *_STONES, *_STONES_QUESTIONS)),
     ("agreement", ("agreement",)),
 )
+#: What the set costs, as last measured (docs/results.md has each part's own time).
+FULL_SET_TIME = "About 5 hours on 2 cores, most of it the decision trials and Figure 6."
 #: Experiments that write recordings unless told not to (``--no-record``).
 _RECORDING = ("fig4", "fig6", "agreement")
 
@@ -50,12 +53,13 @@ def add_full_set(which) -> None:
         "all",
         help="every experiment into one folder, then the report",
         description="Run the full set of experiments, each into OUT/<name> as its own command "
-        "would (Table 1, Figures 4, 5 and 6, Figure 6 also with the paper's 1 s / 5 s and on "
-        "river stones, slabs and blocks the detector never saw, the planner-physics agreement, "
-        "the budget sweep in evaluations, in seconds and on the stones), then write OUT/"
-        "report.md and report.html. The experiments of episodes and trials resume, so a rerun "
-        "continues where the last stopped. The budget sweeps dominate: about 22 hours on 2 "
-        "cores in all; --executor ray --address auto spreads the episodes over a cluster.",
+        "would (Table 1, Figures 4, 5 and 6, the decision trials on 200 settled states in "
+        "evaluations, in model seconds and against the planner's cost, set beside Figure 6's "
+        "episodes, a smaller set of trials on river stones, slabs and blocks the detector never "
+        "saw, the planner-physics agreement), then write OUT/report.md and report.html. The "
+        "experiments of episodes and trials resume, so a rerun continues where the last "
+        f"stopped. {FULL_SET_TIME} --executor ray --address auto spreads the work over a "
+        "cluster.",
     )
     add_out(p, "the folder of the whole set")
     p.add_argument(

@@ -12,7 +12,8 @@ unit is one decision:
 2. **The same choice problem.** Every method and budget chooses from that frame with the same
    random generator (the same 2,000 random grasps, the same k-NN map, the same candidates;
    :func:`~rockgrasp_drake.selection.select_grasp`). The planner is deterministic, so a
-   candidate's plan is made at most once per state and shared (``plan_memo``).
+   candidate's plan is made at most once per state and shared, and so are each method's
+   proposals (:class:`~rockgrasp_drake.selection.FrameMemo`).
 3. **Execution.** The chosen grasp is executed in physics from the saved state and judged as in
    an episode (:meth:`~rockgrasp_drake.trials.TrialBench.try_grasp`). Outcomes are memoized per
    (state, grasp): a grasp two methods or two budgets choose runs once.
@@ -59,7 +60,7 @@ from rockgrasp_drake.optimization.model_clock import (
     check_planner_cost,
 )
 from rockgrasp_drake.planning.hand_closing import GraspPlan
-from rockgrasp_drake.selection import SelectorConfig, candidate_key, select_grasp
+from rockgrasp_drake.selection import FrameMemo, SelectorConfig, candidate_key, select_grasp
 from rockgrasp_drake.selectors import selector_class
 from rockgrasp_drake.trials import TrialBench
 
@@ -202,23 +203,17 @@ def _longest_first(level: Level, config: dict) -> tuple:
     return (1, -level.budget / level.config(config).cost_model().planner_s)
 
 
-def _choices(bench, detector, levels, config, seed, index, memo, plan_memo) -> dict[str, _Choice]:
+def _choices(bench, detector, levels, config, seed, index, memo) -> dict[str, _Choice]:
     """Every level's choice on the state's frame, each with the same draws. With ``memo`` (a
-    :class:`StateMemo`) and ``plan_memo``, plans are shared between levels and each method's
-    longest run is recorded, its shorter ones replayed (:mod:`rockgrasp_drake.optimization.
-    replay`)."""
-    proposals = None if memo is None else memo.proposals
+    :class:`~rockgrasp_drake.selection.FrameMemo`), the levels share the choice problem, the
+    planner and its plans, and each method's longest run is recorded, its shorter ones read
+    back (:mod:`rockgrasp_drake.optimization.replay`)."""
     choices: dict[str, _Choice] = {}
     for level in sorted(levels, key=lambda lv: _longest_first(lv, config)):
         rng = rng_for(seed, "decisions", index)  # the same draws for every level
         try:
             selection = select_grasp(
-                bench.perception,
-                detector,
-                level.config(config),
-                rng,
-                plan_memo=plan_memo,
-                proposal_memo=proposals,
+                bench.perception, detector, level.config(config), rng, memo=memo
             )
         except InputError as err:  # nothing graspable in sight (EmptyPileError among them)
             choices[level.name] = _Choice(None, None, float("nan"), 0, str(err))
@@ -300,8 +295,8 @@ def decide_state(
     if memo:
         key = _state_key(scenario, detector, config)
         state_memo = StateMemo.load(None if memo_dir is None else Path(memo_dir), key)
-    plan_memo: dict | None = None if state_memo is None else {}
-    choices = _choices(bench, detector, levels, config, seed, index, state_memo, plan_memo)
+    frame = None if state_memo is None else FrameMemo(proposals=state_memo.proposals)
+    choices = _choices(bench, detector, levels, config, seed, index, frame)
     outcomes = {} if state_memo is None else state_memo.outcomes
     executions = 0
     results = {}
@@ -340,7 +335,7 @@ def decide_state(
         "levels": results,
         "decisions": sum(r["success"] is not None for r in results.values()),
         "executions": executions,
-        "planner_calls": evaluations if plan_memo is None else len(plan_memo),
+        "planner_calls": evaluations if frame is None else len(frame.plans),
         "evaluations": evaluations,
     }
 
