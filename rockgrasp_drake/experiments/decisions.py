@@ -46,6 +46,7 @@ from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
+from rockgrasp_drake.experiments.claims import claim_rows
 from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, rate_columns
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
@@ -521,7 +522,30 @@ def run_decisions(
         }
     if questions.curve_costs:
         out["curve"] = _curve(results, questions, out_dir, what)
+    claims = claim_rows(results, f"{OWN_PLANNER_S * 1000:g}ms")
+    if claims:
+        write_table(
+            out_dir,
+            "claims",
+            claims,
+            title="The paper's three claims about Figure 6, judged on the same states",
+            notes=f"{what} difference: the claimed a − b (paired, per state); ci_low/ci_high "
+            "its bootstrap 95 % interval; supported when the interval is above 0, reversed "
+            "when below, not supported when it holds 0 (rockgrasp_drake/experiments/"
+            "claims.py).",
+            paper_rows=PAPER_CLAIMS,
+            paper_title="The paper (its planner about 0.1 s a call; 5 piles of rocks)",
+        )
+        out["claims"] = claims
     return out
+
+
+#: What the paper reports for its three claims (*Autonomous clearing of rock clutters*).
+PAPER_CLAIMS = [
+    {"claim": "1. Greedy ES beats Grid at 1 s", "paper": "56 % against 39 % (+0.17)"},
+    {"claim": "2. Grid beats Greedy ES at 5 s", "paper": "74 % against 66 % (+0.08)"},
+    {"claim": "3. the advantage grows with the planner's cost", "paper": "stated, not measured"},
+]
 
 
 def _sweep(results, levels, out_dir: Path, name: str, what: str, unit: str):
