@@ -228,3 +228,6 @@ def test_the_planner_cost_curve_runs_decision_trials_at_each_cost(
     assert evaluations["ges@1s/1.57ms"] > 50
     assert max(v for k, v in evaluations.items() if k.endswith("/1000ms")) <= 1
     assert (tmp_path / "planner_cost.png").read_bytes()[:4] == b"\x89PNG"
+    # Claims 1 (at 1 s a call) and 3 (the growth from this planner's cost) are judged.
+    assert {r["claim"][0] for r in result["claims"]} == {"1", "3"}
+    assert "Greedy ES beats Grid" in (tmp_path / "claims.md").read_text()
