@@ -12,7 +12,6 @@ step costs its decision overhead plus the planner time of the candidate it evalu
 import dataclasses
 import json
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,67 +27,49 @@ from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
-from rockgrasp_drake.grasp import Grasp, rotations_about, sample_grasps
+from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
 from rockgrasp_drake.optimization.budget import Budget, run_optimizer
-from rockgrasp_drake.optimization.gp import grasp_kernel
 from rockgrasp_drake.optimization.optimizers import (
-    GreedyEntropySearch,
-    GridSearch,
-    MonteCarloEntropySearch,
     Optimizer,
-    RandomSearch,
 )
 from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.selectors import CandidateProblem, selector_class
 
-
-def _entropy_search(cls) -> Callable[[int, float, np.random.Generator], Optimizer]:
-    """``cls`` (an Entropy Search) over the ``m`` regular rotations from 0 to 2π, the GP's
-    inputs ``(m, 1)``, with the grasp kernel."""
-
-    def make(m: int, start_value: float, rng: np.random.Generator) -> Optimizer:
-        theta = np.arange(m, dtype=float)[:, None] * 2 * np.pi / m
-        return cls(theta, grasp_kernel(), rng, start_index=0, start_value=start_value)
-
-    return make
-
-
-@dataclasses.dataclass(frozen=True)
-class _Method:
-    """A method of the figure: its legend label, its colour, and its optimizer over ``m``
-    rotations started at rotation 0 with the k-NN's value, drawing from ``rng``."""
-
-    label: str
-    color: str
-    make: Callable[[int, float, np.random.Generator], Optimizer]
-    #: Whether it estimates P_max (then its entropy is plotted in 5(e)).
-    has_entropy: bool = False
-
-
-_METHODS = {
-    "grid": _Method(
-        "Grid Search", "tab:blue", lambda m, v, rng: GridSearch(m, start_index=0, start_value=v)
-    ),
-    "greedy_es": _Method(
-        "Greedy ES", "tab:orange", _entropy_search(GreedyEntropySearch), has_entropy=True
-    ),
-    "mc_es": _Method(
-        "MC ES", "tab:green", _entropy_search(MonteCarloEntropySearch), has_entropy=True
-    ),
-    "random": _Method(
-        "Random",
-        "tab:gray",
-        lambda m, v, rng: RandomSearch(m, rng, start_index=0, start_value=v),
-    ),
+#: How the figure draws the built-in selectors (legend label, colour); any other selector of
+#: the registry (:func:`~rockgrasp_drake.selectors.selector_class`, a user's own) is drawn under
+#: its name.
+_STYLE = {
+    "grid": ("Grid Search", "tab:blue"),
+    "ges": ("Greedy ES", "tab:orange"),
+    "mces": ("MC ES", "tab:green"),
+    "random": ("Random", "tab:gray"),
 }
-#: The methods compared, in the figure's order.
-METHODS = tuple(_METHODS)
+#: The methods compared unless told others, in the figure's order (selector names).
+METHODS = tuple(_STYLE)
 
 
-def run_start(values: np.ndarray, plan_seconds: np.ndarray, start_value: float, method: str, rng):
-    """One optimizer run to completion on known values; per step: regret, entropy, time."""
+def _optimizer(method: str, candidates: GraspBatch, start_value: float, rng) -> Optimizer:
+    """``method``'s optimizer (the selector registry's) over ``candidates``, the rotations
+    about one start, started at rotation 0 with the k-NN's value, drawing from ``rng``."""
+    problem = CandidateProblem(
+        candidates, start_value, n_starts=1, n_rotations=len(candidates), rng=rng
+    )
+    return selector_class(method).for_problem(problem)
+
+
+def run_start(
+    candidates: GraspBatch,
+    values: np.ndarray,
+    plan_seconds: np.ndarray,
+    start_value: float,
+    method: str,
+    rng,
+):
+    """One optimizer run to completion on known ``values`` of ``candidates``; per step: regret,
+    entropy (NaN for a method without one), time."""
     m = len(values)
-    optimizer = _METHODS[method].make(m, start_value, rng)
+    optimizer = _optimizer(method, candidates, start_value, rng)
     run = run_optimizer(optimizer, lambda i: float(values[i]), Budget(evaluations=m))
     f_star = float(values.max())
     regret = np.array([f_star - s.best_value for s in run.trace])
@@ -138,6 +119,7 @@ def fig5_pile(
         best.append(float(values.max()))
         for method in methods:
             regret, entropy, times = run_start(
+                candidates,
                 values,
                 seconds,
                 float(prediction.quality[i]),
@@ -167,9 +149,9 @@ def run_fig5(
 
     Each pile is a work item of ``executor`` (default: this process, one pile at a time: the
     time axis of 5(f) is measured planner time)."""
-    unknown = [m for m in methods if m not in _METHODS]
-    if unknown:
-        raise InputError(f"method {unknown[0]!r}", f"one of {', '.join(METHODS)}")
+    for method in methods:  # a name the registry does not know is said here, before any pile
+        if not selector_class(method).budgeted:
+            raise InputError(f"--selector {method}", "a selector that searches under a budget")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
@@ -215,7 +197,8 @@ class _MeanCurves:
 
 def _mean_curves(method: str, c: dict, t_grid: np.ndarray) -> _MeanCurves:
     regret = np.mean(c["regret"], axis=0)
-    entropy = np.nanmean(np.array(c["entropy"]), axis=0) if _METHODS[method].has_entropy else None
+    entropies = np.array(c["entropy"], dtype=float)
+    entropy = np.nanmean(entropies, axis=0) if np.isfinite(entropies).any() else None
     initial = float(np.mean([r[0] for r in c["regret"]]))
     regret_t = np.mean(
         [_regret_at(t, r, t_grid, initial) for t, r in zip(c["time"], c["regret"], strict=True)],
@@ -294,7 +277,8 @@ def _plot(path: Path, means: dict[str, _MeanCurves], t_grid: np.ndarray, m: int,
     evals = np.arange(1, m + 1)
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
     for method, mean in means.items():
-        style = {"label": _METHODS[method].label, "color": _METHODS[method].color}
+        label, color = _STYLE.get(method, (method, None))
+        style = {"label": label, "color": color}
         axes[0].plot(evals, mean.regret, **style)
         if mean.entropy is not None:
             axes[1].plot(evals, mean.entropy, **style)
