@@ -153,7 +153,7 @@ class GraspExecutor(LeafSystem):
         for i, (wam, hand) in enumerate(arm_names):
             self.DeclareVectorOutputPort(
                 f"{wam}.desired_state",
-                14,
+                2 * len(initial.arms_q[i]),  # [q, v] of the arm's joints, as the plant has them
                 guard.wrap(self._arm_output(i)),
                 prerequisites_of_calc=ticket,
             )
@@ -274,7 +274,8 @@ class GraspExecutor(LeafSystem):
                 path = st.script.segments[st.script.index_at(t)].path
                 out.SetFromVector(np.concatenate([path.q(t), path.v(t)]))
             else:
-                out.SetFromVector(np.concatenate([st.arms_q[arm], np.zeros(7)]))
+                q = st.arms_q[arm]
+                out.SetFromVector(np.concatenate([q, np.zeros(len(q))]))
 
         return calc
 
