@@ -370,7 +370,7 @@ def _run(
     wall_start = time.perf_counter()
     resting = RestingObjects.of_station(station, scenario.pile.wake_gap) if rest_objects else None
     with _interrupt_between_steps() as interrupted:
-        run_executor(
+        advance_episode(
             simulator, episode, resting, progress, interrupted, between_steps=check_recording
         )
     st = executor.GetOutputPort("status").Eval(executor_context)
@@ -421,7 +421,7 @@ def _episode_done(status: ExecutorStatus) -> bool:
     return status.done
 
 
-def run_executor(
+def advance_episode(
     simulator: Simulator,
     episode: Episode,
     resting: RestingObjects | None,

@@ -6,7 +6,7 @@ physics on hundreds of grasps (:mod:`rockgrasp_drake.experiments.agreement`). A
 :class:`TrialBench` is the episode's own diagram (:func:`~rockgrasp_drake.episode.build_episode`)
 with a :class:`FixedSelector` in the selector's place: the pile is dropped and settled once, the
 whole Context is saved, and each trial restores it, hands the grasp to the executor, and runs the
-episode's own loop (:func:`~rockgrasp_drake.episode.run_executor`) until the executor has judged
+episode's own loop (:func:`~rockgrasp_drake.episode.advance_episode`) until the executor has judged
 the grasp at the end of ``hold``: the paper's success, an object lifted. Nothing of the trial
 survives into the next one.
 """
@@ -23,7 +23,7 @@ from pydrake.systems.sensors import ImageDepth32F
 
 from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.episode import build_episode, run_executor
+from rockgrasp_drake.episode import advance_episode, build_episode
 from rockgrasp_drake.grasp import Grasp
 from rockgrasp_drake.perception.perceive import Perception, perceive, workspace_of
 from rockgrasp_drake.planning.hand_closing import GraspPlan
@@ -211,7 +211,7 @@ class TrialBench:
             if self._rest_objects
             else None
         )
-        run_executor(self.simulator, self.episode, resting, lambda _: None, until=_judged)
+        advance_episode(self.simulator, self.episode, resting, lambda _: None, until=_judged)
         status = executor.GetOutputPort("status").Eval(executor_context)
         record = status.records[0] if status.records else status.action
         robot = "success" if record.outcome == "success" else record.reason
