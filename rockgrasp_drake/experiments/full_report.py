@@ -34,7 +34,6 @@ ORDER = (
     "fig6",
     "budget_sweep",
     "decisions",
-    "planner_cost",
     "agreement",
     "physics",
     "knn_params",
