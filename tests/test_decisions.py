@@ -231,3 +231,23 @@ def test_the_planner_cost_curve_runs_decision_trials_at_each_cost(
     # Claims 1 (at 1 s a call) and 3 (the growth from this planner's cost) are judged.
     assert {r["claim"][0] for r in result["claims"]} == {"1", "3"}
     assert "Greedy ES beats Grid" in (tmp_path / "claims.md").read_text()
+
+
+def test_a_state_memo_is_read_back_refused_when_torn_and_ignored_when_another_states(
+    tmp_path: Path,
+) -> None:
+    from rockgrasp_drake.experiments.decisions import StateMemo
+
+    memo = StateMemo.load(tmp_path, "abc")
+    memo.proposals["ges:1"] = [0, 4, 2]
+    memo.outcomes["g1"] = {"outcome": "success", "robot_outcome": "success", "success": True}
+    memo.save()
+    again = StateMemo.load(tmp_path, "abc")
+    assert (again.proposals, again.outcomes) == (memo.proposals, memo.outcomes)
+    path = tmp_path / "state_abc.json"
+    path.write_text(path.read_text().replace('"key": "abc"', '"key": "xyz"'))
+    assert StateMemo.load(tmp_path, "abc").proposals == {}  # another state's: not used
+    path.write_text('{"key": "abc", "propos')
+    with pytest.raises(InputError, match=r"decision memo .*state_abc.json: a readable JSON memo"):
+        StateMemo.load(tmp_path, "abc")
+    assert StateMemo.load(None, "abc").path is None  # no folder: a memo of this run only
