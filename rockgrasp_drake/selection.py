@@ -61,7 +61,13 @@ from rockgrasp_drake.planning import housing
 from rockgrasp_drake.planning.hand_closing import GraspPlan, HandClosingPlanner
 from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
-from rockgrasp_drake.selectors import CandidateProblem, FacetPlanner, Selector, selector_class
+from rockgrasp_drake.selectors import (
+    CandidateProblem,
+    FacetPlanner,
+    Selector,
+    is_plugin,
+    selector_class,
+)
 
 #: Contacts are not sampled this near [m] a point to avoid.
 AVOID_RADIUS = 0.03
@@ -304,6 +310,7 @@ def select_grasp(
         model.charge(cost.overhead_s)
     problem = _problem(perception, detector, config, rng, avoid_W, memo)
     random, predicted, start_value, candidates, n_starts = problem
+    m = len(candidates)
     optimizer = method.for_problem(
         CandidateProblem(
             candidates,
@@ -315,11 +322,12 @@ def select_grasp(
         )
     )
     recorder = None
-    if budget is not None and memo is not None:
+    if budget is not None and memo is not None and not is_plugin(method):
+        # a user's selector may not have the anytime property: it is never replayed
         replay_key = _problem_key(config, candidates)
         recorder = RecordedProposals(
             optimizer,
-            replay_for(memo.proposals, replay_key, _steps_bound(config, model, optimizer)),
+            replay_for(memo.proposals, replay_key, _steps_bound(config, model, optimizer, m)),
         )
         optimizer = recorder
     if model is not None:
@@ -408,9 +416,10 @@ def _problem(perception, detector, config, rng, avoid_W, memo):
     return problem
 
 
-def _steps_bound(config: SelectorConfig, model: ModelClock | None, optimizer) -> int | None:
-    """The most steps this run can take (:func:`~rockgrasp_drake.optimization.replay.
-    steps_at_most`); None (no replay) for a time budget off the model clock."""
+def _steps_bound(config: SelectorConfig, model: ModelClock | None, optimizer, m: int) -> int | None:
+    """The most steps this run over ``m`` candidates can take
+    (:func:`~rockgrasp_drake.optimization.replay.steps_at_most`); None (no replay) for a time
+    budget off the model clock."""
     if config.budget_s is not None and model is None:
         return None
     cost = config.cost_model()
@@ -418,9 +427,9 @@ def _steps_bound(config: SelectorConfig, model: ModelClock | None, optimizer) ->
         config.budget_evals,
         config.budget_s,
         planner_s=cost.planner_s,
-        step_s=step_seconds(getattr(optimizer, "name", ""), optimizer.m),
+        step_s=step_seconds(getattr(optimizer, "name", ""), m),
         overhead_s=cost.overhead_s,
-        m=optimizer.m,
+        m=m,
     )
 
 

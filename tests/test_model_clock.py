@@ -122,3 +122,41 @@ def test_the_same_choice_on_a_loaded_machine(frame):
     assert [s.index for s in loaded.run.trace] == [s.index for s in quiet.run.trace]
     assert np.array_equal(loaded.grasp.contact, quiet.grasp.contact)
     assert loaded.seconds == quiet.seconds
+
+
+def test_choices_sharing_a_frame_memo_are_the_choices_without_it(frame):
+    """Levels of every kind on one frame, sharing a FrameMemo in the decision trials' order
+    (longest first) and in the reverse order: each choice is the one made without the memo. A
+    user's selector (the example plugin) is never replayed: it shares only the problem and
+    the plans."""
+    from pathlib import Path
+
+    from rockgrasp_drake.core.seeding import rng_for
+    from rockgrasp_drake.selection import FrameMemo, select_grasp
+
+    plugin = str(Path(__file__).parents[1] / "examples" / "my_selector.py") + ":RotationHillClimb"
+    perception, detector = frame
+    levels = [
+        {"selector": "ges", "budget_evals": 12},
+        {"selector": "mces", "budget_evals": 3},
+        {"selector": plugin, "budget_evals": 6},
+        {"selector": "ges", "budget_s": 0.5, "budget_clock": "model", "planner_cost_s": 0.02},
+        {"selector": "grid", "budget_s": 1.0, "budget_clock": "model", "planner_cost_s": 0.1},
+        {"selector": "ges", "budget_evals": 4},
+        {"selector": "mces", "budget_evals": 2},
+        {"selector": plugin, "budget_evals": 3},
+        {"selector": "knn"},
+    ]
+
+    def choose(level: dict, memo):
+        config = SelectorConfig(**{"budget_s": None, **level})
+        chosen = select_grasp(perception, detector, config, rng_for(4, "memo"), memo=memo)
+        return chosen.grasp, chosen.evaluations, chosen.planned_quality
+
+    alone = [choose(level, None) for level in levels]
+    for order in (levels, levels[::-1]):
+        memo = FrameMemo()
+        shared = {str(level): choose(level, memo) for level in order}
+        assert [shared[str(level)] for level in levels] == alone
+    assert not any(key.startswith(plugin) for key in memo.proposals)
+    assert {key.split(":")[0] for key in memo.proposals} == {"ges", "mces", "grid"}
