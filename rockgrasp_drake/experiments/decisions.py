@@ -229,8 +229,9 @@ def _choices(bench, detector, levels, config, seed, index, memo) -> dict[str, _C
 class StateMemo:
     """What one state's decisions computed that other runs on the same state can reuse: each
     method's proposals (by choice problem) and each executed grasp's outcome (by grasp). Kept
-    as a small JSON file per state in a memo folder, so that decision trials in evaluations,
-    in model seconds and at every planner cost share their physics and their MC ES steps."""
+    as a small JSON file per state in a memo folder, so that a later run on the same states
+    (other budgets, other planner costs, a level added) shares their physics and their MC ES
+    steps."""
 
     path: Path | None
     key: str
