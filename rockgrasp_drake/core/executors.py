@@ -301,6 +301,9 @@ def gather(results, bar, what: str, describe: Callable[[str, object], str]) -> d
         if isinstance(result, ItemFailure):
             failures.append(result)
             bar.update(1, f"{key}: failed ({result.error})")
+        elif isinstance(result, Kept):
+            done[key] = result.value
+            bar.update(1, describe(key, result.value) + " (kept)", kept=True)
         else:
             done[key] = result
             bar.update(1, describe(key, result))
@@ -372,17 +375,25 @@ class ResultStore:
         atomic_write_text(self._path(key), text)
 
 
+@dataclass(frozen=True)
+class Kept:
+    """A result :func:`run_stored` read back from its store (it took no time in this run)."""
+
+    value: object
+
+
 def run_stored(executor, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
-    """Like ``executor.run``, but items already in ``store`` are read back, and each new result
-    is stored as it arrives, so an interrupted job resumes. Every stored item is checked before
-    any new one runs (a folder of another run is refused at once)."""
+    """Like ``executor.run``, but items already in ``store`` are read back (as :class:`Kept`,
+    which :func:`gather` unwraps), and each new result is stored as it arrives, so an
+    interrupted job resumes. Every stored item is checked before any new one runs (a folder of
+    another run is refused at once)."""
     todo, done = [], []
     for key, args in items:
         stored = store.load(key)
         if stored is None:
             todo.append((key, args))
         else:
-            done.append((key, stored))
+            done.append((key, Kept(stored)))
     yield from done
     for key, result in executor.run(fn, todo):
         if not isinstance(result, ItemFailure):
