@@ -7,8 +7,9 @@ import pytest
 from conftest import rock_pile_file
 
 from rockgrasp_drake import DIAGRAMS_DIR
-from rockgrasp_drake.cli import full_set, main, make_parser
-from rockgrasp_drake.cli.full_set import FULL_SET, full_set_commands
+from rockgrasp_drake.cli import main, make_parser, registry
+from rockgrasp_drake.cli.full_set import full_set_commands
+from rockgrasp_drake.cli.registry import Experiment, Part, full_set
 
 
 def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Path) -> None:
@@ -16,7 +17,7 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
     out = tmp_path / "all"
     args = parser.parse_args(["experiment", "all", "--out", str(out), "--workers", "2"])
     commands = full_set_commands(args)
-    assert [name for name, _ in commands] == [name for name, _ in FULL_SET]
+    assert [name for name, _ in commands] == [part.folder for _, part in full_set()]
     parts = {name: parser.parse_args(command) for name, command in commands}
     for name, part in parts.items():
         assert part.out == out / name and part.workers == 2 and part.executor == "local"
@@ -41,10 +42,12 @@ def test_the_full_set_runs_each_part_into_its_folder_and_reports(
 ) -> None:
     scenario = rock_pile_file(tmp_path, 3)
     tiny_fig5 = (
-        "fig5", "--scenario", str(scenario), "--piles", "1", "--starts", "2",
+        "--scenario", str(scenario), "--piles", "1", "--starts", "2",
         "--rotations", "8", "--examples", str(small_examples),
     )  # fmt: skip
-    monkeypatch.setattr(full_set, "FULL_SET", (("fig5_small", tiny_fig5),))
+    fig5 = next(e for e in registry.experiments() if e.name == "fig5")
+    small = Experiment("fig5", fig5.add, full_set=(Part("fig5_small", tiny_fig5),))
+    monkeypatch.setattr(registry, "_EXPERIMENTS", [small])
     out = tmp_path / "all"
     assert main(["experiment", "all", "--out", str(out)]) == 0
     assert (out / "fig5_small" / "fig5.md").is_file()

@@ -34,7 +34,7 @@ from rockgrasp_drake.experiments.clearing import (
 from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
-def add_clearing_experiments(which) -> None:
+def add_fig4(which) -> None:
     f4 = which.add_parser(
         "fig4",
         help="the planner alone on facet grasps, piles of regular objects (Figure 4)",
@@ -44,6 +44,9 @@ def add_clearing_experiments(which) -> None:
     )
     add_episode_options(f4, piles=5, max_actions=20, examples=False)
     f4.set_defaults(func=_cmd_fig4)
+
+
+def add_fig6(which) -> None:
     f6 = which.add_parser(
         "fig6",
         help="rock clearing, Grid vs Greedy ES, short and long budgets (Figure 6)",
@@ -63,6 +66,9 @@ def add_clearing_experiments(which) -> None:
     add_budget_clock(f6)
     add_max_opening(f6)
     f6.set_defaults(func=_cmd_fig6)
+
+
+def add_budget_sweep(which) -> None:
     sweep = which.add_parser(
         "budget-sweep",
         help="success rate vs budget (evaluations or seconds) for every selector, with 95%% "

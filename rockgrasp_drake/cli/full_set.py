@@ -1,13 +1,13 @@
 """``rockgrasp experiment all``: every experiment of the paper and of the product into one
 folder, then ``rockgrasp report`` on it.
 
-Each experiment of :data:`FULL_SET` runs as its own command would (``rockgrasp experiment
-<name> …``) into ``DIR/<folder>``, with the executor options given here: the experiments of
-episodes and trials resume where they stopped, and each part can be rerun alone. The
-questions of a budget are answered by decision trials on the same settled states (in
-evaluations, in model seconds, against the planner's cost, and on an object family the
-detector never saw, ``diagrams/stone_pile.yaml``), checked against Figure 6's episodes; the
-report gathers them beside the paper's tables.
+Each part of the set (the registry's, :func:`rockgrasp_drake.cli.registry.full_set`) runs as
+its own command would (``rockgrasp experiment <name> …``) into ``DIR/<folder>``, with the
+executor options given here: the experiments of episodes and trials resume where they stopped,
+and each part can be rerun alone. The questions of a budget are answered by decision trials on
+the same settled states (in evaluations, in model seconds, against the planner's cost, and on an
+object family the detector never saw, ``diagrams/stone_pile.yaml``), checked against Figure 6's
+episodes; the report gathers them beside the paper's tables, in the registry's order.
 """
 
 from __future__ import annotations
@@ -17,35 +17,11 @@ import sys
 
 from rockgrasp_drake.cli.inputs import check_output_folder
 from rockgrasp_drake.cli.options import add_executor_options, add_json, add_no_record, add_out
+from rockgrasp_drake.cli.registry import full_set, report_order
 from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
-from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 
-_STONES = ("--scenario", str(DIAGRAMS_DIR / "stone_pile.yaml"))
-#: The stones' questions: Greedy ES, Grid and the k-NN at Figure 6's 8 and 40 evaluations, on
-#: 66 states (six of each pile size).
-_STONES_QUESTIONS = (
-    "--states", "66", "--selector", "ges", "--selector", "grid", "--selector", "knn",
-    "--budgets", "8", "40", "--budgets-s", "none", "--curve-costs", "none",
-)  # fmt: skip
-#: The full set: each experiment's folder under DIR and its command line (``rockgrasp
-#: experiment`` and the arguments, ``--out`` and the executor options left out; ``{out}`` is
-#: DIR). The questions of a budget are answered by decision trials: every method on the same
-#: 200 states, in evaluations (set beside Figure 6's episodes), in model seconds at the paper's
-#: planner cost, and against the planner's cost; on the stones the detector never saw, the
-#: paper's two methods and the k-NN at Figure 6's budgets.
-FULL_SET: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("table1", ("table1",)),
-    ("fig4", ("fig4",)),
-    ("fig5", ("fig5",)),
-    ("fig6", ("fig6",)),
-    ("decisions", ("decisions", "--episodes", "{out}/fig6")),
-    ("decisions_stones", ("decisions", *_STONES, *_STONES_QUESTIONS)),
-    ("agreement", ("agreement",)),
-)
-#: What the set costs, as last measured (docs/results.md has each part's own time).
+#: What the set costs, as last measured (the report gives each part's wall time).
 FULL_SET_TIME = "About 5 hours on 2 cores, most of it the decision trials and Figure 6."
-#: Experiments that write recordings unless told not to (``--no-record``).
-_RECORDING = ("fig4", "fig6", "agreement")
 
 
 def add_full_set(which) -> None:
@@ -64,11 +40,11 @@ def add_full_set(which) -> None:
     add_out(p, "the folder of the whole set")
     p.add_argument(
         "--only",
-        choices=[name for name, _ in FULL_SET],
+        choices=[part.folder for _, part in full_set()],
         nargs="+",
         default=None,
         metavar="NAME",
-        help="run only these parts of the set: " + ", ".join(name for name, _ in FULL_SET),
+        help="run only these parts of the set: " + ", ".join(p.folder for _, p in full_set()),
     )
     p.add_argument(
         "--dry-run",
@@ -87,14 +63,15 @@ def full_set_commands(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
     if args.address is not None:
         shared += ["--address", args.address]
     commands = []
-    for name, argv in FULL_SET:
-        if args.only is not None and name not in args.only:
+    for experiment, part in full_set():
+        if args.only is not None and part.folder not in args.only:
             continue
-        argv = tuple(a.replace("{out}", str(args.out)) for a in argv)
-        command = ["experiment", *argv, "--out", str(args.out / name), *shared]
-        if args.no_record and argv[0] in _RECORDING:
+        argv = [a.replace("{out}", str(args.out)) for a in part.args]
+        command = ["experiment", experiment.name, *argv, "--out", str(args.out / part.folder)]
+        command += shared
+        if args.no_record and experiment.records:
             command.append("--no-record")
-        commands.append((name, command))
+        commands.append((part.folder, command))
     return commands
 
 
@@ -118,7 +95,7 @@ def _cmd_all(args: argparse.Namespace) -> dict:
         except IncompleteWorkError as err:  # the others still run; a rerun retries this one
             print(f"  {name}: {one_line(str(err))}", file=sys.stderr)
             incomplete.append(name)
-    md, html = write_full_report(args.out)
+    md, html = write_full_report(args.out, order=report_order())
     if incomplete:
         raise IncompleteWorkError(
             f"{', '.join(incomplete)} did not finish every work item (rerun the same command to "
@@ -127,4 +104,4 @@ def _cmd_all(args: argparse.Namespace) -> dict:
     return {"parts": len(parts), "report": str(md), "html": str(html)}
 
 
-__all__ = ["FULL_SET", "add_full_set", "full_set_commands"]
+__all__ = ["FULL_SET_TIME", "add_full_set", "full_set_commands"]

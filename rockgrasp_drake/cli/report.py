@@ -28,7 +28,8 @@ def add_report(sub) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> dict:
+    from rockgrasp_drake.cli.registry import report_order
     from rockgrasp_drake.experiments.full_report import write_full_report
 
-    md, html = write_full_report(args.dir, args.out)
+    md, html = write_full_report(args.dir, args.out, order=report_order())
     return {"report": str(md), "html": str(html)}

@@ -26,19 +26,6 @@ from rockgrasp_drake.core.provenance import RUN_RECORD
 MAX_RECORDINGS = 20
 #: A table of more rows than this (one row per trial, a curve's points) is linked, not copied.
 MAX_EMBEDDED_ROWS = 60
-#: The order of the sections, by the experiments' main tables; others follow by name.
-ORDER = (
-    "table1",
-    "fig4",
-    "fig5",
-    "fig6",
-    "budget_sweep",
-    "decisions",
-    "agreement",
-    "physics",
-    "knn_params",
-)
-
 _LINK = re.compile(r"(!?\[[^\]]*\]\()([^)\s]+)(\))")
 _HEADING = re.compile(r"^(#+)(\s)")
 _STYLE = """
@@ -81,9 +68,12 @@ def _read_run(folder: Path) -> dict | None:
     return record if isinstance(record, dict) else None
 
 
-def find_experiments(root: Path, exclude: tuple[Path, ...] = ()) -> list[ExperimentOutput]:
+def find_experiments(
+    root: Path, exclude: tuple[Path, ...] = (), order: tuple[str, ...] = ()
+) -> list[ExperimentOutput]:
     """Every folder under ``root`` (``root`` included) holding an experiment's Markdown tables or
-    run record, in :data:`ORDER`."""
+    run record: those of the experiments named in ``order`` in that order (the registry's,
+    :mod:`rockgrasp_drake.cli.registry`), the others after them by folder."""
     skip = {p.resolve() for p in exclude}
     found = []
     for folder in sorted({root, *(p for p in root.rglob("*") if p.is_dir())}):
@@ -105,7 +95,7 @@ def find_experiments(root: Path, exclude: tuple[Path, ...] = ()) -> list[Experim
         )
 
     def rank(e: ExperimentOutput) -> tuple[int, str]:
-        return (ORDER.index(e.name) if e.name in ORDER else len(ORDER), str(e.folder))
+        return (order.index(e.name) if e.name in order else len(order), str(e.folder))
 
     return sorted(found, key=rank)
 
@@ -247,9 +237,12 @@ def report_html(text: str, title: str) -> str:
     )
 
 
-def write_full_report(root: Path | str, out: Path | str | None = None) -> tuple[Path, Path]:
+def write_full_report(
+    root: Path | str, out: Path | str | None = None, order: tuple[str, ...] = ()
+) -> tuple[Path, Path]:
     """Gather every experiment under ``root`` into ``out`` (default ``root/report.md``) and the
-    same page as HTML beside it (``.html``); both written atomically."""
+    same page as HTML beside it (``.html``), the sections in ``order`` (experiments' names);
+    both written atomically."""
     root = Path(root)
     if not root.is_dir():
         raise InputError(f"report {root}", "an existing folder of experiment results")
@@ -260,7 +253,7 @@ def write_full_report(root: Path | str, out: Path | str | None = None) -> tuple[
     what = "--out" if out is not None else f"report {root}"
     check_output(md_path, what)
     check_output(html_path, what)
-    experiments = find_experiments(root, exclude=(md_path, html_path))
+    experiments = find_experiments(root, exclude=(md_path, html_path), order=order)
     if not experiments:
         raise InputError(
             f"report {root}",
