@@ -25,7 +25,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.systems.grasp_selector import DECISION_ENTITY as DECISION
+from rockgrasp_drake.systems.rerun_selection import DECISION_ENTITY as DECISION
 
 __all__ = [
     "clear_blueprint",

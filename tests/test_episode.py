@@ -22,8 +22,8 @@ from rockgrasp_drake.planning.perceived_scene import PerceivedScene
 from rockgrasp_drake.selection import SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
 from rockgrasp_drake.station.resting import RestingObjects
-from rockgrasp_drake.systems.grasp_executor import OUTCOME_ENTITY
 from rockgrasp_drake.systems.records import ActionRecord
+from rockgrasp_drake.systems.rerun_actions import OUTCOME_ENTITY
 
 #: Keys of an episode's JSON that measure the machine, not the episode.
 TIMING_KEYS = ("wall_s", "real_time_factor", "total_wall_s", "selection_s", "planning_s")

@@ -55,14 +55,13 @@ from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
 from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
 from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus
 from rockgrasp_drake.systems.referee import ActionInProgress
+from rockgrasp_drake.systems.rerun_actions import log_event, log_outcome, log_plan
 
 #: A finger whose proximal joint stops this far [rad] short of its upper limit is held open
 #: by an object (an empty hand closes every finger to within a few hundredths of the limit).
 HELD_GAP = 0.15
 #: Pause at home before the next perception, for the pile to come to rest [s].
 SETTLE_S = 0.3
-#: The recording's entity with one text event per action: its outcome.
-OUTCOME_ENTITY = "episode/outcomes"
 #: Failures among this many last actions are avoided by the next choices.
 AVOID_LAST = 3
 #: Segments during which the hand is at the pile (the objects near the grasp are simulated).
@@ -249,8 +248,12 @@ class GraspExecutor(LeafSystem):
             record = dataclasses.replace(
                 st.action, outcome="failure", reason=reason, detail=detail, t_end=context.get_time()
             )
-            self._log_outcome(
-                record, f"action {record.action}: {reason} ({detail})", record.t_end, records
+            log_outcome(
+                self._recording,
+                record,
+                f"action {record.action}: {reason} ({detail})",
+                record.t_end,
+                records,
             )
             records = (*records, record)
         context.SetAbstractState(
@@ -369,7 +372,7 @@ class GraspExecutor(LeafSystem):
             record = dataclasses.replace(
                 record, arm=self._arm_names[arm][0], planning_s=time.perf_counter() - started
             )
-            self._log_plan(script, record, t)
+            log_plan(self._recording, script, record, t, self._motion.X_WP)
             return dataclasses.replace(
                 st,
                 mode="acting",
@@ -387,7 +390,7 @@ class GraspExecutor(LeafSystem):
             planning_s=time.perf_counter() - started,
             t_end=t,
         )
-        self._log_outcome(record, str(failure), t, st.records)
+        log_outcome(self._recording, record, str(failure), t, st.records)
         return dataclasses.replace(
             st, mode="request", records=(*st.records, record), ready_at=t, since=t
         )
@@ -416,7 +419,7 @@ class GraspExecutor(LeafSystem):
                 record = dataclasses.replace(record, outcome="failure", reason=reason)
                 return self._retreat(new, record, script, t)
             record = dataclasses.replace(record, outcome="success")
-            self._log_event(f"action {record.action}: the hand holds an object", t)
+            log_event(self._recording, f"action {record.action}: the hand holds an object", t)
         elif name == "to_bin" and not held:
             record = dataclasses.replace(record, reason="dropped")
         elif name == "home" and st.checkpoint == len(script.segments) - 1:
@@ -429,7 +432,7 @@ class GraspExecutor(LeafSystem):
         arm = script.arm
         q_here = script.segments[script.index_at(t)].path.q(t)
         retreat = plan_retreat(self._motion, arm, q_here, list(st.arms_q), t)
-        self._log_event(f"action {record.action}: {record.reason}, retreating", t)
+        log_event(self._recording, f"action {record.action}: {record.reason}, retreating", t)
         return dataclasses.replace(st, script=retreat, checkpoint=0, action=record)
 
     def _finish(self, st: ExecutorState, record: ActionRecord, t: float) -> ExecutorState:
@@ -437,7 +440,7 @@ class GraspExecutor(LeafSystem):
         text = f"action {record.action} ({record.arm}): {record.outcome}" + (
             f" ({record.reason})" if record.reason else ""
         )
-        self._log_outcome(record, text, t, st.records)
+        log_outcome(self._recording, record, text, t, st.records)
         arm = st.script.arm
         arms_q = list(st.arms_q)
         arms_q[arm] = st.script.segments[-1].path.q(t)
@@ -452,52 +455,4 @@ class GraspExecutor(LeafSystem):
             held_after_lift=False,
             ready_at=t + SETTLE_S,
             since=t,
-        )
-
-    # ---------------------------------------------------------------- recording --
-
-    def _log_event(self, text: str, t: float, level: str = "INFO") -> None:
-        if self._recording is not None:
-            self._recording.set_time("sim_time", duration=t)
-            self._recording.log("log/executor", rr.TextLog(text, level=level))
-
-    def _log_outcome(self, record: ActionRecord, text: str, t: float, earlier: tuple) -> None:
-        """Log an action's outcome, and the episode's success rate with it (``earlier``: the
-        records of the actions before this one)."""
-        self._log_event(text, t, "INFO" if record.outcome == "success" else "WARN")
-        if self._recording is not None:
-            level = "INFO" if record.outcome == "success" else "WARN"
-            self._recording.log(OUTCOME_ENTITY, rr.TextLog(text, level=level))
-            self._recording.log("episode/success", rr.Scalars(float(record.outcome == "success")))
-            self._recording.log("episode/actions", rr.Scalars(float(record.action)))
-            outcomes = [r.outcome for r in (*earlier, record)]
-            self._recording.log(
-                "episode/success_rate", rr.Scalars(outcomes.count("success") / len(outcomes))
-            )
-
-    def _log_plan(self, script: ActionScript, record: ActionRecord, t: float) -> None:
-        if self._recording is None:
-            return
-        rec = self._recording
-        rec.set_time("sim_time", duration=t)
-        palm = np.array(
-            [self._motion.X_WP(script.arm, q).translation() for q in script.trajectory_samples()]
-        )
-        rec.log("world/execution/palm_path", rr.LineStrips3D([palm], colors=[[255, 200, 0]]))
-        X = script.X_WP_grasp
-        rec.log(
-            "world/execution/planned_palm",
-            rr.Transform3D(translation=X.translation(), mat3x3=X.rotation().matrix()),
-        )
-        rec.log(
-            "world/execution/planned_palm/axes",
-            rr.Arrows3D(
-                origins=[[0, 0, 0]] * 3,
-                vectors=np.eye(3) * 0.08,
-                colors=[[255, 0, 0], [0, 255, 0], [0, 0, 255]],
-            ),
-        )
-        self._log_event(
-            f"action {record.action}: {record.arm} executes ({record.planning_s:.2f} s to plan)",
-            t,
         )
