@@ -61,10 +61,24 @@ _STONES = Part(
     ),
 )  # fmt: skip
 
+#: The paper's two methods at its planner cost (0.1 s a call) at 1 s and 5 s, on enough states
+#: for their paired difference to be known within about ± 0.05 (its per-state spread was about
+#: 0.45). Only the pair the claims compare is asked, and the first 200 states' proposals and
+#: outcomes are read from the full trials' memo, so most of it is new states' physics.
+_PAPER_COST = Part(
+    "decisions_paper_cost",
+    (
+        "--states", "340", "--selector", "ges", "--selector", "grid",
+        "--budgets", "none", "--budgets-s", "1", "5", "--curve-costs", "none",
+        "--memo-dir", "{out}/decisions/memo",
+    ),
+)  # fmt: skip
+
 #: Every experiment, in the order of the report's sections and of the full set's parts. The
 #: questions of a budget are answered by decision trials (every method on the same 200 states,
 #: in evaluations set beside Figure 6's episodes, in model seconds at the paper's planner cost
-#: and against the planner's cost; then on the stones), not by budget sweeps of episodes.
+#: and against the planner's cost; Greedy ES and Grid at the paper's cost on 340; then on the
+#: stones), not by budget sweeps of episodes.
 _EXPERIMENTS: list[Experiment] = [
     Experiment("table1", add_table1, full_set=(Part("table1"),)),
     Experiment("fig4", add_fig4, records=True, full_set=(Part("fig4"),)),
@@ -74,7 +88,7 @@ _EXPERIMENTS: list[Experiment] = [
     Experiment(
         "decisions",
         add_decisions,
-        full_set=(Part("decisions", ("--episodes", "{out}/fig6")), _STONES),
+        full_set=(Part("decisions", ("--episodes", "{out}/fig6")), _PAPER_COST, _STONES),
     ),
     Experiment("agreement", add_agreement, records=True, full_set=(Part("agreement"),)),
     Experiment("physics", add_physics),
