@@ -32,10 +32,11 @@ def add_full_set(which) -> None:
         "would (Table 1, Figures 4, 5 and 6, the decision trials on 200 settled states in "
         "evaluations, in model seconds and against the planner's cost, set beside Figure 6's "
         "episodes, Greedy ES and Grid at the paper's planner cost on 340 states (their paired "
-        "difference within about +- 0.05), a smaller set of trials on river stones, slabs and blocks the detector never "
-        "saw, the planner-physics agreement), then write OUT/report.md and report.html. The "
-        "experiments of episodes and trials resume, so a rerun continues where the last "
-        f"stopped. {FULL_SET_TIME} --executor ray --address auto spreads the work over a "
+        "difference within about +- 0.05), a smaller set of trials on river stones, slabs "
+        "and blocks the detector never saw, the planner-physics agreement), then write "
+        "OUT/report.md and report.html. The experiments of episodes and trials resume, so a "
+        "rerun continues where the last stopped. "
+        f"{FULL_SET_TIME} --executor ray --address auto spreads the work over a "
         "cluster.",
     )
     add_out(p, "the folder of the whole set")
