@@ -6,7 +6,7 @@ Run it by name, without touching the package::
     rockgrasp experiment fig6 --selector examples.my_selector:RotationHillClimb --out DIR
 
 The GraspSelector hands every frame's candidate list to ``for_problem`` (see
-``rockgrasp_drake/selectors.py``): ``problem.n_starts`` starting points of the k-NN, each with
+``rockgrasp_drake/robot/selectors.py``): ``problem.n_starts`` starting points of the k-NN, each with
 ``problem.n_rotations`` hand rotations, candidate 0 being the k-NN's best. The base class keeps
 the values and the best grasp; a method only says which candidate to plan next.
 """
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rockgrasp_drake.selectors import CandidateProblem, Selector
+from rockgrasp_drake.robot.selectors import CandidateProblem, Selector
 
 
 class RotationHillClimb(Selector):

@@ -173,7 +173,7 @@ def run_scene(
     line per half second of settling (None: silent).
     """
     from rockgrasp_drake.core.paths import LOGS_DIR
-    from rockgrasp_drake.scene import run_scene as settle_and_record
+    from rockgrasp_drake.jobs.scene import run_scene as settle_and_record
 
     scenario = scenario_with(
         scenario, seed=seed, objects=objects, object_scale=object_scale, count=count
@@ -205,12 +205,12 @@ def run_episode(
     """Drop and settle a pile, then clear it with the two arms; the episode's result.
 
     ``selector``: a built-in name, an entry point, ``package.module:Class`` or
-    ``file.py:Class`` (:mod:`rockgrasp_drake.selectors`). The budget per choice:
+    ``file.py:Class`` (:mod:`rockgrasp_drake.robot.selectors`). The budget per choice:
     ``budget_s`` seconds and/or ``budget_evals`` planner evaluations (both limits apply when
     both are given); neither: 8 evaluations (the paper's 1 s regime; deterministic).
     ``budget_clock``: what ``budget_s`` counts, ``"wall"`` (the robot's clock), ``"cpu"``
     (this process's CPU time) or ``"model"`` (seconds charged from a cost model, the same on
-    every machine: :mod:`rockgrasp_drake.optimization.model_clock`), whose ``planner_cost``
+    every machine: :mod:`rockgrasp_drake.numerics.optimization.model_clock`), whose ``planner_cost``
     [s] is what a planner call costs (default: this planner's median).
     ``starts``: the k-NN's best grasps whose rotations are the candidates (default 10).
     ``max_opening``: the planner's widest fingertip opening [m] (default 0.16; the paper's 0.20).
@@ -219,11 +219,11 @@ def run_episode(
     ``rrd``: a recording of the whole episode (None: none). ``progress`` gets one line per
     action (None: silent).
     """
-    from rockgrasp_drake.default_examples import ensure_default_examples
-    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector
-    from rockgrasp_drake.episode import run_episode as clear_pile
-    from rockgrasp_drake.planning.plans import MAX_OPENING
-    from rockgrasp_drake.selection import DEFAULT_STARTS, SelectorConfig
+    from rockgrasp_drake.jobs.default_examples import ensure_default_examples
+    from rockgrasp_drake.jobs.episode import run_episode as clear_pile
+    from rockgrasp_drake.robot.detector import DEFAULT_K, GraspDetector
+    from rockgrasp_drake.robot.planning.plans import MAX_OPENING
+    from rockgrasp_drake.robot.selection import DEFAULT_STARTS, SelectorConfig
 
     scenario = scenario_with(
         scenario, seed=seed, objects=objects, object_scale=object_scale, count=count

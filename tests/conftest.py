@@ -51,7 +51,7 @@ def small_scenario():
 @pytest.fixture(scope="session")
 def small_examples(tmp_path_factory, small_scenario) -> Path:
     """A real example set: 2 settled piles × 40 random grasps labelled by the planner."""
-    from rockgrasp_drake.collect import collect
+    from rockgrasp_drake.jobs.collect import collect
 
     path = tmp_path_factory.mktemp("examples") / "examples.npz"
     collect(small_scenario, path, piles=2, grasps=40, seed=11)
@@ -61,7 +61,7 @@ def small_examples(tmp_path_factory, small_scenario) -> Path:
 @pytest.fixture(scope="session")
 def settled_frame(small_scenario):
     """(depth image, X_WC, camera_info) of one settled 5-rock pile, seen by the noisy ToF."""
-    from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+    from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
     from rockgrasp_drake.station.pile import settle
 
     diagram, station, _ = build_scene_diagram(small_scenario)

@@ -16,7 +16,7 @@ from rockgrasp_drake.experiments.classification import (
     roc_auc,
     roc_curve,
 )
-from rockgrasp_drake.planning.objectives import OBJECTIVES
+from rockgrasp_drake.robot.planning.objectives import OBJECTIVES
 
 
 def test_auc_of_a_hand_worked_example():
@@ -164,8 +164,8 @@ def test_a_block_on_the_pile_its_worker_kept_gives_a_fresh_settles_rows(
     the settled state), and the pile is not settled again."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.experiments import agreement
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     text = yaml_dump_typed(small_scenario)
     detector = GraspDetector.from_file(small_examples)

@@ -83,9 +83,9 @@ def test_run_scene_is_the_scene_command(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_run_episode_is_the_engine_and_the_clear_command(small_examples, tmp_path: Path) -> None:
     from rockgrasp_drake.api import scenario_with
-    from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.episode import run_episode as engine
-    from rockgrasp_drake.selection import SelectorConfig
+    from rockgrasp_drake.jobs.episode import run_episode as engine
+    from rockgrasp_drake.robot.detector import GraspDetector
+    from rockgrasp_drake.robot.selection import SelectorConfig
 
     result = run_episode(
         seed=1,

@@ -27,13 +27,13 @@ LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 #: through another module of the package.
 NUMERICS = (
     "rockgrasp_drake.core",
-    "rockgrasp_drake.grasp",
-    "rockgrasp_drake.learning",
-    "rockgrasp_drake.optimization",
-    "rockgrasp_drake.perception.cloud",
-    "rockgrasp_drake.perception.facets",
-    "rockgrasp_drake.planning.compiled",
-    "rockgrasp_drake.planning.sat",
+    "rockgrasp_drake.numerics.grasp",
+    "rockgrasp_drake.numerics.learning",
+    "rockgrasp_drake.numerics.optimization",
+    "rockgrasp_drake.robot.perception.cloud",
+    "rockgrasp_drake.robot.perception.facets",
+    "rockgrasp_drake.robot.planning.compiled",
+    "rockgrasp_drake.robot.planning.sat",
 )
 
 
@@ -58,18 +58,18 @@ def test_the_import_contracts_hold():
 #: is as much a dependency as one at the top), with the contract that must catch it.
 FORBIDDEN = [
     (
-        "rockgrasp_drake/selection.py",
+        "rockgrasp_drake/robot/selection.py",
         "from rockgrasp_drake.station.build import build_station",
         "cannot reach the simulated world's ground truth",
     ),
     (
-        "rockgrasp_drake/detector.py",
-        "from rockgrasp_drake.collect import collect",
+        "rockgrasp_drake/robot/detector.py",
+        "from rockgrasp_drake.jobs.collect import collect",
         "cannot reach the simulated world's ground truth",
     ),
     (
         "rockgrasp_drake/core/errors.py",
-        "from rockgrasp_drake.episode import run_episode",
+        "from rockgrasp_drake.jobs.episode import run_episode",
         "Layers",
     ),
     (
@@ -123,7 +123,7 @@ def test_the_numerics_do_not_depend_on_drake_systems():
     numerics = {
         m for m in graph.modules if any(m == n or m.startswith(n + ".") for n in NUMERICS)
     }
-    assert "rockgrasp_drake.optimization.budget" in numerics  # the list names real modules
+    assert "rockgrasp_drake.numerics.optimization.budget" in numerics  # the list names real modules
     reached = set(numerics)
     for module in numerics:
         reached |= graph.find_upstream_modules(module)
@@ -150,3 +150,22 @@ def test_the_architecture_page_lists_the_contracts_layers():
         if row.strip() and not row.lstrip().startswith(("#", "↓"))
     ]
     assert listed == [" : ".join(s.strip() for s in layer.split(":")) for layer in layers]
+
+
+def test_the_folder_tree_is_the_layer_diagram():
+    """Every layer is a package of rockgrasp_drake (the second row's siblings too, but for the
+    API's one module), and no other module sits at the top, so a new module has to be placed
+    in its layer's folder."""
+    contract = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["importlinter"]
+    layers = next(c for c in contract["contracts"] if c["type"] == "layers")["layers"]
+    names = [name.strip() for layer in layers for name in layer.split(":")]
+    package = REPO / "rockgrasp_drake"
+    for name in names:
+        if name == "api":
+            assert (package / "api.py").is_file()
+        else:
+            assert (package / name / "__init__.py").is_file(), f"layer {name} is not a package"
+    top = {p.name for p in package.glob("*.py")}
+    assert top == {"__init__.py", "api.py"}, sorted(top)
+    folders = {p.name for p in package.iterdir() if (p / "__init__.py").is_file()}
+    assert folders == set(names) - {"api"}, sorted(folders ^ (set(names) - {"api"}))

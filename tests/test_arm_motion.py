@@ -7,7 +7,8 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.execution.arm_motion import (
+from rockgrasp_drake.numerics.grasp import Grasp
+from rockgrasp_drake.robot.execution.arm_motion import (
     ORIENTATION_TOL,
     POSITION_TOL,
     ArmMotionPlanner,
@@ -15,8 +16,7 @@ from rockgrasp_drake.execution.arm_motion import (
     path_samples,
     spline_through,
 )
-from rockgrasp_drake.execution.script import plan_action
-from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.robot.execution.script import plan_action
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.perception.perceive import perceive, workspace_of
+from rockgrasp_drake.robot.perception.perceive import perceive, workspace_of
 
 
 @pytest.mark.parametrize(

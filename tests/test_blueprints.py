@@ -13,9 +13,9 @@ from rockgrasp_drake.core.recording import (
     open_recording,
 )
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.episode import build_episode
-from rockgrasp_drake.scene import build_scene_diagram
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.jobs.episode import build_episode
+from rockgrasp_drake.jobs.scene import build_scene_diagram
+from rockgrasp_drake.robot.selection import SelectorConfig
 
 
 @pytest.fixture

@@ -31,7 +31,7 @@ from rockgrasp_drake.description.camera import (
     sr4000_camera_config,
     sr4000_camera_info,
 )
-from rockgrasp_drake.perception.depth import (
+from rockgrasp_drake.robot.perception.depth import (
     backprojection_camera_info,
     depth_to_points_W,
     incidence_cosine,

@@ -16,7 +16,7 @@ from rockgrasp_drake.experiments.episodes import (
     result_path,
     run_cells,
 )
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.robot.selection import SelectorConfig
 
 
 @pytest.mark.parametrize(

@@ -13,7 +13,7 @@ from test_dataset import _dataset, _rewrite
 
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.core.recording import entity_paths, read_text_log, verify_recording
-from rockgrasp_drake.learning.dataset import save_dataset
+from rockgrasp_drake.numerics.learning.dataset import save_dataset
 
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.perception.cloud import (
+from rockgrasp_drake.robot.perception.cloud import (
     crop,
     estimate_normals,
     remove_outliers,
@@ -117,7 +117,7 @@ def test_workspace_regions_known_points() -> None:
     """The pile square (0.2 m half side) at the origin, walls 1 cm in, floor clearance 1.5 cm:
     a point on a wall top is neither graspable nor inside the walls; a point on the support
     surface is inside the walls but not graspable; a point on a rock is both."""
-    from rockgrasp_drake.perception.perceive import Workspace
+    from rockgrasp_drake.robot.perception.perceive import Workspace
 
     ws = Workspace.around_pile((0.0, 0.0, 0.0), 0.2)
     points = np.array(
@@ -137,8 +137,8 @@ def test_object_points_follow_the_frames_floor(bias) -> None:
     """A noisy floor (σ 4 mm) shifted by a frame's range bias, with one 3 cm rock on it: the
     rock's points and no floor point are the object's; without the rock, nothing is (the pile
     area looks empty), whichever way the bias moved the frame."""
-    from rockgrasp_drake.perception.perceive import Workspace, object_points, perceived_floor
-    from rockgrasp_drake.selection import MIN_OBJECT_POINTS
+    from rockgrasp_drake.robot.perception.perceive import Workspace, object_points, perceived_floor
+    from rockgrasp_drake.robot.selection import MIN_OBJECT_POINTS
 
     rng = np.random.default_rng(7)
     ws = Workspace.around_pile((0.0, 0.0, 0.78), 0.2)
@@ -160,7 +160,7 @@ def test_range_bias_is_measured_on_the_table_and_undone(bias) -> None:
     """A frame whose every range is off by ``bias`` (the SR4000's per-frame offset): the table's
     points give it back, and undoing it puts the far wall's face where it is (it had moved by
     about ``bias`` toward or away from the camera)."""
-    from rockgrasp_drake.perception.perceive import (
+    from rockgrasp_drake.robot.perception.perceive import (
         Workspace,
         range_bias,
         without_range_bias,

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
-from rockgrasp_drake.collect import (
+from rockgrasp_drake.core.errors import InputError
+from rockgrasp_drake.core.outputs import OutputLock
+from rockgrasp_drake.core.seeding import rng_for
+from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
+from rockgrasp_drake.jobs.collect import (
     clouds_path,
     collect,
     collect_pile,
@@ -18,13 +22,9 @@ from rockgrasp_drake.collect import (
     run_parameters,
     settle_and_perceive,
 )
-from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.core.outputs import OutputLock
-from rockgrasp_drake.core.seeding import rng_for
-from rockgrasp_drake.default_examples import default_examples_path
-from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.learning.collision_surface import GridSpec
-from rockgrasp_drake.learning.dataset import load_dataset, save_dataset
+from rockgrasp_drake.jobs.default_examples import default_examples_path
+from rockgrasp_drake.numerics.learning.collision_surface import GridSpec
+from rockgrasp_drake.numerics.learning.dataset import load_dataset, save_dataset
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.grasp import Grasp, GraspBatch
-from rockgrasp_drake.learning.collision_surface import (
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch
+from rockgrasp_drake.numerics.learning.collision_surface import (
     GridSpec,
     _kd_blocks,
     collision_surface_reference,

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.grasp import GraspBatch
-from rockgrasp_drake.learning.collision_surface import GridSpec
-from rockgrasp_drake.learning.dataset import Dataset, load_dataset, save_dataset
+from rockgrasp_drake.numerics.grasp import GraspBatch
+from rockgrasp_drake.numerics.learning.collision_surface import GridSpec
+from rockgrasp_drake.numerics.learning.dataset import Dataset, load_dataset, save_dataset
 
 
 def _dataset(n: int = 30, pile: int = 0, spec: GridSpec | None = None) -> Dataset:

@@ -84,8 +84,8 @@ def test_decision_trials_share_plans_and_grasps_and_the_memo_changes_nothing(
     the k-NN: with the memo, each distinct grasp ran in physics once, each method's optimizer
     once (its shorter runs read back) and a plan made for one level was read back for
     another; without it, every choice ran afresh, with the same choices and outcomes."""
-    from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.experiments.decisions import Questions, run_decisions
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     scenario = load_scenario(default_scenario_path())
     detector = GraspDetector.from_file(small_examples)
@@ -138,8 +138,8 @@ def test_a_later_run_on_the_same_states_reuses_the_memo_folder(
     """Decision trials in evaluations, then in model seconds on the same state and memo
     folder: the second executes only grasps the first did not choose and reads each method's
     proposals back, and its results are those of the same run with no memo at all."""
-    from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.experiments.decisions import Questions, run_decisions
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     scenario = load_scenario(default_scenario_path())
     detector = GraspDetector.from_file(small_examples)
@@ -208,8 +208,8 @@ def test_the_planner_cost_curve_runs_decision_trials_at_each_cost(
 ) -> None:
     """One state, two costs: at 1 s a call a 1 s budget buys one evaluation at most (the
     perception takes 0.1 s), at this planner's own cost many; a row per cost and pair."""
-    from rockgrasp_drake.detector import GraspDetector
     from rockgrasp_drake.experiments.decisions import Questions, run_decisions
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     scenario = load_scenario(default_scenario_path(), text="{pile: {count: 2}}")
     questions = Questions(

@@ -7,7 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from rockgrasp_drake.default_examples import LABEL_SOURCES, default_examples_path, labels_digest
+from rockgrasp_drake.jobs.default_examples import (
+    LABEL_SOURCES,
+    default_examples_path,
+    labels_digest,
+)
 
 CHECKOUT = Path(__file__).resolve().parent.parent
 
@@ -30,7 +34,7 @@ def test_the_digest_follows_the_planner_and_the_station_but_not_their_prose(tmp_
     assert before == labels_digest(CHECKOUT)
     assert before in default_examples_path().name
 
-    planner = root / "rockgrasp_drake/planning/plans.py"
+    planner = root / "rockgrasp_drake/robot/planning/plans.py"
     text = planner.read_text()
     # Prose: a comment and a docstring line changed, the labels are the same.
     planner.write_text(text.replace('"""', '"""Reworded. ', 1) + "\n# a comment\n")

@@ -195,7 +195,7 @@ def test_random_unions_of_boxes_and_plates_settle_or_are_refused(tmp_path_factor
 def test_a_physics_fault_in_an_episode_names_the_diverged_object(small_scenario) -> None:
     """The episode's physics fault names the runaway object when one ran away, and is Drake's
     own first line when none did (the runner's :func:`physics_fault_detail`)."""
-    from rockgrasp_drake.episode import physics_fault_detail
+    from rockgrasp_drake.jobs.episode import physics_fault_detail
     from rockgrasp_drake.station.build import build_station
     from rockgrasp_drake.station.pile import make_pile_objects
 

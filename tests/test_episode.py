@@ -10,16 +10,16 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
-from rockgrasp_drake.choice import NoCandidate, Selection
-from rockgrasp_drake.collect import settle_and_perceive
 from rockgrasp_drake.core.recording import read_text_log, verify_recording
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.episode import CHECK_PERIOD_S, run_episode
-from rockgrasp_drake.grasp import Grasp, GraspBatch
-from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.jobs.collect import settle_and_perceive
+from rockgrasp_drake.jobs.episode import CHECK_PERIOD_S, run_episode
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch
+from rockgrasp_drake.robot.choice import NoCandidate, Selection
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.robot.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.robot.selection import SelectorConfig
 from rockgrasp_drake.station.pile import make_pile_objects
 from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.records import ActionRecord
@@ -205,7 +205,7 @@ def test_same_seed_gives_the_same_episode(three_rocks, small_examples):
 def test_a_fault_in_the_physics_fails_the_action_and_ends_the_episode_cleanly(
     monkeypatch, tmp_path
 ):
-    import rockgrasp_drake.episode as episode_module
+    import rockgrasp_drake.jobs.episode as episode_module
 
     real_advance = episode_module.advance
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from conftest import rock_pile_file
 
-from rockgrasp_drake.collect import collect, parts_dir
 from rockgrasp_drake.core.cores import usable_cores
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, RayExecutor
-from rockgrasp_drake.learning.dataset import load_dataset
+from rockgrasp_drake.jobs.collect import collect, parts_dir
+from rockgrasp_drake.numerics.learning.dataset import load_dataset
 
 
 def square(x: int) -> int:

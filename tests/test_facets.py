@@ -12,7 +12,7 @@ import open3d as o3d
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.perception.facets import (
+from rockgrasp_drake.robot.perception.facets import (
     Facet,
     facet_grasp_candidates,
     opening_grid,

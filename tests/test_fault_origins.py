@@ -27,20 +27,25 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from test_cli import run_cli
 from test_episode import ScriptedSelector, _one_rock_scenario
 
-import rockgrasp_drake.episode as episode_module
-import rockgrasp_drake.selectors as selectors_module
+import rockgrasp_drake.jobs.episode as episode_module
+import rockgrasp_drake.robot.selectors as selectors_module
 from rockgrasp_drake import REPO_ROOT
-from rockgrasp_drake.choice import NoCandidate
 from rockgrasp_drake.cli.outcome import EXIT_PHYSICS_FAULT, EXIT_PLUGIN_FAULT, run_command
 from rockgrasp_drake.core.errors import FaultGuard, SelectorFault, SystemFault
 from rockgrasp_drake.core.executors import LocalExecutor
 from rockgrasp_drake.core.recording import check_recording, read_text_log
-from rockgrasp_drake.episode import run_episode
 from rockgrasp_drake.experiments.episodes import EpisodeCell, result_path, run_cells
-from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about
-from rockgrasp_drake.optimization.budget import Budget, run_optimizer
-from rockgrasp_drake.selection import SelectorConfig
-from rockgrasp_drake.selectors import CandidateProblem, Selector, plugin_run, plugin_time_limit
+from rockgrasp_drake.jobs.episode import run_episode
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch, rotations_about
+from rockgrasp_drake.numerics.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.robot.choice import NoCandidate
+from rockgrasp_drake.robot.selection import SelectorConfig
+from rockgrasp_drake.robot.selectors import (
+    CandidateProblem,
+    Selector,
+    plugin_run,
+    plugin_time_limit,
+)
 from rockgrasp_drake.systems.grasp_executor import GraspExecutor
 from rockgrasp_drake.systems.rerun_logger import RerunLogger
 
@@ -226,7 +231,7 @@ def test_a_plugin_that_raises_is_named_with_its_line() -> None:
 
 
 def test_the_builtins_are_not_guarded() -> None:
-    from rockgrasp_drake.selectors import BUILTIN_SELECTORS, GuardedOptimizer
+    from rockgrasp_drake.robot.selectors import BUILTIN_SELECTORS, GuardedOptimizer
 
     for cls in BUILTIN_SELECTORS.values():
         if cls.budgeted:
@@ -409,7 +414,7 @@ PLUGINS = {
 @pytest.fixture(scope="module")
 def plugin_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("plugins") / "bad_selectors.py"
-    body = ["import time\n", "from rockgrasp_drake.selectors import Selector\n"]
+    body = ["import time\n", "from rockgrasp_drake.robot.selectors import Selector\n"]
     for name, (method, _) in PLUGINS.items():
         body.append(f"\n\nclass {name}(Selector):\n{textwrap.indent(method, '    ')}")
     path.write_text("".join(body))
@@ -467,7 +472,7 @@ def test_a_failing_plugin_ends_clear_in_one_line_naming_it(
 
 def _cell(key: str, one_rock: Path, small_examples: Path, selector: str) -> EpisodeCell:
     from rockgrasp_drake.description.scenario import load_scenario
-    from rockgrasp_drake.selection import SelectorConfig
+    from rockgrasp_drake.robot.selection import SelectorConfig
 
     config = SelectorConfig(selector=selector, budget_s=None, budget_evals=2)
     return EpisodeCell.of(key, load_scenario(one_rock), 0, config, 1, small_examples)
@@ -538,7 +543,7 @@ def test_fig6_in_worker_processes_stops_at_a_plugins_fault_in_one_line(
 #: episode's simulated time passes 2 s, after the pile settled; argv follows.
 _CLEAR_WITH_FAILING_PHYSICS = """
 import sys
-import rockgrasp_drake.episode as episode
+import rockgrasp_drake.jobs.episode as episode
 from rockgrasp_drake.cli import main
 
 real = episode.advance

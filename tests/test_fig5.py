@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.recording import blueprint_time_panel, blueprint_views, verify_recording
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.fig5 import METHODS, run_fig5, run_start
-from rockgrasp_drake.grasp import Grasp, rotations_about
+from rockgrasp_drake.numerics.grasp import Grasp, rotations_about
+from rockgrasp_drake.robot.detector import GraspDetector
 
 
 def test_run_start_regret_is_monotone_and_ends_at_zero() -> None:

@@ -11,7 +11,7 @@ from threadpoolctl import threadpool_limits
 
 from rockgrasp_drake.core.cores import usable_cores
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.optimization import (
+from rockgrasp_drake.numerics.optimization import (
     TWO_PI,
     GaussianProcess,
     PathwiseSampler,

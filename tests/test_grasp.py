@@ -1,4 +1,4 @@
-"""The grasp type, its hand frame and the random sampler (rockgrasp_drake.grasp)."""
+"""The grasp type, its hand frame and the random sampler (rockgrasp_drake.numerics.grasp)."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
 
 
 def _unit(v) -> np.ndarray:
@@ -151,7 +151,7 @@ def test_rotations_about() -> None:
 
 
 def test_tilt_from_walls_turns_every_other_near_wall_approach_toward_the_wall():
-    from rockgrasp_drake.grasp import tilt_from_walls
+    from rockgrasp_drake.numerics.grasp import tilt_from_walls
 
     contacts = np.array([[0.17, 0.0, 0.1], [0.17, 0.0, 0.1], [0.0, 0.0, 0.1], [-0.17, -0.17, 0.1]])
     down = np.tile([0.0, 0.0, -1.0], (4, 1))

@@ -20,7 +20,7 @@ from test_dataset import _dataset, _rewrite
 from rockgrasp_drake import DIAGRAMS_DIR
 from rockgrasp_drake.cli import main
 from rockgrasp_drake.core.recording import close_recording, open_recording
-from rockgrasp_drake.learning.dataset import save_dataset
+from rockgrasp_drake.numerics.learning.dataset import save_dataset
 
 SCENARIO = (DIAGRAMS_DIR / "rock_pile.yaml").read_text()
 

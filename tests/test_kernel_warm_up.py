@@ -65,8 +65,8 @@ def test_the_source_reading_finds_the_housing_kernel() -> None:
     """The reading itself: the kernel that the dome missed on some machines is in the set, and a
     kernel only ever called from compiled code (the SAT pair test) is not."""
     called = kernels_called_from_python()
-    assert "rockgrasp_drake.planning.housing._disk_candidates" in called
-    assert "rockgrasp_drake.planning.sat._pair_bands" not in called
+    assert "rockgrasp_drake.robot.planning.housing._disk_candidates" in called
+    assert "rockgrasp_drake.robot.planning.sat._pair_bands" not in called
     assert len(called) >= 10
 
 
@@ -74,11 +74,11 @@ _WARM_UP = """
 import importlib, sys
 import numba
 import numpy as np
-from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.learning.collision_surface import GridSpec, collision_surfaces
-from rockgrasp_drake.learning.dataset import Dataset
-from rockgrasp_drake.selection import load_compiled_kernels
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.numerics.grasp import sample_grasps
+from rockgrasp_drake.numerics.learning.collision_surface import GridSpec, collision_surfaces
+from rockgrasp_drake.numerics.learning.dataset import Dataset
+from rockgrasp_drake.robot.selection import load_compiled_kernels
 
 rng = np.random.default_rng(1)
 points = rng.uniform([-0.1, -0.1, 0.0], [0.1, 0.1, 0.05], (400, 3))

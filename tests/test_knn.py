@@ -5,7 +5,7 @@ import pytest
 from threadpoolctl import threadpool_info
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.learning.knn import KnnRegressor, k_smallest
+from rockgrasp_drake.numerics.learning.knn import KnnRegressor, k_smallest
 
 
 def _data(seed: int, n: int = 1500, f: int = 48, q: int = 120):
@@ -67,7 +67,7 @@ def test_threads_give_the_same_answer_bit_for_bit(monkeypatch, example_block: in
     """The chunks of queries dealt out to threads (each with a single-threaded BLAS) are the
     same computations as in one thread, so distances and rows are equal exactly, with one block
     of training rows or many; and BLAS has its threads back afterwards."""
-    import rockgrasp_drake.learning.knn as knn_module
+    import rockgrasp_drake.numerics.learning.knn as knn_module
 
     monkeypatch.setattr(knn_module, "EXAMPLE_BLOCK", example_block)
     x, y, queries = _data(7, q=101)  # 7 chunks of 16 queries, the last one short
@@ -130,7 +130,7 @@ def test_blocks_of_training_rows_give_the_same_neighbours(monkeypatch) -> None:
     differently at another position in a block (seen on AMD, not on Intel). So the test asks what
     a k-nearest search promises: no returned row is farther than the k-th nearest, beyond
     rounding, and every distance is right."""
-    import rockgrasp_drake.learning.knn as knn_module
+    import rockgrasp_drake.numerics.learning.knn as knn_module
 
     k = 7
     x, y, queries = _data(6, n=300, q=25)

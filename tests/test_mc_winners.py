@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rockgrasp_drake.optimization import MonteCarloEntropySearch, grasp_kernel
-from rockgrasp_drake.optimization.entropy import entropy
-from rockgrasp_drake.optimization.mc_winners import moved_sample_winners
+from rockgrasp_drake.numerics.optimization import MonteCarloEntropySearch, grasp_kernel
+from rockgrasp_drake.numerics.optimization.entropy import entropy
+from rockgrasp_drake.numerics.optimization.mc_winners import moved_sample_winners
 
 
 def dense_winners(f: np.ndarray, c: np.ndarray, delta: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.optimization.model_clock import (
+from rockgrasp_drake.numerics.optimization.model_clock import (
     OWN_PLANNER_S,
     SELECTION_OVERHEAD_S,
     STEP_MS,
@@ -15,7 +15,7 @@ from rockgrasp_drake.optimization.model_clock import (
     ModelClock,
     step_seconds,
 )
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.robot.selection import SelectorConfig
 
 
 def test_step_costs_interpolate_the_measured_sizes() -> None:
@@ -72,8 +72,8 @@ def test_a_planner_cost_needs_the_model_clock() -> None:
 
 @pytest.fixture(scope="module")
 def frame(small_examples, small_scenario, settled_frame):
-    from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.perception.perceive import perceive, workspace_of
+    from rockgrasp_drake.robot.detector import GraspDetector
+    from rockgrasp_drake.robot.perception.perceive import perceive, workspace_of
 
     depth, X_WC, camera_info = settled_frame
     perception = perceive(depth.data, camera_info, X_WC, workspace_of(small_scenario))
@@ -82,7 +82,7 @@ def frame(small_examples, small_scenario, settled_frame):
 
 def _choose(frame, **config):
     from rockgrasp_drake.core.seeding import rng_for
-    from rockgrasp_drake.selection import select_grasp
+    from rockgrasp_drake.robot.selection import select_grasp
 
     perception, detector = frame
     settings = SelectorConfig(budget_evals=None, budget_clock="model", **config)
@@ -132,7 +132,7 @@ def test_choices_sharing_a_frame_memo_are_the_choices_without_it(frame):
     from pathlib import Path
 
     from rockgrasp_drake.core.seeding import rng_for
-    from rockgrasp_drake.selection import FrameMemo, select_grasp
+    from rockgrasp_drake.robot.selection import FrameMemo, select_grasp
 
     plugin = str(Path(__file__).parents[1] / "examples" / "my_selector.py") + ":RotationHillClimb"
     perception, detector = frame

@@ -308,7 +308,7 @@ def test_a_signal_an_episode_did_not_raise_is_sent_again_after_it() -> None:
     plugin failed waited on such a worker at exit). Here SIGHUP stands for it."""
     import signal
 
-    from rockgrasp_drake.episode import _interrupt_between_steps
+    from rockgrasp_drake.jobs.episode import _interrupt_between_steps
 
     seen = []
     previous = signal.signal(signal.SIGHUP, lambda signum, frame: seen.append(signum))

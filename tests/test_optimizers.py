@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.optimization import (
+from rockgrasp_drake.numerics.optimization import (
     Budget,
     GreedyEntropySearch,
     GridSearch,

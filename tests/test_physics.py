@@ -8,7 +8,7 @@ from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, describe, with_physics
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.experiments.physics import candidate_scenario, floor_candidate, summarize
-from rockgrasp_drake.trials import TrialBench
+from rockgrasp_drake.jobs.trials import TrialBench
 from tests.test_trials import one_rock  # noqa: F401  (the fixture)
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects, settle
 
 

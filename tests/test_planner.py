@@ -13,9 +13,9 @@ from rockgrasp_drake.description.models import (
     HAND_PROXIMAL_JOINTS,
     add_bh8,
 )
-from rockgrasp_drake.grasp import DEFAULT_OPENING, Grasp
-from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
-from rockgrasp_drake.planning.plans import (
+from rockgrasp_drake.numerics.grasp import DEFAULT_OPENING, Grasp
+from rockgrasp_drake.robot.planning import HandClosingPlanner, PerceivedScene, hand_model, sat
+from rockgrasp_drake.robot.planning.plans import (
     MAX_OPENING,
     PAPER_OPENINGS,
     PlannerConfig,
@@ -256,7 +256,7 @@ def test_planners_share_the_hand_tables_without_changing_plans():
     """The hand's tables (and the closing series built so far) are shared by every planner of a
     configuration: a planner built after others on another scene plans exactly as the first
     planner of a fresh process did, and the shared arrays cannot be written."""
-    from rockgrasp_drake.planning import stepped_reference
+    from rockgrasp_drake.robot.planning import stepped_reference
 
     rng = np.random.default_rng(21)
     cloud, other = clutter_cloud(rng), clutter_cloud(rng, rocks=12)

@@ -32,7 +32,7 @@ from rockgrasp_drake.description.scenario import (
     _TagKeepingLoader,
     load_scenario,
 )
-from rockgrasp_drake.learning.dataset import load_dataset
+from rockgrasp_drake.numerics.learning.dataset import load_dataset
 
 SLOW = settings(
     deadline=None,

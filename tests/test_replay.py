@@ -5,9 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rockgrasp_drake.optimization import GreedyEntropySearch, grasp_kernel, rotation_candidates
-from rockgrasp_drake.optimization.budget import Budget, run_optimizer
-from rockgrasp_drake.optimization.replay import (
+from rockgrasp_drake.numerics.optimization import (
+    GreedyEntropySearch,
+    grasp_kernel,
+    rotation_candidates,
+)
+from rockgrasp_drake.numerics.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.numerics.optimization.replay import (
     RecordedProposals,
     remember,
     replay_for,

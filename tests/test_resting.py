@@ -5,7 +5,7 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 
-from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.resting import RestingObjects
 

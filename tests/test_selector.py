@@ -9,10 +9,10 @@ from pydrake.systems.analysis import Simulator
 
 from rockgrasp_drake.cli.options import BUDGET_CLOCK_NAMES
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.perception.perceive import workspace_of
-from rockgrasp_drake.selection import BUDGET_CLOCKS, SelectorConfig
-from rockgrasp_drake.selectors import BUILTIN_SELECTORS
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.perception.perceive import workspace_of
+from rockgrasp_drake.robot.selection import BUDGET_CLOCKS, SelectorConfig
+from rockgrasp_drake.robot.selectors import BUILTIN_SELECTORS
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 
 
@@ -244,8 +244,8 @@ def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(
     small_examples, small_scenario, settled_frame
 ):
     from rockgrasp_drake.core.seeding import rng_for
-    from rockgrasp_drake.perception.perceive import perceive
-    from rockgrasp_drake.selection import AVOID_RADIUS, select_grasp
+    from rockgrasp_drake.robot.perception.perceive import perceive
+    from rockgrasp_drake.robot.selection import AVOID_RADIUS, select_grasp
 
     depth, X_WC, camera_info = settled_frame
     perception = perceive(depth.data, camera_info, X_WC, workspace_of(small_scenario))
@@ -264,8 +264,8 @@ def test_avoided_points_get_no_contacts_unless_nothing_else_is_left(
 
 def test_facets_selector_plans_every_facet_and_keeps_the_best(small_scenario, settled_frame):
     from rockgrasp_drake.core.seeding import rng_for
-    from rockgrasp_drake.perception.perceive import perceive
-    from rockgrasp_drake.selection import select_grasp
+    from rockgrasp_drake.robot.perception.perceive import perceive
+    from rockgrasp_drake.robot.selection import select_grasp
 
     depth, X_WC, camera_info = settled_frame
     perception = perceive(depth.data, camera_info, X_WC, workspace_of(small_scenario))
@@ -284,8 +284,8 @@ def test_no_candidate_says_why(tmp_path, frame, small_examples, small_scenario, 
 
     from pydrake.systems.sensors import ImageDepth32F
 
-    from rockgrasp_drake.choice import NoCandidate
     from rockgrasp_drake.core.recording import close_recording, open_recording, read_text_log
+    from rockgrasp_drake.robot.choice import NoCandidate
 
     depth, workspace = None, workspace_of(small_scenario)
     if frame == "blind":  # every pixel out of range
@@ -329,9 +329,9 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraInfo
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.perception.perceive import workspace_of
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.perception.perceive import workspace_of
+from rockgrasp_drake.robot.selection import SelectorConfig
 from rockgrasp_drake.systems.grasp_selector import GraspSelector
 
 frame = np.load(sys.argv[1])

@@ -11,10 +11,10 @@ from test_cli import run_cli
 from examples.my_selector import RotationHillClimb
 from rockgrasp_drake import REPO_ROOT
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about
-from rockgrasp_drake.optimization.budget import Budget, run_optimizer
-from rockgrasp_drake.selection import SelectorConfig
-from rockgrasp_drake.selectors import (
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch, rotations_about
+from rockgrasp_drake.numerics.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.robot.selection import SelectorConfig
+from rockgrasp_drake.robot.selectors import (
     BUILTIN_SELECTORS,
     CandidateProblem,
     Selector,
@@ -51,7 +51,7 @@ def test_builtins_and_user_classes_resolve() -> None:
         ("bogus", "one of ges"),
         ("no_such_module:Thing", "'no_such_module' was not found"),
         ("examples.my_selector:Nope", "'Nope' in examples.my_selector; there is none"),
-        ("examples.my_selector:np", "a subclass of rockgrasp_drake.selectors.Selector"),
+        ("examples.my_selector:np", "a subclass of rockgrasp_drake.robot.selectors.Selector"),
         ("examples.my_selector:CandidateProblem", "a subclass"),
         ("nowhere/mine.py:X", "an existing Python file"),
     ],

@@ -17,7 +17,7 @@ import rerun.blueprint as rrb
 from rockgrasp_drake.cli import main
 from rockgrasp_drake.core import recording as recording_module
 from rockgrasp_drake.core.recording import blueprint_views, entity_paths, recording
-from rockgrasp_drake.snapshot import _cut, _env
+from rockgrasp_drake.jobs.snapshot import _cut, _env
 
 CAN_RENDER = shutil.which("Xvfb") is not None or bool(os.environ.get("DISPLAY"))
 

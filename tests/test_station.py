@@ -14,8 +14,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import RgbdSensor
 
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.perception.depth import valid_depth_mask
-from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.robot.perception.depth import valid_depth_mask
 from rockgrasp_drake.station.build import add_station, build_station, set_object_poses
 from rockgrasp_drake.station.pile import drop_poses, make_pile_objects
 

@@ -12,7 +12,7 @@ from scipy.spatial import ConvexHull
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.description.scenario import load_scenario
-from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.stones import STONE_FAMILIES, make_stones, stone_from_seed
 

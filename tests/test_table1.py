@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rockgrasp_drake.collect import collect
 from rockgrasp_drake.core.recording import blueprint_views, entity_paths, verify_recording
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.table1 import rate_of_overlap, run_table1
-from rockgrasp_drake.perception.perceive import Workspace
+from rockgrasp_drake.jobs.collect import collect
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.perception.perceive import Workspace
 
 
 def test_rate_of_overlap_known_answers() -> None:

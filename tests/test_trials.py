@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from rockgrasp_drake.choice import NoCandidate
 from rockgrasp_drake.description.models import HAND_PROXIMAL_LIMITS
-from rockgrasp_drake.episode import bins_of, hand_proximal_indices, run_episode
-from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner
-from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.jobs.episode import bins_of, hand_proximal_indices, run_episode
+from rockgrasp_drake.jobs.trials import TrialBench
+from rockgrasp_drake.numerics.grasp import Grasp
+from rockgrasp_drake.robot.choice import NoCandidate
+from rockgrasp_drake.robot.execution.arm_motion import ArmMotionPlanner
+from rockgrasp_drake.robot.selection import SelectorConfig
 from rockgrasp_drake.systems.grasp_executor import HELD_GAP, GraspExecutor, senses_object
-from rockgrasp_drake.trials import TrialBench
 from tests.test_episode import ScriptedSelector, _one_rock_scenario, _top_down_grasp
 
 
@@ -132,7 +132,7 @@ def _lone_rock_at_a_wall():
 def test_a_lone_rock_against_a_wall_is_cleared(small_examples):
     """The last-rock case: one rock at a wall, the real selector and executor; the robot keeps
     trying while its camera sees the rock, and stops when it sees the pile area empty."""
-    from rockgrasp_drake.detector import GraspDetector
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     scenario = _lone_rock_at_a_wall()
     summary = run_episode(

@@ -2,8 +2,8 @@
 selector, the executor) reads a ground-truth port of the station; the referee does."""
 
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
-from rockgrasp_drake.episode import build_episode
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.jobs.episode import build_episode
+from rockgrasp_drake.robot.selection import SelectorConfig
 from rockgrasp_drake.station.build import referee_ports
 
 

@@ -17,6 +17,6 @@ import dataclasses
 def settled_cloud(scenario, seed: int):
     """The perception of ``scenario``'s pile with seed ``seed``, settled in physics: the cloud
     the planner and k-NN benchmarks time themselves on."""
-    from rockgrasp_drake.collect import settle_and_perceive
+    from rockgrasp_drake.jobs.collect import settle_and_perceive
 
     return settle_and_perceive(dataclasses.replace(scenario, seed=seed))

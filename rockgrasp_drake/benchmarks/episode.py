@@ -7,8 +7,8 @@ import statistics
 from rockgrasp_drake.core.validation import positive_int
 from rockgrasp_drake.description.physics import describe, with_physics
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.episode import run_episode
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.jobs.episode import run_episode
+from rockgrasp_drake.robot.selection import SelectorConfig
 
 
 def bench_episode(

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.collect import collect
 from rockgrasp_drake.core.executors import LocalExecutor, RayExecutor
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.learning.dataset import load_dataset
+from rockgrasp_drake.jobs.collect import collect
+from rockgrasp_drake.numerics.learning.dataset import load_dataset
 
 
 def bench_executors(

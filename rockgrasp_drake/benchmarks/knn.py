@@ -11,9 +11,9 @@ from scipy.spatial import cKDTree
 from rockgrasp_drake.benchmarks import settled_cloud
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.learning.collision_surface import collision_surfaces
-from rockgrasp_drake.learning.knn import EXAMPLE_BLOCK, KnnRegressor
+from rockgrasp_drake.numerics.grasp import sample_grasps
+from rockgrasp_drake.numerics.learning.collision_surface import collision_surfaces
+from rockgrasp_drake.numerics.learning.knn import EXAMPLE_BLOCK, KnnRegressor
 
 
 def _distance_products_s(index: KnnRegressor, queries: np.ndarray, repeats: int) -> float:

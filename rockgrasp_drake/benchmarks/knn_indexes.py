@@ -26,8 +26,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from rockgrasp_drake.learning.collision_surface import GridSpec
-from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.numerics.learning.collision_surface import GridSpec
+from rockgrasp_drake.numerics.learning.knn import KnnRegressor
 
 K = 10
 

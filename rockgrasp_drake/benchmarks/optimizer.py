@@ -28,7 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rockgrasp_drake.optimization import (
+from rockgrasp_drake.numerics.optimization import (
     GaussianProcess,
     GreedyEntropySearch,
     MonteCarloEntropySearch,

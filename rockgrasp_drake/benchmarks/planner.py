@@ -8,9 +8,9 @@ import numpy as np
 from rockgrasp_drake.benchmarks import settled_cloud
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.numerics.grasp import sample_grasps
+from rockgrasp_drake.robot.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.robot.planning.perceived_scene import PerceivedScene
 
 
 def bench_planner(scenario: Scenario, *, grasps: int = 200, seed: int = 0, reference: int = 20):

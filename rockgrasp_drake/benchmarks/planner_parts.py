@@ -5,7 +5,7 @@ planner`` (a settled pile, the stepped reference on 20 grasps), this times the p
 (the perceived scene, the planner's SceneGraph and context), the p90 and the queries per grasp,
 and compares the two methods on every grasp and every opening of the sweep. The cloud is a
 synthetic pile (ellipsoidal "rocks" on a table, 2.8 mm sampling, ≈ 20k points) seen from above,
-so no simulation runs; grasps are sampled with :func:`rockgrasp_drake.grasp.sample_grasps`.
+so no simulation runs; grasps are sampled with :func:`rockgrasp_drake.numerics.grasp.sample_grasps`.
 
     .venv/bin/python -m rockgrasp_drake.benchmarks.planner_parts [--grasps 200] [--seed 0]
 """
@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.planning import HandClosingPlanner, PerceivedScene
+from rockgrasp_drake.numerics.grasp import sample_grasps
+from rockgrasp_drake.robot.planning import HandClosingPlanner, PerceivedScene
 
 
 def synthetic_pile(rng: np.random.Generator, rocks: int = 12) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
 
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.scene import build_scene_diagram, initialize_scene
+from rockgrasp_drake.jobs.scene import build_scene_diagram, initialize_scene
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.resting import RestingObjects
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 
-from rockgrasp_drake import snapshot
 from rockgrasp_drake.cli.bench import add_bench
 from rockgrasp_drake.cli.collect import add_collect
 from rockgrasp_drake.cli.experiment import add_experiment
@@ -22,6 +21,7 @@ from rockgrasp_drake.cli.outcome import run_command
 from rockgrasp_drake.cli.pile import add_clear, add_scene
 from rockgrasp_drake.cli.report import add_report
 from rockgrasp_drake.cli.show import add_diagram, add_view
+from rockgrasp_drake.jobs import snapshot
 
 __all__ = ["check_output_folder", "check_writable_output", "main", "make_parser"]
 

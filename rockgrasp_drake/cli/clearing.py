@@ -31,7 +31,7 @@ from rockgrasp_drake.experiments.clearing import (
     SWEEP_PILES,
     SWEEP_SECONDS,
 )
-from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
+from rockgrasp_drake.robot.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
 def add_fig4(which) -> None:
@@ -121,7 +121,7 @@ def _episode_runs(args: argparse.Namespace, name: str, default_scenario: Path):
     scenario in its three layers under ``--physics``, the selector's settings, the piles;
     all checked before any episode starts."""
     from rockgrasp_drake.experiments.clearing import EpisodeRuns
-    from rockgrasp_drake.selection import SelectorConfig
+    from rockgrasp_drake.robot.selection import SelectorConfig
 
     check_output_folder(args.out, f"{name}.md")
     settings = {

@@ -38,7 +38,7 @@ def add_collect(sub) -> None:
 
 
 def _cmd_collect(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.collect import check_collect_outputs, collect
+    from rockgrasp_drake.jobs.collect import check_collect_outputs, collect
 
     check_collect_outputs(args.out)
     return collect(

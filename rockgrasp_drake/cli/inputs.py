@@ -12,7 +12,7 @@ from pathlib import Path
 
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import check_output
-from rockgrasp_drake.planning.plans import MAX_OPENING
+from rockgrasp_drake.robot.planning.plans import MAX_OPENING
 
 
 def check_writable_output(path: Path, what: str = "--rrd") -> Path:
@@ -85,8 +85,8 @@ def scenario_from_args(args: argparse.Namespace):
 def detector(examples: Path | None, k: int | None = None, max_opening: float = MAX_OPENING):
     """The k-NN detector of ``--examples`` (default: the built-in set labelled with the sweep up
     to ``max_opening``, built on first use)."""
-    from rockgrasp_drake.default_examples import ensure_default_examples
-    from rockgrasp_drake.detector import DEFAULT_K, GraspDetector
+    from rockgrasp_drake.jobs.default_examples import ensure_default_examples
+    from rockgrasp_drake.robot.detector import DEFAULT_K, GraspDetector
 
     path = examples or ensure_default_examples(max_opening=max_opening)
     if not path.is_file():
@@ -102,7 +102,7 @@ def detector(examples: Path | None, k: int | None = None, max_opening: float = M
 def examples_path(examples: Path | None, max_opening: float = MAX_OPENING) -> Path:
     """The path of ``--examples`` (the built-in set for the sweep up to ``max_opening`` if none),
     the set checked now."""
-    from rockgrasp_drake.default_examples import ensure_default_examples
+    from rockgrasp_drake.jobs.default_examples import ensure_default_examples
 
     path = examples or ensure_default_examples(max_opening=max_opening)
     detector(path)  # a bad set is refused now, not in every worker

@@ -14,8 +14,13 @@ from pathlib import Path
 
 from rockgrasp_drake.core.errors import InputError, one_line
 from rockgrasp_drake.description.scenario import MAX_PILE_OBJECTS, MAX_SEED
-from rockgrasp_drake.planning.plans import MAX_OPENING, MIN_OPENING, PAPER_MAX_OPENING, sweep_up_to
-from rockgrasp_drake.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
+from rockgrasp_drake.robot.planning.plans import (
+    MAX_OPENING,
+    MIN_OPENING,
+    PAPER_MAX_OPENING,
+    sweep_up_to,
+)
+from rockgrasp_drake.robot.selection import MAX_BUDGET_EVALS, MAX_BUDGET_S
 
 
 class Parser(argparse.ArgumentParser):
@@ -112,7 +117,7 @@ def _object_scale(text: str) -> float:
 
 def selector_spec(text: str) -> str:
     """A selector name, checked now (its module imported) so a bad one costs no episode."""
-    from rockgrasp_drake.selectors import selector_class
+    from rockgrasp_drake.robot.selectors import selector_class
 
     try:
         selector_class(text)
@@ -124,7 +129,7 @@ def selector_spec(text: str) -> str:
 SELECTOR_HELP = (
     "ges (Greedy Entropy Search), mces, grid, random, knn, facets (the planner on every facet, "
     "no learning, no budget), an installed rockgrasp.selectors entry point, "
-    "package.module:Class or path/to/file.py:Class (a rockgrasp_drake.selectors.Selector; "
+    "package.module:Class or path/to/file.py:Class (a rockgrasp_drake.robot.selectors.Selector; "
     "examples/my_selector.py is one)"
 )
 
@@ -291,14 +296,14 @@ def add_selector_arguments(p) -> None:
     add_examples(p)
 
 
-#: ``--budget-clock`` choices: the keys of :data:`rockgrasp_drake.selection.BUDGET_CLOCKS`.
+#: ``--budget-clock`` choices: the keys of :data:`rockgrasp_drake.robot.selection.BUDGET_CLOCKS`.
 BUDGET_CLOCK_NAMES = ("wall", "cpu", "model")
 
 
 def planner_cost(text: str) -> float:
     """``--planner-cost``: ``paper`` (0.1 s), ``own`` (this planner's median) or a time such as
     ``0.1``, ``100ms`` or ``1s``."""
-    from rockgrasp_drake.optimization.model_clock import (
+    from rockgrasp_drake.numerics.optimization.model_clock import (
         MAX_PLANNER_S,
         OWN_PLANNER_S,
         PAPER_PLANNER_S,
@@ -349,7 +354,7 @@ def add_selectors_argument(p, verb: str, default: str) -> None:
 
 def add_starts_argument(p) -> None:
     """``--starts``: how many of the k-NN's best grasps seed the optimizer's candidates."""
-    from rockgrasp_drake.selection import DEFAULT_STARTS, MAX_CANDIDATES
+    from rockgrasp_drake.robot.selection import DEFAULT_STARTS, MAX_CANDIDATES
 
     p.add_argument(
         "--starts",

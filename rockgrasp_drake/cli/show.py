@@ -1,6 +1,6 @@
 """``rockgrasp diagram`` and ``rockgrasp view``: the episode's wiring, and a recording in the
 viewer (``rockgrasp snapshot``, the viewer's screenshot, is registered by
-:func:`rockgrasp_drake.snapshot.add_command`)."""
+:func:`rockgrasp_drake.jobs.snapshot.add_command`)."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def add_diagram(sub) -> None:
 
 
 def _cmd_diagram(args: argparse.Namespace) -> dict:
-    from rockgrasp_drake.episode import write_diagram
+    from rockgrasp_drake.jobs.episode import write_diagram
 
     check_output_folder(args.out, "episode.dot", "episode.svg")
     scenario = scenario_arg(args)

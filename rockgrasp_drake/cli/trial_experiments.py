@@ -215,7 +215,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
         Questions,
         run_decisions,
     )
-    from rockgrasp_drake.selection import MAX_BUDGET_EVALS, SelectorConfig
+    from rockgrasp_drake.robot.selection import MAX_BUDGET_EVALS, SelectorConfig
 
     check_output_folder(args.out, "decisions.md")
     scenario = scenario_arg(args)

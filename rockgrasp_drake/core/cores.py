@@ -1,5 +1,5 @@
 """How many threads this process's numerical kernels use: BLAS, numba's parallel kernels and the
-k-NN search (:class:`rockgrasp_drake.learning.knn.KnnRegressor`).
+k-NN search (:class:`rockgrasp_drake.numerics.learning.knn.KnnRegressor`).
 
 A process alone on the machine uses every core it may run on. One of several worker processes
 (:mod:`rockgrasp_drake.core.executors`) gets its share instead, set once when the worker starts by

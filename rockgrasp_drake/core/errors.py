@@ -86,8 +86,8 @@ class SystemFault(Exception):  # noqa: N818 (a fault of a system, not an error o
 
 
 class SelectorFault(SystemFault):
-    """A user's selector plugin (:mod:`rockgrasp_drake.selectors`) failed inside an episode: it
-    raised, answered with something that is not a candidate (a wrong type, out of range, NaN) or
+    """A user's selector plugin (:mod:`rockgrasp_drake.robot.selectors`) failed inside an episode:
+    it raised, answered with something that is not a candidate (a wrong type, out of range, NaN) or
     overran its time budget by far. ``spec`` is the plugin as the user named it
     (``file.py:Class``, ``package.module:Class`` or an entry point); ``origin`` adds its class and
     file where ``spec`` does not name them, so the one line points at the user's code. The CLI

@@ -10,8 +10,9 @@ any :class:`numbers.Real` (Python or numpy) is accepted as a number and any
 :class:`numbers.Integral` as an integer. Arrays go through :func:`numpy.asarray`, so nested
 lists, tuples and arrays of any numeric dtype are accepted.
 
-Pure numpy on purpose: :mod:`rockgrasp_drake.grasp` and :mod:`rockgrasp_drake.learning` import
-this module and must stay importable without pydrake.
+Pure numpy on purpose: :mod:`rockgrasp_drake.numerics.grasp` and
+:mod:`rockgrasp_drake.numerics.learning` import this module and must stay importable without
+pydrake.
 """
 
 from __future__ import annotations

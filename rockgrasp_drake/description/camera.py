@@ -7,7 +7,7 @@ its pose helper, and the parameters of its noise (the noise itself is simulated 
   which renders depth headless). Hand it to ``ApplyCameraConfig``; the scenario file stores the
   resulting ``CameraConfig``.
 * :func:`sr4000_camera_info` — the intrinsics the sensor renders with, which the robot's
-  perception back-projects with (:mod:`rockgrasp_drake.perception.depth`).
+  perception back-projects with (:mod:`rockgrasp_drake.robot.perception.depth`).
 * :func:`look_at` — a camera pose X_WC in Drake's camera convention (+z along the optical axis,
   +x right, +y down in the image).
 * :class:`ToFNoiseConfig` — the noise model's parameters, as the scenario file stores them.
@@ -119,7 +119,7 @@ def sr4000_camera_info(config: CameraConfig | None = None) -> CameraInfo:
     """The depth camera's intrinsics (what ``RgbdSensor`` uses) for ``config`` (default SR4000).
 
     Pass this to :class:`~rockgrasp_drake.station.camera.ToFNoise` and
-    :func:`~rockgrasp_drake.perception.depth.depth_to_points_W`; for Drake's
+    :func:`~rockgrasp_drake.robot.perception.depth.depth_to_points_W`; for Drake's
     ``DepthImageToPointCloud`` use
     ``perception.depth.backprojection_camera_info(sr4000_camera_info(config))``.
     """

@@ -7,7 +7,7 @@ Here both are checked against the physics, grasp by grasp:
 
 1. Each pile (seeded, unseen) is settled and seen once by the camera (:class:`~rockgrasp_drake.
    trials.TrialBench`). A pool of random grasps is drawn on its object points with the
-   selector's sampler (:func:`~rockgrasp_drake.grasp.sample_grasps`, without the selector's
+   selector's sampler (:func:`~rockgrasp_drake.numerics.grasp.sample_grasps`, without the selector's
    wall tilts), planned on the perceived cloud and predicted by the k-NN.
 2. Trial grasps are chosen spread over the whole range of planned quality: the pool is split
    into ten equal-count bins of quality and the same number drawn from each (stratified).
@@ -31,12 +31,10 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.classification import (
     auc_interval,
     quantile_bins,
@@ -45,12 +43,14 @@ from rockgrasp_drake.experiments.classification import (
 )
 from rockgrasp_drake.experiments.report import markdown_table, save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
-from rockgrasp_drake.grasp import sample_grasps
-from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
-from rockgrasp_drake.planning.objectives import OBJECTIVES, objective_values
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
-from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
+from rockgrasp_drake.jobs.collect import pile_seed
+from rockgrasp_drake.jobs.trials import PHYSICAL_OUTCOMES, TrialBench
+from rockgrasp_drake.numerics.grasp import sample_grasps
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.robot.planning.objectives import OBJECTIVES, objective_values
+from rockgrasp_drake.robot.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.robot.planning.plans import MAX_OPENING, PlannerConfig, sweep_up_to
 
 #: Trials per work item (one pile's block).
 BLOCK = 10

@@ -26,16 +26,16 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 from rockgrasp_drake.description.scenario import Scenario, load_scenario
 from rockgrasp_drake.experiments.episodes import EpisodeCell, run_cells
 from rockgrasp_drake.experiments.paired import paired_difference
 from rockgrasp_drake.experiments.report import plot_png, write_table
+from rockgrasp_drake.jobs.collect import pile_seed
 from rockgrasp_drake.paper_results import read as read_paper
-from rockgrasp_drake.selection import SelectorConfig
-from rockgrasp_drake.selectors import selector_class
+from rockgrasp_drake.robot.selection import SelectorConfig
+from rockgrasp_drake.robot.selectors import selector_class
 
 #: Matched budgets: the paper's seconds and the planner evaluations they bought it.
 BUDGETS = {"short": (1.0, 8), "long": (5.0, 40)}
@@ -126,7 +126,7 @@ class EpisodeRuns:
 
 def default_runs(scenario_file: str = "rock_pile.yaml", **given) -> EpisodeRuns:
     """:class:`EpisodeRuns` on ``diagrams/<scenario_file>`` with the default
-    :class:`~rockgrasp_drake.selection.SelectorConfig`, the ``given`` fields set."""
+    :class:`~rockgrasp_drake.robot.selection.SelectorConfig`, the ``given`` fields set."""
     return EpisodeRuns(
         scenario=load_scenario(DIAGRAMS_DIR / scenario_file), config=SelectorConfig(), **given
     )
@@ -252,12 +252,12 @@ def run_fig6(
     selectors: tuple[str, ...] = FIG6_SELECTORS,
 ) -> dict:
     """Figure 6: Grid vs Greedy ES (or ``selectors``, any names
-    :func:`~rockgrasp_drake.selectors.selector_class` takes), short and long budgets, on
+    :func:`~rockgrasp_drake.robot.selectors.selector_class` takes), short and long budgets, on
     ``runs.piles`` rock piles (default: :data:`FIG6_PILES` piles of ``diagrams/rock_pile.yaml``,
     40 actions each). Each level's selector and budget go into ``runs.config``, which sets the rest
     (the k-NN starts, the planner's widest opening, the budget's clock). In ``budget_mode``
     ``"time"`` the budgets are seconds on ``runs.config.budget_clock``
-    (:data:`~rockgrasp_drake.selection.BUDGET_CLOCKS`)."""
+    (:data:`~rockgrasp_drake.robot.selection.BUDGET_CLOCKS`)."""
     runs = runs or default_runs(piles=FIG6_PILES, max_actions=40)
     in_time = budget_mode == "time"
     clock = _Clock.of(runs.config) if in_time else _Clock()

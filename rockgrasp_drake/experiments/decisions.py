@@ -11,11 +11,11 @@ unit is one decision:
    trials.TrialBench`): one depth frame per state.
 2. **The same choice problem.** Every method and budget chooses from that frame with the same
    random generator (the same 2,000 random grasps, the same k-NN map, the same candidates;
-   :func:`~rockgrasp_drake.selection.select_grasp`). The planner is deterministic, so a
+   :func:`~rockgrasp_drake.robot.selection.select_grasp`). The planner is deterministic, so a
    candidate's plan is made at most once per state and shared, and so are each method's
-   proposals (:class:`~rockgrasp_drake.selection.FrameMemo`).
+   proposals (:class:`~rockgrasp_drake.robot.selection.FrameMemo`).
 3. **Execution.** The chosen grasp is executed in physics from the saved state and judged as in
-   an episode (:meth:`~rockgrasp_drake.trials.TrialBench.try_grasp`). Outcomes are memoized per
+   an episode (:meth:`~rockgrasp_drake.jobs.trials.TrialBench.try_grasp`). Outcomes are memoized per
    (state, grasp): a grasp two methods or two budgets choose runs once.
 4. **Report.** Per method and budget, the success rate with its 95 % Wilson interval; per pair of
    methods at a budget, over the states both chose on, the paired difference with its bootstrap
@@ -24,7 +24,7 @@ unit is one decision:
 A grasp the arm cannot execute (``no_ik``, ``collision``) is a failed decision here, as it is a
 failed action in an episode; a state on which a method finds no candidate is left out of its
 rate and of its pairs. Budgets are planner evaluations, or seconds on the model clock
-(:mod:`rockgrasp_drake.optimization.model_clock`: a planner call and each optimizer's step
+(:mod:`rockgrasp_drake.numerics.optimization.model_clock`: a planner call and each optimizer's step
 charged from a cost model); both make the same choices on any machine.
 """
 
@@ -40,30 +40,30 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from scipy.stats import binomtest
 
-from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.claims import claim_rows
 from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, rate_columns
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.experiments.trials_vs_episodes import compare, episode_actions
-from rockgrasp_drake.grasp import Grasp
-from rockgrasp_drake.optimization.model_clock import (
+from rockgrasp_drake.jobs.collect import pile_seed
+from rockgrasp_drake.jobs.trials import TrialBench
+from rockgrasp_drake.numerics.grasp import Grasp
+from rockgrasp_drake.numerics.optimization.model_clock import (
     OWN_PLANNER_S,
     PAPER_PLANNER_S,
     SELECTION_OVERHEAD_S,
     STEP_MS,
     check_planner_cost,
 )
-from rockgrasp_drake.planning.hand_closing import GraspPlan
-from rockgrasp_drake.selection import FrameMemo, SelectorConfig, candidate_key, select_grasp
-from rockgrasp_drake.selectors import selector_class
-from rockgrasp_drake.trials import TrialBench
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.planning.hand_closing import GraspPlan
+from rockgrasp_drake.robot.selection import FrameMemo, SelectorConfig, candidate_key, select_grasp
+from rockgrasp_drake.robot.selectors import selector_class
 
 #: The methods compared unless told others, and their budgets in planner evaluations: five
 #: points a factor of about 2 apart, through Figure 6's 8 and 40 (the paper's 1 s and 5 s of its
@@ -206,9 +206,9 @@ def _longest_first(level: Level, config: dict) -> tuple:
 
 def _choices(bench, detector, levels, config, seed, index, memo) -> dict[str, _Choice]:
     """Every level's choice on the state's frame, each with the same draws. With ``memo`` (a
-    :class:`~rockgrasp_drake.selection.FrameMemo`), the levels share the choice problem, the
+    :class:`~rockgrasp_drake.robot.selection.FrameMemo`), the levels share the choice problem, the
     planner and its plans, and each method's longest run is recorded, its shorter ones read
-    back (:mod:`rockgrasp_drake.optimization.replay`)."""
+    back (:mod:`rockgrasp_drake.numerics.optimization.replay`)."""
     choices: dict[str, _Choice] = {}
     for level in sorted(levels, key=lambda lv: _longest_first(lv, config)):
         rng = rng_for(seed, "decisions", index)  # the same draws for every level

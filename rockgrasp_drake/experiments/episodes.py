@@ -34,7 +34,7 @@ from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.description.scenario import Scenario, scenario_from_yaml, scenario_yaml
 from rockgrasp_drake.experiments.stored_items import scenario_digest
-from rockgrasp_drake.selection import SelectorConfig
+from rockgrasp_drake.robot.selection import SelectorConfig
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class EpisodeCell:
     its override text merged, the physics applied, the pile's seed set), so whatever a user
     sets with ``--scenario``, ``--scenario-name``, ``--scenario-text`` or ``--physics`` reaches
     the worker process as it is, and a new scenario setting needs no field here. ``config`` is
-    the :class:`~rockgrasp_drake.selection.SelectorConfig` the episode chooses with, whole
+    the :class:`~rockgrasp_drake.robot.selection.SelectorConfig` the episode chooses with, whole
     (its selector travels as a name, resolved in the worker)."""
 
     key: str
@@ -89,8 +89,8 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
     retries what raises (a plugin's fault would fail the same way again) and reports it as a
     failed item, where :func:`run_cells` is to stop with it (it pickles, for worker
     processes)."""
-    from rockgrasp_drake.detector import GraspDetector
-    from rockgrasp_drake.episode import run_episode
+    from rockgrasp_drake.jobs.episode import run_episode
+    from rockgrasp_drake.robot.detector import GraspDetector
 
     scenario = scenario_from_yaml(cell.scenario, f"cell {cell.key}'s scenario")
     config = cell.config

@@ -17,28 +17,28 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.blueprints import fig5_blueprint
-from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
-from rockgrasp_drake.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
-from rockgrasp_drake.optimization.budget import Budget, run_optimizer
-from rockgrasp_drake.optimization.optimizers import (
+from rockgrasp_drake.jobs.blueprints import fig5_blueprint
+from rockgrasp_drake.jobs.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.numerics.grasp import Grasp, GraspBatch, rotations_about, sample_grasps
+from rockgrasp_drake.numerics.optimization.budget import Budget, run_optimizer
+from rockgrasp_drake.numerics.optimization.optimizers import (
     Optimizer,
 )
-from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
-from rockgrasp_drake.selectors import CandidateProblem, selector_class
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.robot.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.robot.selectors import CandidateProblem, selector_class
 
 #: How the figure draws the built-in selectors (legend label, colour); any other selector of
-#: the registry (:func:`~rockgrasp_drake.selectors.selector_class`, a user's own) is drawn under
-#: its name.
+#: the registry (:func:`~rockgrasp_drake.robot.selectors.selector_class`, a user's own) is drawn
+#: under its name.
 _STYLE = {
     "grid": ("Grid Search", "tab:blue"),
     "ges": ("Greedy ES", "tab:orange"),

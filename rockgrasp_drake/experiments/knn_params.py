@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.collect import clouds_path, features_on_grid, load_clouds
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items
 from rockgrasp_drake.experiments.table1 import rate_of_overlap
-from rockgrasp_drake.learning.dataset import dataset_fingerprint, load_dataset
-from rockgrasp_drake.learning.knn import KnnRegressor
+from rockgrasp_drake.jobs.collect import clouds_path, features_on_grid, load_clouds
+from rockgrasp_drake.numerics.learning.dataset import dataset_fingerprint, load_dataset
+from rockgrasp_drake.numerics.learning.knn import KnnRegressor
 
 CELLS_M = (0.005, 0.01, 0.02)
 KS = (1, 3, 5, 10, 20, 40)

@@ -5,7 +5,7 @@ if it does what the reference physics does (:mod:`rockgrasp_drake.description.ph
 each pile is settled once under the reference and seen once by the camera; trial grasps spread
 over the planner's quality are drawn as in :mod:`~rockgrasp_drake.experiments.agreement`, and
 each is executed from that same settled state under the reference and under every candidate
-(:class:`~rockgrasp_drake.trials.TrialBench` ``start_from``). Reported per candidate: how often
+(:class:`~rockgrasp_drake.jobs.trials.TrialBench` ``start_from``). Reported per candidate: how often
 its outcome agrees with the reference's (held or not, and the outcome class) with a Wilson 95 %
 interval, both success rates, and the median wall time of a trial beside the reference's in
 the same run: the speed-up on the contact-heavy part of an episode.
@@ -24,16 +24,16 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.collect import pile_seed
 from rockgrasp_drake.core.outputs import atomic_write_text
 from rockgrasp_drake.description.physics import REFERENCE_TIME_STEP, describe, with_physics
 from rockgrasp_drake.description.scenario import Scenario, load_scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.agreement import BLOCK, pile_grasps
 from rockgrasp_drake.experiments.classification import proportion_interval
 from rockgrasp_drake.experiments.report import markdown_table, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
-from rockgrasp_drake.trials import PHYSICAL_OUTCOMES, TrialBench
+from rockgrasp_drake.jobs.collect import pile_seed
+from rockgrasp_drake.jobs.trials import PHYSICAL_OUTCOMES, TrialBench
+from rockgrasp_drake.robot.detector import GraspDetector
 
 #: The candidates' names: ``scenario`` (its own physics), ``<t> ms`` (its time step replaced by
 #: t ms), ``reference <t> ms`` (the reference with its step replaced by t ms: see

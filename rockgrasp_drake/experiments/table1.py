@@ -24,19 +24,19 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from rockgrasp_drake.blueprints import table1_blueprint
-from rockgrasp_drake.collect import pile_seed, settle_and_perceive
 from rockgrasp_drake.core.recording import close_recording, open_recording
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
-from rockgrasp_drake.detector import GraspDetector
 from rockgrasp_drake.experiments.report import save_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
-from rockgrasp_drake.grasp import GraspBatch
+from rockgrasp_drake.jobs.blueprints import table1_blueprint
+from rockgrasp_drake.jobs.collect import pile_seed, settle_and_perceive
+from rockgrasp_drake.numerics.grasp import GraspBatch
 from rockgrasp_drake.paper_results import read as read_paper
-from rockgrasp_drake.perception.perceive import workspace_of
-from rockgrasp_drake.planning.hand_closing import HandClosingPlanner
-from rockgrasp_drake.planning.perceived_scene import PerceivedScene
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.perception.perceive import workspace_of
+from rockgrasp_drake.robot.planning.hand_closing import HandClosingPlanner
+from rockgrasp_drake.robot.planning.perceived_scene import PerceivedScene
 
 #: The share of the ranking compared by the rate of overlap (the paper's top 5 %).
 TOP_FRACTION = 0.05

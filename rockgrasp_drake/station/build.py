@@ -45,7 +45,7 @@ from pydrake.systems.sensors import CameraInfo, PixelType, RgbdSensor
 from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.models import WAM_URL, exclude_collisions_between, make_parser
 from rockgrasp_drake.description.scenario import ArmConfig, Scenario
-from rockgrasp_drake.perception.depth import backprojection_camera_info
+from rockgrasp_drake.robot.perception.depth import backprojection_camera_info
 from rockgrasp_drake.station.camera import ToFNoise
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
 from rockgrasp_drake.station.render_scene import add_render_scene

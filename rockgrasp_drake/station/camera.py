@@ -4,8 +4,8 @@
 :class:`ToFNoise` adds mixed pixels at depth edges, amplitude dropouts, Gaussian range noise and a
 per-frame range bias (``docs/robot_facts.md`` §3.2–3.3). Its parameters are
 :class:`~rockgrasp_drake.description.camera.ToFNoiseConfig`; the invalid-depth convention it keeps
-is :mod:`rockgrasp_drake.perception.depth`'s: 0 and +inf pixels stay as rendered, NaN stays NaN,
-a dropped pixel becomes **NaN**, and a noisy value that leaves the depth range becomes the
+is :mod:`rockgrasp_drake.robot.perception.depth`'s: 0 and +inf pixels stay as rendered, NaN stays
+NaN, a dropped pixel becomes **NaN**, and a noisy value that leaves the depth range becomes the
 matching sentinel (0 below ``z_near``, +inf above ``z_far``).
 
 -----------
@@ -51,7 +51,7 @@ from rockgrasp_drake.description.camera import (
     SR4000_Z_NEAR_M,
     ToFNoiseConfig,
 )
-from rockgrasp_drake.perception.depth import (
+from rockgrasp_drake.robot.perception.depth import (
     _check_depth,
     _incidence_cosine,
     _ray_components,

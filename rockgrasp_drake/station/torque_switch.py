@@ -6,7 +6,7 @@ clutch. With the clutch engaged the distal joint turns a third of the proximal a
 1); when the proximal link meets enough resistance its gear free-wheels, the proximal link stops
 and the distal link keeps closing ("breakaway"). Opening against the stop resets the clutch. The
 paper's planner assumes exactly this (*Planning*: a collision stops "the parts of the fingers
-involved"), and so does :mod:`rockgrasp_drake.planning.hand_closing`.
+involved"), and so does :mod:`rockgrasp_drake.robot.planning.hand_closing`.
 
 The worm gears are non-backdrivable (§2.3): a finger presses with its motor's torque, and what
 pushes on it cannot turn it back open. Two fingers pressing a rock against the thumb F3 do not

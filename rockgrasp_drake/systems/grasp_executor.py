@@ -10,7 +10,7 @@ with one arm, sees what happened and repeats. This LeafSystem is the executing h
    ``selection``. No candidate ends the episode: ``pile_empty`` when the camera showed no object
    left in the pile area, else ``no_candidate``, the selector's reason in ``end_detail``. It
    picks the arm (the one on the grasp's side first, then the other) and plans the action
-   (:func:`~rockgrasp_drake.execution.script.plan_action`); an unreachable or colliding grasp
+   (:func:`~rockgrasp_drake.robot.execution.script.plan_action`); an unreachable or colliding grasp
    is recorded (``no_ik``/``collision``) and the next grasp requested.
 3. **acting**: it outputs the arm's desired state along the script and the hand's actuator
    targets, which the station's inverse-dynamics and SAP PD drivers track. It judges the grasp
@@ -48,11 +48,11 @@ import rerun as rr
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.core.errors import FaultGuard, SystemFault
 from rockgrasp_drake.description.models import HAND_OPEN_Q, HAND_PROXIMAL_LIMITS
-from rockgrasp_drake.execution.arm_motion import ArmMotionPlanner, MotionError
-from rockgrasp_drake.execution.script import ActionScript, plan_action, plan_retreat
+from rockgrasp_drake.robot.choice import NoCandidate, Selection
+from rockgrasp_drake.robot.execution.arm_motion import ArmMotionPlanner, MotionError
+from rockgrasp_drake.robot.execution.script import ActionScript, plan_action, plan_retreat
 from rockgrasp_drake.systems.records import ActionRecord, ExecutorStatus
 from rockgrasp_drake.systems.referee import ActionInProgress
 from rockgrasp_drake.systems.rerun_actions import log_event, log_outcome, log_plan

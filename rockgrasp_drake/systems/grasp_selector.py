@@ -1,4 +1,4 @@
-"""``GraspSelector``: a thin LeafSystem over :func:`rockgrasp_drake.selection.select_grasp`.
+"""``GraspSelector``: a thin LeafSystem over :func:`rockgrasp_drake.robot.selection.select_grasp`.
 
 Ports (named):
 
@@ -7,10 +7,10 @@ Ports (named):
 - ``request`` (1-vector): a counter the executor increments when it wants a new grasp.
 - ``avoid`` (abstract, optional): an (K, 3) array of points near which no contact is sampled
   (the executor's recent failures).
-- ``selection`` (abstract): the latest :class:`~rockgrasp_drake.selection.Selection`; None
-  before the first request; a :class:`~rockgrasp_drake.selection.NoCandidate` saying why when
+- ``selection`` (abstract): the latest :class:`~rockgrasp_drake.robot.selection.Selection`; None
+  before the first request; a :class:`~rockgrasp_drake.robot.selection.NoCandidate` saying why when
   the frame holds nothing to grasp: ``empty`` when it shows fewer than
-  :data:`~rockgrasp_drake.selection.MIN_OBJECT_POINTS` object points (the robot believes the
+  :data:`~rockgrasp_drake.robot.selection.MIN_OBJECT_POINTS` object points (the robot believes the
   pile cleared); not empty when the camera sees fewer than 10 points in the workspace (blind).
 - ``served`` (1-vector): the last request served, so a client knows when ``selection`` is new.
 
@@ -22,10 +22,10 @@ With a recording, each selection is logged at its ``sim_time`` and on the ``eval
 
 Faults are named by their origin: an exception that escapes the update is the grasp selector's
 :class:`~rockgrasp_drake.core.errors.SystemFault` (a bug of the product), except what a user's
-selector plugin does wrong, which its guard (:mod:`rockgrasp_drake.selectors`) raises as a
+selector plugin does wrong, which its guard (:mod:`rockgrasp_drake.robot.selectors`) raises as a
 :class:`~rockgrasp_drake.core.errors.SelectorFault` naming the plugin's file and class; either
 ends the episode (never a "physics fault"). Each choice runs in a
-:func:`~rockgrasp_drake.selectors.plugin_run`, which bounds a plugin's time by its budget.
+:func:`~rockgrasp_drake.robot.selectors.plugin_run`, which bounds a plugin's time by its budget.
 """
 
 import numpy as np
@@ -35,18 +35,18 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F
 
-from rockgrasp_drake.choice import NoCandidate, Selection
 from rockgrasp_drake.core.errors import FaultGuard, InputError, SystemFault
 from rockgrasp_drake.core.seeding import rng_for
-from rockgrasp_drake.detector import GraspDetector
-from rockgrasp_drake.perception.perceive import Perception, Workspace, perceive
-from rockgrasp_drake.selection import (
+from rockgrasp_drake.robot.choice import NoCandidate, Selection
+from rockgrasp_drake.robot.detector import GraspDetector
+from rockgrasp_drake.robot.perception.perceive import Perception, Workspace, perceive
+from rockgrasp_drake.robot.selection import (
     EmptyPileError,
     SelectorConfig,
     load_compiled_kernels,
     select_grasp,
 )
-from rockgrasp_drake.selectors import plugin_run
+from rockgrasp_drake.robot.selectors import plugin_run
 from rockgrasp_drake.systems.rerun_selection import (
     log_decision_style,
     log_perception,

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rockgrasp_drake.grasp import Grasp
+from rockgrasp_drake.numerics.grasp import Grasp
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 import rerun as rr
 from pydrake.math import RigidTransform
 
-from rockgrasp_drake.execution.script import ActionScript
+from rockgrasp_drake.robot.execution.script import ActionScript
 from rockgrasp_drake.systems.records import ActionRecord
 
 #: The recording's entity with one text event per action: its outcome.

@@ -9,8 +9,8 @@ per evaluation on ``eval``, the final values once a decision on ``sim_time``), a
 import numpy as np
 import rerun as rr
 
-from rockgrasp_drake.choice import Selection, SelectionStep
-from rockgrasp_drake.perception.perceive import Perception
+from rockgrasp_drake.robot.choice import Selection, SelectionStep
+from rockgrasp_drake.robot.perception.perceive import Perception
 
 
 def _quality_colors(values: np.ndarray) -> np.ndarray:
