@@ -448,20 +448,9 @@ def run_decisions(
         episode_runs = episode_actions(folder if folder.is_dir() else Path(episodes))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    scenario_yaml = yaml_dump_typed(scenario)
     memo_folder = str(memo_dir or out_dir / "memo") if memo else None
-    items = [
-        (f"state {i}", (scenario_yaml, detector, seed, i, tuple(levels), shared, memo, memo_folder))
-        for i in range(states)
-    ]
-    fingerprint = {
-        "scenario": scenario_digest(scenario_yaml),
-        "detector": detector.fingerprint(),
-        "seed": seed,
-        "levels": [lv.name for lv in levels],
-        "config": shared,
-        "memo": memo,
-    }
+    items, fingerprint = _state_items(scenario, detector, seed, states, levels, shared, memo)
+    items = [(key, (*args, memo_folder)) for key, args in items]
     done = run_items(
         "decisions",
         decide_state,
@@ -476,13 +465,40 @@ def run_decisions(
         ),
     )
     results = [done[key] for key, _ in items]
+    cost, what = _cost(results, len(levels), seed)
+    out: dict = {"cost": cost, "out": str(out_dir)}
+    return out | _report(results, questions, out_dir, what, episode_runs, episodes)
+
+
+def _state_items(scenario, detector, seed, states, levels, shared, memo) -> tuple[list, dict]:
+    """The run's work items, one a state (``decide_state``'s arguments but the memo folder),
+    and the fingerprint its stored results must match."""
+    scenario_yaml = yaml_dump_typed(scenario)
+    items = [
+        (f"state {i}", (scenario_yaml, detector, seed, i, tuple(levels), shared, memo))
+        for i in range(states)
+    ]
+    fingerprint = {
+        "scenario": scenario_digest(scenario_yaml),
+        "detector": detector.fingerprint(),
+        "seed": seed,
+        "levels": [lv.name for lv in levels],
+        "config": shared,
+        "memo": memo,
+    }
+    return items, fingerprint
+
+
+def _cost(results: list[dict], levels: int, seed: int) -> tuple[dict, str]:
+    """What the run cost (decisions, physics executions, planner calls, what the memo saved),
+    as numbers and as the sentence the tables' notes begin with."""
     decisions = sum(r["decisions"] for r in results)
     executions = sum(r["executions"] for r in results)
     calls = sum(r["planner_calls"] for r in results)
     evaluations = sum(r["evaluations"] for r in results)
     cost = {
-        "states": states,
-        "levels": len(levels),
+        "states": len(results),
+        "levels": levels,
         "decisions": decisions,
         "physics_executions": executions,
         "executions_saved": decisions - executions,
@@ -490,14 +506,23 @@ def run_decisions(
         "planner_calls_saved": evaluations - calls,
     }
     what = (
-        f"{states} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method and "
-        "budget chose from each state's one depth frame with the same random draws, and its "
+        f"{len(results)} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method "
+        "and budget chose from each state's one depth frame with the same random draws, and its "
         "grasp was executed in physics from the saved state. "
-        f"All {len(levels)} levels of the run took {executions} physics executions for "
+        f"All {levels} levels of the run took {executions} physics executions for "
         f"{decisions} decisions and {calls} planner calls for {evaluations} evaluations (the "
         f"memo saved {decisions - executions} executions and {evaluations - calls} calls)."
     )
-    out: dict = {"cost": cost, "out": str(out_dir)}
+    return cost, what
+
+
+def _report(
+    results: list[dict], questions: Questions, out_dir: Path, what: str, episode_runs, episodes
+) -> dict:
+    """Each question's tables and plots (in evaluations, beside the episodes of ``episodes``
+    when given, in model seconds, the planner-cost curve) and the paper's claims judged, into
+    ``out_dir``; their rows."""
+    out: dict = {}
     if questions.budgets:
         evaluation = questions.evaluation_levels()
         out["rows"], out["paired"] = _sweep(
