@@ -259,8 +259,20 @@ def run_fig6(
     ``"time"`` the budgets are seconds on ``runs.config.budget_clock``
     (:data:`~rockgrasp_drake.robot.selection.BUDGET_CLOCKS`)."""
     runs = runs or default_runs(piles=FIG6_PILES, max_actions=40)
+    clock = _Clock.of(runs.config) if budget_mode == "time" else _Clock()
+    plan, levels = _fig6_levels(selectors, budget_mode, clock)
+    summaries = _run_levels("fig6", levels, out_dir, examples_path, runs)
+    rows, summary_rows, by_level = _fig6_rows(plan, summaries, budget_mode == "time", clock)
+    write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
+    paired = paired_rows(by_level, selectors)
+    _write_fig6(out_dir, summary_rows, paired, runs, budget_mode == "time", clock)
+    return {"rows": summary_rows, "paired": paired, "out": str(out_dir)}
+
+
+def _fig6_levels(selectors, budget_mode: str, clock: _Clock) -> tuple[list, list[_Level]]:
+    """Figure 6's plan (each method at each of :data:`BUDGETS`: its name, seconds and
+    evaluations) and its levels, the budget in seconds or in evaluations."""
     in_time = budget_mode == "time"
-    clock = _Clock.of(runs.config) if in_time else _Clock()
     plan = [
         (method, budget, seconds, evals)
         for method in selectors
@@ -275,8 +287,12 @@ def run_fig6(
         )
         for method, budget, seconds, evals in plan
     ]
-    summaries = _run_levels("fig6", levels, out_dir, examples_path, runs)
-    piles, max_actions = runs.piles, runs.max_actions
+    return plan, levels
+
+
+def _fig6_rows(plan, summaries, in_time: bool, clock: _Clock) -> tuple[list, list, dict]:
+    """Figure 6's rows: one a method, budget and pile; one a method and budget (mean ± std);
+    and each level's per-pile success rates, for the paired differences."""
     rows, summary_rows = [], []
     by_level: dict[tuple[str, str], list[float]] = {}
     for (method, _, seconds, evals), pile_summaries in zip(plan, summaries, strict=True):
@@ -286,9 +302,14 @@ def run_fig6(
             rows.append({"method": method, "budget": label, "pile": i + 1, **row})
         summary_rows.append(_fig6_summary_row(method, label, seconds, pile_summaries))
         by_level[(method, label)] = [r["success"] for r in pile_rows]
-    write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
-    paired = paired_rows(by_level, selectors)
-    if paired:  # two methods or more
+    return rows, summary_rows, by_level
+
+
+def _write_fig6(out_dir, summary_rows, paired, runs: EpisodeRuns, in_time: bool, clock) -> None:
+    """Figure 6's tables (the paired differences, when two methods or more ran, and the
+    summary beside the paper's averages) and its bar plot."""
+    piles, max_actions = runs.piles, runs.max_actions
+    if paired:
         write_table(
             out_dir,
             "fig6_paired",
@@ -322,7 +343,6 @@ def run_fig6(
     plot_png(
         Path(out_dir) / "fig6.png", partial(_draw_fig6, summary_rows=summary_rows, paper=paper)
     )
-    return {"rows": summary_rows, "paired": paired, "out": str(out_dir)}
 
 
 def paired_rows(
@@ -412,32 +432,41 @@ def run_budget_sweep(
     runs = runs or default_runs(piles=SWEEP_PILES, max_actions=SWEEP_ACTIONS, record=False)
     in_time = budget_mode == "time"
     clock = _Clock.of(runs.config) if in_time else _Clock()
-
-    def level(selector: str, budget: float | None) -> _Level:
-        if budget is None:
-            return _Level(selector, "0", None, None)
-        if in_time:  # e.g. 250ms, 1000ms_cpu: the cells' keys of each clock apart
-            tag = f"{round(budget * 1000)}ms" + clock.tag
-            return _Level(selector, tag, float(budget), None)
-        return _Level(selector, f"{int(budget)}", None, int(budget))
-
-    def label(lv: _Level) -> str:
-        if lv.budget_s is not None:
-            return f"{lv.budget_s:g} s{clock.label}"
-        return f"{lv.budget_evals or 0} evaluations"
-
     levels = [
-        level(selector, budget)
+        _sweep_level(selector, budget, in_time, clock)
         for selector in selectors
         for budget in (budgets if _budgeted(selector) else (None,))
     ]
     summaries = _run_levels("sweep", levels, out_dir, examples_path, runs)
-    piles, max_actions = runs.piles, runs.max_actions
+    rows, by_level = _sweep_rows(levels, summaries, in_time, clock)
+    paired = paired_rows(by_level, selectors)
+    _write_sweep(out_dir, rows, paired, runs, selectors, in_time, clock)
+    return {"rows": rows, "paired": paired, "out": str(out_dir)}
+
+
+def _sweep_level(selector: str, budget: float | None, in_time: bool, clock: _Clock) -> _Level:
+    """The sweep's level of ``selector`` at ``budget`` (None: a selector without a budget)."""
+    if budget is None:
+        return _Level(selector, "0", None, None)
+    if in_time:  # e.g. 250ms, 1000ms_cpu: the cells' keys of each clock apart
+        return _Level(selector, f"{round(budget * 1000)}ms" + clock.tag, float(budget), None)
+    return _Level(selector, f"{int(budget)}", None, int(budget))
+
+
+def _sweep_label(lv: _Level, clock: _Clock) -> str:
+    if lv.budget_s is not None:
+        return f"{lv.budget_s:g} s{clock.label}"
+    return f"{lv.budget_evals or 0} evaluations"
+
+
+def _sweep_rows(levels, summaries, in_time: bool, clock: _Clock) -> tuple[list[dict], dict]:
+    """One row a level (its pooled actions' success with the Wilson interval, the median
+    evaluations a choice bought) and each level's per-pile success rates."""
     unit = "budget_s" if in_time else "budget_evals"
     rows = []
     by_level: dict[tuple[str, str], list[float]] = {}
     for lv, pile_summaries in zip(levels, summaries, strict=True):
-        by_level[(lv.selector, label(lv))] = [
+        by_level[(lv.selector, _sweep_label(lv, clock))] = [
             _pile_row(summary)["success"] for summary in pile_summaries
         ]
         successes = sum(summary["successes"] for summary in pile_summaries)
@@ -452,6 +481,12 @@ def run_budget_sweep(
                 "evaluations_median": _median_evaluations(pile_summaries),
             }
         )
+    return rows, by_level
+
+
+def _write_sweep(out_dir, rows, paired, runs, selectors, in_time: bool, clock: _Clock) -> None:
+    """The sweep's table, its paired differences and its plot."""
+    piles, max_actions = runs.piles, runs.max_actions
     widest = max(r["ci95_half_width"] for r in rows)
     budget_words = (
         "seconds a choice, selection overhead included, " + clock.words
@@ -468,7 +503,6 @@ def run_budget_sweep(
         f"± {widest:.3f} (± 0.07 takes about 200 actions a point). knn executes the k-NN's "
         "best grasp (no planner call).",
     )
-    paired = paired_rows(by_level, selectors)
     if paired:
         write_table(
             out_dir,
@@ -479,13 +513,13 @@ def run_budget_sweep(
             "mean, bootstrap 95 % interval and the Wilcoxon signed-rank p, as in "
             "fig6_paired.md.",
         )
+    unit = "budget_s" if in_time else "budget_evals"
     plot_png(
         Path(out_dir) / "budget_sweep.png",
         partial(
             draw_success_vs_budget, rows=rows, selectors=selectors, unit=unit, clock=clock.axis
         ),
     )
-    return {"rows": rows, "paired": paired, "out": str(out_dir)}
 
 
 def draw_success_vs_budget(
