@@ -324,10 +324,7 @@ def run_agreement(
     lowest, 10 the top) restricts the trials to those deciles of the pool's planned quality,
     e.g. ``(10,)`` to ask how often the grasps a selector would choose hold."""
     sweep_up_to(max_opening)  # refused here, before any work item runs
-    if deciles is not None:
-        deciles = tuple(sorted(set(deciles)))
-        if not deciles or not all(isinstance(d, int) and 1 <= d <= N_BINS for d in deciles):
-            raise InputError(f"deciles {deciles!r}", f"deciles of quality in 1..{N_BINS}")
+    deciles = _checked_deciles(deciles)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario_yaml = yaml_dump_typed(scenario)
@@ -356,16 +353,40 @@ def run_agreement(
     )
     rows = [row for key, _ in items for row in done[key]["rows"]]
     summary = summarize(rows, seed=seed)
-    default = OBJECTIVES.default
     flat = [{k: v for k, v in r.items() if k not in ("contact", "hand_q")} for r in rows]
     write_table(out_dir, "agreement_trials", flat, title="Grasp trials, one row each")
-    plots = _plot(out_dir, summary, default)
+    plots = _plot(out_dir, summary, OBJECTIVES.default)
     recordings = (
         record_examples(scenario, rows, detector, seed, trials, out_dir, max_opening, deciles)
         if record
         else {}
     )
-    notes = (
+    notes = _notes(rows, summary, piles, seed, deciles, max_opening)
+    _write_agreement(out_dir, summary, notes, recordings)
+    keys = ("trials", "executed", "success_rate", "robot_referee_agreement", "auc")
+    return {
+        "out": str(out_dir),
+        **{key: summary[key] for key in keys},
+        "reliability": summary["reliability"],
+        "outcomes": summary["outcomes"],
+        "recordings": recordings,
+        "plots": [str(p) for p in plots],
+    }
+
+
+def _checked_deciles(deciles: tuple[int, ...] | None) -> tuple[int, ...] | None:
+    """``deciles`` sorted and unique, or refused naming them."""
+    if deciles is None:
+        return None
+    deciles = tuple(sorted(set(deciles)))
+    if not deciles or not all(isinstance(d, int) and 1 <= d <= N_BINS for d in deciles):
+        raise InputError(f"deciles {deciles!r}", f"deciles of quality in 1..{N_BINS}")
+    return deciles
+
+
+def _notes(rows, summary: dict, piles: int, seed: int, deciles, max_opening: float) -> str:
+    """What the trials were, in the words the page opens with."""
+    return (
         f"{len(rows)} trials on {piles} piles (seed {seed}), {summary['executed']} executed in "
         f"physics, {summary['success_rate']:.1%} of them held. Trials are stratified over "
         + ("the deciles" if deciles is None else f"decile(s) {', '.join(map(str, deciles))}")
@@ -376,6 +397,12 @@ def run_agreement(
         f"agreed with the referee's on {summary['robot_referee_agreement']:.1%} of the executed "
         "trials."
     )
+
+
+def _write_agreement(out_dir: Path, summary: dict, notes: str, recordings: dict) -> None:
+    """agreement.md (the AUCs, the success per decile of the default objective and of the
+    paper's, the outcome classes, the recordings) and agreement_auc.md/.csv."""
+    default = OBJECTIVES.default
     md = [f"# Planner and physics agreement\n\n{notes}\n\n## ROC AUC against physical success\n"]
     md.append(markdown_table(summary["auc"]))
     md.append(f"\n## Success rate per decile of `{default}` (the default objective)\n\n")
@@ -390,15 +417,3 @@ def run_agreement(
     md.append("\n![reliability](agreement_reliability.png) ![ROC](agreement_roc.png)\n")
     atomic_write_text(out_dir / "agreement.md", "".join(md))
     write_table(out_dir, "agreement_auc", summary["auc"], title="ROC AUC against physical success")
-    return {
-        "out": str(out_dir),
-        "trials": summary["trials"],
-        "executed": summary["executed"],
-        "success_rate": summary["success_rate"],
-        "robot_referee_agreement": summary["robot_referee_agreement"],
-        "auc": summary["auc"],
-        "reliability": summary["reliability"],
-        "outcomes": summary["outcomes"],
-        "recordings": recordings,
-        "plots": [str(p) for p in plots],
-    }

@@ -172,6 +172,17 @@ def run_table1(
         describe=lambda key, r: f"{key}: r.o. {r['row']['rate_of_overlap']:.0%}",
     )
     results = [done[f"pile {i}"] for i in range(piles)]  # in pile order
+    _plot_piles(out_dir, results)
+    rrd = out_dir / "table1.rrd"
+    _record_maps(rrd, scenario, results, seed)
+    rows = [result["row"] for result in results]
+    rows.append(_mean_row(rows, grasps))
+    _write_table1(out_dir, rows, detector, grasps)
+    return {"out": str(out_dir), "rows": rows, "rrd": str(rrd)}
+
+
+def _plot_piles(out_dir: Path, results: list[dict]) -> None:
+    """Each pile's two quality maps (k-NN and planner) as table1_pile_N.png."""
     for result in results:
         row = result["row"]
         _plot_maps(
@@ -183,10 +194,9 @@ def run_table1(
             f"pile {row['pile']} (seed {row['seed']}): r.o. {row['rate_of_overlap']:.0%}, "
             f"RMSE {row['rmse']:.3f}, std {row['data_std']:.3f}",
         )
-    rrd = out_dir / "table1.rrd"
-    _record_maps(rrd, scenario, results, seed)
-    rows = [result["row"] for result in results]
-    rows.append(_mean_row(rows, grasps))
+
+
+def _write_table1(out_dir: Path, rows: list[dict], detector: GraspDetector, grasps: int) -> None:
     write_table(
         out_dir,
         "table1",
@@ -203,7 +213,6 @@ def run_table1(
         paper_rows=read_paper("table1_knn_vs_planner"),
         paper_title="The paper's Table 1 (2014 single-core CPU; the quality scale differs)",
     )
-    return {"out": str(out_dir), "rows": rows, "rrd": str(rrd)}
 
 
 def _record_maps(rrd: Path, scenario: Scenario, results: list[dict], seed: int) -> None:
