@@ -106,3 +106,31 @@ def test_agreement_table_of_a_hand_worked_example():
     assert row["success_candidate"] == pytest.approx(0.5)
     assert row["speedup"] == pytest.approx(np.median([2.0, 3.0, 3.0, 2.0]))
     assert row["trial_wall_s"] == pytest.approx(3.5)
+
+
+@pytest.mark.slow
+def test_the_reference_as_its_own_candidate_agrees_on_every_trial(
+    tmp_path, small_scenario, small_examples
+):
+    """``run_physics`` end to end, with a known answer: a candidate that is the reference itself
+    (SAP at its 2 ms step) holds or drops every grasp as the reference does, outcome class and
+    all; the tables and the page are written."""
+    from rockgrasp_drake.experiments.physics import REFERENCE_AT, run_physics
+    from rockgrasp_drake.robot.detector import GraspDetector
+
+    same = f"{REFERENCE_AT}{REFERENCE_TIME_STEP * 1000:g} ms"
+    result = run_physics(
+        small_scenario,
+        GraspDetector.from_file(small_examples),
+        tmp_path,
+        candidates=(same,),
+        piles=1,
+        trials=3,
+        seed=5,
+    )
+    (row,) = result["physics"]
+    assert row["trials"] >= 1
+    assert row["agree_held"] == row["agree_class"] == row["trials"] and row["agreement"] == 1.0
+    assert row["held_only_reference"] == row["held_only_candidate"] == 0
+    assert row["success_reference"] == row["success_candidate"]
+    assert (tmp_path / "physics.md").is_file() and (tmp_path / "physics_trials.csv").is_file()

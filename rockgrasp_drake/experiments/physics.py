@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -186,17 +187,6 @@ def run_physics(
         "trials": trials,
         "block": BLOCK,
     }
-
-    def describe_block(key: str, result: dict) -> str:
-        agree = {
-            name: sum(
-                (r[f"{name}: outcome"] == "success") == (r["reference: outcome"] == "success")
-                for r in result["rows"]
-            )
-            for name in labels
-        }
-        return f"{key}: " + ", ".join(f"{n} {a}/{len(result['rows'])}" for n, a in agree.items())
-
     done = run_items(
         "physics",
         physics_block,
@@ -205,7 +195,7 @@ def run_physics(
         fingerprint,
         executor=executor,
         what="block",
-        describe=describe_block,
+        describe=partial(_describe_block, labels=labels),
     )
     rows = [row for key, _ in items for row in done[key]["rows"]]
     table = summarize(rows, labels)
@@ -214,6 +204,24 @@ def run_physics(
     write_table(out_dir, "physics_trials", rows, title="Grasp trials under each physics")
     write_table(out_dir, "physics", table, title="Agreement with the reference physics")
     reference = describe(with_physics(scenario, "reference"))
+    _write_page(out_dir, rows, table, labels, piles, seed, reference)
+    return {"out": str(out_dir), "reference": reference, "trials": len(rows), "physics": table}
+
+
+def _describe_block(key: str, result: dict, labels: list[str]) -> str:
+    """A block's progress line: how many of its trials each candidate agreed on."""
+    agree = {
+        name: sum(
+            (r[f"{name}: outcome"] == "success") == (r["reference: outcome"] == "success")
+            for r in result["rows"]
+        )
+        for name in labels
+    }
+    return f"{key}: " + ", ".join(f"{n} {a}/{len(result['rows'])}" for n, a in agree.items())
+
+
+def _write_page(out_dir: Path, rows, table, labels, piles: int, seed: int, reference) -> None:
+    """physics.md: what the trials were, and the agreement table."""
     md = (
         "# The same grasps under the reference physics and the candidates\n\n"
         f"{len(rows)} trials on {piles} piles (seed {seed}), settled under the reference "
@@ -234,4 +242,3 @@ def run_physics(
         + markdown_table(table)
     )
     atomic_write_text(out_dir / "physics.md", md)
-    return {"out": str(out_dir), "reference": reference, "trials": len(rows), "physics": table}
