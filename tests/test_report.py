@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import html.parser
 import json
+import os
 import time
 from pathlib import Path
 
@@ -154,3 +155,16 @@ def test_run_record_names_the_machine_and_versions(tmp_path):
     assert record["options"] == {"out": str(tmp_path), "seeds": [1, 2]}
     assert record["wall_s"] == 12.5 and record["started"].startswith("1970-01-01T00:00:00")
     assert record["versions"]["numpy"] and record["machine"]["cpus"] >= 1
+
+
+def test_the_folders_readme_opens_the_page_and_is_no_experiment(results, tmp_path_factory):
+    (results / "README.md").write_text(
+        "# About these runs\n\nTwo cores, one evening. The plot: ![fig6](fig6/fig6.png)\n"
+    )
+    out = tmp_path_factory.mktemp("elsewhere") / "page.md"
+    text = write_full_report(results, out)[0].read_text()
+    title, intro = text.index("# rockgrasp-drake"), text.index("## About these runs")
+    assert title < intro < text.index("| experiment | folder |")  # under the title, first
+    assert "2 experiment(s)" in text and "## README" not in text  # not counted as a section
+    rebased = (results / "fig6" / "fig6.png").resolve()
+    assert f"![fig6]({Path(os.path.relpath(rebased, out.parent.resolve())).as_posix()})" in text

@@ -5,7 +5,9 @@ Each experiment writes its own Markdown tables (the paper's numbers beside its o
 record (``run.json``, :mod:`rockgrasp_drake.core.provenance`). This module gathers them: a
 table of the runs (command, when, wall time, commit, machine), then one section per experiment
 with its settings and versions, its tables, its plots and links to its recordings. Links are
-relative to the report, so the folder can be moved or shared whole.
+relative to the report, so the folder can be moved or shared whole. A ``README.md`` at the top
+of the folder is the page's introduction (what the runs are for, the machine, how to read
+them), placed under the title.
 """
 
 from __future__ import annotations
@@ -104,8 +106,13 @@ def _relative(target: Path, base: Path) -> str:
     return Path(os.path.relpath(target, base)).as_posix()
 
 
-def _embedded(table: Path, report_dir: Path) -> str:
-    """A table's Markdown under the report: headings two levels down, relative links rebased."""
+#: The folder's own introduction, if it has one (not an experiment's table).
+INTRO = "README.md"
+
+
+def _embedded(table: Path, report_dir: Path, shift: int = 2) -> str:
+    """A table's Markdown under the report: headings ``shift`` levels down, relative links
+    rebased."""
 
     def rebase(m: re.Match) -> str:  # a link relative to the table, made relative to the report
         target = m.group(2)
@@ -118,7 +125,7 @@ def _embedded(table: Path, report_dir: Path) -> str:
         if line.startswith("```"):
             fenced = not fenced
         if not fenced:
-            line = _HEADING.sub(lambda m: "#" * min(len(m.group(1)) + 2, 6) + m.group(2), line)
+            line = _HEADING.sub(lambda m: "#" * min(len(m.group(1)) + shift, 6) + m.group(2), line)
             line = _LINK.sub(rebase, line)
         lines.append(line)
     return "\n".join(lines)
@@ -188,12 +195,16 @@ def _run_row(e: ExperimentOutput, report_dir: Path, apart: str) -> str:
     )
 
 
-def report_markdown(experiments: list[ExperimentOutput], report_dir: Path, title: str) -> str:
-    """The report's Markdown (see the module docstring)."""
+def report_markdown(
+    experiments: list[ExperimentOutput], report_dir: Path, title: str, intro: Path | None = None
+) -> str:
+    """The report's Markdown (see the module docstring); ``intro``, a Markdown file, opens it
+    (its headings under the title's)."""
     apart = _apart(experiments)
     parts = [
         f"# {title}",
         "",
+        *([_embedded(intro, report_dir, shift=1), ""] if intro is not None else []),
         f"{len(experiments)} experiment(s). Every table holds this product's numbers, with the "
         "paper's beside them where the paper has them.",
         "",
@@ -253,7 +264,8 @@ def write_full_report(
     what = "--out" if out is not None else f"report {root}"
     check_output(md_path, what)
     check_output(html_path, what)
-    experiments = find_experiments(root, exclude=(md_path, html_path), order=order)
+    intro = root / INTRO
+    experiments = find_experiments(root, exclude=(md_path, html_path, intro), order=order)
     if not experiments:
         raise InputError(
             f"report {root}",
@@ -261,7 +273,9 @@ def write_full_report(
         )
     md_path.parent.mkdir(parents=True, exist_ok=True)
     title = f"rockgrasp-drake: experiments in {root.resolve().name}"
-    text = report_markdown(experiments, md_path.parent.resolve(), title)
+    text = report_markdown(
+        experiments, md_path.parent.resolve(), title, intro if intro.is_file() else None
+    )
     atomic_write_text(md_path, text)
     atomic_write_text(html_path, report_html(text, title))
     return md_path, html_path
