@@ -1,6 +1,7 @@
 """``rockgrasp bench all``: every benchmark on fixed seeds, and its headline figures as the
 Markdown table that ``BENCHMARKS.md`` keeps."""
 
+from rockgrasp_drake.benchmarks.driver import bench_driver
 from rockgrasp_drake.benchmarks.episode import bench_episode
 from rockgrasp_drake.benchmarks.executors import bench_executors
 from rockgrasp_drake.benchmarks.knn import bench_knn, bench_knn_scaled
@@ -19,6 +20,7 @@ def bench_all(scenario: Scenario, detector, *, seed: int = 0) -> dict:
         "optimizer": bench_optimizer(seed=seed),
         "episode": bench_episode(scenario, detector, seed=seed),
         "robot": bench_robot(scenario, seed=seed),
+        "driver": bench_driver(scenario, detector, seed=seed),
         "executors": bench_executors(scenario, seed=seed),
     }
     return {"benchmark": "all", "seed": seed, "results": results}
@@ -73,6 +75,14 @@ def markdown_summary(all_results: dict) -> str:
             "the robot alone (objects locked), real-time factor",
             f"{r['robot']['real_time_factor']}",
             f"{r['robot']['reference_real_time_factor']} (render engine in the physics SceneGraph)",
+            "-",
+        ),
+        (
+            "a grasp trial, the arms' stateless PD driver",
+            f"{r['driver']['trial_s']} s ({r['driver']['identical']} of {r['driver']['trials']} "
+            "trials identical)",
+            f"{r['driver']['reference_trial_s']} s (Drake's InverseDynamicsController): "
+            f"{r['driver']['speedup']}x",
             "-",
         ),
         (

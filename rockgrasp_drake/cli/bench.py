@@ -18,7 +18,9 @@ from rockgrasp_drake.cli.options import (
 )
 from rockgrasp_drake.core.outputs import OutputLock, atomic_write_text
 
-BENCHMARKS = ("all", "planner", "knn", "knn-scaled", "optimizer", "episode", "robot", "executors")
+BENCHMARKS = (
+    "all", "planner", "knn", "knn-scaled", "optimizer", "episode", "robot", "driver", "executors",
+)  # fmt: skip
 
 
 def add_bench(sub) -> None:
@@ -70,6 +72,10 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         from rockgrasp_drake.benchmarks.robot import bench_robot
 
         return bench_robot(scenario, seed=args.seed)
+    if args.which == "driver":
+        from rockgrasp_drake.benchmarks.driver import bench_driver
+
+        return bench_driver(scenario, detector(args.examples), seed=args.seed)
     if args.which == "executors":
         from rockgrasp_drake.benchmarks.executors import bench_executors
 

@@ -38,7 +38,6 @@ from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, RigidBody, SpatialInertia
 from pydrake.perception import BaseField, DepthImageToPointCloud
-from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, PixelType, RgbdSensor
 
@@ -46,6 +45,7 @@ from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.models import WAM_URL, exclude_collisions_between, make_parser
 from rockgrasp_drake.description.scenario import ArmConfig, Scenario
 from rockgrasp_drake.robot.perception.depth import backprojection_camera_info
+from rockgrasp_drake.station.arm_driver import arm_driver
 from rockgrasp_drake.station.camera import ToFNoise
 from rockgrasp_drake.station.objects import ObjectSpec, add_object_to_plant
 from rockgrasp_drake.station.render_scene import add_render_scene
@@ -206,13 +206,11 @@ def _add_arm(
     control_plant = _make_arm_control_plant(*_arm_mount_and_hand(plant, wam, hand))
     driver = builder.AddNamedSystem(
         f"{arm.wam}.driver",
-        InverseDynamicsController(
-            control_plant, _gains(arm.kp), _gains(arm.ki), _gains(arm.kd), False
-        ),
+        arm_driver(control_plant, _gains(arm.kp), _gains(arm.ki), _gains(arm.kd)),
     )
-    builder.Connect(plant.get_state_output_port(wam), driver.get_input_port_estimated_state())
-    builder.Connect(driver.get_output_port_control(), plant.get_actuation_input_port(wam))
-    builder.ExportInput(driver.get_input_port_desired_state(), f"{arm.wam}.desired_state")
+    builder.Connect(plant.get_state_output_port(wam), driver.GetInputPort("estimated_state"))
+    builder.Connect(driver.GetOutputPort("actuation"), plant.get_actuation_input_port(wam))
+    builder.ExportInput(driver.GetInputPort("desired_state"), f"{arm.wam}.desired_state")
     switch = builder.AddNamedSystem(
         f"{arm.hand}.torque_switch", TorqueSwitch(plant, hand, plant.time_step())
     )
