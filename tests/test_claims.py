@@ -35,10 +35,13 @@ def test_each_claim_in_each_regime_the_run_holds() -> None:
     rows = {(r["claim"][0], r["regime"], r["budget"]): r for r in judged}
     short = rows[("1", "planner evaluations", "8")]
     assert (short["difference"], short["verdict"]) == (0.75, "supported")
+    assert short["states_apart"] == 30
     tie = rows[("2", "planner evaluations", "40")]
     assert (tie["difference"], tie["verdict"]) == (0.0, "not supported")
+    assert tie["states_apart"] == 0  # nothing told them apart
     growth = rows[("3", "model seconds", "1s")]
     assert (growth["difference"], growth["states"], growth["verdict"]) == (0.5, 40, "supported")
+    assert growth["states_apart"] == 20
     slow = rows[("1", "model seconds, 1 s a call", "1s")]
     assert (slow["difference"], slow["verdict"]) == (0.5, "supported")
     assert len(rows) == 4  # no paper-cost levels, no 5 s levels: nothing judged there

@@ -12,7 +12,9 @@ Each is judged in three regimes where the trials have it: in planner evaluations
 paper's 1 s and 5 s of its 0.1 s planner), in model seconds at the paper's 0.1 s a call, and at
 1 s a call (a dynamics planner). A claim of a difference is **supported** when the paired
 difference's bootstrap 95 % interval lies on the claimed side of 0, **reversed** when it lies on
-the other, and **not supported** when it holds 0. The third claim is the growth of Greedy ES −
+the other, and **not supported** when it holds 0; ``states_apart`` counts the states on which
+the two differ (none: the budget bought no evaluation that told them apart, e.g. 1 s at 1 s a
+call). The third claim is the growth of Greedy ES −
 Grid from this planner's own cost to 1 s a call, per state (a difference of paired differences,
 its interval bootstrapped over the same states).
 """
@@ -61,6 +63,7 @@ def _row(claim: str, regime: str, budget: str, d: list[float]) -> dict:
         "regime": regime,
         "budget": budget,
         "states": len(d),
+        "states_apart": int(np.count_nonzero(d)),
         "difference": round(float(np.mean(d)), 3),
         "ci_low": round(low, 3),
         "ci_high": round(high, 3),

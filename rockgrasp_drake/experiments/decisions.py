@@ -557,8 +557,9 @@ def _report(
             title="The paper's three claims about Figure 6, judged on the same states",
             notes=f"{what} difference: the claimed a − b (paired, per state); ci_low/ci_high "
             "its bootstrap 95 % interval; supported when the interval is above 0, reversed "
-            "when below, not supported when it holds 0 (rockgrasp_drake/experiments/"
-            "claims.py).",
+            "when below, not supported when it holds 0; states_apart: the states on which the "
+            "two differ, none when the budget bought no evaluation that told them apart "
+            "(rockgrasp_drake/experiments/claims.py).",
             paper_rows=PAPER_CLAIMS,
             paper_title="The paper (its planner about 0.1 s a call; 5 piles of rocks)",
         )
