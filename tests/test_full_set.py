@@ -29,7 +29,7 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
     assert (stones.budgets_s, stones.curve_costs) == (["none"], ["none"])
     # The pair the claims compare, at the paper's cost, on more states, from the trials' memo.
     paper = parts["decisions_paper_cost"]
-    assert (paper.selector, paper.budgets_s, paper.states) == (["ges", "grid"], ["1", "5"], 340)
+    assert (paper.selector, paper.budgets_s, paper.states) == (["ges", "grid"], ["1", "5"], 420)
     assert paper.memo_dir == out / "decisions" / "memo"
     # --no-record reaches exactly the parts that record.
     quiet = parser.parse_args(["experiment", "all", "--out", str(out), "--no-record"])

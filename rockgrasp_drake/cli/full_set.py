@@ -31,7 +31,7 @@ def add_full_set(which) -> None:
         description="Run the full set of experiments, each into OUT/<name> as its own command "
         "would (Table 1, Figures 4, 5 and 6, the decision trials on 200 settled states in "
         "evaluations, in model seconds and against the planner's cost, set beside Figure 6's "
-        "episodes, Greedy ES and Grid at the paper's planner cost on 340 states (their paired "
+        "episodes, Greedy ES and Grid at the paper's planner cost on 420 states (their paired "
         "difference within about +- 0.05), a smaller set of trials on river stones, slabs "
         "and blocks the detector never saw, the planner-physics agreement), then write "
         "OUT/report.md and report.html. The experiments of episodes and trials resume, so a "

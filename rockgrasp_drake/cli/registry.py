@@ -62,13 +62,14 @@ _STONES = Part(
 )  # fmt: skip
 
 #: The paper's two methods at its planner cost (0.1 s a call) at 1 s and 5 s, on enough states
-#: for their paired difference to be known within about ± 0.05 (its per-state spread was about
-#: 0.45). Only the pair the claims compare is asked, and the first 200 states' proposals and
-#: outcomes are read from the full trials' memo, so most of it is new states' physics.
+#: for their paired difference to be known within ± 0.05 (its per-state spread is about 0.47:
+#: ± 0.053 at 340 states). Only the pair the claims compare is asked, and the first 200 states'
+#: proposals and outcomes are read from the full trials' memo, so most of it is new states'
+#: physics (about 4 s of one core a state).
 _PAPER_COST = Part(
     "decisions_paper_cost",
     (
-        "--states", "340", "--selector", "ges", "--selector", "grid",
+        "--states", "420", "--selector", "ges", "--selector", "grid",
         "--budgets", "none", "--budgets-s", "1", "5", "--curve-costs", "none",
         "--memo-dir", "{out}/decisions/memo",
     ),
@@ -77,7 +78,7 @@ _PAPER_COST = Part(
 #: Every experiment, in the order of the report's sections and of the full set's parts. The
 #: questions of a budget are answered by decision trials (every method on the same 200 states,
 #: in evaluations set beside Figure 6's episodes, in model seconds at the paper's planner cost
-#: and against the planner's cost; Greedy ES and Grid at the paper's cost on 340; then on the
+#: and against the planner's cost; Greedy ES and Grid at the paper's cost on 420; then on the
 #: stones), not by budget sweeps of episodes.
 _EXPERIMENTS: list[Experiment] = [
     Experiment("table1", add_table1, full_set=(Part("table1"),)),
