@@ -216,7 +216,8 @@ def _run_levels(
     experiment: str, levels: list[_Level], out_dir: Path, examples_path: Path, runs: EpisodeRuns
 ) -> list[list[dict]]:
     """Each level's episode summaries, one a pile in pile order; every level's piles are the
-    same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together."""
+    same seeded piles (``pile_seed(seed, experiment, i)``) and all the episodes run together,
+    every level of a pile before the next pile, so what an interrupted run kept is paired."""
     planned = [
         (
             level,
@@ -235,8 +236,8 @@ def _run_levels(
                 record=runs.record,
             ),
         )
+        for i in range(runs.piles)  # pile by pile: an interrupted run holds whole pairs
         for level in levels
-        for i in range(runs.piles)
     ]
     results = run_cells([cell for _, cell in planned], out_dir, executor=runs.executor)
     # A level named twice (the same selector and budget) gets the cells of both.
