@@ -147,14 +147,34 @@ def test_report_command(results, capsys):
 
 def test_run_record_names_the_machine_and_versions(tmp_path):
     path = write_run_record(
-        tmp_path, "rockgrasp experiment fig5", {"out": tmp_path, "seeds": (1, 2)},
-        started=0.0, finished=12.5,
+        tmp_path,
+        "rockgrasp experiment fig5",
+        {"out": tmp_path, "seeds": (1, 2)},
+        started=0.0,
+        finished=12.5,
     )
     assert path == tmp_path / RUN_RECORD
     record = json.loads(path.read_text())
     assert record["options"] == {"out": str(tmp_path), "seeds": [1, 2]}
     assert record["wall_s"] == 12.5 and record["started"].startswith("1970-01-01T00:00:00")
     assert record["versions"]["numpy"] and record["machine"]["cpus"] >= 1
+    assert (record["invocations"], record["wall_s_all"]) == (1, 12.5)
+
+
+def test_a_resumed_run_counts_the_time_of_every_invocation(tmp_path):
+    """The second invocation of the same command in the same folder (a resume that kept most
+    of the work) adds its time to the first's; another command starts afresh."""
+    write_run_record(tmp_path, "rockgrasp experiment fig6", {}, started=0.0, finished=3600.0)
+    record = json.loads(
+        write_run_record(
+            tmp_path, "rockgrasp experiment fig6", {}, started=0.0, finished=4.0
+        ).read_text()
+    )
+    assert (record["wall_s"], record["wall_s_all"], record["invocations"]) == (4.0, 3604.0, 2)
+    text = write_full_report(tmp_path)[0].read_text()
+    assert "| 3604.0 (2 invocations) |" in text
+    other = write_run_record(tmp_path, "rockgrasp experiment fig5", {}, started=0.0, finished=2.0)
+    assert json.loads(other.read_text())["invocations"] == 1
 
 
 def test_the_folders_readme_opens_the_page_and_is_no_experiment(results, tmp_path_factory):

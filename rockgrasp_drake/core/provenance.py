@@ -111,7 +111,11 @@ def write_run_record(
     """``<out_dir>/run.json``: ``command`` (e.g. ``rockgrasp experiment fig6``), its ``options``,
     the start and end (Unix times) and wall time, versions, machine and the commit ``source``
     (:func:`source_commit`, read when the run started: the checkout may change while it runs;
-    read now if not given); atomic."""
+    read now if not given); atomic. A run that resumed the same command's work in ``out_dir``
+    also counts what ran before: ``invocations`` and ``wall_s_all``, the wall time of them all
+    (``wall_s`` is this invocation's, a few seconds when everything was kept)."""
+    wall = round(finished - started, 1)
+    before = _previous_record(Path(out_dir), command)
     record = {
         "command": command,
         "options": _plain(options),
@@ -121,9 +125,22 @@ def write_run_record(
         "finished": datetime.datetime.fromtimestamp(finished, datetime.UTC).isoformat(
             timespec="seconds"
         ),
-        "wall_s": round(finished - started, 1),
+        "wall_s": wall,
+        "invocations": int(before.get("invocations", 1)) + 1 if before else 1,
+        "wall_s_all": round(float(before.get("wall_s_all", before.get("wall_s", 0.0))) + wall, 1)
+        if before
+        else wall,
         "versions": package_versions(),
         "machine": machine(),
         "source": source_commit() if source is None else source,
     }
     return atomic_write_text(Path(out_dir) / RUN_RECORD, json.dumps(record, indent=1) + "\n")
+
+
+def _previous_record(out_dir: Path, command: str) -> dict:
+    """The run record already in ``out_dir`` if it is ``command``'s (a resumed run), else {}."""
+    try:
+        record = json.loads((out_dir / RUN_RECORD).read_text())
+    except (OSError, ValueError):
+        return {}
+    return record if isinstance(record, dict) and record.get("command") == command else {}

@@ -188,9 +188,12 @@ def _run_row(e: ExperimentOutput, report_dir: Path, apart: str) -> str:
     commit = ((run.get("source") or {}).get("commit") or "")[:12]
     machine = run.get("machine") or {}
     where = f"{machine.get('cpu', '')}, {machine.get('cpus', '')} CPUs" if machine else ""
+    wall = run.get("wall_s", "")
+    if int(run.get("invocations", 1)) > 1:  # resumed: the time of every invocation
+        wall = f"{run['wall_s_all']} ({run['invocations']} invocations)"
     return (
         f"| {e.name} | `{_relative(e.folder, report_dir)}` | {apart} | "
-        f"{run.get('finished', 'unfinished or older than run.json')} | {run.get('wall_s', '')} | "
+        f"{run.get('finished', 'unfinished or older than run.json')} | {wall} | "
         f"{commit} | {where} |"
     )
 
