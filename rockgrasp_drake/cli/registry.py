@@ -119,11 +119,6 @@ def register_experiment(experiment: Experiment) -> None:
     _EXPERIMENTS.append(experiment)
 
 
-def unregister_experiment(name: str) -> None:
-    """Remove the experiment ``name`` (a test's toy experiment, when it is done)."""
-    _EXPERIMENTS[:] = [e for e in _EXPERIMENTS if e.name != name]
-
-
 def report_order() -> tuple[str, ...]:
     """The experiments' names in the order of the report's sections."""
     return tuple(e.report_name for e in _EXPERIMENTS)
@@ -141,5 +136,4 @@ __all__ = [
     "full_set",
     "register_experiment",
     "report_order",
-    "unregister_experiment",
 ]
