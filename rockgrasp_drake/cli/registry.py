@@ -65,7 +65,7 @@ _STONES = Part(
 #: for their paired difference to be known within ± 0.05 (its per-state spread is about 0.47:
 #: ± 0.053 at 340 states). Only the pair the claims compare is asked, and the first 200 states'
 #: proposals and outcomes are read from the full trials' memo, so most of it is new states'
-#: physics (about 4 s of one core a state).
+#: physics (about 15 s of one core a state).
 _PAPER_COST = Part(
     "decisions_paper_cost",
     (
