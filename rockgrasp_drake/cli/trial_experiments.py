@@ -184,6 +184,14 @@ def add_decisions(which) -> None:
         help="a Figure 6 folder: set each method and evaluation budget it ran beside its "
         "episodes' success per action (decisions_vs_episodes.md)",
     )
+    de.add_argument(
+        "--states-from",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a Figure 6 folder: decide on a seeded sample of the states its episodes faced "
+        "before each action (each with its episode's scenario), not on fresh drops",
+    )
     add_examples(de)
     add_executor_options(de, "states")
     add_out(de)
@@ -242,6 +250,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             memo=not args.no_memo,
             memo_dir=args.memo_dir,
             episodes=args.episodes,
+            states_from=args.states_from,
             executor=executor(args),
         )
     if args.json:

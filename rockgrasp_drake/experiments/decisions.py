@@ -8,7 +8,12 @@ unit is one decision:
 1. **States.** Settled piles of 1 to 11 rocks (state ``i`` holds ``1 + i mod 11``, each its own
    seeded pile), the mix an 11-rock clearing passes through from the full pile to the last rock.
    Each is dropped and settled once and seen once by the camera (:class:`~rockgrasp_drake.
-   trials.TrialBench`): one depth frame per state.
+   trials.TrialBench`): one depth frame per state. Or, with ``states_from`` (a Figure 6
+   folder), **the states its episodes' decisions faced** (:func:`episode_states`): a seeded
+   sample of the poses every object had as each action began, in every method's episodes. A
+   clearing revisits the states where grasps fail and leaves rocks against walls and in
+   corners; freshly dropped piles do neither, and their trials ran 0.1 above the episodes'
+   success per action. These are the states whose trials predict the episodes.
 2. **The same choice problem.** Every method and budget chooses from that frame with the same
    random generator (the same 2,000 random grasps, the same k-NN map, the same candidates;
    :func:`~rockgrasp_drake.robot.selection.select_grasp`). The planner is deterministic, so a
@@ -46,6 +51,7 @@ from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.experiments.claims import claim_rows
 from rockgrasp_drake.experiments.clearing import draw_success_vs_budget, rate_columns
+from rockgrasp_drake.experiments.episodes import decision_states
 from rockgrasp_drake.experiments.paired import bootstrap_mean_interval
 from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
@@ -266,13 +272,62 @@ class StateMemo:
         atomic_write_text(self.path, json.dumps(data, sort_keys=True))
 
 
-def _state_key(scenario: Scenario, detector: GraspDetector, config: dict) -> str:
-    """What a state's proposals and outcomes depend on: its pile and physics, the detector and
-    the search's sizes (not the selector, budget, clock or planner cost, which a memo spans)."""
+def episode_states(folder: Path, count: int, seed: int) -> list[dict]:
+    """``count`` of the states the episodes in ``folder`` (a Figure 6 folder, or its
+    ``episodes``) faced before each action (:func:`~rockgrasp_drake.experiments.episodes.
+    decision_states`), a sample seeded by ``seed`` from all of them, in the sample's order (so
+    a larger ``count`` keeps the smaller one's states). Each is a dict: ``source`` (episode and
+    action), ``scenario`` (the episode's, as YAML), ``X_WB`` (the objects' poses) and
+    ``objects`` (those not yet delivered to a bin, the pile's size)."""
+    given = Path(folder)
+    folder = given / "episodes" if (given / "episodes").is_dir() else given
+    every = []
+    for path in sorted(folder.glob("*.json")):
+        kept = decision_states(path)
+        if kept is None:
+            continue
+        try:
+            episode = json.loads(path.read_text())
+            scenario_text = episode["cell"]["scenario"]
+        except (OSError, ValueError, KeyError) as err:
+            raise InputError(f"episode {path}", f"a readable episode summary: {err}") from None
+        left, before = int(episode["objects"]), {}
+        for action in episode.get("actions_detail", []):
+            before[int(action["action"])] = left
+            left -= int((action.get("referee") or {}).get("delivered") or 0)
+        for number, X_WB in zip(*kept, strict=True):
+            if int(number) in before:
+                every.append(
+                    {
+                        "source": f"{path.stem}#{int(number)}",
+                        "scenario": scenario_text,
+                        "X_WB": X_WB,
+                        "objects": before[int(number)],
+                    }
+                )
+    if len(every) < count:
+        raise InputError(
+            f"--states-from {given}",
+            f"episodes that kept at least {count} decision states (<key>.states.npz beside "
+            f"each summary); found {len(every)}: run Figure 6 there with this version, or ask "
+            "fewer --states",
+        )
+    order = np.random.default_rng(seed).permutation(len(every))
+    return [every[i] for i in order[:count]]
+
+
+def _state_key(
+    scenario: Scenario, detector: GraspDetector, config: dict, X_WB: np.ndarray | None = None
+) -> str:
+    """What a state's proposals and outcomes depend on: its pile (its drop, or the poses it
+    starts from) and physics, the detector and the search's sizes (not the selector, budget,
+    clock or planner cost, which a memo spans)."""
     search = {k: v for k, v in config.items() if k not in ("budget_clock", "planner_cost_s")}
     text = yaml_dump_typed(scenario) + json.dumps(
         [detector.fingerprint(), search], sort_keys=True, default=str
     )
+    if X_WB is not None:
+        text += hashlib.sha256(np.ascontiguousarray(X_WB, dtype=float).tobytes()).hexdigest()
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -285,17 +340,24 @@ def decide_state(
     config: dict,
     memo: bool = True,
     memo_dir: str | None = None,
+    start: dict | None = None,
 ) -> dict:
     """One work item: state ``index`` settled and seen once, every level's choice on its frame
     (:func:`_choices`), each distinct chosen grasp executed once (every one, with ``memo``
     False: the memo's check). ``memo_dir`` keeps the state's :class:`StateMemo` for other runs
-    on the same state."""
-    base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
-    scenario = state_scenario(base, seed, index)
-    bench = TrialBench(scenario)
+    on the same state. ``start``, one of :func:`episode_states`, is the state instead of
+    ``scenario_yaml``'s drop."""
+    X_WB = None
+    if start is None:
+        base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
+        scenario = state_scenario(base, seed, index)
+    else:
+        scenario = yaml_load_typed(schema=Scenario, data=start["scenario"])
+        X_WB = np.asarray(start["X_WB"], dtype=float)
+    bench = TrialBench(scenario, start_poses=X_WB)
     state_memo = None
     if memo:
-        key = _state_key(scenario, detector, config)
+        key = _state_key(scenario, detector, config, X_WB)
         state_memo = StateMemo.load(None if memo_dir is None else Path(memo_dir), key)
     frame = None if state_memo is None else FrameMemo(proposals=state_memo.proposals)
     choices = _choices(bench, detector, levels, config, seed, index, frame)
@@ -332,8 +394,9 @@ def decide_state(
     evaluations = sum(r.get("evaluations", 0) for r in results.values())
     return {
         "state": index,
-        "objects": scenario.pile.count,
+        "objects": scenario.pile.count if start is None else int(start["objects"]),
         "pile_seed": scenario.seed,
+        **({} if start is None else {"source": start["source"]}),
         "levels": results,
         "decisions": sum(r["success"] is not None for r in results.values()),
         "executions": executions,
@@ -423,6 +486,7 @@ def run_decisions(
     memo: bool = True,
     memo_dir: Path | None = None,
     episodes: Path | None = None,
+    states_from: Path | None = None,
     executor=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring), every level of
@@ -435,7 +499,9 @@ def run_decisions(
     in ``memo_dir`` (default ``out_dir/memo``; :class:`StateMemo`), where another run on the
     same states (other budgets, another planner cost) finds them. With ``episodes`` (a Figure 6
     folder), each level with an evaluation budget of its episodes is set beside them:
-    decisions_vs_episodes.md (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`)."""
+    decisions_vs_episodes.md (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`). With
+    ``states_from`` (a Figure 6 folder) the states are those its episodes faced
+    (:func:`episode_states`), each with its episode's scenario, not ``scenario``'s drops."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
     questions = questions or Questions()
@@ -449,8 +515,15 @@ def run_decisions(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     memo_folder = str(memo_dir or out_dir / "memo") if memo else None
+    starts = None if states_from is None else episode_states(states_from, states, seed)
     items, fingerprint = _state_items(scenario, detector, seed, states, levels, shared, memo)
-    items = [(key, (*args, memo_folder)) for key, args in items]
+    items = [
+        (key, (*args, memo_folder, None if starts is None else starts[i]))
+        for i, (key, args) in enumerate(items)
+    ]
+    if starts is not None:
+        fingerprint["states_from"] = [start["source"] for start in starts]
+        fingerprint["scenario"] = scenario_digest("".join(s["scenario"] for s in starts))
     done = run_items(
         "decisions",
         decide_state,
@@ -465,7 +538,7 @@ def run_decisions(
         ),
     )
     results = [done[key] for key, _ in items]
-    cost, what = _cost(results, len(levels), seed)
+    cost, what = _cost(results, len(levels), seed, states_from)
     out: dict = {"cost": cost, "out": str(out_dir)}
     return out | _report(results, questions, out_dir, what, episode_runs, episodes)
 
@@ -489,7 +562,9 @@ def _state_items(scenario, detector, seed, states, levels, shared, memo) -> tupl
     return items, fingerprint
 
 
-def _cost(results: list[dict], levels: int, seed: int) -> tuple[dict, str]:
+def _cost(
+    results: list[dict], levels: int, seed: int, states_from: Path | None = None
+) -> tuple[dict, str]:
     """What the run cost (decisions, physics executions, planner calls, what the memo saved),
     as numbers and as the sentence the tables' notes begin with."""
     decisions = sum(r["decisions"] for r in results)
@@ -505,10 +580,15 @@ def _cost(results: list[dict], levels: int, seed: int) -> tuple[dict, str]:
         "planner_calls": calls,
         "planner_calls_saved": evaluations - calls,
     }
+    states = (
+        f"{len(results)} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed})"
+        if states_from is None
+        else f"{len(results)} states that the episodes of {states_from} faced before an action "
+        f"(a sample seeded {seed})"
+    )
     what = (
-        f"{len(results)} settled states of 1 to {MAX_OBJECTS} rocks (seed {seed}); every method "
-        "and budget chose from each state's one depth frame with the same random draws, and its "
-        "grasp was executed in physics from the saved state. "
+        f"{states}; every method and budget chose from each state's one depth frame with the "
+        "same random draws, and its grasp was executed in physics from the saved state. "
         f"All {levels} levels of the run took {executions} physics executions for "
         f"{decisions} decisions and {calls} planner calls for {evaluations} evaluations (the "
         f"memo saved {decisions - executions} executions and {evaluations - calls} calls)."

@@ -1,14 +1,15 @@
 """Many clearing episodes for an experiment: run in parallel, each result written as it ends.
 
 Each episode is a :class:`EpisodeCell` keyed by a name. Its summary is written atomically to
-``<out>/episodes/<key>.json`` when it finishes, so a rerun of the same command skips the cells
-already done (an interrupted experiment resumes) and an experiment's tables can always be
-rebuilt from those files. A stored summary of the same cell made with other parameters (another
-``--max-actions``, a changed scenario or example set) is refused, naming the folder to remove to
-start afresh, rather than overwritten or mixed in. Cells run on an
-:mod:`~rockgrasp_drake.core.executors` executor (local processes or Ray), each with its own Drake
-diagram; the results do not depend on what ran them (every random draw comes from the cell's
-seed).
+``<out>/episodes/<key>.json`` when it finishes (beside it ``<key>.states.npz``, the states its
+decisions faced, :func:`decision_states`, from which decision trials start), so a rerun of the
+same command skips the cells already done (an interrupted experiment resumes) and an
+experiment's tables can always be rebuilt from those files. A stored summary of the same cell
+made with other parameters (another ``--max-actions``, a changed scenario or example set) is
+refused, naming the folder to remove to start afresh, rather than overwritten or mixed in. Cells
+run on an :mod:`~rockgrasp_drake.core.executors` executor (local processes or Ray), each with its
+own Drake diagram; the results do not depend on what ran them (every random draw comes from the
+cell's seed).
 
 An episode that ended on a physics fault is data: its summary (``end_reason`` ``physics_fault``,
 the faulted action a failure) is stored and counted like any other. A user's selector plugin
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import io
 import json
 import multiprocessing
 import os
@@ -28,9 +30,11 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from rockgrasp_drake.core.errors import SelectorFault
+import numpy as np
+
+from rockgrasp_drake.core.errors import InputError, SelectorFault
 from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
-from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
+from rockgrasp_drake.core.outputs import atomic_write_bytes, atomic_write_text, refuse_other_run
 from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.description.scenario import Scenario, scenario_from_yaml, scenario_yaml
 from rockgrasp_drake.experiments.stored_items import scenario_digest
@@ -100,6 +104,7 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
             _detectors[cell.examples_path] = GraspDetector.from_file(Path(cell.examples_path))
         detector = _detectors[cell.examples_path]
     rrd = out_dir / "recordings" / f"{cell.key}.rrd" if cell.record else None
+    faced: list = []
     try:
         summary = run_episode(
             scenario,
@@ -108,6 +113,7 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
             max_actions=cell.max_actions,
             rrd_path=rrd,
             progress=lambda _: None,
+            decision_states=faced,
         )
     except SelectorFault as fault:
         return fault
@@ -120,12 +126,46 @@ def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
         raise
     summary["cell"] = asdict(cell)
     summary["parameters"] = cell_parameters(cell)
+    _write_states(states_path(result_path(out_dir, cell)), faced)
     atomic_write_text(result_path(out_dir, cell), json.dumps(summary, indent=1))
     return summary
 
 
 def result_path(out_dir: Path, cell: EpisodeCell) -> Path:
     return Path(out_dir) / "episodes" / f"{cell.key}.json"
+
+
+def states_path(summary_path: Path) -> Path:
+    """Where the states an episode's decisions faced are kept, beside its summary."""
+    return summary_path.with_suffix(".states.npz")
+
+
+def _write_states(path: Path, faced: list) -> None:
+    """Keep ``faced`` (``(action, X_WB)`` pairs) atomically at ``path``: written before the
+    summary, which marks the cell done, so a kept summary always has its states."""
+    buffer = io.BytesIO()
+    n_objects = faced[0][1].shape[0] if faced else 0
+    np.savez_compressed(
+        buffer,
+        action=np.array([a for a, _ in faced], dtype=np.int64),
+        X_WB=np.array([x for _, x in faced]).reshape(len(faced), n_objects, 4, 4),
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def decision_states(summary_path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """The states kept beside the episode summary at ``summary_path``: the action numbers and
+    the objects' poses ``X_WB`` (actions, objects, 4, 4) as each began; None if the episode
+    kept none (run before they were kept)."""
+    path = states_path(Path(summary_path))
+    try:
+        with np.load(path) as kept:
+            return kept["action"], kept["X_WB"]
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, KeyError) as err:
+        raise InputError(f"episode states {path}", f"a readable .states.npz: {err}") from None
 
 
 def _file_digest(path: str | None) -> str | None:

@@ -247,6 +247,7 @@ def run_episode(
     progress: Callable[[str], None] = print_progress,
     rest_objects: bool = True,
     selector: LeafSystem | None = None,
+    decision_states: list | None = None,
 ) -> dict:
     """Drop and settle the scenario's pile, clear it, and return the episode's summary (see
     :func:`summarize`). With ``rrd_path`` the whole episode is recorded there (atomically).
@@ -254,7 +255,10 @@ def run_episode(
     ``rest_objects`` locks objects at rest away from the action
     (:class:`~rockgrasp_drake.station.resting.RestingObjects`): several times faster; False
     simulates every object all the time (the reference). ``selector``: see
-    :func:`build_episode`.
+    :func:`build_episode`. ``decision_states``, a list, receives the state each decision faced:
+    ``(action number, X_WB)``, every object's pose in the world (an array of 4×4 transforms) as
+    the action began (:func:`object_poses`), from which a decision trial starts
+    (:class:`~rockgrasp_drake.jobs.trials.TrialBench`).
 
     Raises :class:`~rockgrasp_drake.core.errors.SystemFault` (a
     :class:`~rockgrasp_drake.core.errors.SelectorFault` for a user's selector) when a system
@@ -284,6 +288,7 @@ def run_episode(
             rest_objects,
             selector,
             check_recording,
+            decision_states,
         )
     except KeyboardInterrupt as err:
         # Stopped by the user (Ctrl-C) or a scheduler (SIGTERM): what happened so far is worth
@@ -333,8 +338,24 @@ def recorded_fault(episode: Episode) -> SystemFault | None:
     return None
 
 
+def object_poses(station: Station, root_context) -> np.ndarray:
+    """Every object's pose ``X_WB`` in the world, as an (objects, 4, 4) array."""
+    plant_context = station.plant.GetMyContextFromRoot(root_context)
+    bodies = station.object_bodies
+    return np.array([b.EvalPoseInWorld(plant_context).GetAsMatrix4() for b in bodies])
+
+
 def _run(
-    scenario, detector, config, max_actions, rec, progress, rest_objects, selector, check_recording
+    scenario,
+    detector,
+    config,
+    max_actions,
+    rec,
+    progress,
+    rest_objects,
+    selector,
+    check_recording,
+    decision_states,
 ) -> dict:
     wall0 = time.perf_counter()
     episode = build_episode(
@@ -369,9 +390,20 @@ def _run(
     t_start = context.get_time()
     wall_start = time.perf_counter()
     resting = RestingObjects.of_station(station, scenario.pile.wake_gap) if rest_objects else None
+
+    def on_action(number: int) -> None:
+        if decision_states is not None:
+            decision_states.append((number, object_poses(station, context)))
+
     with _interrupt_between_steps() as interrupted:
         advance_episode(
-            simulator, episode, resting, progress, interrupted, between_steps=check_recording
+            simulator,
+            episode,
+            resting,
+            progress,
+            interrupted,
+            between_steps=check_recording,
+            on_action=on_action,
         )
     st = executor.GetOutputPort("status").Eval(executor_context)
     referee_context = episode.referee.GetMyContextFromRoot(context)
@@ -429,11 +461,14 @@ def advance_episode(
     interrupted: Callable[[], int | None] = lambda: None,
     until: Callable[[ExecutorStatus], bool] = _episode_done,
     between_steps: Callable[[], None] = lambda: None,
+    on_action: Callable[[int], None] = lambda number: None,
 ) -> None:
     """Advance the episode until ``until(status)`` holds for the executor's ``status`` output
     (default: the executor is done; a grasp trial, :mod:`rockgrasp_drake.jobs.trials`, stops once
     its grasp is judged). ``between_steps`` runs before each step (the episode's check that its
-    recording is still being written: a full disk stops the run there).
+    recording is still being written: a full disk stops the run there). ``on_action(number)``
+    runs once per action, at the first step after the executor began it (its grasp chosen, the
+    arm not yet near the pile): where an episode keeps the states its decisions faced.
 
     The end is Drake's: a Simulator monitor returns ``ReachedTermination`` at the first step at
     which ``until`` holds. The runner does only what events inside the systems cannot: it wakes
@@ -462,6 +497,7 @@ def advance_episode(
         return EventStatus.DidNothing()
 
     reported = 0
+    begun = None  # the last action reported to on_action
     woken_for = None  # the action whose grasp neighbourhood is awake
     simulator.set_monitor(monitor)
     try:
@@ -471,6 +507,9 @@ def advance_episode(
                 raise Interrupted(signum)
             between_steps()
             now = status()
+            if now.action_number is not None and now.action_number != begun:
+                begun = now.action_number
+                on_action(begun)
             if resting is not None:
                 # Objects near the grasp are simulated while the hand is at the pile; afterwards
                 # they are locked again as soon as they rest.

@@ -22,6 +22,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.jobs.episode import advance_episode, build_episode
 from rockgrasp_drake.jobs.scene import initialize_scene
@@ -30,6 +31,7 @@ from rockgrasp_drake.robot.choice import NoCandidate, Selection
 from rockgrasp_drake.robot.perception.perceive import Perception, perceive, workspace_of
 from rockgrasp_drake.robot.planning.hand_closing import GraspPlan
 from rockgrasp_drake.robot.selection import SelectorConfig
+from rockgrasp_drake.station.build import set_object_poses
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.records import ExecutorStatus
@@ -127,7 +129,13 @@ class TrialBench:
 
     ``perception`` is what the camera saw of the settled pile, the robot's only view of it: the
     trials' grasps are planned on it, as the selector would. With ``recording`` (a Rerun
-    stream) the settling and every trial are logged as in an episode's recording."""
+    stream) the settling and every trial are logged as in an episode's recording.
+
+    ``start_poses`` (an (objects, 4, 4) array of poses ``X_WB``) starts the bench from a state
+    an episode's decision faced instead of the scenario's drop
+    (:func:`~rockgrasp_drake.jobs.episode.object_poses`): the objects are put there at rest, the
+    arms at home, and settled as a drop is (the few contacts that a pose read to float precision
+    leaves unbalanced come to rest), then seen once."""
 
     def __init__(
         self,
@@ -136,6 +144,7 @@ class TrialBench:
         rest_objects: bool = True,
         recording=None,
         start_from: TrialBench | None = None,
+        start_poses: np.ndarray | None = None,
     ) -> None:
         self.scenario = scenario
         self._selector = FixedSelector()
@@ -154,6 +163,8 @@ class TrialBench:
         if start_from is not None:
             self._start_from(start_from)
             return
+        if start_poses is not None:
+            self._place(np.asarray(start_poses, dtype=float))
         self.settled = settle(
             self.simulator,
             self.station.plant,
@@ -170,6 +181,20 @@ class TrialBench:
             depth.data, self.station.camera_info, X_WC, workspace_of(scenario)
         )
         self._saved = context.Clone()
+
+    def _place(self, X_WB: np.ndarray) -> None:
+        """Every object at its pose in ``X_WB``, at rest (``start_poses``)."""
+        n = len(self.station.object_bodies)
+        if X_WB.shape != (n, 4, 4):
+            raise InputError(
+                "start_poses",
+                f"the poses of this scenario's {n} objects, an ({n}, 4, 4) array (got shape "
+                f"{X_WB.shape}): a state of an episode of another scenario?",
+            )
+        context = self.simulator.get_mutable_context()
+        plant_context = self.station.plant.GetMyMutableContextFromRoot(context)
+        set_object_poses(self.station, plant_context, [RigidTransform(X) for X in X_WB])
+        self.simulator.Initialize()
 
     def _start_from(self, other: TrialBench) -> None:
         """The pile exactly as ``other`` settled it (the same scenario under another physics,
