@@ -27,6 +27,10 @@ def test_every_part_of_the_full_set_is_a_command_the_parser_accepts(tmp_path: Pa
     stones = parts["decisions_stones"]
     assert stones.scenario == DIAGRAMS_DIR / "stone_pile.yaml"
     assert (stones.budgets_s, stones.curve_costs) == (["none"], ["none"])
+    # Figure 6's methods and budgets on the states its episodes faced, set beside them.
+    faced = parts["decisions_from_episodes"]
+    assert faced.states_from == faced.episodes == out / "fig6"
+    assert (faced.selector, faced.budgets) == (["ges", "grid"], ["8", "40"])
     # The pair the claims compare, at the paper's cost, on more states, from the trials' memo.
     paper = parts["decisions_paper_cost"]
     assert (paper.selector, paper.budgets_s, paper.states) == (["ges", "grid"], ["1", "5"], 420)

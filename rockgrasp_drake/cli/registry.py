@@ -75,11 +75,23 @@ _PAPER_COST = Part(
     ),
 )  # fmt: skip
 
+#: Figure 6's two methods at its budgets on the states its own episodes faced before each action
+#: (a seeded sample, every method's episodes pooled), set beside those episodes: the states whose
+#: trials predict the episodes' success per action (fresh drops run above it).
+_EPISODE_STATES = Part(
+    "decisions_from_episodes",
+    (
+        "--states-from", "{out}/fig6", "--episodes", "{out}/fig6", "--states", "200",
+        "--selector", "ges", "--selector", "grid",
+        "--budgets", "8", "40", "--budgets-s", "none", "--curve-costs", "none",
+    ),
+)  # fmt: skip
+
 #: Every experiment, in the order of the report's sections and of the full set's parts. The
 #: questions of a budget are answered by decision trials (every method on the same 200 states,
 #: in evaluations set beside Figure 6's episodes, in model seconds at the paper's planner cost
-#: and against the planner's cost; Greedy ES and Grid at the paper's cost on 420; then on the
-#: stones), not by budget sweeps of episodes.
+#: and against the planner's cost; Figure 6's methods on the states its episodes faced; Greedy
+#: ES and Grid at the paper's cost on 420; then on the stones), not by budget sweeps of episodes.
 _EXPERIMENTS: list[Experiment] = [
     Experiment("table1", add_table1, full_set=(Part("table1"),)),
     Experiment("fig4", add_fig4, records=True, full_set=(Part("fig4"),)),
@@ -89,7 +101,12 @@ _EXPERIMENTS: list[Experiment] = [
     Experiment(
         "decisions",
         add_decisions,
-        full_set=(Part("decisions", ("--episodes", "{out}/fig6")), _PAPER_COST, _STONES),
+        full_set=(
+            Part("decisions", ("--episodes", "{out}/fig6")),
+            _EPISODE_STATES,
+            _PAPER_COST,
+            _STONES,
+        ),
     ),
     Experiment("agreement", add_agreement, records=True, full_set=(Part("agreement"),)),
     Experiment("physics", add_physics),

@@ -57,7 +57,7 @@ from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.experiments.trials_vs_episodes import compare, episode_actions
 from rockgrasp_drake.jobs.collect import pile_seed
-from rockgrasp_drake.jobs.trials import TrialBench
+from rockgrasp_drake.jobs.trials import PHYSICAL_OUTCOMES, TrialBench
 from rockgrasp_drake.numerics.grasp import Grasp
 from rockgrasp_drake.numerics.optimization.model_clock import (
     OWN_PLANNER_S,
@@ -705,9 +705,9 @@ def _versus_episodes(
             continue
         by_size: dict[int, list[bool]] = {}
         for state in results:
-            success = state["levels"][level.name]["success"]
-            if success is not None:
-                by_size.setdefault(state["objects"], []).append(success)
+            chosen = state["levels"][level.name]
+            if chosen["outcome"] in PHYSICAL_OUTCOMES:  # executed, as the episodes count
+                by_size.setdefault(state["objects"], []).append(chosen["success"])
         row = compare(by_size, episodes)
         if row:
             rows.append({"selector": level.selector, "budget_evals": int(level.budget), **row})
@@ -716,7 +716,9 @@ def _versus_episodes(
         "decisions_vs_episodes",
         rows,
         title="Do decision trials predict episodes? Trials beside Figure 6's success per action",
-        notes=f"Episodes from {folder}. trials: the decision trials' success over all states; "
+        notes=f"Episodes from {folder}. Both sides count the grasps executed (the arm reached "
+        "them; one it could not reach is no action in an episode's success per action). "
+        "trials: the decision trials' success over all states; "
         "trials_reweighted: their success at each pile size weighted by the episodes' share of "
         "actions at that size (the objects not yet delivered); episodes_per_action: the "
         "episodes' successes over their actions. difference = trials_reweighted − "

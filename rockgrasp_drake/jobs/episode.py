@@ -497,7 +497,7 @@ def advance_episode(
         return EventStatus.DidNothing()
 
     reported = 0
-    begun = None  # the last action reported to on_action
+    begun = 0  # the last action reported to on_action
     woken_for = None  # the action whose grasp neighbourhood is awake
     simulator.set_monitor(monitor)
     try:
@@ -507,9 +507,7 @@ def advance_episode(
                 raise Interrupted(signum)
             between_steps()
             now = status()
-            if now.action_number is not None and now.action_number != begun:
-                begun = now.action_number
-                on_action(begun)
+            begun = _report_begun(now, begun, on_action)
             if resting is not None:
                 # Objects near the grasp are simulated while the hand is at the pile; afterwards
                 # they are locked again as soon as they rest.
@@ -551,8 +549,23 @@ def advance_episode(
             for record in records[reported:]:
                 progress(_describe(record, judged.get(record.action)))
             reported = len(records)
+        _report_begun(status(), begun, on_action)  # one that began and ended in the last step
     finally:
         simulator.clear_monitor()
+
+
+def _report_begun(status: ExecutorStatus, begun: int, on_action: Callable[[int], None]) -> int:
+    """``on_action`` for each action the executor began after action ``begun``, the one under
+    way and those that ended within a step (an arm with no path to the grasp ends its action at
+    once, the pile untouched); the last one begun."""
+    numbers = [r.action for r in status.records]
+    if status.action_number is not None:
+        numbers.append(status.action_number)
+    for number in numbers:
+        if number > begun:
+            on_action(number)
+            begun = number
+    return begun
 
 
 def physics_fault_detail(station: Station, context, err: RuntimeError) -> str:
