@@ -6,8 +6,8 @@ from dataclasses import asdict, replace
 import pytest
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore
 from rockgrasp_drake.core.paths import DIAGRAMS_DIR
+from rockgrasp_drake.core.pools import LocalPool, ResultStore
 from rockgrasp_drake.description.scenario import load_scenario
 from rockgrasp_drake.experiments.clearing import wilson_interval
 from rockgrasp_drake.experiments.episodes import (
@@ -78,7 +78,7 @@ def test_finished_cells_are_read_back_not_rerun(tmp_path):
         stored = {"successes": i, "actions": 3, "cell": asdict(cell)}
         path.write_text(json.dumps({**stored, "parameters": cell_parameters(cell)}))
     lines = []
-    results = run_cells(cells, tmp_path, executor=LocalExecutor(2), progress=lines.append)
+    results = run_cells(cells, tmp_path, pool=LocalPool(2), progress=lines.append)
     assert list(results) == ["a", "b"]
     assert [r["successes"] for r in results.values()] == [0, 1]
     assert "2 of 2 episodes already done" in lines[0]

@@ -32,7 +32,7 @@ import rockgrasp_drake.robot.selectors as selectors_module
 from rockgrasp_drake import REPO_ROOT
 from rockgrasp_drake.cli.outcome import EXIT_PHYSICS_FAULT, EXIT_PLUGIN_FAULT, run_command
 from rockgrasp_drake.core.errors import FaultGuard, SelectorFault, SystemFault
-from rockgrasp_drake.core.executors import LocalExecutor
+from rockgrasp_drake.core.pools import LocalPool
 from rockgrasp_drake.core.recording import check_recording, read_text_log
 from rockgrasp_drake.experiments.episodes import EpisodeCell, result_path, run_cells
 from rockgrasp_drake.jobs.episode import run_episode
@@ -484,7 +484,7 @@ def test_an_experiment_stops_at_a_plugins_fault_and_stores_nothing_for_it(
 ) -> None:
     cell = _cell("mine", one_rock, small_examples, f"{plugin_file}:RaisesKey")
     with pytest.raises(SelectorFault, match="propose\\(\\) raised KeyError: 'missing'"):
-        run_cells([cell], tmp_path, executor=LocalExecutor(1, retries=1), progress=lambda _: None)
+        run_cells([cell], tmp_path, pool=LocalPool(1, retries=1), progress=lambda _: None)
     assert not result_path(tmp_path, cell).exists()
 
 
@@ -497,7 +497,7 @@ def test_an_experiment_counts_a_physics_fault_as_an_episodes_outcome(
 
     monkeypatch.setattr(episode_module, "advance", failing)
     cell = _cell("ges", one_rock, small_examples, "ges")
-    results = run_cells([cell], tmp_path, executor=LocalExecutor(1), progress=lambda _: None)
+    results = run_cells([cell], tmp_path, pool=LocalPool(1), progress=lambda _: None)
     assert results["ges"]["robot_end_reason"] == "physics_fault"
     assert result_path(tmp_path, cell).is_file()
 

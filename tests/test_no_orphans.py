@@ -1,4 +1,4 @@
-"""No orphans (issue #34, fault class 3): when the process running a :class:`LocalExecutor` dies
+"""No orphans (issue #34, fault class 3): when the process running a :class:`LocalPool` dies
 by any signal, SIGKILL included, its worker processes and multiprocessing's resource tracker end
 within seconds instead of running on, adopted by init, on every core.
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from rockgrasp_drake.core.executors import ORPHAN_EXIT_CODE, ItemFailure, LocalExecutor
+from rockgrasp_drake.core.pools import ORPHAN_EXIT_CODE, ItemFailure, LocalPool
 
 pytestmark = pytest.mark.skipif(
     not Path("/proc/self/stat").exists(), reason="watches processes through /proc"
@@ -43,7 +43,7 @@ PARENT = textwrap.dedent(
     import time
     from pathlib import Path
 
-    from rockgrasp_drake.core.executors import LocalExecutor
+    from rockgrasp_drake.core.pools import LocalPool
 
 
     def spin(folder: str, key: str) -> str:
@@ -57,7 +57,7 @@ PARENT = textwrap.dedent(
 
     def main(folder: str) -> None:
         items = [(str(k), (folder, str(k))) for k in range(4)]
-        for _ in LocalExecutor(2, retries=0).run(spin, items):
+        for _ in LocalPool(2, retries=0).run(spin, items):
             pass
 
 
@@ -197,7 +197,7 @@ def sleep_then(seconds: float, value: int) -> int:
 def test_workers_started_from_a_thread_that_ends_keep_working():
     """PR_SET_PDEATHSIG fires when the *thread* that started a worker ends: a pool started from
     a thread that ends while the parent works on must not lose its workers."""
-    results = LocalExecutor(2, retries=0).run(sleep_then, [("a", (0.5, 1)), ("b", (6.0, 2))])
+    results = LocalPool(2, retries=0).run(sleep_then, [("a", (0.5, 1)), ("b", (6.0, 2))])
     first = []
     starter = threading.Thread(target=lambda: first.append(next(results)))
     starter.start()
@@ -212,7 +212,7 @@ def test_a_worker_whose_parent_died_before_its_guard_was_set_ends_at_once():
     right after it (here: a "parent" pid that is not this process's parent)."""
     code = (
         "import os, time\n"
-        "from rockgrasp_drake.core.executors import _watch_parent\n"
+        "from rockgrasp_drake.core.pools import _watch_parent\n"
         "_watch_parent(os.getppid() + 1 if os.getppid() > 1 else 2, True)\n"
         "time.sleep(60)\n"
     )

@@ -4,7 +4,7 @@ kept items took no time, so they must not make the rest look nearly free."""
 import io
 
 from rockgrasp_drake.core import progress
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.pools import LocalPool, ResultStore, gather, run_stored
 
 
 def _square(x: int) -> int:
@@ -33,7 +33,7 @@ def test_a_resumed_jobs_kept_items_are_marked_kept_and_its_results_are_the_same(
     out = io.StringIO()
     with progress.Progress(2, "first", stream=out) as bar:
         first = gather(
-            run_stored(LocalExecutor(1), _square, items[:2], store),
+            run_stored(LocalPool(1), _square, items[:2], store),
             bar,
             "n",
             lambda k, r: f"{k}={r}",
@@ -41,7 +41,7 @@ def test_a_resumed_jobs_kept_items_are_marked_kept_and_its_results_are_the_same(
     out = io.StringIO()
     with progress.Progress(4, "again", stream=out) as bar:
         again = gather(
-            run_stored(LocalExecutor(1), _square, items, store), bar, "n", lambda k, r: f"{k}={r}"
+            run_stored(LocalPool(1), _square, items, store), bar, "n", lambda k, r: f"{k}={r}"
         )
     assert first == {"n0": 0, "n1": 1}
     assert again == {"n0": 0, "n1": 1, "n2": 4, "n3": 9}

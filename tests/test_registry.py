@@ -11,14 +11,14 @@ from pathlib import Path
 import pytest
 
 from rockgrasp_drake.cli import main, make_parser, registry
-from rockgrasp_drake.cli.options import add_executor_options, add_json, add_out
+from rockgrasp_drake.cli.options import add_json, add_out, add_pool_options
 from rockgrasp_drake.cli.registry import Experiment, Part, register_experiment
 
 
 def _add_toy(which) -> None:
     p = which.add_parser("toy", help="a toy experiment: the squares of --n numbers")
     p.add_argument("--n", type=int, default=3)
-    add_executor_options(p, "numbers")
+    add_pool_options(p, "numbers")
     add_out(p)
     add_json(p)
     p.set_defaults(func=_run_toy)

@@ -3,7 +3,7 @@
 Speed is measured here, never in unit tests. Each benchmark reports what it compares with, and
 checks that the fast answer equals its reference. One module per benchmark: :mod:`.planner`,
 :mod:`.knn` (``knn`` and ``knn-scaled``), :mod:`.optimizer`, :mod:`.episode`, :mod:`.robot`,
-:mod:`.executors`, and :mod:`.summary` (``bench all`` and its Markdown table). Two more are run
+:mod:`.pools`, and :mod:`.summary` (``bench all`` and its Markdown table). Two more are run
 as ``python -m rockgrasp_drake.benchmarks.<name>`` on synthetic data: :mod:`.planner_parts` (the
 planner's parts and its agreement over every opening) and :mod:`.knn_indexes` (approximate and
 tree k-NN indexes against the exact search). The results are kept in ``BENCHMARKS.md``.

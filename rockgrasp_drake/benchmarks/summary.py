@@ -3,10 +3,10 @@ Markdown table that ``BENCHMARKS.md`` keeps."""
 
 from rockgrasp_drake.benchmarks.driver import bench_driver
 from rockgrasp_drake.benchmarks.episode import bench_episode
-from rockgrasp_drake.benchmarks.executors import bench_executors
 from rockgrasp_drake.benchmarks.knn import bench_knn, bench_knn_scaled
 from rockgrasp_drake.benchmarks.optimizer import bench_optimizer
 from rockgrasp_drake.benchmarks.planner import bench_planner
+from rockgrasp_drake.benchmarks.pools import bench_executors
 from rockgrasp_drake.benchmarks.robot import bench_robot
 from rockgrasp_drake.description.scenario import Scenario
 

@@ -77,7 +77,7 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
 
         return bench_driver(scenario, detector(args.examples), seed=args.seed)
     if args.which == "executors":
-        from rockgrasp_drake.benchmarks.executors import bench_executors
+        from rockgrasp_drake.benchmarks.pools import bench_executors
 
         return bench_executors(scenario, grasps=args.grasps or 200, seed=args.seed)
     if args.which == "planner":

@@ -10,7 +10,7 @@ from pathlib import Path
 from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     examples_path,
-    executor,
+    pool,
     scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
@@ -140,7 +140,7 @@ def _episode_runs(args: argparse.Namespace, name: str, default_scenario: Path):
         piles=args.piles,
         seed=args.seed,
         max_actions=args.max_actions,
-        executor=executor(args),
+        pool=pool(args),
         record=not args.no_record,
     )
 

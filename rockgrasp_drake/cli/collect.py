@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import argparse
 
-from rockgrasp_drake.cli.inputs import executor, scenario_arg
+from rockgrasp_drake.cli.inputs import pool, scenario_arg
 from rockgrasp_drake.cli.options import (
-    add_executor_options,
     add_grasps,
     add_json,
     add_max_opening,
     add_out,
     add_piles,
+    add_pool_options,
     add_scenario,
     add_seed,
 )
@@ -31,7 +31,7 @@ def add_collect(sub) -> None:
     add_grasps(p, 2000, help="grasps per pile (2000)")
     add_seed(p)
     add_out(p, "the .npz to write")
-    add_executor_options(p, "piles")
+    add_pool_options(p, "piles")
     add_max_opening(p, examples=False)
     add_json(p)
     p.set_defaults(func=_cmd_collect)
@@ -47,6 +47,6 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
         piles=args.piles,
         grasps=args.grasps,
         seed=args.seed,
-        executor=executor(args),
+        pool=pool(args),
         max_opening=args.max_opening,
     )

@@ -3,7 +3,7 @@ folder, then ``rockgrasp report`` on it.
 
 Each part of the set (the registry's, :func:`rockgrasp_drake.cli.registry.full_set`) runs as
 its own command would (``rockgrasp experiment <name> …``) into ``DIR/<folder>``, with the
-executor options given here: the experiments of episodes and trials resume where they stopped,
+work pool's options given here: the experiments of episodes and trials resume where they stopped,
 and each part can be rerun alone. The questions of a budget are answered by decision trials on
 the same settled states (in evaluations, in model seconds, against the planner's cost, and on an
 object family the detector never saw, ``diagrams/stone_pile.yaml``), checked against Figure 6's
@@ -16,7 +16,7 @@ import argparse
 import sys
 
 from rockgrasp_drake.cli.inputs import check_output_folder
-from rockgrasp_drake.cli.options import add_executor_options, add_json, add_no_record, add_out
+from rockgrasp_drake.cli.options import add_json, add_no_record, add_out, add_pool_options
 from rockgrasp_drake.cli.registry import full_set, report_order
 from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
 
@@ -53,7 +53,7 @@ def add_full_set(which) -> None:
         action="store_true",
         help="print the commands the set would run, one a line, and run nothing",
     )
-    add_executor_options(p, "work items of each experiment")
+    add_pool_options(p, "work items of each experiment")
     add_no_record(p, "experiment")
     add_json(p)
     p.set_defaults(func=_cmd_all)

@@ -109,8 +109,8 @@ def examples_path(examples: Path | None, max_opening: float = MAX_OPENING) -> Pa
     return path
 
 
-def executor(args: argparse.Namespace):
-    """The executor of ``--executor``, ``--workers`` and ``--address``."""
-    from rockgrasp_drake.core.executors import make_executor
+def pool(args: argparse.Namespace):
+    """The work pool of ``--executor``, ``--workers`` and ``--address``."""
+    from rockgrasp_drake.core.pools import make_pool
 
-    return make_executor(args.executor, workers=args.workers, address=args.address)
+    return make_pool(args.executor, workers=args.workers, address=args.address)

@@ -218,7 +218,7 @@ def add_max_actions(p, default: int, help: str) -> None:
     p.add_argument("--max-actions", type=max_actions_type, default=default, help=help)
 
 
-def add_executor_options(p, what: str) -> None:
+def add_pool_options(p, what: str) -> None:
     """``--workers``, ``--executor``, ``--address``: how the job's ``what`` are run."""
     p.add_argument("--workers", type=_workers_type, default=1, help=f"{what} run in parallel (1)")
     p.add_argument(
@@ -376,7 +376,7 @@ def add_episode_options(p, piles: int, max_actions: int, examples: bool = True) 
     add_piles(p, piles)
     add_seed(p)
     add_max_actions(p, max_actions, f"actions per episode at most ({max_actions})")
-    add_executor_options(p, "episodes")
+    add_pool_options(p, "episodes")
     if examples:
         add_examples(p)
     add_no_record(p, "episode")

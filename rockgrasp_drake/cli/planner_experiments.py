@@ -9,16 +9,16 @@ import argparse
 from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     detector,
-    executor,
+    pool,
     scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
     add_examples,
-    add_executor_options,
     add_grasps,
     add_json,
     add_out,
     add_piles,
+    add_pool_options,
     add_scenario,
     add_seed,
     int_in,
@@ -41,7 +41,7 @@ def add_table1(which) -> None:
     add_seed(t1)
     add_examples(t1)
     t1.add_argument("--k", type=int_in(1, 1000), default=None, help="neighbours (default 10)")
-    add_executor_options(t1, "piles")
+    add_pool_options(t1, "piles")
     add_out(t1)
     add_json(t1)
     t1.set_defaults(func=_cmd_table1)
@@ -61,7 +61,7 @@ def _cmd_table1(args: argparse.Namespace) -> dict:
             piles=args.piles,
             grasps=args.grasps,
             seed=args.seed,
-            executor=executor(args),
+            pool=pool(args),
         )
 
 
@@ -79,7 +79,7 @@ def add_fig5(which) -> None:
     f5.add_argument("--rotations", type=int_in(2, 1000), default=100, help="rotations m (100)")
     add_seed(f5)
     add_examples(f5)
-    add_executor_options(f5, "piles")
+    add_pool_options(f5, "piles")
     add_out(f5)
     add_json(f5)
     f5.set_defaults(func=_cmd_fig5)
@@ -100,7 +100,7 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
             starts=args.starts,
             rotations=args.rotations,
             seed=args.seed,
-            executor=executor(args),
+            pool=pool(args),
         )
 
 
@@ -112,7 +112,7 @@ def add_knn_params(which) -> None:
         "clouds) and score k by leave-one-pile-out: RMSE and rate of overlap of the top 5 %.",
     )
     add_examples(kp, help="a collection (.npz)", required=True)
-    add_executor_options(kp, "cell sizes")
+    add_pool_options(kp, "cell sizes")
     add_out(kp)
     add_json(kp)
     kp.set_defaults(func=_cmd_knn_params)
@@ -125,4 +125,4 @@ def _cmd_knn_params(args: argparse.Namespace) -> dict:
         raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
     check_output_folder(args.out, "knn_params.md")
     with OutputLock(args.out, "--out"):
-        return run_knn_params(args.examples, args.out, executor=executor(args))
+        return run_knn_params(args.examples, args.out, pool=pool(args))

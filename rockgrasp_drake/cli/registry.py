@@ -26,7 +26,7 @@ from rockgrasp_drake.core.paths import DIAGRAMS_DIR
 @dataclass(frozen=True)
 class Part:
     """One part of ``rockgrasp experiment all``: the experiment run into ``DIR/folder`` with
-    ``args`` after its name (``{out}`` in them is ``DIR``); ``--out``, the executor options and
+    ``args`` after its name (``{out}`` in them is ``DIR``); ``--out``, the work pool's options and
     ``--no-record`` are the set's."""
 
     folder: str

@@ -12,18 +12,18 @@ from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     detector,
     examples_path,
-    executor,
     load_scenario_arg,
+    pool,
     scenario_arg,
 )
 from rockgrasp_drake.cli.options import (
     add_examples,
-    add_executor_options,
     add_json,
     add_max_opening,
     add_no_record,
     add_out,
     add_piles,
+    add_pool_options,
     add_scenario,
     add_seed,
     add_selectors_argument,
@@ -68,7 +68,7 @@ def add_agreement(which) -> None:
         "choose hold",
     )
     add_examples(ag)
-    add_executor_options(ag, "blocks of trials")
+    add_pool_options(ag, "blocks of trials")
     add_no_record(ag, "example")
     add_out(ag)
     add_json(ag)
@@ -89,7 +89,7 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,
-            executor=executor(args),
+            pool=pool(args),
             record=not args.no_record,
             max_opening=args.max_opening,
             deciles=None if args.deciles is None else tuple(args.deciles),
@@ -193,7 +193,7 @@ def add_decisions(which) -> None:
         "before each action (each with its episode's scenario), not on fresh drops",
     )
     add_examples(de)
-    add_executor_options(de, "states")
+    add_pool_options(de, "states")
     add_out(de)
     add_json(de)
     de.set_defaults(func=_cmd_decisions)
@@ -251,7 +251,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             memo_dir=args.memo_dir,
             episodes=args.episodes,
             states_from=args.states_from,
-            executor=executor(args),
+            pool=pool(args),
         )
     if args.json:
         return result
@@ -314,7 +314,7 @@ def add_physics(which) -> None:
     )
     add_seed(ph)
     add_examples(ph)
-    add_executor_options(ph, "blocks of trials")
+    add_pool_options(ph, "blocks of trials")
     add_out(ph)
     add_json(ph)
     ph.set_defaults(func=_cmd_physics)
@@ -339,5 +339,5 @@ def _cmd_physics(args: argparse.Namespace) -> dict:
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,
-            executor=executor(args),
+            pool=pool(args),
         )

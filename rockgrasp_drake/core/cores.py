@@ -2,7 +2,7 @@
 k-NN search (:class:`rockgrasp_drake.numerics.learning.knn.KnnRegressor`).
 
 A process alone on the machine uses every core it may run on. One of several worker processes
-(:mod:`rockgrasp_drake.core.executors`) gets its share instead, set once when the worker starts by
+(:mod:`rockgrasp_drake.core.pools`) gets its share instead, set once when the worker starts by
 :func:`limit_compute_threads`, as joblib does for its workers: otherwise 2 workers on 2 cores
 would each run a BLAS, a numba and a k-NN thread per core, which take turns, and OpenBLAS's idle
 threads spin while they wait for work. (A 4-pile ``collect`` on 2 workers spends little time in

@@ -7,7 +7,7 @@ same command skips the cells already done (an interrupted experiment resumes) an
 experiment's tables can always be rebuilt from those files. A stored summary of the same cell
 made with other parameters (another ``--max-actions``, a changed scenario or example set) is
 refused, naming the folder to remove to start afresh, rather than overwritten or mixed in. Cells
-run on an :mod:`~rockgrasp_drake.core.executors` executor (local processes or Ray), each with its
+run on an :mod:`~rockgrasp_drake.core.pools` work pool (local processes or Ray), each with its
 own Drake diagram; the results do not depend on what ran them (every random draw comes from the
 cell's seed).
 
@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from rockgrasp_drake.core.errors import InputError, SelectorFault
-from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, incomplete
 from rockgrasp_drake.core.outputs import atomic_write_bytes, atomic_write_text, refuse_other_run
+from rockgrasp_drake.core.pools import ItemFailure, LocalPool, incomplete
 from rockgrasp_drake.core.progress import print_progress
 from rockgrasp_drake.description.scenario import Scenario, scenario_from_yaml, scenario_yaml
 from rockgrasp_drake.experiments.stored_items import scenario_digest
@@ -89,7 +89,7 @@ _detectors: dict = {}
 
 def run_cell(cell: EpisodeCell, out_dir: Path) -> dict | SelectorFault:
     """Run one cell's episode (in this process) and write its summary; returns it. A user's
-    selector plugin that fails is returned, not raised, and nothing is written: an executor
+    selector plugin that fails is returned, not raised, and nothing is written: a pool
     retries what raises (a plugin's fault would fail the same way again) and reports it as a
     failed item, where :func:`run_cells` is to stop with it (it pickles, for worker
     processes)."""
@@ -217,16 +217,16 @@ def run_cells(
     cells: list[EpisodeCell],
     out_dir: Path,
     *,
-    executor=None,
+    pool=None,
     progress: Callable[[str], None] = print_progress,
 ) -> dict[str, dict]:
     """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
-    ``executor`` (default: this process). Progress: one line per finished cell. Raises
+    ``pool`` (default: this process). Progress: one line per finished cell. Raises
     :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` after the rest finished if some cells
     kept failing, and a cell's :class:`~rockgrasp_drake.core.errors.SelectorFault` at once (the
     cells still running are stopped)."""
     out_dir = Path(out_dir)
-    executor = executor or LocalExecutor(1)
+    pool = pool or LocalPool(1)
     results: dict[str, dict] = {}
     todo = []
     for cell in cells:
@@ -238,7 +238,7 @@ def run_cells(
     if len(results):
         progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
     failures = []
-    finished = executor.run(run_cell, [(c.key, (c, out_dir)) for c in todo])
+    finished = pool.run(run_cell, [(c.key, (c, out_dir)) for c in todo])
     try:
         _gather(finished, results, failures, len(cells), progress)
     finally:

@@ -61,10 +61,8 @@ def knn_params_cell(examples_path: str, cell: float, ks: tuple[int, ...]) -> lis
     ]
 
 
-def run_knn_params(
-    examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, executor=None
-) -> dict:
-    """Score every (cell, k) on a collection (each cell size a work item of ``executor``);
+def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, pool=None) -> dict:
+    """Score every (cell, k) on a collection (each cell size a work item of ``pool``);
     write knn_params.md/.csv and a plot."""
     import matplotlib
 
@@ -81,7 +79,7 @@ def run_knn_params(
         [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells],
         out_dir,
         {"examples": dataset_fingerprint(examples), "ks": list(ks)},
-        executor=executor,
+        pool=pool,
         what="cell",
         describe=lambda key, r: f"cell {r[0]['cell_m'] * 100:g} cm",
     )

@@ -1,7 +1,7 @@
-"""An experiment's work items (its piles, its grid sizes ...) run on an executor and kept.
+"""An experiment's work items (its piles, its grid sizes ...) run on a work pool and kept.
 
 Each item's result is stored in ``<out>/items`` under the experiment's fingerprint (the
-parameters its results depend on, :class:`~rockgrasp_drake.core.executors.ResultStore`), so an
+parameters its results depend on, :class:`~rockgrasp_drake.core.pools.ResultStore`), so an
 interrupted experiment resumes where it stopped and a folder of another run is refused.
 """
 
@@ -11,7 +11,7 @@ import hashlib
 from collections.abc import Callable
 from pathlib import Path
 
-from rockgrasp_drake.core.executors import LocalExecutor, ResultStore, gather, run_stored
+from rockgrasp_drake.core.pools import LocalPool, ResultStore, gather, run_stored
 from rockgrasp_drake.core.progress import Progress
 
 __all__ = ["run_items", "scenario_digest"]
@@ -29,17 +29,17 @@ def run_items(
     out_dir: Path,
     fingerprint: dict,
     *,
-    executor=None,
+    pool=None,
     what: str,
     describe: Callable[[str, object], str],
 ) -> dict:
     """Every item's result by key: ``work(*args)`` for each ``(key, args)`` of ``items`` not
-    stored yet, on ``executor`` (default: this process, one item at a time), each reported on a
+    stored yet, on ``pool`` (default: this process, one item at a time), each reported on a
     progress bar named ``experiment`` (``describe(key, result)``). The store's fingerprint is
     ``{"experiment": experiment, **fingerprint}``; raises
     :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` naming ``what`` items if some
     kept failing."""
-    executor = executor or LocalExecutor(1)
+    pool = pool or LocalPool(1)
     store = ResultStore(Path(out_dir) / "items", {"experiment": experiment, **fingerprint})
     with Progress(len(items), experiment) as bar:
-        return gather(run_stored(executor, work, items, store), bar, what, describe)
+        return gather(run_stored(pool, work, items, store), bar, what, describe)

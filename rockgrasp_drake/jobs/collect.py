@@ -31,7 +31,6 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from rockgrasp_drake.core.errors import InputError
-from rockgrasp_drake.core.executors import LocalExecutor, gather
 from rockgrasp_drake.core.outputs import (
     OutputLock,
     atomic_write,
@@ -39,6 +38,7 @@ from rockgrasp_drake.core.outputs import (
     check_output,
     refuse_other_run,
 )
+from rockgrasp_drake.core.pools import LocalPool, gather
 from rockgrasp_drake.core.progress import Progress
 from rockgrasp_drake.core.seeding import rng_for
 from rockgrasp_drake.description.scenario import Scenario
@@ -222,7 +222,7 @@ def _collect_part(
     parts: str,
     max_opening: float = MAX_OPENING,
 ) -> dict:
-    """One work item, run where the executor puts it: pile ``index`` into ``parts``. The
+    """One work item, run where the pool puts it: pile ``index`` into ``parts``. The
     scenario travels as YAML (Drake's config structs do not pickle)."""
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
     t0 = time.perf_counter()
@@ -245,11 +245,11 @@ def collect(
     grasps: int = 2000,
     seed: int = 0,
     spec: GridSpec | None = None,
-    executor=None,
+    pool=None,
     max_opening: float = MAX_OPENING,
 ) -> dict:
     """Collect ``piles`` × ``grasps`` examples into ``out``, labelled by the planner with its
-    sweep up to ``max_opening``: each pile is a work item of the ``executor`` (default: this
+    sweep up to ``max_opening``: each pile is a work item of the ``pool`` (default: this
     process) whose files land in ``out``'s parts folder as it finishes, so an interrupted
     collection resumes; the same seed gives the same examples whatever ran the piles."""
     if piles < 1 or grasps < 1:
@@ -259,12 +259,10 @@ def collect(
     check_collect_outputs(out)
     sweep_up_to(max_opening)  # a bad width is refused before any pile is settled
     with OutputLock(out, "--out"):
-        return _collect(
-            scenario, out, piles, grasps, seed, spec, executor or LocalExecutor(1), max_opening
-        )
+        return _collect(scenario, out, piles, grasps, seed, spec, pool or LocalPool(1), max_opening)
 
 
-def _collect(scenario, out, piles, grasps, seed, spec, executor, max_opening) -> dict:
+def _collect(scenario, out, piles, grasps, seed, spec, pool, max_opening) -> dict:
     parts = parts_dir(out)
     parts.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -288,7 +286,7 @@ def _collect(scenario, out, piles, grasps, seed, spec, executor, max_opening) ->
                     )
                 )
         gather(
-            executor.run(_collect_part, todo),
+            pool.run(_collect_part, todo),
             bar,
             "pile",
             lambda key, r: f"{key}: {grasps} grasps in {r['seconds']:.1f} s",

@@ -16,9 +16,9 @@ import sys
 from pathlib import Path
 
 from rockgrasp_drake.core.cache import cache_dir
-from rockgrasp_drake.core.executors import LocalExecutor
 from rockgrasp_drake.core.outputs import OutputLock
 from rockgrasp_drake.core.paths import REPO_ROOT
+from rockgrasp_drake.core.pools import LocalPool
 from rockgrasp_drake.core.provenance import package_versions
 from rockgrasp_drake.description.scenario import default_scenario_path, load_scenario
 from rockgrasp_drake.jobs.collect import clouds_path, collect, refeaturize
@@ -149,6 +149,6 @@ def _build_default_examples(path: Path, spec: GridSpec, max_opening: float) -> N
         seed=0,
         spec=spec,
         # Piles in parallel on every core: the same examples whatever runs them.
-        executor=LocalExecutor(min(os.cpu_count() or 1, DEFAULT_PILES)),
+        pool=LocalPool(min(os.cpu_count() or 1, DEFAULT_PILES)),
         max_opening=max_opening,
     )

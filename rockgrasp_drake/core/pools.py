@@ -2,16 +2,16 @@
 machine's cores or on a Ray cluster, with bounded retries.
 
 An item is ``(key, args)``; ``fn(*args)`` must be a module-level function (it is sent to another
-process) that writes its own result atomically and returns a small summary. The executor yields
+process) that writes its own result atomically and returns a small summary. The pool yields
 ``(key, summary)`` as items finish, or ``(key, ItemFailure)`` for an item that failed ``retries
 + 1`` times (the others still run). Whatever ran an item, its result is the same: every random
 draw comes from the item's seed and key.
 
-* :class:`LocalExecutor` — ``workers`` processes (fresh interpreters, ``spawn``); a worker that
+* :class:`LocalPool` — ``workers`` processes (fresh interpreters, ``spawn``); a worker that
   dies (killed, out of memory) only costs its item an attempt, and a worker whose parent dies
   (even by SIGKILL, which no handler sees) ends itself within a second (a few, if it is still
   starting up) instead of running on as an orphan on every core (:class:`_ParentBoundProcess`).
-* :class:`RayExecutor` — the same items as Ray tasks on ``address`` (a running cluster) or on a
+* :class:`RayPool` — the same items as Ray tasks on ``address`` (a running cluster) or on a
   local one started for the job (``pip install 'rockgrasp-drake[ray]'``).
 
 Each worker's BLAS, numba kernels and k-NN search use its share of the cores (a Ray task: the one
@@ -44,7 +44,7 @@ from rockgrasp_drake.core.cores import limit_compute_threads, share_of_cores
 from rockgrasp_drake.core.errors import IncompleteWorkError, InputError
 from rockgrasp_drake.core.outputs import atomic_write_text, refuse_other_run
 
-EXECUTORS = ("local", "ray")
+POOLS = ("local", "ray")
 #: CPUs a Ray task reserves (Ray's default), and so the threads its kernels use.
 RAY_TASK_CPUS = 1
 #: How often a local worker checks that its parent is still alive (the portable fallback).
@@ -143,7 +143,7 @@ class _ParentBoundSpawnContext(multiprocessing.context.SpawnContext):
     Process = _ParentBoundProcess
 
 
-class LocalExecutor:
+class LocalPool:
     """Items on ``workers`` local processes (inline when ``workers`` is 1)."""
 
     def __init__(self, workers: int = 1, retries: int = 1) -> None:
@@ -244,7 +244,7 @@ def _end_children() -> None:
             child.join(1.0)
 
 
-class RayExecutor:
+class RayPool:
     """Items as Ray tasks: on the cluster at ``address``, or a local one of ``workers`` CPUs."""
 
     def __init__(self, address: str | None = None, workers: int = 1, retries: int = 1) -> None:
@@ -312,15 +312,15 @@ def gather(results, bar, what: str, describe: Callable[[str, object], str]) -> d
     return done
 
 
-def make_executor(
+def make_pool(
     name: str = "local", *, workers: int = 1, address: str | None = None, retries: int = 1
 ):
-    """The executor called ``name`` (:data:`EXECUTORS`)."""
+    """The work pool called ``name`` (:data:`POOLS`)."""
     if name == "local":
-        return LocalExecutor(workers, retries)
+        return LocalPool(workers, retries)
     if name == "ray":
-        return RayExecutor(address, workers, retries)
-    raise InputError(f"--executor {name!r}", f"one of {', '.join(EXECUTORS)}")
+        return RayPool(address, workers, retries)
+    raise InputError(f"--executor {name!r}", f"one of {', '.join(POOLS)}")
 
 
 def _encode(value):
@@ -382,8 +382,8 @@ class Kept:
     value: object
 
 
-def run_stored(executor, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
-    """Like ``executor.run``, but items already in ``store`` are read back (as :class:`Kept`,
+def run_stored(pool, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
+    """Like ``pool.run``, but items already in ``store`` are read back (as :class:`Kept`,
     which :func:`gather` unwraps), and each new result is stored as it arrives, so an
     interrupted job resumes. Every stored item is checked before any new one runs (a folder of
     another run is refused at once)."""
@@ -395,7 +395,7 @@ def run_stored(executor, fn: Callable, items: list[tuple[str, tuple]], store: Re
         else:
             done.append((key, Kept(stored)))
     yield from done
-    for key, result in executor.run(fn, todo):
+    for key, result in pool.run(fn, todo):
         if not isinstance(result, ItemFailure):
             store.save(key, result)
         yield key, result

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rockgrasp_drake.core.executors import LocalExecutor, RayExecutor
+from rockgrasp_drake.core.pools import LocalPool, RayPool
 from rockgrasp_drake.description.scenario import Scenario
 from rockgrasp_drake.jobs.collect import collect
 from rockgrasp_drake.numerics.learning.dataset import load_dataset
@@ -22,14 +22,14 @@ def bench_executors(
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, make in (
-            ("local_1", lambda: LocalExecutor(1)),
-            (f"local_{workers}", lambda: LocalExecutor(workers)),
-            (f"ray_{workers}", lambda: RayExecutor(workers=workers)),
+            ("local_1", lambda: LocalPool(1)),
+            (f"local_{workers}", lambda: LocalPool(workers)),
+            (f"ray_{workers}", lambda: RayPool(workers=workers)),
         ):
             t0 = time.perf_counter()
-            executor = make()
+            pool = make()
             out = Path(tmp) / f"{name}.npz"
-            collect(scenario, out, piles=piles, grasps=grasps, seed=seed, executor=executor)
+            collect(scenario, out, piles=piles, grasps=grasps, seed=seed, pool=pool)
             runs[name] = (time.perf_counter() - t0, load_dataset(out))
             if name.startswith("ray"):
                 import ray

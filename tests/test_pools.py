@@ -12,7 +12,7 @@ import pytest
 from conftest import rock_pile_file
 
 from rockgrasp_drake.core.cores import usable_cores
-from rockgrasp_drake.core.executors import ItemFailure, LocalExecutor, RayExecutor
+from rockgrasp_drake.core.pools import ItemFailure, LocalPool, RayPool
 from rockgrasp_drake.jobs.collect import collect, parts_dir
 from rockgrasp_drake.numerics.learning.dataset import load_dataset
 
@@ -46,14 +46,14 @@ def die_once(marker: str, x: int) -> int:
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_local_executor_retries_and_reports_failures_while_the_rest_finish(tmp_path, workers):
-    executor = LocalExecutor(workers, retries=1)
+    pool = LocalPool(workers, retries=1)
     items = [
         ("a", (square, 3)),
         ("b", (fail_once, str(tmp_path / f"b{workers}"), 5)),
         ("c", (always_fail, 7)),
         ("d", (square, 4)),
     ]
-    out = dict(executor.run(_apply, [(k, args) for k, args in items]))
+    out = dict(pool.run(_apply, [(k, args) for k, args in items]))
     assert out["a"] == 9 and out["d"] == 16
     assert out["b"] == 105  # retried once
     assert isinstance(out["c"], ItemFailure)
@@ -79,7 +79,7 @@ def threads_in_use(_: int) -> tuple[int, list[int], int]:
 @pytest.mark.skipif(usable_cores() < 2, reason="needs 2 cores to share")
 def test_each_worker_uses_its_share_of_the_cores():
     share = usable_cores() // 2
-    out = dict(LocalExecutor(2).run(threads_in_use, [("a", (0,)), ("b", (1,))]))
+    out = dict(LocalPool(2).run(threads_in_use, [("a", (0,)), ("b", (1,))]))
     for knn_threads, blas, numba_threads in out.values():
         assert knn_threads == share and numba_threads == share
         assert blas and all(n == share for n in blas)
@@ -87,19 +87,19 @@ def test_each_worker_uses_its_share_of_the_cores():
 
 @pytest.mark.slow
 def test_a_dying_worker_costs_its_item_one_attempt(tmp_path):
-    executor = LocalExecutor(2, retries=1)
+    pool = LocalPool(2, retries=1)
     items = [("x", (die_once, str(tmp_path / "x"), 3)), ("y", (square, 5))]
-    out = dict(executor.run(_apply, items))
+    out = dict(pool.run(_apply, items))
     assert out == {"x": -3, "y": 25}
 
 
 @pytest.mark.slow
 def test_ray_collect_equals_local_collect(small_scenario, tmp_path):
     local = collect(small_scenario, tmp_path / "local.npz", piles=2, grasps=12, seed=5)
-    ray_executor = RayExecutor(workers=2)
+    ray_pool = RayPool(workers=2)
     try:
         remote = collect(
-            small_scenario, tmp_path / "ray.npz", piles=2, grasps=12, seed=5, executor=ray_executor
+            small_scenario, tmp_path / "ray.npz", piles=2, grasps=12, seed=5, pool=ray_pool
         )
     finally:
         import ray
