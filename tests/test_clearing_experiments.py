@@ -187,3 +187,27 @@ def test_scenario_text_and_physics_reach_the_episodes_of_fig6(tmp_path, small_ex
         scenario = scenario_from_yaml(stored["cell"]["scenario"])
         assert scenario.pile.count == 2
         assert scenario.plant_config.time_step == pytest.approx(0.002)  # the reference's
+
+
+def test_success_by_rocks_left_counts_each_action_at_the_pile_size_it_faced():
+    """A worked episode of 3 rocks: a lift (3 left), a failed close (2 left), a lift (2), an
+    unexecuted grasp (1 left, a failure), a lift (1)."""
+    from rockgrasp_drake.experiments.clearing import rocks_left_rows
+
+    def action(success, delivered):
+        judged = {"success": success, "delivered": delivered}
+        return {"referee": None if success is None else judged}
+
+    episode = {
+        "objects": 3,
+        "actions_detail": [
+            action(True, 1), action(False, 0), action(True, 1), action(None, 0), action(True, 1),
+        ],
+    }  # fmt: skip
+    rows = {r["rocks_left"]: r for r in rocks_left_rows({"ges at 8 evaluations": [episode]})}
+    assert set(rows) == {"1", "2", "3", "last 3"}
+    assert (rows["3"]["actions"], rows["3"]["success"]) == (1, 1.0)
+    assert (rows["2"]["actions"], rows["2"]["success"]) == (2, 0.5)
+    assert (rows["1"]["actions"], rows["1"]["success"]) == (2, 0.5)
+    assert (rows["last 3"]["actions"], rows["last 3"]["success"]) == (5, 0.6)
+    assert rows["last 3"]["ci95_low"] < 0.6 < rows["last 3"]["ci95_high"]

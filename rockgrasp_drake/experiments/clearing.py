@@ -97,6 +97,64 @@ def _pile_row(summary: dict) -> dict:
     }
 
 
+#: The pile sizes the end of a clearing is split into: each of the last three rocks alone, then
+#: the middle and the start of an 11-rock pile.
+ROCKS_LEFT_GROUPS = ((1, 1), (2, 2), (3, 3), (4, 6), (7, 99))
+
+
+def _actions_by_rocks_left(summaries: list[dict]) -> list[tuple[int, bool]]:
+    """Every action of ``summaries`` as (objects not yet in a bin before it, success); an
+    action the arm could not execute is a failed action, as in the episodes' success rate."""
+    actions = []
+    for summary in summaries:
+        left = int(summary["objects"])
+        for action in summary.get("actions_detail", []):
+            judged = action.get("referee") or {}
+            actions.append((left, bool(judged.get("success"))))
+            left -= int(judged.get("delivered") or 0)
+    return actions
+
+
+def rocks_left_rows(levels: dict[str, list[dict]]) -> list[dict]:
+    """Success per action by the objects left (:data:`ROCKS_LEFT_GROUPS`, and the last three
+    together), each with its Wilson interval, for each level (its label: its episodes)."""
+    rows = []
+    for label, summaries in levels.items():
+        actions = _actions_by_rocks_left(summaries)
+        groups = [*ROCKS_LEFT_GROUPS, (1, 3)]
+        for lo, hi in groups:
+            chosen = [ok for left, ok in actions if lo <= left <= hi]
+            if not chosen:
+                continue
+            name = str(lo) if lo == hi else f"{lo}-{hi}" if hi < 99 else f"{lo}+"
+            name = "last 3" if (lo, hi) == (1, 3) else name
+            rows.append(
+                {
+                    "level": label,
+                    "rocks_left": name,
+                    "actions": len(chosen),
+                    **rate_columns(sum(chosen), len(chosen)),
+                }
+            )
+    return rows
+
+
+def write_rocks_left(out_dir: Path, name: str, levels: dict[str, list[dict]]) -> None:
+    """``<name>_rocks_left.md/.csv``: the end of a clearing made visible
+    (:func:`rocks_left_rows`)."""
+    write_table(
+        out_dir,
+        f"{name}_rocks_left",
+        rocks_left_rows(levels),
+        title="Success per action by the objects left in the pile",
+        notes="rocks_left: the objects not yet delivered to a bin before the action (the last "
+        "rock is 1); last 3: the last three together. An action the arm could not execute "
+        "counts as failed, as in the episodes' success rate; 95 % Wilson intervals over "
+        "actions (an episode's actions are not independent: read them as a lower bound on "
+        "the uncertainty).",
+    )
+
+
 def _median_evaluations(summaries: list[dict]) -> float:
     """The median number of planner evaluations a choice made, over every action of the
     episodes: what a budget bought (in seconds, it depends on the method's own overhead)."""
@@ -171,6 +229,7 @@ def run_fig4(out_dir: Path, runs: EpisodeRuns | None = None) -> dict:
         f"{max_actions} actions each. Success = actions that lifted an object / actions.",
         paper_rows=read_paper("figure4_planner_regular_objects"),
     )
+    write_rocks_left(out_dir, "fig4", {"facets": [results[c.key] for c in cells]})
     return {"rows": rows, "success": total["success"], "out": str(out_dir)}
 
 
@@ -265,6 +324,8 @@ def run_fig6(
     summaries = _run_levels("fig6", levels, out_dir, examples_path, runs)
     rows, summary_rows, by_level = _fig6_rows(plan, summaries, budget_mode == "time", clock)
     write_table(out_dir, "fig6_piles", rows, title="Figure 6, per pile")
+    names = [f"{method} at {label}" for method, label in by_level]
+    write_rocks_left(out_dir, "fig6", dict(zip(names, summaries, strict=True)))
     paired = paired_rows(by_level, selectors)
     _write_fig6(out_dir, summary_rows, paired, runs, budget_mode == "time", clock)
     return {"rows": summary_rows, "paired": paired, "out": str(out_dir)}
@@ -440,6 +501,8 @@ def run_budget_sweep(
     ]
     summaries = _run_levels("sweep", levels, out_dir, examples_path, runs)
     rows, by_level = _sweep_rows(levels, summaries, in_time, clock)
+    names = [f"{lv.selector} at {_sweep_label(lv, clock)}" for lv in levels]
+    write_rocks_left(out_dir, "sweep", dict(zip(names, summaries, strict=True)))
     paired = paired_rows(by_level, selectors)
     _write_sweep(out_dir, rows, paired, runs, selectors, in_time, clock)
     return {"rows": rows, "paired": paired, "out": str(out_dir)}
