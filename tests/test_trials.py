@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from rockgrasp_drake.core.errors import InputError
 from rockgrasp_drake.description.models import HAND_PROXIMAL_LIMITS
 from rockgrasp_drake.jobs.episode import bins_of, hand_proximal_indices, run_episode
 from rockgrasp_drake.jobs.trials import TrialBench
@@ -47,6 +48,33 @@ def test_a_trial_is_what_the_same_grasp_does_in_a_full_episode(one_rock):
     assert first["outcome"] == trial.robot_outcome
     assert first["referee"]["success"] and first["referee"]["lifted"] == trial.lifted
     assert summary["end_reason"] == "cleared"
+
+
+@pytest.mark.slow
+def test_a_trial_from_the_pregrasp_pose_lifts_as_from_home_in_less_simulated_time(one_rock):
+    """Started at the pre-grasp pose (the arm placed at the end of its transit, the hand
+    preshaped), the lone rock's grasp is lifted as from home; the transit it skipped is its
+    shortest move (MIN_SEGMENT_S), everything after it the same script; a trial of either start
+    repeats exactly (the pile and the arm planner's draws restored)."""
+    from rockgrasp_drake.robot.execution.arm_motion import MIN_SEGMENT_S
+
+    _, bench, good = one_rock
+    home = bench.try_grasp(good.grasp, good.plan)
+    pregrasp = bench.try_grasp(good.grasp, good.plan, start="pregrasp")
+    assert (pregrasp.outcome, pregrasp.robot_outcome, pregrasp.lifted) == ("success", "success", 1)
+    np.testing.assert_allclose(pregrasp.hand_q, home.hand_q, atol=0.05)
+    executor = bench.episode.executor
+    script = executor.state(
+        executor.GetMyContextFromRoot(bench.simulator.get_context())
+    ).action_script
+    transit = script.segments[0]
+    assert transit.name == "to_pregrasp"
+    assert transit.path.duration == pytest.approx(MIN_SEGMENT_S)
+    assert pregrasp.sim_s < home.sim_s - 1.0
+    again = bench.try_grasp(good.grasp, good.plan, start="pregrasp")
+    np.testing.assert_array_equal(again.hand_q, pregrasp.hand_q)
+    with pytest.raises(InputError, match="start 'bin'"):
+        bench.try_grasp(good.grasp, good.plan, start="bin")
 
 
 def test_robot_and_referee_agree_on_an_empty_close(one_rock):

@@ -19,7 +19,8 @@ from rockgrasp_drake.cli.options import (
 from rockgrasp_drake.core.outputs import OutputLock, atomic_write_text
 
 BENCHMARKS = (
-    "all", "planner", "knn", "knn-scaled", "optimizer", "episode", "robot", "driver", "executors",
+    "all", "planner", "knn", "knn-scaled", "optimizer", "episode", "robot", "driver", "trial",
+    "executors",
 )  # fmt: skip
 
 
@@ -76,6 +77,10 @@ def _cmd_bench(args: argparse.Namespace) -> dict:
         from rockgrasp_drake.benchmarks.driver import bench_driver
 
         return bench_driver(scenario, detector(args.examples), seed=args.seed)
+    if args.which == "trial":
+        from rockgrasp_drake.benchmarks.trial_start import bench_trial_start
+
+        return bench_trial_start(scenario, detector(args.examples), seed=args.seed)
     if args.which == "executors":
         from rockgrasp_drake.benchmarks.pools import bench_executors
 

@@ -28,14 +28,17 @@ from rockgrasp_drake.jobs.episode import advance_episode, build_episode
 from rockgrasp_drake.jobs.scene import initialize_scene
 from rockgrasp_drake.numerics.grasp import Grasp
 from rockgrasp_drake.robot.choice import NoCandidate, Selection
+from rockgrasp_drake.robot.execution.arm_motion import MotionError
 from rockgrasp_drake.robot.perception.perceive import Perception, perceive, workspace_of
-from rockgrasp_drake.robot.planning.hand_closing import GraspPlan
+from rockgrasp_drake.robot.planning.hand_closing import GraspPlan, preshape_angle
 from rockgrasp_drake.robot.selection import SelectorConfig
 from rockgrasp_drake.station.build import set_object_poses
 from rockgrasp_drake.station.pile import settle
 from rockgrasp_drake.station.resting import RestingObjects
 from rockgrasp_drake.systems.records import ExecutorStatus
 
+#: Where a trial's arm starts: at home, or at the pre-grasp pose (:meth:`TrialBench.try_grasp`).
+TRIAL_STARTS = ("home", "pregrasp")
 #: The physical outcome classes of a trial (judged at the end of ``hold``); a grasp the arm
 #: could not execute is ``no_ik`` or ``collision`` instead, not a physical outcome.
 PHYSICAL_OUTCOMES = ("success", "empty_grasp", "slipped", "physics_fault")
@@ -220,16 +223,37 @@ class TrialBench:
         self.perception = other.perception
         self._saved = context.Clone()
 
-    def try_grasp(self, grasp: Grasp, plan: GraspPlan | None, predicted: float = float("nan")):
+    def try_grasp(
+        self,
+        grasp: Grasp,
+        plan: GraspPlan | None,
+        predicted: float = float("nan"),
+        *,
+        start: str = "home",
+    ):
         """Execute ``grasp`` (as planned by ``plan``) from the settled pile: a
-        :class:`TrialOutcome`. The pile is restored first, so trials do not depend on order."""
+        :class:`TrialOutcome`. The pile is restored first, so trials do not depend on order.
+
+        ``start`` ``"home"`` runs the whole action from the arms at home, as an episode does;
+        ``"pregrasp"`` places the arm that will grasp at the end of its transit, the pre-grasp
+        pose (its hand preshaped), and runs the action from there: the transit, about 5 of a
+        trial's 8.5 simulated seconds, touches nothing the grasp meets (the path is checked
+        free of the pile, and the pile is locked at rest while the arm is away). ``bench
+        trial`` measures what it saves and shows, on the same grasps, that the outcomes agree."""
+        if start not in TRIAL_STARTS:
+            raise InputError(f"start {start!r}", f"one of {', '.join(TRIAL_STARTS)}")
         context = self.simulator.get_mutable_context()
         context.SetTimeStateAndParametersFrom(self._saved)
         self.simulator.Initialize()
         executor = self.episode.executor
         executor_context = executor.GetMyMutableContextFromRoot(context)
         selector_context = self._selector.GetMyMutableContextFromRoot(context)
-        self._selector.set_selection(selector_context, selection_of(grasp, plan, predicted))
+        selection = selection_of(grasp, plan, predicted)
+        self._selector.set_selection(selector_context, selection)
+        executor.motion.restart_draws()
+        if start == "pregrasp":
+            self._place_at_pregrasp(context, selection)
+            executor.motion.restart_draws()  # the action planned from there as from home
         executor.start(executor_context)
         t0 = context.get_time()
         resting = (
@@ -258,6 +282,30 @@ class TrialBench:
             hand_q=self.hand_positions(arm, context),
             sim_s=context.get_time() - t0,
         )
+
+    def _place_at_pregrasp(self, context, selection: Selection) -> None:
+        """The arm the executor would take for ``selection``, at the end of its transit to the
+        pre-grasp pose with its hand preshaped, at rest, and the executor told so. A grasp
+        that neither arm can reach is left to the executor, which says so from home."""
+        executor = self.episode.executor
+        executor_context = executor.GetMyMutableContextFromRoot(context)
+        arms_q = list(executor.state(executor_context).arms_q)
+        try:
+            script = executor.plan_script(selection, arms_q, context.get_time())
+        except MotionError:
+            return
+        transit = script.segments[0]
+        q_pre = transit.path.q(transit.end_time)
+        plant = self.station.plant
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        arm = self.scenario.arms[script.arm]
+        preshape = preshape_angle(selection.grasp.opening)
+        hand_q = executor.motion.hand_joint_values(script.arm, preshape)
+        for name, q in ((arm.wam, q_pre), (arm.hand, hand_q)):
+            instance = plant.GetModelInstanceByName(name)
+            plant.SetPositions(plant_context, instance, q)
+            plant.SetVelocities(plant_context, instance, np.zeros(plant.num_velocities(instance)))
+        executor.place_arm(executor_context, script.arm, q_pre, transit.hand_q)
 
     def hand_positions(self, arm: str, context) -> np.ndarray:
         """The joint angles of the hand of ``arm`` (a WAM's or a hand's model name)."""

@@ -238,6 +238,27 @@ class GraspExecutor(LeafSystem):
                 self._state, dataclasses.replace(st, mode="request", ready_at=t, since=t)
             )
 
+    @property
+    def motion(self):
+        """The arms' motion planner (:class:`~rockgrasp_drake.robot.execution.arm_motion.
+        ArmMotionPlanner`) the executor plans its actions with."""
+        return self._motion
+
+    def place_arm(self, context, arm: int, q: np.ndarray, hand_q: np.ndarray) -> None:
+        """Before :meth:`start`: arm ``arm`` is at joints ``q`` and its hand's actuators at
+        ``hand_q``, not at home (a trial that starts at the pre-grasp pose,
+        :class:`~rockgrasp_drake.jobs.trials.TrialBench`); the executor holds them there and
+        plans its action from there, as it knows its own joints."""
+        st = self.state(context)
+        if st.mode != "paused":
+            raise RuntimeError("place_arm: the executor has started; place the arm before")
+        arms_q, hands_q = list(st.arms_q), list(st.hands_q)
+        arms_q[arm] = np.asarray(q, dtype=float).copy()
+        hands_q[arm] = np.asarray(hand_q, dtype=float).copy()
+        context.SetAbstractState(
+            self._state, dataclasses.replace(st, arms_q=tuple(arms_q), hands_q=tuple(hands_q))
+        )
+
     def abort(self, context, reason: str, detail: str) -> None:
         """The simulation failed: record the action in progress (if any) as a failure with
         ``reason`` and ``detail``, and end the episode with ``reason``. The records so far are
@@ -346,8 +367,42 @@ class GraspExecutor(LeafSystem):
             t_start=t,
         )
         started = time.perf_counter()
+        try:
+            script = self.plan_script(selection, list(st.arms_q), t)
+        except MotionError as failure:
+            record = dataclasses.replace(
+                record,
+                outcome="failure",
+                reason=failure.reason,
+                detail=str(failure),
+                planning_s=time.perf_counter() - started,
+                t_end=t,
+            )
+            log_outcome(self._recording, record, str(failure), t, st.records)
+            return dataclasses.replace(
+                st, mode="request", records=(*st.records, record), ready_at=t, since=t
+            )
+        record = dataclasses.replace(
+            record,
+            arm=self._arm_names[script.arm][0],
+            planning_s=time.perf_counter() - started,
+        )
+        log_plan(self._recording, script, record, t, self._motion.X_WP)
+        return dataclasses.replace(
+            st,
+            mode="acting",
+            script=script,
+            action_script=script,
+            checkpoint=0,
+            action=record,
+            held_after_lift=False,
+        )
+
+    def plan_script(self, selection: Selection, arms_q: list[np.ndarray], t: float):
+        """The script of ``selection``'s grasp from the arms at ``arms_q``, starting at ``t``:
+        the arm on the grasp's side first (its base is nearer), then the other. Raises the first
+        arm's :class:`~rockgrasp_drake.robot.execution.arm_motion.MotionError` if neither can."""
         contact = np.asarray(selection.grasp.contact)
-        # The arm on the grasp's side first (its base is nearer), then the other.
         order = sorted(
             range(len(self._arm_names)),
             key=lambda i: np.linalg.norm(
@@ -357,43 +412,18 @@ class GraspExecutor(LeafSystem):
         failure = None
         for arm in order:
             try:
-                script = plan_action(
+                return plan_action(
                     self._motion,
                     arm,
                     selection.grasp,
                     selection.plan,
-                    list(st.arms_q),
+                    arms_q,
                     self._bins[self._arm_bin[arm]],
                     t,
                 )
             except MotionError as err:
                 failure = failure or err
-                continue
-            record = dataclasses.replace(
-                record, arm=self._arm_names[arm][0], planning_s=time.perf_counter() - started
-            )
-            log_plan(self._recording, script, record, t, self._motion.X_WP)
-            return dataclasses.replace(
-                st,
-                mode="acting",
-                script=script,
-                action_script=script,
-                checkpoint=0,
-                action=record,
-                held_after_lift=False,
-            )
-        record = dataclasses.replace(
-            record,
-            outcome="failure",
-            reason=failure.reason,
-            detail=str(failure),
-            planning_s=time.perf_counter() - started,
-            t_end=t,
-        )
-        log_outcome(self._recording, record, str(failure), t, st.records)
-        return dataclasses.replace(
-            st, mode="request", records=(*st.records, record), ready_at=t, since=t
-        )
+        raise failure
 
     def _judge(self, context, st: ExecutorState, t: float) -> ExecutorState:
         """At each segment's end: what the hand senses decides (see the module docstring)."""

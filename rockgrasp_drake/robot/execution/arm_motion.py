@@ -228,6 +228,12 @@ class ArmMotionPlanner:
             q[self._joint_index[i]] = arm.home
         self._q_nominal = q
 
+    def restart_draws(self) -> None:
+        """Draw the inverse kinematics' random starts afresh from the seed, as at construction:
+        a grasp trial restores its pile and starts here too, so its paths do not depend on the
+        trials before it."""
+        self._calls = 0
+
     @property
     def num_arms(self) -> int:
         return len(self._arms)
