@@ -78,7 +78,7 @@ def test_finished_cells_are_read_back_not_rerun(tmp_path):
         stored = {"successes": i, "actions": 3, "cell": asdict(cell)}
         path.write_text(json.dumps({**stored, "parameters": cell_parameters(cell)}))
     lines = []
-    results = run_cells(cells, tmp_path, pool=LocalPool(2), progress=lines.append)
+    results = run_cells(cells, tmp_path, work_pool=LocalPool(2), progress=lines.append)
     assert list(results) == ["a", "b"]
     assert [r["successes"] for r in results.values()] == [0, 1]
     assert "2 of 2 episodes already done" in lines[0]

@@ -484,7 +484,7 @@ def test_an_experiment_stops_at_a_plugins_fault_and_stores_nothing_for_it(
 ) -> None:
     cell = _cell("mine", one_rock, small_examples, f"{plugin_file}:RaisesKey")
     with pytest.raises(SelectorFault, match="propose\\(\\) raised KeyError: 'missing'"):
-        run_cells([cell], tmp_path, pool=LocalPool(1, retries=1), progress=lambda _: None)
+        run_cells([cell], tmp_path, work_pool=LocalPool(1, retries=1), progress=lambda _: None)
     assert not result_path(tmp_path, cell).exists()
 
 
@@ -497,7 +497,7 @@ def test_an_experiment_counts_a_physics_fault_as_an_episodes_outcome(
 
     monkeypatch.setattr(episode_module, "advance", failing)
     cell = _cell("ges", one_rock, small_examples, "ges")
-    results = run_cells([cell], tmp_path, pool=LocalPool(1), progress=lambda _: None)
+    results = run_cells([cell], tmp_path, work_pool=LocalPool(1), progress=lambda _: None)
     assert results["ges"]["robot_end_reason"] == "physics_fault"
     assert result_path(tmp_path, cell).is_file()
 

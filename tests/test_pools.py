@@ -99,7 +99,7 @@ def test_ray_collect_equals_local_collect(small_scenario, tmp_path):
     ray_pool = RayPool(workers=2)
     try:
         remote = collect(
-            small_scenario, tmp_path / "ray.npz", piles=2, grasps=12, seed=5, pool=ray_pool
+            small_scenario, tmp_path / "ray.npz", piles=2, grasps=12, seed=5, work_pool=ray_pool
         )
     finally:
         import ray

@@ -27,9 +27,9 @@ def bench_executors(
             (f"ray_{workers}", lambda: RayPool(workers=workers)),
         ):
             t0 = time.perf_counter()
-            pool = make()
+            work_pool = make()
             out = Path(tmp) / f"{name}.npz"
-            collect(scenario, out, piles=piles, grasps=grasps, seed=seed, pool=pool)
+            collect(scenario, out, piles=piles, grasps=grasps, seed=seed, work_pool=work_pool)
             runs[name] = (time.perf_counter() - t0, load_dataset(out))
             if name.startswith("ray"):
                 import ray

@@ -10,8 +10,8 @@ from pathlib import Path
 from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     examples_path,
-    pool,
     scenario_arg,
+    work_pool,
 )
 from rockgrasp_drake.cli.options import (
     add_budget_clock,
@@ -140,7 +140,7 @@ def _episode_runs(args: argparse.Namespace, name: str, default_scenario: Path):
         piles=args.piles,
         seed=args.seed,
         max_actions=args.max_actions,
-        pool=pool(args),
+        work_pool=work_pool(args),
         record=not args.no_record,
     )
 

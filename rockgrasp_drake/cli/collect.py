@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from rockgrasp_drake.cli.inputs import pool, scenario_arg
+from rockgrasp_drake.cli.inputs import scenario_arg, work_pool
 from rockgrasp_drake.cli.options import (
     add_grasps,
     add_json,
@@ -47,6 +47,6 @@ def _cmd_collect(args: argparse.Namespace) -> dict:
         piles=args.piles,
         grasps=args.grasps,
         seed=args.seed,
-        pool=pool(args),
+        work_pool=work_pool(args),
         max_opening=args.max_opening,
     )

@@ -109,7 +109,7 @@ def examples_path(examples: Path | None, max_opening: float = MAX_OPENING) -> Pa
     return path
 
 
-def pool(args: argparse.Namespace):
+def work_pool(args: argparse.Namespace):
     """The work pool of ``--executor``, ``--workers`` and ``--address``."""
     from rockgrasp_drake.core.pools import make_pool
 

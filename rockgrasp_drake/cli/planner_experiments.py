@@ -9,8 +9,8 @@ import argparse
 from rockgrasp_drake.cli.inputs import (
     check_output_folder,
     detector,
-    pool,
     scenario_arg,
+    work_pool,
 )
 from rockgrasp_drake.cli.options import (
     add_examples,
@@ -61,7 +61,7 @@ def _cmd_table1(args: argparse.Namespace) -> dict:
             piles=args.piles,
             grasps=args.grasps,
             seed=args.seed,
-            pool=pool(args),
+            work_pool=work_pool(args),
         )
 
 
@@ -100,7 +100,7 @@ def _cmd_fig5(args: argparse.Namespace) -> dict:
             starts=args.starts,
             rotations=args.rotations,
             seed=args.seed,
-            pool=pool(args),
+            work_pool=work_pool(args),
         )
 
 
@@ -125,4 +125,4 @@ def _cmd_knn_params(args: argparse.Namespace) -> dict:
         raise InputError(f"--examples {args.examples}", "an existing .npz written by collect")
     check_output_folder(args.out, "knn_params.md")
     with OutputLock(args.out, "--out"):
-        return run_knn_params(args.examples, args.out, pool=pool(args))
+        return run_knn_params(args.examples, args.out, work_pool=work_pool(args))

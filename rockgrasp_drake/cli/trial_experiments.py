@@ -13,8 +13,8 @@ from rockgrasp_drake.cli.inputs import (
     detector,
     examples_path,
     load_scenario_arg,
-    pool,
     scenario_arg,
+    work_pool,
 )
 from rockgrasp_drake.cli.options import (
     add_examples,
@@ -89,7 +89,7 @@ def _cmd_agreement(args: argparse.Namespace) -> dict:
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,
-            pool=pool(args),
+            work_pool=work_pool(args),
             record=not args.no_record,
             max_opening=args.max_opening,
             deciles=None if args.deciles is None else tuple(args.deciles),
@@ -251,7 +251,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             memo_dir=args.memo_dir,
             episodes=args.episodes,
             states_from=args.states_from,
-            pool=pool(args),
+            work_pool=work_pool(args),
         )
     if args.json:
         return result
@@ -339,5 +339,5 @@ def _cmd_physics(args: argparse.Namespace) -> dict:
             piles=args.piles,
             trials=args.trials,
             seed=args.seed,
-            pool=pool(args),
+            work_pool=work_pool(args),
         )

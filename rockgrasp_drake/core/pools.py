@@ -382,8 +382,8 @@ class Kept:
     value: object
 
 
-def run_stored(pool, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
-    """Like ``pool.run``, but items already in ``store`` are read back (as :class:`Kept`,
+def run_stored(work_pool, fn: Callable, items: list[tuple[str, tuple]], store: ResultStore):
+    """Like ``work_pool.run``, but items already in ``store`` are read back (as :class:`Kept`,
     which :func:`gather` unwraps), and each new result is stored as it arrives, so an
     interrupted job resumes. Every stored item is checked before any new one runs (a folder of
     another run is refused at once)."""
@@ -395,7 +395,7 @@ def run_stored(pool, fn: Callable, items: list[tuple[str, tuple]], store: Result
         else:
             done.append((key, Kept(stored)))
     yield from done
-    for key, result in pool.run(fn, todo):
+    for key, result in work_pool.run(fn, todo):
         if not isinstance(result, ItemFailure):
             store.save(key, result)
         yield key, result

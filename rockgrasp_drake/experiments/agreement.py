@@ -313,7 +313,7 @@ def run_agreement(
     piles: int = 5,
     trials: int = 200,
     seed: int = 0,
-    pool=None,
+    work_pool=None,
     record: bool = True,
     max_opening: float = MAX_OPENING,
     deciles: tuple[int, ...] | None = None,
@@ -345,7 +345,7 @@ def run_agreement(
         items,
         out_dir,
         fingerprint,
-        pool=pool,
+        work_pool=work_pool,
         what="block",
         describe=lambda key, r: (
             f"{key}: {sum(x['success'] for x in r['rows'])}/{len(r['rows'])} held"

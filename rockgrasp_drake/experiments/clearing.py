@@ -178,7 +178,7 @@ class EpisodeRuns:
     piles: int
     seed: int = 0
     max_actions: int = 40
-    pool: object = None
+    work_pool: object = None
     record: bool = True
 
 
@@ -209,7 +209,7 @@ def run_fig4(out_dir: Path, runs: EpisodeRuns | None = None) -> dict:
         )
         for i in range(piles)
     ]
-    results = run_cells(cells, out_dir, pool=runs.pool)
+    results = run_cells(cells, out_dir, work_pool=runs.work_pool)
     rows = [{"pile": i + 1, **_pile_row(results[c.key])} for i, c in enumerate(cells)]
     total = {
         "pile": "total",
@@ -298,7 +298,7 @@ def _run_levels(
         for i in range(runs.piles)  # pile by pile: an interrupted run holds whole pairs
         for level in levels
     ]
-    results = run_cells([cell for _, cell in planned], out_dir, pool=runs.pool)
+    results = run_cells([cell for _, cell in planned], out_dir, work_pool=runs.work_pool)
     # A level named twice (the same selector and budget) gets the cells of both.
     return [[results[cell.key] for lv, cell in planned if lv == level] for level in levels]
 

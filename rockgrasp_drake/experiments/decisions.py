@@ -487,7 +487,7 @@ def run_decisions(
     memo_dir: Path | None = None,
     episodes: Path | None = None,
     states_from: Path | None = None,
-    pool=None,
+    work_pool=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring), every level of
     ``questions`` on each, into ``out_dir``: in evaluations decisions.md/.csv with every
@@ -530,7 +530,7 @@ def run_decisions(
         items,
         out_dir,
         fingerprint,
-        pool=pool,
+        work_pool=work_pool,
         what="state",
         describe=lambda key, r: (
             f"{key} ({r['objects']} objects): {r['decisions']} decisions, "

@@ -217,16 +217,16 @@ def run_cells(
     cells: list[EpisodeCell],
     out_dir: Path,
     *,
-    pool=None,
+    work_pool=None,
     progress: Callable[[str], None] = print_progress,
 ) -> dict[str, dict]:
     """Every cell's summary by key: read from ``out_dir`` when done before, else run on the
-    ``pool`` (default: this process). Progress: one line per finished cell. Raises
+    ``work_pool`` (default: this process). Progress: one line per finished cell. Raises
     :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` after the rest finished if some cells
     kept failing, and a cell's :class:`~rockgrasp_drake.core.errors.SelectorFault` at once (the
     cells still running are stopped)."""
     out_dir = Path(out_dir)
-    pool = pool or LocalPool(1)
+    work_pool = work_pool or LocalPool(1)
     results: dict[str, dict] = {}
     todo = []
     for cell in cells:
@@ -238,7 +238,7 @@ def run_cells(
     if len(results):
         progress(f"  {len(results)} of {len(cells)} episodes already done in {out_dir}")
     failures = []
-    finished = pool.run(run_cell, [(c.key, (c, out_dir)) for c in todo])
+    finished = work_pool.run(run_cell, [(c.key, (c, out_dir)) for c in todo])
     try:
         _gather(finished, results, failures, len(cells), progress)
     finally:

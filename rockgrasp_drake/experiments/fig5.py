@@ -143,11 +143,11 @@ def run_fig5(
     n_random: int = 2000,
     seed: int = 0,
     methods: tuple[str, ...] = METHODS,
-    pool=None,
+    work_pool=None,
 ) -> dict:
     """Regenerate Figure 5(d, e, f) on ``piles`` unseen piles × ``starts`` k-NN starting points.
 
-    Each pile is a work item of ``pool`` (default: this process, one pile at a time: the
+    Each pile is a work item of ``work_pool`` (default: this process, one pile at a time: the
     time axis of 5(f) is measured planner time)."""
     for method in methods:  # a name the registry does not know is said here, before any pile
         if not selector_class(method).budgeted:
@@ -172,7 +172,7 @@ def run_fig5(
             "n_random": n_random,
             "methods": list(methods),
         },
-        pool=pool,
+        work_pool=work_pool,
         what="pile",
         describe=lambda key, r: f"{key}: f* = {max(r['best']):.3f} over {starts} starts",
     )

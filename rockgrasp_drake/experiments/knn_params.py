@@ -61,8 +61,10 @@ def knn_params_cell(examples_path: str, cell: float, ks: tuple[int, ...]) -> lis
     ]
 
 
-def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, pool=None) -> dict:
-    """Score every (cell, k) on a collection (each cell size a work item of ``pool``);
+def run_knn_params(
+    examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, work_pool=None
+) -> dict:
+    """Score every (cell, k) on a collection (each cell size a work item of ``work_pool``);
     write knn_params.md/.csv and a plot."""
     import matplotlib
 
@@ -79,7 +81,7 @@ def run_knn_params(examples_path: Path, out_dir: Path, *, cells=CELLS_M, ks=KS, 
         [(f"cell {cell}", (str(examples_path), cell, tuple(ks))) for cell in cells],
         out_dir,
         {"examples": dataset_fingerprint(examples), "ks": list(ks)},
-        pool=pool,
+        work_pool=work_pool,
         what="cell",
         describe=lambda key, r: f"cell {r[0]['cell_m'] * 100:g} cm",
     )

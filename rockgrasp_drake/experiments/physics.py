@@ -163,7 +163,7 @@ def run_physics(
     piles: int = 5,
     trials: int = 40,
     seed: int = 0,
-    pool=None,
+    work_pool=None,
 ) -> dict:
     """The same grasp trials under the reference physics and each of ``candidates`` (see the
     module docstring): physics.md and .csv tables in ``out_dir``."""
@@ -193,7 +193,7 @@ def run_physics(
         items,
         out_dir,
         fingerprint,
-        pool=pool,
+        work_pool=work_pool,
         what="block",
         describe=partial(_describe_block, labels=labels),
     )

@@ -29,17 +29,17 @@ def run_items(
     out_dir: Path,
     fingerprint: dict,
     *,
-    pool=None,
+    work_pool=None,
     what: str,
     describe: Callable[[str, object], str],
 ) -> dict:
     """Every item's result by key: ``work(*args)`` for each ``(key, args)`` of ``items`` not
-    stored yet, on ``pool`` (default: this process, one item at a time), each reported on a
+    stored yet, on ``work_pool`` (default: this process, one item at a time), each reported on a
     progress bar named ``experiment`` (``describe(key, result)``). The store's fingerprint is
     ``{"experiment": experiment, **fingerprint}``; raises
     :class:`~rockgrasp_drake.core.errors.IncompleteWorkError` naming ``what`` items if some
     kept failing."""
-    pool = pool or LocalPool(1)
+    work_pool = work_pool or LocalPool(1)
     store = ResultStore(Path(out_dir) / "items", {"experiment": experiment, **fingerprint})
     with Progress(len(items), experiment) as bar:
-        return gather(run_stored(pool, work, items, store), bar, what, describe)
+        return gather(run_stored(work_pool, work, items, store), bar, what, describe)

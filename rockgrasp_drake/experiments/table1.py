@@ -146,11 +146,11 @@ def run_table1(
     piles: int = 5,
     grasps: int = 2000,
     seed: int = 0,
-    pool=None,
+    work_pool=None,
 ) -> dict:
     """Evaluate the detector on ``piles`` unseen piles: table1.md/.csv, maps, a recording.
 
-    Each pile is a work item of ``pool`` (default: this process, one pile at a time, which
+    Each pile is a work item of ``work_pool`` (default: this process, one pile at a time, which
     keeps the timings comparable with the paper's single CPU)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -167,7 +167,7 @@ def run_table1(
             "grasps": grasps,
             "centres": "inside the walls, support surface included",
         },
-        pool=pool,
+        work_pool=work_pool,
         what="pile",
         describe=lambda key, r: f"{key}: r.o. {r['row']['rate_of_overlap']:.0%}",
     )

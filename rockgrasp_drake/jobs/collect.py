@@ -245,11 +245,11 @@ def collect(
     grasps: int = 2000,
     seed: int = 0,
     spec: GridSpec | None = None,
-    pool=None,
+    work_pool=None,
     max_opening: float = MAX_OPENING,
 ) -> dict:
     """Collect ``piles`` × ``grasps`` examples into ``out``, labelled by the planner with its
-    sweep up to ``max_opening``: each pile is a work item of the ``pool`` (default: this
+    sweep up to ``max_opening``: each pile is a work item of the ``work_pool`` (default: this
     process) whose files land in ``out``'s parts folder as it finishes, so an interrupted
     collection resumes; the same seed gives the same examples whatever ran the piles."""
     if piles < 1 or grasps < 1:
@@ -259,10 +259,12 @@ def collect(
     check_collect_outputs(out)
     sweep_up_to(max_opening)  # a bad width is refused before any pile is settled
     with OutputLock(out, "--out"):
-        return _collect(scenario, out, piles, grasps, seed, spec, pool or LocalPool(1), max_opening)
+        return _collect(
+            scenario, out, piles, grasps, seed, spec, work_pool or LocalPool(1), max_opening
+        )
 
 
-def _collect(scenario, out, piles, grasps, seed, spec, pool, max_opening) -> dict:
+def _collect(scenario, out, piles, grasps, seed, spec, work_pool, max_opening) -> dict:
     parts = parts_dir(out)
     parts.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -286,7 +288,7 @@ def _collect(scenario, out, piles, grasps, seed, spec, pool, max_opening) -> dic
                     )
                 )
         gather(
-            pool.run(_collect_part, todo),
+            work_pool.run(_collect_part, todo),
             bar,
             "pile",
             lambda key, r: f"{key}: {grasps} grasps in {r['seconds']:.1f} s",

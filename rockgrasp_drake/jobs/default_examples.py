@@ -149,6 +149,6 @@ def _build_default_examples(path: Path, spec: GridSpec, max_opening: float) -> N
         seed=0,
         spec=spec,
         # Piles in parallel on every core: the same examples whatever runs them.
-        pool=LocalPool(min(os.cpu_count() or 1, DEFAULT_PILES)),
+        work_pool=LocalPool(min(os.cpu_count() or 1, DEFAULT_PILES)),
         max_opening=max_opening,
     )
