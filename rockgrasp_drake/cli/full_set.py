@@ -21,7 +21,7 @@ from rockgrasp_drake.cli.registry import full_set, report_order
 from rockgrasp_drake.core.errors import IncompleteWorkError, one_line
 
 #: What the set costs, as last measured (the report gives each part's wall time).
-FULL_SET_TIME = "About 5 hours on 2 cores, most of it the decision trials and Figure 6."
+FULL_SET_TIME = "About 5.5 hours on 2 cores, most of it the decision trials and Figure 6."
 
 
 def add_full_set(which) -> None:
