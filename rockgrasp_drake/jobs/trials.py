@@ -236,10 +236,10 @@ class TrialBench:
 
         ``start`` ``"home"`` runs the whole action from the arms at home, as an episode does;
         ``"pregrasp"`` places the arm that will grasp at the end of its transit, the pre-grasp
-        pose (its hand preshaped), and runs the action from there: the transit, about 5 of a
-        trial's 8.5 simulated seconds, touches nothing the grasp meets (the path is checked
-        free of the pile, and the pile is locked at rest while the arm is away). ``bench
-        trial`` measures what it saves and shows, on the same grasps, that the outcomes agree."""
+        pose (its hand preshaped), and runs the action from there: the transit (a median trial
+        simulates 5.7 s from home, 3.6 s from the pre-grasp pose) touches nothing the grasp
+        meets, its path checked free of the pile. ``bench trial`` measures what it saves and
+        how often, on the same grasps, the two starts end alike (BENCHMARKS.md)."""
         if start not in TRIAL_STARTS:
             raise InputError(f"start {start!r}", f"one of {', '.join(TRIAL_STARTS)}")
         context = self.simulator.get_mutable_context()
