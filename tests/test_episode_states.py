@@ -97,8 +97,9 @@ def test_decision_trials_start_from_a_seeded_sample_of_the_episodes_states(
     from rockgrasp_drake.robot.detector import GraspDetector
 
     total = sum(len(decision_states(p)[0]) for p in _episodes(fig6_folder))
-    two = episode_states(fig6_folder, 2, seed=3)
-    every = episode_states(fig6_folder, total, seed=3)
+    two, digest = episode_states(fig6_folder, 2, seed=3)
+    every, same_digest = episode_states(fig6_folder, total, seed=3)
+    assert digest == same_digest  # a run that grows keeps its stored states
     assert [s["source"] for s in two] == [s["source"] for s in every[:2]]
     assert len({s["source"] for s in every}) == total
     with pytest.raises(InputError, match="found"):
@@ -122,3 +123,13 @@ def test_decision_trials_start_from_a_seeded_sample_of_the_episodes_states(
     by_source = {s["source"]: s["objects"] for s in every}
     assert all(s["objects"] == by_source[s["source"]] for s in stored)
     assert result["cost"]["decisions"] == 2
+    grown = run_decisions(
+        load_scenario(default_scenario_path()),
+        GraspDetector.from_file(small_examples),
+        fig6_folder / "decisions",
+        questions=Questions(methods=("ges",), budgets=(2,), budgets_s=(), curve_costs=()),
+        states=3,
+        seed=3,
+        states_from=fig6_folder,
+    )
+    assert grown["cost"]["states"] == 3  # the first two read back, one more decided

@@ -272,13 +272,14 @@ class StateMemo:
         atomic_write_text(self.path, json.dumps(data, sort_keys=True))
 
 
-def episode_states(folder: Path, count: int, seed: int) -> list[dict]:
+def episode_states(folder: Path, count: int, seed: int) -> tuple[list[dict], str]:
     """``count`` of the states the episodes in ``folder`` (a Figure 6 folder, or its
     ``episodes``) faced before each action (:func:`~rockgrasp_drake.experiments.episodes.
     decision_states`), a sample seeded by ``seed`` from all of them, in the sample's order (so
-    a larger ``count`` keeps the smaller one's states). Each is a dict: ``source`` (episode and
-    action), ``scenario`` (the episode's, as YAML), ``X_WB`` (the objects' poses) and
-    ``objects`` (those not yet delivered to a bin, the pile's size)."""
+    a larger ``count`` keeps the smaller one's states), and a digest of all of them and their
+    scenarios (what a run's stored states must match, whatever its ``count``). Each state is a
+    dict: ``source`` (episode and action), ``scenario`` (the episode's, as YAML), ``X_WB`` (the
+    objects' poses) and ``objects`` (those not yet delivered to a bin, the pile's size)."""
     given = Path(folder)
     folder = given / "episodes" if (given / "episodes").is_dir() else given
     every = []
@@ -313,7 +314,11 @@ def episode_states(folder: Path, count: int, seed: int) -> list[dict]:
             "fewer --states",
         )
     order = np.random.default_rng(seed).permutation(len(every))
-    return [every[i] for i in order[:count]]
+    digest = hashlib.sha256()
+    for state in every:
+        digest.update(state["source"].encode() + state["scenario"].encode())
+        digest.update(np.ascontiguousarray(state["X_WB"], dtype=float).tobytes())
+    return [every[i] for i in order[:count]], digest.hexdigest()[:16]
 
 
 def _state_key(
@@ -515,15 +520,16 @@ def run_decisions(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     memo_folder = str(memo_dir or out_dir / "memo") if memo else None
-    starts = None if states_from is None else episode_states(states_from, states, seed)
+    starts = None
+    if states_from is not None:
+        starts, every_digest = episode_states(states_from, states, seed)
     items, fingerprint = _state_items(scenario, detector, seed, states, levels, shared, memo)
     items = [
         (key, (*args, memo_folder, None if starts is None else starts[i]))
         for i, (key, args) in enumerate(items)
     ]
-    if starts is not None:
-        fingerprint["states_from"] = [start["source"] for start in starts]
-        fingerprint["scenario"] = scenario_digest("".join(s["scenario"] for s in starts))
+    if starts is not None:  # the episodes' states and scenarios, not the drops'
+        fingerprint["scenario"] = every_digest
     done = run_items(
         "decisions",
         decide_state,
