@@ -167,6 +167,47 @@ def test_a_later_run_on_the_same_states_reuses_the_memo_folder(
     assert shared["cost"]["physics_executions"] < alone["cost"]["physics_executions"] == 6
 
 
+@pytest.mark.slow
+def test_trials_from_the_pregrasp_pose_keep_their_own_memo_and_store(
+    tmp_path: Path, small_examples: Path
+) -> None:
+    """--trial-start pregrasp on the same state and memo folder: the same choices (a trial's
+    start does not change what is chosen), executed again under their own memo key rather
+    than read from the trials from home; a folder of one start refuses a run of the other."""
+    from rockgrasp_drake.experiments.decisions import Questions, run_decisions
+    from rockgrasp_drake.robot.detector import GraspDetector
+
+    scenario = load_scenario(default_scenario_path())
+    detector = GraspDetector.from_file(small_examples)
+    questions = Questions(methods=("ges",), budgets=(2,), budgets_s=(), curve_costs=())
+    memo = tmp_path / "memo"
+    runs = {}
+    for start in ("home", "pregrasp"):
+        runs[start] = run_decisions(
+            scenario, detector, tmp_path / start, questions=questions, states=1,
+            memo_dir=memo, trial_start=start,
+        )  # fmt: skip
+        assert runs[start]["cost"]["physics_executions"] == 1
+    assert len(list(memo.glob("state_*.json"))) == 2
+    stored = {
+        start: json.loads(next((tmp_path / start / "items").glob("*.json")).read_text())
+        for start in runs
+    }
+    home, pregrasp = (stored[s]["result"]["levels"]["ges@2"] for s in ("home", "pregrasp"))
+    assert home["grasp"] == pregrasp["grasp"]
+    if home["outcome"] in ("no_ik", "collision"):  # unreachable from either start
+        assert pregrasp["outcome"] == home["outcome"]
+    else:
+        assert pregrasp["outcome"] in ("success", "empty_grasp", "slipped")
+    assert stored["pregrasp"]["fingerprint"]["trial_start"] == "pregrasp"
+    assert "trial_start" not in stored["home"]["fingerprint"]
+    with pytest.raises(InputError, match="trial_start"):
+        run_decisions(
+            scenario, detector, tmp_path / "home", questions=questions, states=1,
+            memo_dir=memo, trial_start="pregrasp",
+        )  # fmt: skip
+
+
 def test_a_difference_is_turned_around_when_its_pair_is_stored_the_other_way() -> None:
     from rockgrasp_drake.experiments.decisions import difference
 

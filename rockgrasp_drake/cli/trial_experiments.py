@@ -192,6 +192,13 @@ def add_decisions(which) -> None:
         help="a Figure 6 folder: decide on a seeded sample of the states its episodes faced "
         "before each action (each with its episode's scenario), not on fresh drops",
     )
+    de.add_argument(
+        "--trial-start",
+        choices=["home", "pregrasp"],
+        default="home",
+        help="where each execution's arm starts: home (as in an episode, the default) or the "
+        "pre-grasp pose (the transit skipped; bench trial compares the two)",
+    )
     add_examples(de)
     add_pool_options(de, "states")
     add_out(de)
@@ -251,6 +258,7 @@ def _cmd_decisions(args: argparse.Namespace) -> dict:
             memo_dir=args.memo_dir,
             episodes=args.episodes,
             states_from=args.states_from,
+            trial_start=args.trial_start,
             work_pool=work_pool(args),
         )
     if args.json:

@@ -57,7 +57,7 @@ from rockgrasp_drake.experiments.report import plot_png, write_table
 from rockgrasp_drake.experiments.stored_items import run_items, scenario_digest
 from rockgrasp_drake.experiments.trials_vs_episodes import compare, episode_actions
 from rockgrasp_drake.jobs.collect import pile_seed
-from rockgrasp_drake.jobs.trials import PHYSICAL_OUTCOMES, TrialBench
+from rockgrasp_drake.jobs.trials import PHYSICAL_OUTCOMES, TRIAL_STARTS, TrialBench
 from rockgrasp_drake.numerics.grasp import Grasp
 from rockgrasp_drake.numerics.optimization.model_clock import (
     OWN_PLANNER_S,
@@ -322,17 +322,24 @@ def episode_states(folder: Path, count: int, seed: int) -> tuple[list[dict], str
 
 
 def _state_key(
-    scenario: Scenario, detector: GraspDetector, config: dict, X_WB: np.ndarray | None = None
+    scenario: Scenario,
+    detector: GraspDetector,
+    config: dict,
+    X_WB: np.ndarray | None = None,
+    trial_start: str = "home",
 ) -> str:
     """What a state's proposals and outcomes depend on: its pile (its drop, or the poses it
-    starts from) and physics, the detector and the search's sizes (not the selector, budget,
-    clock or planner cost, which a memo spans)."""
+    starts from) and physics, the detector, the search's sizes and where a trial starts (not
+    the selector, budget, clock or planner cost, which a memo spans). The start is in the key
+    only when it is not home, so the memos of trials from home keep their keys."""
     search = {k: v for k, v in config.items() if k not in ("budget_clock", "planner_cost_s")}
     text = yaml_dump_typed(scenario) + json.dumps(
         [detector.fingerprint(), search], sort_keys=True, default=str
     )
     if X_WB is not None:
         text += hashlib.sha256(np.ascontiguousarray(X_WB, dtype=float).tobytes()).hexdigest()
+    if trial_start != "home":
+        text += f"trial_start={trial_start}"
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -346,12 +353,14 @@ def decide_state(
     memo: bool = True,
     memo_dir: str | None = None,
     start: dict | None = None,
+    trial_start: str = "home",
 ) -> dict:
     """One work item: state ``index`` settled and seen once, every level's choice on its frame
     (:func:`_choices`), each distinct chosen grasp executed once (every one, with ``memo``
     False: the memo's check). ``memo_dir`` keeps the state's :class:`StateMemo` for other runs
     on the same state. ``start``, one of :func:`episode_states`, is the state instead of
-    ``scenario_yaml``'s drop."""
+    ``scenario_yaml``'s drop. ``trial_start``: where each execution's arm starts
+    (:meth:`~rockgrasp_drake.jobs.trials.TrialBench.try_grasp`)."""
     X_WB = None
     if start is None:
         base = yaml_load_typed(schema=Scenario, data=scenario_yaml)
@@ -362,7 +371,7 @@ def decide_state(
     bench = TrialBench(scenario, start_poses=X_WB)
     state_memo = None
     if memo:
-        key = _state_key(scenario, detector, config, X_WB)
+        key = _state_key(scenario, detector, config, X_WB, trial_start)
         state_memo = StateMemo.load(None if memo_dir is None else Path(memo_dir), key)
     frame = None if state_memo is None else FrameMemo(proposals=state_memo.proposals)
     choices = _choices(bench, detector, levels, config, seed, index, frame)
@@ -381,7 +390,7 @@ def decide_state(
         key = candidate_key(choice.grasp) + np.float64(choice.grasp.opening).tobytes()
         grasp = hashlib.sha256(key).hexdigest()[:32]
         if grasp not in outcomes or not memo:
-            tried = bench.try_grasp(choice.grasp, choice.plan, choice.predicted)
+            tried = bench.try_grasp(choice.grasp, choice.plan, choice.predicted, start=trial_start)
             outcomes[grasp] = {
                 "outcome": tried.outcome,
                 "robot_outcome": tried.robot_outcome,
@@ -492,6 +501,7 @@ def run_decisions(
     memo_dir: Path | None = None,
     episodes: Path | None = None,
     states_from: Path | None = None,
+    trial_start: str = "home",
     work_pool=None,
 ) -> dict:
     """Decision trials on ``states`` states (see the module docstring), every level of
@@ -506,9 +516,13 @@ def run_decisions(
     folder), each level with an evaluation budget of its episodes is set beside them:
     decisions_vs_episodes.md (:mod:`rockgrasp_drake.experiments.trials_vs_episodes`). With
     ``states_from`` (a Figure 6 folder) the states are those its episodes faced
-    (:func:`episode_states`), each with its episode's scenario, not ``scenario``'s drops."""
+    (:func:`episode_states`), each with its episode's scenario, not ``scenario``'s drops.
+    ``trial_start`` ``"pregrasp"`` runs each execution from the pre-grasp pose (``bench
+    trial``: the same success on 100 of 100 grasps, 1.16× faster)."""
     if states < 1:
         raise InputError(f"--states {states}", "a positive number of states")
+    if trial_start not in TRIAL_STARTS:
+        raise InputError(f"--trial-start {trial_start}", f"one of {', '.join(TRIAL_STARTS)}")
     questions = questions or Questions()
     config = config or SelectorConfig(budget_s=None, budget_evals=1)
     shared = {k: v for k, v in dataclasses.asdict(config).items() if k not in _LEVEL_FIELDS}
@@ -525,9 +539,11 @@ def run_decisions(
         starts, every_digest = episode_states(states_from, states, seed)
     items, fingerprint = _state_items(scenario, detector, seed, states, levels, shared, memo)
     items = [
-        (key, (*args, memo_folder, None if starts is None else starts[i]))
+        (key, (*args, memo_folder, None if starts is None else starts[i], trial_start))
         for i, (key, args) in enumerate(items)
     ]
+    if trial_start != "home":  # runs from home keep their fingerprint
+        fingerprint["trial_start"] = trial_start
     if starts is not None:  # the episodes' states and scenarios, not the drops'
         fingerprint["scenario"] = every_digest
     done = run_items(
